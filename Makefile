@@ -1,0 +1,43 @@
+# Quick start: `make demo`, `make test`. Each sets itself up on a fresh clone; a second run with
+# nothing changed reinstalls and rebuilds nothing.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+MSGS_PREFIX := .build/msgs/install
+MSGS_BUILD := .build/msgs/build
+VENV_STAMP := $(VENV)/.swiftpro-requirements
+EDITABLE_STAMP := $(VENV)/.swiftpro-editable
+MSGS_STAMP := .build/msgs/.built
+MSGS_SOURCES := $(wildcard swiftpro_msgs/CMakeLists.txt swiftpro_msgs/package.xml swiftpro_msgs/msg/*.msg swiftpro_msgs/srv/*.srv)
+
+.PHONY: setup test demo benchmark clean
+
+setup: $(EDITABLE_STAMP) $(MSGS_STAMP)
+
+$(VENV_STAMP): requirements.txt constraints.txt tools/patch_wheel_cmake.py
+	@echo "setup: creating $(VENV) and installing the pinned requirements"
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
+	$(PY) tools/patch_wheel_cmake.py $(VENV)
+	touch $@
+
+$(EDITABLE_STAMP): $(VENV_STAMP) pyproject.toml
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	touch $@
+
+$(MSGS_STAMP): $(VENV_STAMP) $(MSGS_SOURCES) tools/build_msgs.sh
+	tools/build_msgs.sh $(VENV) $(MSGS_PREFIX) $(MSGS_BUILD)
+	touch $@
+
+test: setup
+	$(PY) -m pytest
+
+demo: setup
+	$(VENV)/bin/swiftpro_demo
+
+benchmark: setup
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+clean:
+	rm -rf $(VENV) .build demo-output

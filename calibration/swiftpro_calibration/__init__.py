@@ -1,0 +1,1 @@
+"""Kinematic calibration of the uArm Swift Pro's vector-loop model; imports no ROS module."""

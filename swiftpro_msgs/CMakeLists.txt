@@ -1,0 +1,20 @@
+cmake_minimum_required(VERSION 3.16)
+project(swiftpro_msgs NONE)
+enable_language(C CXX)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/SwiftproState.msg"
+  "msg/Position.msg"
+  "msg/Angle4th.msg"
+  "msg/Status.msg"
+  "srv/MoveTo.srv"
+  "srv/Calibrate.srv"
+  DEPENDENCIES builtin_interfaces
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
