@@ -24,6 +24,10 @@ $(VENV_STAMP): requirements.txt constraints.txt tools/patch_wheel_cmake.py
 
 $(EDITABLE_STAMP): $(VENV_STAMP) pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@# Plain path entries for the two source roots: found by the ordinary path finder, so a tests/
+	@# folder named like a package (tests/swiftpro_ros) can never shadow the real one.
+	printf '%s\n%s\n' "$(CURDIR)/swiftpro_ros" "$(CURDIR)/calibration" \
+	  > $$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/_swiftpro_ros_sources.pth
 	touch $@
 
 $(MSGS_STAMP): $(VENV_STAMP) $(MSGS_SOURCES) tools/build_msgs.sh

@@ -1,0 +1,22 @@
+"""Errors of the pure core; each says what failed in words a user can act on."""
+from __future__ import annotations
+
+
+class SwiftproError(Exception):
+    """Base of every error this package raises on purpose."""
+
+
+class UnreachableError(SwiftproError, ValueError):
+    """A target breaks one of the firmware's reachability rules."""
+
+
+class LoopClosureError(SwiftproError, ValueError):
+    """The vector-loop model cannot close for some poses (outside the mechanism's range, singular)."""
+
+    def __init__(self, message: str, poses: list[int]) -> None:
+        super().__init__(message)
+        self.poses = poses
+
+
+class GeometryFileError(SwiftproError, ValueError):
+    """A geometry or calibration file is missing, malformed or names unknown parameters."""

@@ -1,0 +1,190 @@
+"""The firmware's kinematics (SwiftProForArduino 3.2.0), exactly, vectorised over poses.
+
+Angles are the firmware's (degrees, the convention of ``P2200``): B base (90 = straight ahead),
+L left motor (lower arm, up from horizontal), R right motor (upper arm, down from horizontal).
+Points are millimetres in the firmware frame (x forward at B = 90, z up).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+LOWER_ARM_MM = 142.07
+UPPER_ARM_MM = 158.81
+SHOULDER_FORWARD_MM = 13.2
+SHOULDER_HEIGHT_MM = 106.6
+
+# Joint limits the firmware enforces on moves (degrees).
+LEFT_MAX_DEG = 135.6
+RIGHT_MAX_DEG = 119.9
+LEFT_PLUS_RIGHT_MAX_DEG = 170.0
+ELBOW_INNER_MAX_DEG = 151.0  # 180 - L - R must not exceed this
+ENDSTOP_MM = 350.0
+
+Array = NDArray[np.float64]
+
+
+class Mode(IntEnum):
+    """The firmware's end-effector modes (``M2400 S<n>``)."""
+
+    NORMAL = 0
+    LASER = 1
+    PRINT_3D = 2
+    PEN = 3
+
+
+@dataclass(frozen=True)
+class ToolOffset:
+    """Where a mode's tool point sits relative to the wrist point, millimetres."""
+
+    height_mm: float  # below the wrist point
+    front_mm: float  # ahead of the wrist point
+
+
+MODE_OFFSETS: dict[Mode, ToolOffset] = {
+    Mode.NORMAL: ToolOffset(74.55, 56.65),
+    Mode.LASER: ToolOffset(51.04, 64.4),
+    Mode.PRINT_3D: ToolOffset(74.43, 56.5),
+    Mode.PEN: ToolOffset(74.43, 69.5),
+}
+
+
+class Reach(IntEnum):
+    """Why the firmware refuses a target (0 = reachable)."""
+
+    OK = 0
+    OUT_OF_REACH = 1
+    LEFT_LIMIT = 2
+    RIGHT_LIMIT = 3
+    LEFT_PLUS_RIGHT = 4
+    ELBOW_INNER = 5
+    BASE_LIMIT = 6
+    MIN_RADIUS = 7
+    ENDSTOP = 8
+
+
+REACH_MESSAGES: dict[Reach, str] = {
+    Reach.OK: "reachable",
+    Reach.OUT_OF_REACH: "farther than the two arms can stretch (or too close to fold)",
+    Reach.LEFT_LIMIT: f"left motor angle L outside 0..{LEFT_MAX_DEG} deg",
+    Reach.RIGHT_LIMIT: f"right motor angle R outside 0..{RIGHT_MAX_DEG} deg",
+    Reach.LEFT_PLUS_RIGHT: f"L + R above {LEFT_PLUS_RIGHT_MAX_DEG} deg",
+    Reach.ELBOW_INNER: f"180 - L - R above {ELBOW_INNER_MAX_DEG} deg (arms folded too far)",
+    Reach.BASE_LIMIT: "base angle B outside 0..180 deg",
+    Reach.MIN_RADIUS: "inside the minimum radius around the base",
+    Reach.ENDSTOP: f"beyond the software endstops (|x|, |y|, |z| <= {ENDSTOP_MM} mm)",
+}
+
+
+def describe(code: int) -> str:
+    return REACH_MESSAGES[Reach(int(code))]
+
+
+def _arrays(*values: ArrayLike) -> list[Array]:
+    return [np.asarray(v, dtype=np.float64) for v in np.broadcast_arrays(*values)]
+
+
+def arm_plane_fk(left_deg: ArrayLike, right_deg: ArrayLike) -> tuple[Array, Array]:
+    """Wrist point in the arm plane: (stretch from the base axis, height), mm, without tool offset."""
+    left, right = np.radians(left_deg), np.radians(right_deg)
+    stretch = LOWER_ARM_MM * np.cos(left) + UPPER_ARM_MM * np.cos(right) + SHOULDER_FORWARD_MM
+    height = LOWER_ARM_MM * np.sin(left) - UPPER_ARM_MM * np.sin(right) + SHOULDER_HEIGHT_MM
+    return stretch, height
+
+
+def fk(base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
+       mode: Mode = Mode.NORMAL) -> tuple[Array, Array, Array]:
+    """Tool point (x, y, z) in mm from firmware angles in degrees."""
+    base, left, right = _arrays(base_deg, left_deg, right_deg)
+    offset = MODE_OFFSETS[Mode(mode)]
+    stretch, height = arm_plane_fk(left, right)
+    stretch = stretch + offset.front_mm
+    b = np.radians(base)
+    return stretch * np.sin(b), -stretch * np.cos(b), height - offset.height_mm
+
+
+def ik(x: ArrayLike, y: ArrayLike, z: ArrayLike,
+       mode: Mode = Mode.NORMAL) -> tuple[Array, Array, Array]:
+    """Firmware angles (B, L, R) in degrees for a tool point in mm; NaN where out of reach.
+
+    The closed-form inverse of ``fk`` (law of cosines on the two arms, elbow up).
+    """
+    x, y, z = _arrays(x, y, z)
+    offset = MODE_OFFSETS[Mode(mode)]
+    base = np.degrees(np.arctan2(x, -y))
+    s = np.hypot(x, y) - offset.front_mm - SHOULDER_FORWARD_MM
+    h = z + offset.height_mm - SHOULDER_HEIGHT_MM
+    d2 = s * s + h * h
+    d = np.sqrt(d2)
+    cos_inner = (LOWER_ARM_MM**2 + d2 - UPPER_ARM_MM**2) / (2.0 * LOWER_ARM_MM * d)
+    with np.errstate(invalid="ignore"):
+        left = np.arctan2(h, s) + np.arccos(cos_inner)
+    ex, ez = LOWER_ARM_MM * np.cos(left), LOWER_ARM_MM * np.sin(left)
+    right = np.arctan2(ez - h, s - ex)
+    return base, np.degrees(left), np.degrees(right)
+
+
+def polar_from_cartesian(x: ArrayLike, y: ArrayLike, z: ArrayLike) -> tuple[Array, Array, Array]:
+    """(stretch S mm, rotation R deg, height H mm) as in ``G2201``/``P2221``: x = S sin R, y = -S cos R."""
+    x, y, z = _arrays(x, y, z)
+    return np.hypot(x, y), np.degrees(np.arctan2(x, -y)), z.copy()
+
+
+def cartesian_from_polar(stretch: ArrayLike, rotation_deg: ArrayLike,
+                         height: ArrayLike) -> tuple[Array, Array, Array]:
+    s, r, h = _arrays(stretch, rotation_deg, height)
+    rad = np.radians(r)
+    return s * np.sin(rad), -s * np.cos(rad), h.copy()
+
+
+def min_radius_mm(z: ArrayLike) -> Array:
+    """The firmware's minimum reach around the base axis at height z (mm); -inf where none applies."""
+    z = np.asarray(z, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        high = np.sqrt(158.8**2 - (215.87 - z) ** 2) - 33.26 - 44.5
+        low = np.sqrt(225.0**2 - (z + 20.88) ** 2) - 97.45 - 44.5
+    r = np.where(z > 111.70, high, low)
+    return np.where(np.isnan(r), -np.inf, r)
+
+
+def joint_reach(base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike) -> NDArray[np.int8]:
+    """The firmware's joint-limit rules, per pose: a ``Reach`` code (0 = allowed)."""
+    base, left, right = _arrays(base_deg, left_deg, right_deg)
+    code = np.zeros(base.shape, dtype=np.int8)
+    # Checked last-to-first so the first rule in this list wins, as the firmware reports it.
+    rules = [
+        (~np.isfinite(left) | ~np.isfinite(right), Reach.OUT_OF_REACH),
+        ((left < 0) | (left > LEFT_MAX_DEG), Reach.LEFT_LIMIT),
+        ((right < 0) | (right > RIGHT_MAX_DEG), Reach.RIGHT_LIMIT),
+        (left + right > LEFT_PLUS_RIGHT_MAX_DEG, Reach.LEFT_PLUS_RIGHT),
+        (180.0 - left - right > ELBOW_INNER_MAX_DEG, Reach.ELBOW_INNER),
+        ((base < 0) | (base > 180), Reach.BASE_LIMIT),
+    ]
+    for broken, reason in reversed(rules):
+        code[broken] = reason
+    return code
+
+
+def reach(x: ArrayLike, y: ArrayLike, z: ArrayLike, mode: Mode = Mode.NORMAL) -> NDArray[np.int8]:
+    """Every firmware rule for a Cartesian target, per pose: a ``Reach`` code (0 = reachable)."""
+    x, y, z = _arrays(x, y, z)
+    base, left, right = ik(x, y, z, mode)
+    code = joint_reach(base, left, right)
+    front = MODE_OFFSETS[Mode(mode)].front_mm
+    inside = (np.hypot(x, y) - front < min_radius_mm(z)) & (code == Reach.OK)
+    code[inside] = Reach.MIN_RADIUS
+    beyond = (np.maximum(np.abs(x), np.maximum(np.abs(y), np.abs(z))) > ENDSTOP_MM) & (code == Reach.OK)
+    code[beyond] = Reach.ENDSTOP
+    return code
+
+
+def check_reachable(x: float, y: float, z: float, mode: Mode = Mode.NORMAL) -> None:
+    """Raise ``UnreachableError`` naming the broken rule if the firmware would refuse the target."""
+    from swiftpro_ros.errors import UnreachableError
+
+    code = int(reach(x, y, z, mode))
+    if code != Reach.OK:
+        raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm is unreachable: {describe(code)}")

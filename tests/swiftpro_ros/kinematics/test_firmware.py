@@ -1,0 +1,73 @@
+import numpy as np
+import pytest
+
+from swiftpro_ros.errors import UnreachableError
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.firmware import Mode, Reach
+
+
+def test_fk_matches_the_firmware_formula_at_a_known_pose():
+    x, y, z = firmware.fk(90.0, 60.0, 30.0)
+    stretch = 142.07 * np.cos(np.radians(60)) + 158.81 * np.cos(np.radians(30)) + 13.2 + 56.65
+    height = 142.07 * np.sin(np.radians(60)) - 158.81 * np.sin(np.radians(30)) + 106.6 - 74.55
+    assert x == pytest.approx(stretch, abs=1e-12)
+    assert y == pytest.approx(0.0, abs=1e-12)
+    assert z == pytest.approx(height, abs=1e-12)
+
+
+def test_fk_base_angle_rotates_about_z_with_x_forward_at_90_and_minus_y_at_0():
+    x0, y0, _ = firmware.fk(0.0, 45.0, 30.0)
+    x90, y90, _ = firmware.fk(90.0, 45.0, 30.0)
+    assert x0 == pytest.approx(0.0, abs=1e-12) and y0 < 0
+    assert y90 == pytest.approx(0.0, abs=1e-12) and x90 == pytest.approx(-y0)
+
+
+@pytest.mark.parametrize("mode", list(Mode))
+def test_ik_then_fk_returns_the_input_to_1e9_mm_in_every_mode(reachable_angles, mode):
+    base, left, right = reachable_angles
+    points = np.array(firmware.fk(base, left, right, mode))
+    angles = np.array(firmware.ik(*points, mode))
+    assert np.abs(angles - np.array([base, left, right])).max() < 1e-9
+    assert np.abs(np.array(firmware.fk(*angles, mode)) - points).max() < 1e-9
+
+
+def test_mode_offsets_move_the_tool_point_by_the_makers_constants():
+    normal = np.array(firmware.fk(90.0, 50.0, 20.0, Mode.NORMAL))
+    laser = np.array(firmware.fk(90.0, 50.0, 20.0, Mode.LASER))
+    assert laser - normal == pytest.approx([64.4 - 56.65, 0.0, 74.55 - 51.04], abs=1e-12)
+
+
+def test_polar_round_trip_and_convention():
+    s, r, h = firmware.polar_from_cartesian(0.0, -200.0, 50.0)
+    assert (s, r, h) == (pytest.approx(200.0), pytest.approx(0.0), pytest.approx(50.0))
+    x, y, z = firmware.cartesian_from_polar(150.0, 90.0, 10.0)
+    assert (x, y, z) == (pytest.approx(150.0), pytest.approx(0.0, abs=1e-12), pytest.approx(10.0))
+
+
+def test_ik_rejects_target_below_min_radius():
+    code = firmware.reach(110.0, 0.0, 20.0)
+    assert code == Reach.MIN_RADIUS
+    with pytest.raises(UnreachableError, match="minimum radius"):
+        firmware.check_reachable(110.0, 0.0, 20.0)
+
+
+def test_ik_rejects_target_beyond_both_arms():
+    assert firmware.reach(500.0, 0.0, 100.0) == Reach.OUT_OF_REACH
+    with pytest.raises(UnreachableError, match="farther than the two arms"):
+        firmware.check_reachable(500.0, 0.0, 100.0)
+
+
+def test_reach_names_the_joint_rule_that_fails():
+    # Forward targets a lower arm past its limit, folded arms, and a base angle behind the arm.
+    assert firmware.joint_reach(90.0, 140.0, 10.0) == Reach.LEFT_LIMIT
+    assert firmware.joint_reach(90.0, 10.0, 125.0) == Reach.RIGHT_LIMIT
+    assert firmware.joint_reach(90.0, 100.0, 100.0) == Reach.LEFT_PLUS_RIGHT
+    assert firmware.joint_reach(90.0, 10.0, 10.0) == Reach.ELBOW_INNER
+    assert firmware.joint_reach(190.0, 60.0, 40.0) == Reach.BASE_LIMIT
+    assert firmware.reach(*firmware.fk(90.0, 60.0, 40.0)) == Reach.OK
+    assert firmware.describe(Reach.ELBOW_INNER).startswith("180 - L - R above 151")
+
+
+def test_reach_is_vectorised_and_keeps_the_shape():
+    codes = firmware.reach(np.array([200.0, 110.0, 500.0]), np.zeros(3), np.array([100.0, 20.0, 100.0]))
+    assert codes.tolist() == [Reach.OK, Reach.MIN_RADIUS, Reach.OUT_OF_REACH]

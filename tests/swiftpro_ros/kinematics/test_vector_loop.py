@@ -1,0 +1,105 @@
+import numpy as np
+import pytest
+
+from swiftpro_ros.errors import LoopClosureError
+from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.kinematics.geometry import CRANK_ZERO_DEG, INDEX, NAMES, Geometry
+
+
+@pytest.mark.parametrize("mode", list(Mode))
+def test_nominal_model_equals_firmware_fk_to_1e9_mm_over_the_workspace(reachable_angles, mode):
+    base, left, right = reachable_angles
+    solution = vector_loop.solve(Geometry.nominal(mode), base, left, right)
+    assert np.abs(solution.tool - np.array(firmware.fk(base, left, right, mode)).T).max() < 1e-9
+    assert np.abs(solution.effector_tilt_deg).max() < 1e-9
+
+
+def test_every_loop_closes_for_a_perturbed_geometry(perturbed_geometry, reachable_angles):
+    base, left, right = (a[:2000] for a in reachable_angles)
+    g = perturbed_geometry
+    sol = vector_loop.solve(g, base, left, right)
+    d = sol.dependent
+    unit = lambda a: np.stack([np.cos(a), np.sin(a)], axis=1)  # noqa: E731
+    deg = np.pi / 180
+    shoulder = np.array([g["shoulder_forward_mm"], g["shoulder_height_mm"]])
+    elbow = shoulder + g["lower_arm_mm"] * unit((left + g["left_offset_deg"]) * deg)
+    crank = (shoulder + [g["right_axis_forward_mm"], g["right_axis_up_mm"]]
+             + g["crank_mm"] * unit((CRANK_ZERO_DEG - right - g["right_offset_deg"]) * deg))
+    lever_end = elbow - g["lever_mm"] * unit(d["upper_arm"] + g["lever_bend_deg"] * deg)
+    assert np.abs(crank + g["connecting_rod_mm"] * unit(d["connecting_rod"]) - lever_end).max() < 1e-9
+    rear_end = shoulder + [g["ground_link_forward_mm"], g["ground_link_up_mm"]] + g["rear_rod_mm"] * unit(d["rear_rod"])
+    assert np.abs(rear_end - elbow - g["plate_rear_mm"] * unit(d["plate"])).max() < 1e-9
+    wrist = elbow + g["upper_arm_mm"] * unit(d["upper_arm"])
+    assert np.allclose(wrist, sol.wrist, atol=1e-12)
+    front_end = elbow + g["plate_front_mm"] * unit(d["plate"] + g["plate_angle_deg"] * deg) \
+        + g["front_rod_mm"] * unit(d["front_rod"])
+    eff = g["effector_forward_mm"] * unit(d["effector_tilt"]) + g["effector_up_mm"] * unit(d["effector_tilt"] + np.pi / 2)
+    assert np.abs(front_end - wrist - eff).max() < 1e-9
+
+
+def test_imperfect_levelling_parallelogram_tilts_the_effector_and_moves_the_tool():
+    nominal = Geometry.nominal()
+    bent = nominal.with_values(rear_rod_mm=nominal["rear_rod_mm"] + 0.5)
+    angles = (90.0, np.array([20.0, 60.0, 100.0]), np.array([30.0, 40.0, 50.0]))
+    tilted = vector_loop.solve(bent, *angles)
+    assert np.all(np.abs(tilted.effector_tilt_deg) > 0.05)
+    moved = np.linalg.norm(tilted.tool - vector_loop.solve(nominal, *angles).tool, axis=1)
+    assert np.all(moved > 0.05)
+
+
+def test_parameter_derivatives_match_central_finite_differences(perturbed_geometry):
+    base, left, right = np.array([20.0, 90.0, 160.0]), np.array([15.0, 60.0, 110.0]), np.array([10.0, 45.0, 55.0])
+    g = perturbed_geometry
+    analytic = vector_loop.solve(g, base, left, right, derivatives=True)
+    h = 1e-6
+    for name, k in INDEX.items():
+        up, down = g.values.copy(), g.values.copy()
+        up[k] += h
+        down[k] -= h
+        numeric = (vector_loop.tool_point(Geometry(up), base, left, right)
+                   - vector_loop.tool_point(Geometry(down), base, left, right)) / (2 * h)
+        assert np.abs(numeric - analytic.d_tool_d_params[:, :, k]).max() < 1e-5, name
+
+
+def test_joint_derivatives_match_central_finite_differences(perturbed_geometry):
+    base, left, right = np.array([30.0, 120.0]), np.array([25.0, 80.0]), np.array([15.0, 35.0])
+    analytic = vector_loop.solve(perturbed_geometry, base, left, right, derivatives=True).d_tool_d_joints
+    h = 1e-6
+    for k in range(3):
+        step = np.zeros(3)
+        step[k] = h
+        numeric = (vector_loop.tool_point(perturbed_geometry, base + step[0], left + step[1], right + step[2])
+                   - vector_loop.tool_point(perturbed_geometry, base - step[0], left - step[1], right - step[2])) / (2 * h)
+        assert np.abs(numeric - analytic[:, :, k]).max() < 1e-5
+
+
+def test_drive_angles_for_reach_the_target_on_the_real_mechanism(perturbed_geometry, reachable_angles):
+    base, left, right = (a[:500] for a in reachable_angles)
+    targets = np.array(firmware.fk(base, left, right)).T
+    angles = vector_loop.drive_angles_for(perturbed_geometry, targets)
+    assert np.abs(vector_loop.tool_point(perturbed_geometry, *angles.T) - targets).max() < 1e-9
+    # The firmware's IK would have missed: that is the error calibration removes.
+    assert np.abs(vector_loop.tool_point(perturbed_geometry, base, left, right) - targets).max() > 0.5
+
+
+def test_loop_that_cannot_close_names_the_loop_and_the_pose():
+    short_rod = Geometry.nominal().with_values(connecting_rod_mm=60.0)
+    with pytest.raises(LoopClosureError, match=r"loop 'crank-rod-lever' cannot close .* pose 0") as info:
+        vector_loop.solve(short_rod, [90.0, 90.0], [30.0, 40.0], [20.0, 30.0])
+    assert info.value.poses == [0, 1]
+
+
+def test_singular_pose_is_reported_not_returned_as_nan():
+    # A lever as long as crank + rod span: the dyad closes only fully stretched (collinear links).
+    g = Geometry.nominal()
+    with pytest.raises(LoopClosureError) as info:
+        vector_loop.solve(g.with_values(lever_mm=g["connecting_rod_mm"] + 200.0), 90.0, 30.0, 20.0)
+    assert "outside the mechanism's range" in str(info.value) or "singular" in str(info.value)
+
+
+def test_parameter_table_indexes_the_derivative_columns():
+    sol = vector_loop.solve(Geometry.nominal(), 90.0, 50.0, 30.0, derivatives=True)
+    assert sol.d_tool_d_params.shape == (1, 3, len(NAMES))
+    # At B = 90 the tool's forward direction is +x: tool_forward_mm moves x by exactly 1 mm per mm.
+    assert sol.d_tool_d_params[0, :, INDEX["tool_forward_mm"]] == pytest.approx([1.0, 0.0, 0.0], abs=1e-12)
