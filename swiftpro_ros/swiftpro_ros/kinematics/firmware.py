@@ -12,6 +12,8 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from swiftpro_ros.errors import UnreachableError
+
 LOWER_ARM_MM = 142.07
 UPPER_ARM_MM = 158.81
 SHOULDER_FORWARD_MM = 13.2
@@ -79,6 +81,14 @@ REACH_MESSAGES: dict[Reach, str] = {
 }
 
 
+Tool = Mode | ToolOffset
+
+
+def tool_offset(tool: Tool) -> ToolOffset:
+    """A mode's offsets, or explicit offsets (``M2410``/``M2411`` change them on the arm)."""
+    return tool if isinstance(tool, ToolOffset) else MODE_OFFSETS[Mode(tool)]
+
+
 def describe(code: int) -> str:
     return REACH_MESSAGES[Reach(int(code))]
 
@@ -96,10 +106,10 @@ def arm_plane_fk(left_deg: ArrayLike, right_deg: ArrayLike) -> tuple[Array, Arra
 
 
 def fk(base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
-       mode: Mode = Mode.NORMAL) -> tuple[Array, Array, Array]:
+       mode: Tool = Mode.NORMAL) -> tuple[Array, Array, Array]:
     """Tool point (x, y, z) in mm from firmware angles in degrees."""
     base, left, right = _arrays(base_deg, left_deg, right_deg)
-    offset = MODE_OFFSETS[Mode(mode)]
+    offset = tool_offset(mode)
     stretch, height = arm_plane_fk(left, right)
     stretch = stretch + offset.front_mm
     b = np.radians(base)
@@ -107,13 +117,13 @@ def fk(base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
 
 
 def ik(x: ArrayLike, y: ArrayLike, z: ArrayLike,
-       mode: Mode = Mode.NORMAL) -> tuple[Array, Array, Array]:
+       mode: Tool = Mode.NORMAL) -> tuple[Array, Array, Array]:
     """Firmware angles (B, L, R) in degrees for a tool point in mm; NaN where out of reach.
 
     The closed-form inverse of ``fk`` (law of cosines on the two arms, elbow up).
     """
     x, y, z = _arrays(x, y, z)
-    offset = MODE_OFFSETS[Mode(mode)]
+    offset = tool_offset(mode)
     base = np.degrees(np.arctan2(x, -y))
     s = np.hypot(x, y) - offset.front_mm - SHOULDER_FORWARD_MM
     h = z + offset.height_mm - SHOULDER_HEIGHT_MM
@@ -168,12 +178,12 @@ def joint_reach(base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike) 
     return code
 
 
-def reach(x: ArrayLike, y: ArrayLike, z: ArrayLike, mode: Mode = Mode.NORMAL) -> NDArray[np.int8]:
+def reach(x: ArrayLike, y: ArrayLike, z: ArrayLike, mode: Tool = Mode.NORMAL) -> NDArray[np.int8]:
     """Every firmware rule for a Cartesian target, per pose: a ``Reach`` code (0 = reachable)."""
     x, y, z = _arrays(x, y, z)
     base, left, right = ik(x, y, z, mode)
     code = joint_reach(base, left, right)
-    front = MODE_OFFSETS[Mode(mode)].front_mm
+    front = tool_offset(mode).front_mm
     inside = (np.hypot(x, y) - front < min_radius_mm(z)) & (code == Reach.OK)
     code[inside] = Reach.MIN_RADIUS
     beyond = (np.maximum(np.abs(x), np.maximum(np.abs(y), np.abs(z))) > ENDSTOP_MM) & (code == Reach.OK)
@@ -181,10 +191,8 @@ def reach(x: ArrayLike, y: ArrayLike, z: ArrayLike, mode: Mode = Mode.NORMAL) ->
     return code
 
 
-def check_reachable(x: float, y: float, z: float, mode: Mode = Mode.NORMAL) -> None:
+def check_reachable(x: float, y: float, z: float, mode: Tool = Mode.NORMAL) -> None:
     """Raise ``UnreachableError`` naming the broken rule if the firmware would refuse the target."""
-    from swiftpro_ros.errors import UnreachableError
-
     code = int(reach(x, y, z, mode))
     if code != Reach.OK:
         raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm is unreachable: {describe(code)}")

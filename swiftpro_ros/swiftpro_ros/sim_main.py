@@ -1,0 +1,109 @@
+"""`swiftpro-sim`: a simulated Swift Pro (firmware 3.2.0) on a pseudo-terminal, optionally with a
+simulated laser tracker publishing over ROS 2."""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from swiftpro_ros.errors import GeometryFileError
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.link import Faults, SerialLink
+from swiftpro_ros.sim.tracker import DEFAULT_NOISE_MM, LaserTracker, TrackerPose
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swiftpro-sim", description=__doc__)
+    truth = p.add_mutually_exclusive_group()
+    truth.add_argument("--geometry", type=Path, help="true geometry YAML of this arm (default: nominal)")
+    truth.add_argument("--perturb", type=int, metavar="SEED",
+                       help="draw realistic manufacturing deviations from this seed")
+    p.add_argument("--write-truth", type=Path, metavar="FILE", help="write the true geometry to FILE (YAML)")
+    p.add_argument("--link", type=Path, metavar="PATH", help="also make a symlink to the device, e.g. /tmp/ttySwiftPro")
+    p.add_argument("--line-timing", action="store_true", help="every byte takes its 115200-baud time")
+    p.add_argument("--time-scale", type=float, default=1.0, help="simulated time runs this many times faster")
+    p.add_argument("--no-power", action="store_true", help="the arm's power supply is unplugged (E24)")
+    p.add_argument("--tracker", action="store_true", help="host the simulated laser tracker node (ROS 2)")
+    p.add_argument("--tracker-rate", type=float, default=50.0, help="tracker measurements per second")
+    p.add_argument("--tracker-noise", type=float, default=DEFAULT_NOISE_MM, help="tracker noise, mm per axis (1 sigma)")
+    p.add_argument("--tracker-pose", type=float, nargs=6, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
+                   help="tracker frame in the robot frame: mm and radians (default identity)")
+    faults = p.add_argument_group("fault injection")
+    faults.add_argument("--garble", type=float, default=0.0, help="probability that an outgoing line is garbled")
+    faults.add_argument("--drop", type=float, default=0.0, help="probability that an outgoing line is lost")
+    faults.add_argument("--reply-delay", type=float, default=0.0, help="extra seconds before every reply")
+    faults.add_argument("--disconnect-after", type=int, help="unplug the port after this many commands")
+    faults.add_argument("--reconnect-after", type=float, default=1.0, help="seconds until the port returns")
+    faults.add_argument("--seed", type=int, default=0, help="seed of the fault and tracker noise generators")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, ros_args = build_parser().parse_known_args(argv)
+    try:
+        if args.geometry:
+            geometry = Geometry.load(args.geometry)
+        elif args.perturb is not None:
+            geometry = perturbed_geometry(args.perturb)
+        else:
+            geometry = Geometry.nominal()
+        if args.time_scale <= 0:
+            raise ValueError("--time-scale must be positive")
+        for name in ("garble", "drop"):
+            if not 0.0 <= getattr(args, name) <= 1.0:
+                raise ValueError(f"--{name} is a probability between 0 and 1")
+    except (GeometryFileError, ValueError) as error:
+        print(f"swiftpro-sim: {error}", file=sys.stderr)
+        return 2
+    if args.write_truth:
+        geometry.save(args.write_truth, comment="True geometry of a simulated Swift Pro (swiftpro-sim).")
+    arm = SimulatedArm(geometry, time_scale=args.time_scale)
+    arm.state.power = not args.no_power
+    faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed)
+    link = SerialLink(arm, args.link, line_timing=args.line_timing, faults=faults)
+    device = link.start()
+    where = f"{device} (link {args.link})" if args.link else device
+    print(f"swiftpro-sim: serving a simulated Swift Pro (firmware 3.2.0) on {where}", flush=True)
+    if args.perturb is not None:
+        print(f"swiftpro-sim: true geometry drawn from seed {args.perturb}", flush=True)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        if args.tracker:
+            return _run_with_tracker(arm, args, ros_args, stop)
+        while not stop.wait(0.2):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        link.stop()
+    return 0
+
+
+def _run_with_tracker(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str],
+                      stop: threading.Event) -> int:
+    import rclpy
+
+    from swiftpro_ros.nodes.tracker_node import TOPIC, TrackerNode
+
+    pose = TrackerPose.from_xyz_rpy(tuple(args.tracker_pose[:3]), tuple(args.tracker_pose[3:])) \
+        if args.tracker_pose else TrackerPose()
+    rclpy.init(args=[sys.argv[0], *ros_args])
+    node = TrackerNode(LaserTracker(arm, pose, args.tracker_noise, seed=args.seed), args.tracker_rate)
+    print(f"swiftpro-sim: laser tracker publishing {TOPIC} at {args.tracker_rate} Hz, "
+          f"noise {args.tracker_noise} mm", flush=True)
+    try:
+        while rclpy.ok() and not stop.is_set():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
