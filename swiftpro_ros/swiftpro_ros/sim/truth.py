@@ -8,10 +8,10 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
 # One standard deviation of the manufacturing deviation per kind of parameter: a few tenths of a mm
 # on lengths, fractions of a degree on angles (clipped at 3 sigma).
-LENGTH_SIGMA_MM = 0.25
-AXIS_OFFSET_SIGMA_MM = 0.3  # where the right motor's axis and the levelling pivots really are
-ANGLE_SIGMA_DEG = 0.35
-TOOL_SIGMA_MM = 0.3
+LENGTH_SIGMA_MM = 0.2
+AXIS_OFFSET_SIGMA_MM = 0.25  # where the right motor's axis and the levelling pivots really are
+ANGLE_SIGMA_DEG = 0.25
+TOOL_SIGMA_MM = 0.25
 
 
 def _sigma(name: str) -> float:

@@ -1,0 +1,148 @@
+"""The simulator over a real pseudo-terminal, driven by a client that speaks the maker's SDK bytes."""
+import os
+import time
+
+import numpy as np
+import pytest
+import serial
+from helpers.sdk_client import SdkClient
+
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.sim.arm import SimulatedArm, move_duration
+from swiftpro_ros.sim.link import BYTE_TIME_S, Faults, SerialLink
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+
+@pytest.fixture
+def link(tmp_path):
+    with SerialLink(SimulatedArm(perturbed_geometry(7)), tmp_path / "ttySwiftPro") as served:
+        yield served
+
+
+def wait_for(condition, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+        time.sleep(0.01)
+
+
+def test_sdk_session_device_info_position_polar_angles_pump_gripper_attach(link):
+    with SdkClient(str(link.link_path)) as sdk:
+        assert sdk.send("P2201") == ["ok", "VSwiftPro"]
+        assert sdk.send("P2203") == ["ok", "V3.2.0"]
+        assert sdk.send("P2234") == ["ok", "V1"]
+        assert sdk.send("G0 X200 Y20 Z120 F6000", timeout=10)[0] == "ok"
+        assert sdk.send("G2203", timeout=10) == ["ok"]
+        x, y, z = (float(t[1:]) for t in sdk.send("P2220")[1:])
+        assert (x, y, z) == pytest.approx((200, 20, 120), abs=0.3)
+        s, r, h = (float(t[1:]) for t in sdk.send("P2221")[1:])
+        assert (s, r, h) == pytest.approx((np.hypot(200, 20), np.degrees(np.arctan2(200, -20)), 120), abs=0.3)
+        b, l, rr = (float(t[1:]) for t in sdk.send("P2200")[1:])
+        assert (b, l, rr) == pytest.approx(np.array(firmware.ik(200, 20, 120)).ravel(), abs=0.06)
+        assert sdk.send("G2202 N3 V120 F1000") == ["ok"]
+        assert sdk.send("P2206 N3") == ["ok", "V120.00"]
+        assert sdk.send("M2231 V1") == ["ok"] and sdk.send("P2231") == ["ok", "V1"]
+        assert sdk.send("M2232 V1") == ["ok"] and sdk.send("P2232") == ["ok", "V1"]
+        assert sdk.send("M2019") == ["ok"] and sdk.send("M2203 N0") == ["ok", "V0"]
+        assert sdk.send("M17") == ["ok"] and sdk.send("M2203 N0") == ["ok", "V1"]
+        assert sdk.send("M2120 V0.05") == ["ok"]
+        wait_for(lambda: len(sdk.reports) >= 4, 3.0, "four @3 position reports")
+        report = sdk.reports[-1].split()
+        assert report[0] == "@3" and float(report[1][1:]) == pytest.approx(200, abs=0.3)
+        assert float(report[4][1:]) == 120.0
+
+
+def test_error_replies_reach_the_client(link):
+    with SdkClient(str(link.link_path)) as sdk:
+        assert sdk.send("G0 X500 Y0 Z100") == ["ok", "E22", "unreachable"]
+        assert sdk.send("M2120") == ["E21"]
+        sdk.serial.write(b"#77 G9999\n")
+        wait_for(lambda: sdk.other_lines, 2.0, "Marlin's unknown-command echo")
+        assert sdk.other_lines == ['echo:Unknown command: "G9999"']
+
+
+def test_a_move_takes_its_real_time_over_the_pty(link):
+    with SdkClient(str(link.link_path)) as sdk:
+        sdk.send("G0 X200 Y0 Z100 F6000", timeout=10)
+        sdk.send("G2203", timeout=10)
+        start = time.monotonic()
+        sdk.send("G0 X230 Y0 Z100 F6000", timeout=10)
+        sdk.send("G2203", timeout=10)
+        elapsed = time.monotonic() - start
+    expected = move_duration(30.0, 100.0, 100.0)
+    assert expected * 0.95 < elapsed < expected + 0.5
+
+
+def test_host_without_flow_control_loses_commands_while_the_planner_is_full(tmp_path):
+    arm = SimulatedArm()
+    with SerialLink(arm, tmp_path / "tty") as served:
+        port = serial.Serial(str(served.link_path), 115200, timeout=0.1)
+        # The maker's ROS 1 node: no ids, never reads, one G0 after another.
+        lines = [f"G0 X{200 + (i % 2) * 40} Y{i % 7} Z100 F10000\r\n" for i in range(40)]
+        port.write("".join(lines).encode())
+        wait_for(lambda: served.stats.bytes_dropped > 0, 10.0, "receive-buffer overflow")
+        port.close()
+    assert served.stats.lines_received < len(lines)
+    assert served.stats.bytes_dropped > 0
+
+
+def test_line_timing_makes_every_byte_take_its_baud_time(tmp_path):
+    with SerialLink(SimulatedArm(), tmp_path / "tty", line_timing=True) as served, \
+            SdkClient(str(served.link_path)) as sdk:
+        start = time.monotonic()
+        for _ in range(20):
+            sdk.send("P2201")
+        elapsed = time.monotonic() - start
+    # Each round trip moves "#n P2201\n" (8-9 bytes) out and "$n ok VSwiftPro\r\n" (17-18 bytes) back.
+    minimum = 20 * (8 + 17) * BYTE_TIME_S
+    assert elapsed >= minimum
+
+
+def test_garbled_and_dropped_reply_faults(tmp_path):
+    faults = Faults(garble_probability=0.3, drop_probability=0.3, seed=3)
+    with SerialLink(SimulatedArm(), tmp_path / "tty", faults=faults) as served, \
+            SdkClient(str(served.link_path)) as sdk:
+        answered = 0
+        for _ in range(40):
+            try:
+                answered += sdk.send("P2201", timeout=0.3) == ["ok", "VSwiftPro"]
+            except TimeoutError:
+                pass
+    assert served.stats.lines_not_sent > 0 and served.stats.lines_garbled > 0
+    assert 0 < answered < 40
+
+
+def test_late_replies_fault(tmp_path):
+    with SerialLink(SimulatedArm(), tmp_path / "tty", faults=Faults(reply_delay_s=0.3)) as served, \
+            SdkClient(str(served.link_path)) as sdk:
+        start = time.monotonic()
+        assert sdk.send("P2201") == ["ok", "VSwiftPro"]
+        assert time.monotonic() - start >= 0.3
+
+
+def test_disconnect_after_n_commands_then_the_port_returns_at_the_same_link(tmp_path):
+    link_path = tmp_path / "ttySwiftPro"
+    faults = Faults(disconnect_after=3, reconnect_after_s=0.5)
+    with SerialLink(SimulatedArm(), link_path, faults=faults) as served:
+        first_device = os.readlink(link_path)
+        sdk = SdkClient(str(link_path))
+        for _ in range(3):
+            sdk.send("P2201")
+        wait_for(lambda: not link_path.exists(), 2.0, "the port to disappear")
+        with pytest.raises(TimeoutError):
+            sdk.send("P2201", timeout=0.3)
+        sdk.close()
+        wait_for(link_path.exists, 3.0, "the port to return")
+        with SdkClient(str(link_path)) as again:
+            assert again.send("P2201") == ["ok", "VSwiftPro"]
+    assert served.stats.disconnects == 1
+    assert first_device.startswith("/dev/pts/")
+
+
+def test_no_power_is_reported_over_the_port(tmp_path):
+    arm = SimulatedArm()
+    arm.state.power = False
+    with SerialLink(arm, tmp_path / "tty") as served, SdkClient(str(served.link_path)) as sdk:
+        assert sdk.send("P2234") == ["ok", "V0"]
+        assert sdk.send("G0 X200 Y0 Z100") == ["E24"]

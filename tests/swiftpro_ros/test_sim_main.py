@@ -1,0 +1,80 @@
+"""`swiftpro-sim` as a user runs it: a separate process, a pty behind a symlink, a tracker over DDS."""
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from helpers.ros import ros_node, spin_until
+from helpers.sdk_client import SdkClient
+
+from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+SIM = [sys.executable, "-m", "swiftpro_ros.sim_main"]
+
+
+def start_sim(*args: str) -> subprocess.Popen:
+    process = subprocess.Popen([*SIM, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = process.stdout.readline()
+    assert "serving a simulated Swift Pro" in line, line + process.stderr.read()
+    return process
+
+
+def stop_sim(process: subprocess.Popen) -> int:
+    process.send_signal(signal.SIGINT)
+    try:
+        return process.wait(timeout=10)
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
+def test_perturb_7_serves_a_believable_arm_and_its_tracker_sees_the_true_tool(tmp_path):
+    from geometry_msgs.msg import PointStamped
+
+    link, truth = tmp_path / "ttySwiftPro", tmp_path / "truth.yaml"
+    sim = start_sim("--perturb", "7", "--link", str(link), "--write-truth", str(truth), "--tracker",
+                    "--tracker-noise", "0.0")
+    try:
+        assert np.array_equal(Geometry.load(truth).values, perturbed_geometry(7).values)
+        with SdkClient(str(link)) as sdk:
+            assert sdk.send("P2201") == ["ok", "VSwiftPro"]
+            sdk.send("G0 X280 Y100 Z150 F6000", timeout=10)
+            sdk.send("G2203", timeout=10)
+            angles = [float(t[1:]) for t in sdk.send("P2200")[1:]]
+        points = []
+        with ros_node("tracker_listener") as (node, executor):
+            node.create_subscription(PointStamped, "tracker/point", points.append, 10)
+            spin_until(executor, lambda: len(points) >= 3, 30.0, "tracker/point messages")
+        measured_mm = np.array([points[-1].point.x, points[-1].point.y, points[-1].point.z]) * 1000.0
+        assert points[-1].header.frame_id == "tracker"
+        # P2200 has 2 decimals of 12-bit encoder angles: the model from them is within a few tenths.
+        assert measured_mm == pytest.approx(vector_loop.tool_point(perturbed_geometry(7), *angles)[0], abs=0.3)
+        assert np.linalg.norm(measured_mm - [280, 100, 150]) > 0.7  # not where the firmware thinks
+    finally:
+        code = stop_sim(sim)
+    assert code == 0
+    assert not link.exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--garble", "2"], "--garble is a probability"),
+    (["--geometry", "/nonexistent.yaml"], "cannot read geometry file"),
+    (["--time-scale", "0"], "--time-scale must be positive"),
+])
+def test_bad_arguments_exit_2_with_a_clear_message(args, message):
+    result = subprocess.run([*SIM, *args], capture_output=True, text=True, timeout=30)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_sim_exits_cleanly_on_sigterm(tmp_path):
+    sim = start_sim("--link", str(tmp_path / "tty"))
+    time.sleep(0.2)
+    sim.terminate()
+    assert sim.wait(timeout=10) == 0
+    assert not (tmp_path / "tty").exists()
