@@ -130,7 +130,7 @@ def test_disconnect_after_n_commands_then_the_port_returns_at_the_same_link(tmp_
         for _ in range(3):
             sdk.send("P2201")
         wait_for(lambda: not link_path.exists(), 2.0, "the port to disappear")
-        with pytest.raises(TimeoutError):
+        with pytest.raises((TimeoutError, serial.SerialException)):  # no reply, or EIO on write
             sdk.send("P2201", timeout=0.3)
         sdk.close()
         wait_for(link_path.exists, 3.0, "the port to return")
