@@ -211,6 +211,9 @@ class SerialLink:
                 self._send(outcome.reply)
             self._commands += 1
             if self.faults.disconnect_after is not None and self._commands == self.faults.disconnect_after:
+                # Pulled just after the Nth reply left: give the client a moment to read it, since
+                # closing a pty discards what is still in its buffer.
+                self._stop.wait(0.05)
                 self.unplug(self.faults.reconnect_after_s)
 
     # ---- output ----
