@@ -1,0 +1,23 @@
+"""The driver (port owner, write and state nodes) for users with a full ROS 2 install.
+
+ros2 launch swiftpro_ros swift_control.launch.py port:=/dev/ttyACM0 calibration_file:=/path/cal.yaml
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description() -> LaunchDescription:
+    share = get_package_share_directory("swiftpro_ros")
+    return LaunchDescription([
+        DeclareLaunchArgument("port", default_value="/dev/ttyACM0"),
+        DeclareLaunchArgument("calibration_file", default_value=""),
+        Node(package="swiftpro_ros", executable="swiftpro_bringup", output="screen",
+             parameters=[os.path.join(share, "config", "swiftpro.yaml"),
+                         {"port": LaunchConfiguration("port"),
+                          "calibration_file": LaunchConfiguration("calibration_file")}]),
+    ])

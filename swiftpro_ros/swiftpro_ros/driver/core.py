@@ -1,0 +1,166 @@
+"""The driver's core: one owner of the serial link, the arm's state, and commands with checks."""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.protocol.link import CommandError, Outcome, PendingCommand, SerialLink
+from swiftpro_ros.protocol.messages import Report
+
+log = logging.getLogger("swiftpro_ros.driver")
+HOME_XYZ_MM = (200.0, 0.0, 150.0)
+DEFAULT_SPEED_MM_MIN = 6000.0
+SETTLE_TIMEOUT_S = 60.0
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """What the arm really reports, with the tool point from the driver's model."""
+
+    base_deg: float = float("nan")
+    left_deg: float = float("nan")
+    right_deg: float = float("nan")
+    wrist_deg: float = float("nan")
+    x_mm: float = float("nan")
+    y_mm: float = float("nan")
+    z_mm: float = float("nan")
+    pump: bool = False
+    gripper: bool = False
+    attached: bool = True
+    stamp: float = 0.0  # time.time() of the report the angles came from; 0 = none yet
+
+    @property
+    def valid(self) -> bool:
+        return self.stamp > 0
+
+
+class SwiftproDriver:
+    """Wraps a ``SerialLink``: restores report settings on (re)connect, tracks state from ``@3``."""
+
+    def __init__(self, link: SerialLink, model: ArmModel, report_rate_hz: float = 20.0,
+                 move_timeout_s: float = SETTLE_TIMEOUT_S) -> None:
+        if report_rate_hz <= 0:
+            raise ValueError("report rate must be positive")
+        self.link = link
+        self.model = model
+        self.report_rate_hz = report_rate_hz
+        self.move_timeout_s = move_timeout_s
+        self._state = ArmState()
+        self._lock = threading.Lock()
+        self._state_callbacks: list[Callable[[ArmState], None]] = []
+        link.on_report(self._on_report)
+        link.on_connect(self._restore_settings)
+
+    # ---- state ----
+    @property
+    def state(self) -> ArmState:
+        with self._lock:
+            return self._state
+
+    def on_state(self, callback: Callable[[ArmState], None]) -> None:
+        self._state_callbacks.append(callback)
+
+    def _update(self, **changes: object) -> ArmState:
+        with self._lock:
+            self._state = replace(self._state, **changes)
+            state = self._state
+        return state
+
+    def _on_report(self, report: Report) -> None:
+        if report.kind != 3:
+            return
+        values = report.values()
+        if not all(k in values for k in "XYZ"):
+            return
+        # @3 is the firmware's FK of its encoder angles: its exact inverse gives those angles back.
+        b, l, r = (float(a) for a in firmware.ik(values["X"], values["Y"], values["Z"], self.model.mode))
+        if not np.isfinite([b, l, r]).all():
+            return
+        x, y, z = self.model.tool_point(b, l, r)
+        state = self._update(base_deg=b, left_deg=l, right_deg=r, wrist_deg=values.get("R", float("nan")),
+                             x_mm=float(x), y_mm=float(y), z_mm=float(z), stamp=time.time())
+        for callback in self._state_callbacks:
+            callback(state)
+
+    def _restore_settings(self) -> None:
+        """After every (re)connection: the mode, position reports at the rate, and the toggles' state."""
+        self.link.request("M2400", S=int(self.model.mode))
+        self.link.request("M2122", V=1)
+        self.link.request("M2120", V=round(1.0 / self.report_rate_hz, 4))
+        pump = self.link.request("P2231").text_value()
+        gripper = self.link.request("P2232").text_value()
+        attached = self.link.request("M2203", N=0).text_value()
+        self._update(pump=pump != "0", gripper=gripper != "0", attached=attached == "1")
+        log.info("report settings restored (mode %d, @3 at %g Hz)", self.model.mode, self.report_rate_hz)
+
+    def read_angles(self) -> tuple[float, float, float]:
+        """Drive angles B, L, R (deg) queried now with P2200."""
+        values = self.link.request("P2200").values()
+        return values["B"], values["L"], values["R"]
+
+    # ---- commands ----
+    def move_to(self, x: float, y: float, z: float, speed_mm_min: float = DEFAULT_SPEED_MM_MIN,
+                wait: bool = False, timeout_s: float | None = None) -> PendingCommand:
+        """Send the tool to (x, y, z) mm; raises ``UnreachableError`` before sending a refused target.
+
+        With ``wait`` it returns once the motion has finished (``G2203`` answered), not merely acked.
+        """
+        sent = self.model.firmware_target(x, y, z)
+        timeout = timeout_s or self.move_timeout_s
+        move = self.link.send("G0", timeout, X=sent[0], Y=sent[1], Z=sent[2], F=speed_mm_min)
+        if wait:
+            move.wait(timeout + 5.0)
+            self.link.request("G2203", timeout)
+        return move
+
+    def reached_point(self) -> np.ndarray:
+        """The tool point (mm) by the driver's model of the angles the encoders read now."""
+        return self.model.tool_point(*self.read_angles())
+
+    def set_attached(self, attached: bool) -> PendingCommand:
+        command = self.link.send("M17" if attached else "M2019")
+        self._track(command, attached=attached)
+        return command
+
+    def set_pump(self, on: bool) -> PendingCommand:
+        command = self.link.send("M2231", V=int(on))
+        self._track(command, pump=on)
+        return command
+
+    def set_gripper(self, closed: bool) -> PendingCommand:
+        command = self.link.send("M2232", V=int(closed))
+        self._track(command, gripper=closed)
+        return command
+
+    def set_wrist(self, angle_deg: float) -> PendingCommand:
+        if not 0.0 <= angle_deg <= 180.0:
+            raise ValueError(f"wrist angle {angle_deg} deg is outside 0..180")
+        return self.link.send("G2202", N=3, V=angle_deg, F=DEFAULT_SPEED_MM_MIN)
+
+    def stop(self) -> PendingCommand:
+        return self.link.send("M2000")
+
+    def home(self, wait: bool = True) -> PendingCommand:
+        return self.move_to(*HOME_XYZ_MM, wait=wait)
+
+    def _track(self, command: PendingCommand, **changes: object) -> None:
+        """Update the state once the firmware acknowledges (from the reply thread; never blocks)."""
+        def apply() -> None:
+            try:
+                command.wait()
+            except CommandError:
+                return
+            self._update(**changes)
+
+        if command.done():
+            if command.outcome is Outcome.ACKNOWLEDGED:
+                self._update(**changes)
+        else:
+            threading.Thread(target=apply, daemon=True).start()

@@ -1,0 +1,58 @@
+"""The model the driver trusts: the firmware's nominal kinematics, or a calibrated geometry."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from swiftpro_ros.errors import UnreachableError
+from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.kinematics.geometry import Geometry
+
+
+class ArmModel:
+    """Maps drive angles to the tool point and targets to what the firmware must be sent.
+
+    Without calibration it is the firmware's model (sent = target). With a calibrated geometry it
+    solves that geometry for the drive angles that truly reach the target, and sends the firmware
+    the point whose firmware IK gives exactly those angles.
+    """
+
+    def __init__(self, mode: Mode = Mode.NORMAL, calibration: Geometry | None = None,
+                 calibration_file: str | None = None) -> None:
+        self.mode = Mode(mode)
+        self.calibration = calibration
+        self.calibration_file = calibration_file
+
+    @classmethod
+    def from_file(cls, mode: Mode, calibration_file: str | Path | None) -> ArmModel:
+        if not calibration_file:
+            return cls(mode)
+        return cls(mode, Geometry.load(calibration_file), str(calibration_file))
+
+    @property
+    def calibrated(self) -> bool:
+        return self.calibration is not None
+
+    @property
+    def geometry(self) -> Geometry:
+        """The geometry for joint states and the URDF."""
+        return self.calibration if self.calibration is not None else Geometry.nominal(self.mode)
+
+    def tool_point(self, base_deg: float, left_deg: float, right_deg: float) -> np.ndarray:
+        if self.calibration is None:
+            return np.array(firmware.fk(base_deg, left_deg, right_deg, self.mode), dtype=float).ravel()
+        return vector_loop.tool_point(self.calibration, base_deg, left_deg, right_deg)[0]
+
+    def firmware_target(self, x: float, y: float, z: float) -> np.ndarray:
+        """The point to send in G0 so that the tool lands at (x, y, z); raises for unreachable targets."""
+        firmware.check_reachable(x, y, z, self.mode)
+        if self.calibration is None:
+            return np.array([x, y, z], dtype=float)
+        angles = vector_loop.drive_angles_for(self.calibration, [[x, y, z]], mode=self.mode)[0]
+        rule = int(firmware.joint_reach(*angles))
+        if rule != firmware.Reach.OK:
+            raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "
+                                   f"{np.round(angles, 2).tolist()} deg: {firmware.describe(rule)}")
+        return np.array(firmware.fk(*angles, self.mode), dtype=float).ravel()

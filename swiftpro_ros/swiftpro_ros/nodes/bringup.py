@@ -1,0 +1,64 @@
+"""`swiftpro_bringup` and the standalone driver executables.
+
+``swiftpro_bringup``: the whole driver in one process (the roles of the maker's
+``swift_control.launch`` and ``pro_display.launch``): the port owner ``swiftpro_driver``, the
+write and state nodes sharing it, and optionally the rviz node. ``swiftpro_write_node`` and
+``swiftpro_state_node`` alone each own the port too (the port is opened exclusively, so two
+processes never share it silently).
+"""
+from __future__ import annotations
+
+import signal
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+
+def run(with_write: bool, with_state: bool) -> int:
+    from swiftpro_ros.nodes.driver_node import DriverNode
+    from swiftpro_ros.nodes.state_node import StateNode
+    from swiftpro_ros.nodes.write_node import WriteNode
+
+    rclpy.init(args=sys.argv)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    nodes = []
+    try:
+        driver_node = DriverNode()
+        nodes.append(driver_node)
+        if with_write:
+            nodes.append(WriteNode(driver_node.driver))
+        if with_state:
+            state_node = StateNode(driver_node.driver)
+            driver_node.on_model_change(state_node.publish_description)
+            nodes.append(state_node)
+        executor = MultiThreadedExecutor(num_threads=4)
+        for node in nodes:
+            executor.add_node(node)
+        executor.spin()
+    except SystemExit as error:
+        print(error, file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def bringup_main() -> int:
+    return run(with_write=True, with_state=True)
+
+
+def write_main() -> int:
+    return run(with_write=True, with_state=False)
+
+
+def state_main() -> int:
+    return run(with_write=False, with_state=True)
+
+
+if __name__ == "__main__":
+    sys.exit(bringup_main())

@@ -1,0 +1,153 @@
+"""`swiftpro_driver`: the one node that owns the serial port; services and /diagnostics."""
+from __future__ import annotations
+
+import threading
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from std_srvs.srv import SetBool, Trigger
+
+from swiftpro_msgs.srv import MoveTo
+from swiftpro_ros.driver.core import DEFAULT_SPEED_MM_MIN, SwiftproDriver
+from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.errors import SwiftproError
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.nodes.params import declare
+from swiftpro_ros.protocol.link import CommandError, SerialLink
+
+
+class DriverNode(Node):
+    """Owns the port (``port``, ``baud``) through a ``SwiftproDriver``; other nodes share ``.driver``."""
+
+    def __init__(self, name: str = "swiftpro_driver") -> None:
+        super().__init__(name)
+        port = declare(self, "port", "/dev/ttyACM0", "serial device or pyserial URL of the arm")
+        baud = declare(self, "baud", 115200, "serial baud rate, bit/s", 9600, 1000000)
+        mode = declare(self, "mode", 0, "end-effector mode: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
+        rate = declare(self, "report_rate", 20.0, "position report (@3) rate requested from the arm, Hz", 1.0, 100.0)
+        calibration = declare(self, "calibration_file", "", "calibrated geometry YAML; empty = firmware model")
+        retry = declare(self, "reconnect_period", 1.0, "seconds between attempts to reopen a lost port", 0.05, 60.0)
+        in_flight = declare(self, "max_in_flight", 2, "commands sent before their replies arrive", 1, 4)
+        self.speed = declare(self, "speed", DEFAULT_SPEED_MM_MIN, "default feed rate of moves, mm/min", 1.0, 20000.0)
+        self.move_timeout = declare(self, "move_timeout", 60.0, "seconds a move may take before it fails", 1.0, 600.0)
+        try:
+            model = ArmModel.from_file(Mode(mode), calibration or None)
+        except SwiftproError as error:
+            raise SystemExit(f"{name}: {error}") from None
+        self.link = SerialLink(port, baud, max_in_flight=in_flight, retry_period_s=retry)
+        self.driver = SwiftproDriver(self.link, model, rate, self.move_timeout)
+        self._model_callbacks: list = []
+        group = ReentrantCallbackGroup()
+        self.diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_service(SetBool, "~/attach", self._attach, callback_group=group)
+        self.create_service(SetBool, "~/pump", self._pump, callback_group=group)
+        self.create_service(SetBool, "~/gripper", self._gripper, callback_group=group)
+        self.create_service(Trigger, "~/home", self._home, callback_group=group)
+        self.create_service(Trigger, "~/stop", self._stop, callback_group=group)
+        self.create_service(Trigger, "~/reload_calibration", self._reload, callback_group=group)
+        self.create_service(MoveTo, "~/move_to", self._move_to, callback_group=group)
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.link.on_connection_change(self._on_connection_change)
+        self.create_timer(1.0, self.publish_diagnostics, callback_group=group)
+        if self.link.open(wait_s=2.0):
+            self.get_logger().info(f"driving the arm on {port} ({'calibrated' if model.calibrated else 'firmware'} model)")
+        else:
+            self.get_logger().error(f"cannot open {port} yet ({self.link.stats.last_error}); retrying every {retry} s")
+
+    def on_model_change(self, callback) -> None:
+        self._model_callbacks.append(callback)
+
+    def destroy_node(self) -> None:
+        self.link.close()
+        super().destroy_node()
+
+    # ---- diagnostics ----
+    def _on_connection_change(self, connected: bool, message: str) -> None:
+        (self.get_logger().info if connected else self.get_logger().error)(message)
+        threading.Thread(target=self.publish_diagnostics, daemon=True).start()
+
+    def publish_diagnostics(self) -> None:
+        s = self.link.stats
+        status = DiagnosticStatus(name="swiftpro_driver: serial link", hardware_id=self.link.port)
+        if not self.link.connected:
+            status.level, status.message = DiagnosticStatus.ERROR, f"disconnected: {s.last_error}"
+        elif s.failed or s.rejected or s.bad_lines:
+            status.level = DiagnosticStatus.WARN
+            status.message = f"connected; {s.rejected} rejected, {s.failed} failed, {s.bad_lines} bad lines"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "connected"
+        values = {"port": self.link.port, "connected": self.link.connected, "sent": s.sent,
+                  "acknowledged": s.acknowledged, "rejected": s.rejected, "failed": s.failed,
+                  "timeouts": s.timeouts, "bad_lines": s.bad_lines, "reports": s.reports,
+                  "disconnects": s.disconnects, "reconnects": s.reconnects, "last_error": s.last_error,
+                  "model": "calibrated" if self.driver.model.calibrated else "firmware"}
+        values.update({f"E{code}": count for code, count in sorted(s.errors_by_code.items())})
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics.publish(msg)
+
+    # ---- calibration in the loop ----
+    def load_calibration(self, path: str) -> str:
+        model = ArmModel.from_file(self.driver.model.mode, path or None)
+        self.driver.model = model
+        for callback in self._model_callbacks:
+            callback(model)
+        return f"using the {'calibrated model from ' + path if path else 'firmware model'}"
+
+    def _on_parameters(self, parameters) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == "calibration_file":
+                try:
+                    message = self.load_calibration(parameter.value)
+                except SwiftproError as error:
+                    return SetParametersResult(successful=False, reason=str(error))
+                self.get_logger().info(message)
+        return SetParametersResult(successful=True)
+
+    def _reload(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        try:
+            response.message = self.load_calibration(self.get_parameter("calibration_file").value)
+            response.success = True
+        except SwiftproError as error:
+            response.success, response.message = False, str(error)
+        return response
+
+    # ---- services ----
+    def _call(self, response, action) -> object:
+        try:
+            action()
+            response.success, response.message = True, "done"
+        except (CommandError, SwiftproError, ValueError) as error:
+            response.success, response.message = False, str(error)
+            self.get_logger().error(response.message)
+        return response
+
+    def _attach(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        return self._call(response, lambda: self.driver.set_attached(request.data).wait())
+
+    def _pump(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        return self._call(response, lambda: self.driver.set_pump(request.data).wait())
+
+    def _gripper(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        return self._call(response, lambda: self.driver.set_gripper(request.data).wait())
+
+    def _home(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        return self._call(response, lambda: self.driver.home(wait=True))
+
+    def _stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        return self._call(response, lambda: self.driver.stop().wait())
+
+    def _move_to(self, request: MoveTo.Request, response: MoveTo.Response) -> MoveTo.Response:
+        speed = request.speed_mm_per_min or self.speed
+        try:
+            self.driver.move_to(request.x, request.y, request.z, speed, wait=True,
+                                timeout_s=request.timeout_s or self.move_timeout)
+            response.x, response.y, response.z = (float(v) for v in self.driver.reached_point())
+            response.success, response.message = True, "motion finished"
+        except (CommandError, SwiftproError, ValueError) as error:
+            response.success, response.message = False, str(error)
+            self.get_logger().error(f"move_to ({request.x}, {request.y}, {request.z}): {error}")
+        return response

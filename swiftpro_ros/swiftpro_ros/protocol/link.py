@@ -1,0 +1,361 @@
+"""The host side of the serial link: the one owner of the arm's port.
+
+Every command gets a ``#n`` id; replies are matched to their command by id; at most
+``max_in_flight`` commands wait for replies (the firmware's receive buffer is small); each command
+has a deadline that starts when the command ahead of it is answered (the firmware answers in
+order, and a move holds the queue until it is nearly done). Every command ends exactly once:
+acknowledged, rejected with the firmware's error, or failed with a reason (timeout, link lost,
+unknown to the firmware) -- and is counted. When the port drops, every waiting command fails at
+once, the link says so, and it reopens the port every ``retry_period_s`` until it returns.
+"""
+from __future__ import annotations
+
+import collections
+import enum
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import serial
+
+from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, error_in_words,
+                                            make_command, parse_reply_line)
+
+log = logging.getLogger("swiftpro_ros.link")
+DEFAULT_TIMEOUT_S = 2.0
+
+
+class Outcome(enum.Enum):
+    PENDING = "pending"
+    ACKNOWLEDGED = "acknowledged"
+    REJECTED = "rejected"  # the firmware answered with an error code
+    FAILED = "failed"  # no usable answer: timeout, link lost, unknown command
+
+
+class CommandError(Exception):
+    """A command was rejected by the firmware or failed; ``reason`` says why in words."""
+
+    def __init__(self, command_line: str, outcome: Outcome, reason: str) -> None:
+        super().__init__(f"{command_line}: {outcome.value}: {reason}")
+        self.command_line = command_line
+        self.outcome = outcome
+        self.reason = reason
+
+
+@dataclass
+class PendingCommand:
+    """A command on its way; ``wait()`` returns its reply or raises ``CommandError``."""
+
+    code: str
+    line: str
+    timeout_s: float
+    id: int = 0
+    outcome: Outcome = Outcome.PENDING
+    reply: Reply | None = None
+    reason: str = ""
+    sent_at: float = 0.0
+    deadline: float = 0.0
+    answered_at: float = 0.0
+    _done: threading.Event = field(default_factory=threading.Event)
+
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    def wait(self, timeout: float | None = None) -> Reply:
+        limit = timeout if timeout is not None else self.timeout_s + 60.0
+        if not self._done.wait(limit):
+            raise CommandError(self.line, Outcome.FAILED, f"still unanswered after {limit} s")
+        if self.outcome is not Outcome.ACKNOWLEDGED:
+            raise CommandError(self.line, self.outcome, self.reason)
+        assert self.reply is not None
+        return self.reply
+
+
+@dataclass
+class LinkStats:
+    sent: int = 0
+    acknowledged: int = 0
+    rejected: int = 0
+    failed: int = 0
+    timeouts: int = 0
+    bad_lines: int = 0
+    reports: int = 0
+    disconnects: int = 0
+    reconnects: int = 0
+    last_error: str = ""
+    errors_by_code: dict[int, int] = field(default_factory=dict)
+
+
+Opener = Callable[[], "serial.SerialBase"]
+
+
+def open_port(port: str, baud: int) -> serial.SerialBase:
+    """A pyserial port (a device path or any pyserial URL), taken exclusively where possible."""
+    if "://" in port:
+        return serial.serial_for_url(port, baudrate=baud, timeout=0.05, write_timeout=2.0)
+    return serial.Serial(port, baudrate=baud, timeout=0.05, write_timeout=2.0, exclusive=True)
+
+
+class SerialLink:
+    """Owns the port; thread-safe; start with ``open()``, end with ``close()``."""
+
+    def __init__(self, port: str, baud: int = 115200, max_in_flight: int = 2,
+                 retry_period_s: float = 1.0, opener: Opener | None = None) -> None:
+        if max_in_flight < 1:
+            raise ValueError("max_in_flight must be at least 1")
+        self.port, self.baud = port, baud
+        self.max_in_flight = max_in_flight
+        self.retry_period_s = retry_period_s
+        self._opener = opener or (lambda: open_port(port, baud))
+        self._serial: serial.SerialBase | None = None
+        self._lock = threading.RLock()
+        self._slot = threading.Condition(self._lock)
+        self._queue: collections.deque[PendingCommand] = collections.deque()
+        self._in_flight: collections.OrderedDict[int, PendingCommand] = collections.OrderedDict()
+        self._next_id = 1
+        self._stop = threading.Event()
+        self._connected = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._report_callbacks: list[Callable[[Report], None]] = []
+        self._connection_callbacks: list[Callable[[bool, str], None]] = []
+        self._connect_hooks: list[Callable[[], None]] = []
+        self.stats = LinkStats()
+
+    # ---- callbacks ----
+    def on_report(self, callback: Callable[[Report], None]) -> None:
+        self._report_callbacks.append(callback)
+
+    def on_connection_change(self, callback: Callable[[bool, str], None]) -> None:
+        """``callback(connected, message)`` when the port is lost or comes back."""
+        self._connection_callbacks.append(callback)
+
+    def on_connect(self, hook: Callable[[], None]) -> None:
+        """Run after every (re)connection, e.g. to restore report settings."""
+        self._connect_hooks.append(hook)
+
+    @property
+    def connected(self) -> bool:
+        return self._connected.is_set()
+
+    # ---- life cycle ----
+    def open(self, wait_s: float = 0.0) -> bool:
+        """Start the link; returns whether the port is open (it keeps retrying in the background)."""
+        for target, name in ((self._read_loop, "link-rx"), (self._write_loop, "link-tx"),
+                             (self._watch_loop, "link-watch")):
+            thread = threading.Thread(target=target, name=name, daemon=True)
+            thread.start()
+            self._threads.append(thread)
+        return self._connected.wait(wait_s) if wait_s else self.connected
+
+    def close(self) -> None:
+        self._stop.set()
+        with self._lock:
+            self._slot.notify_all()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        self._drop_port("link closed", notify=False)
+        with self._lock:
+            for command in list(self._queue):
+                self._finish(command, Outcome.FAILED, "link closed before it was sent")
+            self._queue.clear()
+
+    def _try_open(self) -> bool:
+        try:
+            port = self._opener()
+        except (serial.SerialException, OSError, ValueError) as error:
+            self.stats.last_error = f"cannot open {self.port}: {error}"
+            return False
+        with self._lock:
+            self._serial = port
+            self._connected.set()
+        first = self.stats.reconnects == 0 and self.stats.disconnects == 0
+        if not first:
+            self.stats.reconnects += 1
+        self._notify(True, f"serial port {self.port} {'open' if first else 'reconnected'}")
+        for hook in self._connect_hooks:
+            threading.Thread(target=self._run_hook, args=(hook,), daemon=True).start()
+        return True
+
+    def _run_hook(self, hook: Callable[[], None]) -> None:
+        try:
+            hook()
+        except Exception as error:  # a hook's failure must not take the link down
+            log.warning("connect hook failed: %s", error)
+
+    def _drop_port(self, reason: str, notify: bool = True) -> None:
+        with self._lock:
+            port, self._serial = self._serial, None
+            was_connected = self._connected.is_set()
+            self._connected.clear()
+            for command in list(self._in_flight.values()):
+                self._finish(command, Outcome.FAILED, f"serial link lost ({reason})")
+            self._in_flight.clear()
+            for command in list(self._queue):
+                self._finish(command, Outcome.FAILED, f"serial link lost ({reason})")
+            self._queue.clear()
+            self._slot.notify_all()
+        if port is not None:
+            try:
+                port.close()
+            except (serial.SerialException, OSError):
+                pass
+        if was_connected and notify:
+            self.stats.disconnects += 1
+            self.stats.last_error = reason
+            self._notify(False, f"serial port {self.port} lost: {reason}")
+
+    def _notify(self, connected: bool, message: str) -> None:
+        (log.info if connected else log.error)(message)
+        for callback in self._connection_callbacks:
+            callback(connected, message)
+
+    # ---- sending ----
+    def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> PendingCommand:
+        """Queue a command; it is sent in order, at most ``max_in_flight`` unanswered at a time."""
+        body = make_command(code, None, **params).line()
+        command = PendingCommand(code, body, timeout_s)
+        with self._lock:
+            if self._stop.is_set() or not self._connected.is_set():
+                self._finish(command, Outcome.FAILED,
+                             f"serial port {self.port} is not connected" + (f" ({self.stats.last_error})"
+                                                                             if self.stats.last_error else ""))
+                return command
+            self._queue.append(command)
+            self._slot.notify_all()
+        return command
+
+    def request(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> Reply:
+        """Send and wait for the reply; ``CommandError`` if rejected or failed."""
+        return self.send(code, timeout_s, **params).wait(timeout_s + 30.0)
+
+    def _write_loop(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                while not self._stop.is_set() and (
+                        not self._queue or len(self._in_flight) >= self.max_in_flight or self._serial is None):
+                    self._slot.wait(0.1)
+                if self._stop.is_set():
+                    return
+                command = self._queue.popleft()
+                command.id = self._take_id()
+                command.line = f"#{command.id} {command.line}"
+                now = time.monotonic()
+                # The firmware answers in order: this command's clock starts, at the latest, when
+                # the one ahead of it is answered or times out.
+                ahead = max((c.deadline for c in self._in_flight.values()), default=now)
+                command.sent_at = now
+                command.deadline = max(now, ahead) + command.timeout_s
+                self._in_flight[command.id] = command
+                port = self._serial
+            try:
+                port.write((command.line + "\n").encode("ascii"))
+                self.stats.sent += 1
+            except (serial.SerialException, OSError) as error:
+                self._drop_port(f"write failed: {error}")
+
+    def _take_id(self) -> int:
+        for _ in range(MAX_ID):
+            candidate = self._next_id
+            self._next_id = 1 if self._next_id >= MAX_ID else self._next_id + 1
+            if candidate not in self._in_flight:
+                return candidate
+        raise RuntimeError("no free command id")
+
+    # ---- receiving ----
+    def _read_loop(self) -> None:
+        buffer = b""
+        while not self._stop.is_set():
+            port = self._serial
+            if port is None:
+                buffer = b""
+                self._stop.wait(0.05)
+                continue
+            try:
+                chunk = port.read(port.in_waiting or 1)
+            except (serial.SerialException, OSError, TypeError, AttributeError) as error:
+                if self._serial is port:
+                    self._drop_port(f"read failed: {error}")
+                continue
+            buffer += chunk
+            while b"\n" in buffer:
+                raw, buffer = buffer.split(b"\n", 1)
+                self._handle_line(raw.decode("ascii", errors="replace").strip())
+
+    def _handle_line(self, line: str) -> None:
+        if not line:
+            return
+        try:
+            parsed = parse_reply_line(line)
+        except ProtocolError:
+            self.stats.bad_lines += 1
+            log.warning("ignored a garbled line from the arm: %r", line)
+            return
+        if isinstance(parsed, Report):
+            self.stats.reports += 1
+            for callback in self._report_callbacks:
+                callback(parsed)
+        elif isinstance(parsed, Reply):
+            self._handle_reply(parsed, line)
+        elif isinstance(parsed, Echo) and parsed.text.startswith("echo:Unknown command"):
+            self._handle_unknown(parsed.text)
+
+    def _handle_reply(self, reply: Reply, line: str) -> None:
+        with self._lock:
+            command = self._in_flight.pop(reply.id, None) if reply.id is not None else None
+            if command is None:
+                self.stats.bad_lines += 1
+                log.warning("reply matches no command in flight: %r", line)
+                return
+            if reply.accepted:
+                self._finish(command, Outcome.ACKNOWLEDGED, "", reply)
+            else:
+                self.stats.errors_by_code[reply.error] = self.stats.errors_by_code.get(reply.error, 0) + 1
+                self._finish(command, Outcome.REJECTED, f"firmware error {error_in_words(reply.error)}", reply)
+            self._slot.notify_all()
+
+    def _handle_unknown(self, text: str) -> None:
+        with self._lock:
+            for command_id, command in self._in_flight.items():
+                if f'"{command.code}' in text:
+                    del self._in_flight[command_id]
+                    self._finish(command, Outcome.FAILED, f"the firmware does not know {command.code}")
+                    self._slot.notify_all()
+                    return
+
+    def _watch_loop(self) -> None:
+        """Time out unanswered commands; reopen a lost port every retry period."""
+        next_try = 0.0
+        while not self._stop.wait(0.02):
+            now = time.monotonic()
+            if not self._connected.is_set():
+                if now >= next_try:
+                    next_try = now + self.retry_period_s
+                    self._try_open()
+                continue
+            with self._lock:
+                expired = [c for c in self._in_flight.values() if now > c.deadline]
+                for command in expired:
+                    del self._in_flight[command.id]
+                    self.stats.timeouts += 1
+                    self._finish(command, Outcome.FAILED,
+                                 f"no reply within {command.timeout_s:g} s (lost, garbled or the arm is busy)")
+                if expired:
+                    self._slot.notify_all()
+
+    def _finish(self, command: PendingCommand, outcome: Outcome, reason: str, reply: Reply | None = None) -> None:
+        if command.done():
+            return
+        command.outcome, command.reason, command.reply = outcome, reason, reply
+        command.answered_at = time.monotonic()
+        if outcome is Outcome.ACKNOWLEDGED:
+            self.stats.acknowledged += 1
+        elif outcome is Outcome.REJECTED:
+            self.stats.rejected += 1
+            log.warning("%s rejected: %s", command.line, reason)
+        else:
+            self.stats.failed += 1
+            self.stats.last_error = f"{command.line}: {reason}"
+            log.warning("%s failed: %s", command.line, reason)
+        command._done.set()
