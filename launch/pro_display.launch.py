@@ -1,6 +1,8 @@
-"""The driver plus RViz showing /robot_description and /joint_states (needs rviz2 installed).
+"""The driver plus robot_state_publisher (TF) and RViz, for users with a full ROS 2 install.
 
 ros2 launch swiftpro_ros pro_display.launch.py port:=/dev/ttyACM0
+The driver publishes /joint_states (every joint, passive ones included) and /robot_description;
+robot_state_publisher turns them into TF for RViz (add a RobotModel display on /robot_description).
 """
 import os
 
@@ -8,20 +10,25 @@ from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
 from launch.launch_description_sources import PythonLaunchDescriptionSource
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import Command, LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 
 
 def generate_launch_description() -> LaunchDescription:
     share = get_package_share_directory("swiftpro_ros")
+    geometry = LaunchConfiguration("geometry")
+    description = ParameterValue(
+        Command(["xacro ", os.path.join(share, "urdf", "swiftpro.urdf.xacro"), " geometry:=", geometry]),
+        value_type=str)
     control = IncludeLaunchDescription(
         PythonLaunchDescriptionSource(os.path.join(share, "launch", "swift_control.launch.py")),
         launch_arguments={"port": LaunchConfiguration("port")}.items())
-    # robot_state_publisher turns /joint_states + /robot_description into TF for RViz.
     return LaunchDescription([
         DeclareLaunchArgument("port", default_value="/dev/ttyACM0"),
+        DeclareLaunchArgument("geometry", default_value=os.path.join(share, "config", "nominal_geometry.yaml")),
         control,
         Node(package="robot_state_publisher", executable="robot_state_publisher",
-             parameters=[{"robot_description": ""}], arguments=["--ros-args", "-p", "use_sim_time:=false"]),
+             parameters=[{"robot_description": description}]),
         Node(package="rviz2", executable="rviz2", output="screen"),
     ])
