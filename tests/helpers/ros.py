@@ -34,3 +34,23 @@ def spin_until(executor: SingleThreadedExecutor, condition: Callable[[], bool], 
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
         executor.spin_once(timeout_sec=0.05)
+
+
+def wait_future(executor: SingleThreadedExecutor, future, timeout_s: float, what: str):
+    spin_until(executor, future.done, timeout_s, what)
+    return future.result()
+
+
+class Inbox:
+    """Collects the messages of one subscription."""
+
+    def __init__(self, node: Node, msg_type, topic: str, qos=10) -> None:
+        self.messages: list = []
+        node.create_subscription(msg_type, topic, self.messages.append, qos)
+
+    @property
+    def last(self):
+        return self.messages[-1]
+
+    def clear(self) -> None:
+        self.messages.clear()

@@ -65,7 +65,11 @@ class DriverNode(Node):
 
     # ---- diagnostics ----
     def _on_connection_change(self, connected: bool, message: str) -> None:
-        (self.get_logger().info if connected else self.get_logger().error)(message)
+        # rclpy wants one severity per call site, hence two calls.
+        if connected:
+            self.get_logger().info(message)
+        else:
+            self.get_logger().error(message)
         threading.Thread(target=self.publish_diagnostics, daemon=True).start()
 
     def publish_diagnostics(self) -> None:

@@ -30,8 +30,8 @@ def firmware_angles_from_joints(joint1: float, joint2: float, joint3: float) -> 
 
 
 class MoveitNode(Node):
-    def __init__(self) -> None:
-        super().__init__("swiftpro_moveit_node")
+    def __init__(self, **node_options) -> None:
+        super().__init__("swiftpro_moveit_node", **node_options)
         topic = declare(self, "joint_topic", "move_group/fake_controller_joint_states", "JointState input topic")
         self.min_change = declare(self, "min_change", 0.05, "smallest target change that is sent, mm", 0.0, 100.0)
         self.max_rate = declare(self, "max_rate", 10.0, "most targets sent per second, Hz", 0.1, 100.0)
@@ -58,8 +58,8 @@ class MoveitNode(Node):
 
 
 class RvizNode(Node):
-    def __init__(self) -> None:
-        super().__init__("swiftpro_rviz_node")
+    def __init__(self, **node_options) -> None:
+        super().__init__("swiftpro_rviz_node", **node_options)
         self.mode = Mode(declare(self, "mode", 0, "end-effector mode: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3))
         self.geometry = Geometry.nominal(self.mode)
         self.publisher = self.create_publisher(JointState, "joint_states", 10)

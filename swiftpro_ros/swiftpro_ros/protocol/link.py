@@ -181,7 +181,8 @@ class SerialLink:
     def _run_hook(self, hook: Callable[[], None]) -> None:
         try:
             hook()
-        except Exception as error:  # a hook's failure must not take the link down
+        except Exception as error:  # reported, and the link carries on
+            self.stats.last_error = f"restoring settings after connecting failed: {error}"
             log.warning("connect hook failed: %s", error)
 
     def _drop_port(self, reason: str, notify: bool = True) -> None:
@@ -207,9 +208,20 @@ class SerialLink:
             self._notify(False, f"serial port {self.port} lost: {reason}")
 
     def _notify(self, connected: bool, message: str) -> None:
-        (log.info if connected else log.error)(message)
+        if connected:
+            log.info(message)
+        else:
+            log.error(message)
         for callback in self._connection_callbacks:
-            callback(connected, message)
+            self._guarded(callback, connected, message)
+
+    @staticmethod
+    def _guarded(callback: Callable[..., None], *args: object) -> None:
+        """A user callback's failure is logged; it must never stop the link's threads."""
+        try:
+            callback(*args)
+        except Exception:
+            log.exception("a link callback failed")
 
     # ---- sending ----
     def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> PendingCommand:
@@ -295,7 +307,7 @@ class SerialLink:
         if isinstance(parsed, Report):
             self.stats.reports += 1
             for callback in self._report_callbacks:
-                callback(parsed)
+                self._guarded(callback, parsed)
         elif isinstance(parsed, Reply):
             self._handle_reply(parsed, line)
         elif isinstance(parsed, Echo) and parsed.text.startswith("echo:Unknown command"):

@@ -1,0 +1,133 @@
+"""The host's serial link against the simulated arm over a real pty."""
+import threading
+import time
+
+import pytest
+
+from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.link import Faults
+from swiftpro_ros.sim.link import SerialLink as SimulatedPort
+
+
+def wait_for(condition, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+        time.sleep(0.01)
+
+
+@pytest.fixture
+def sim(tmp_path):
+    with SimulatedPort(SimulatedArm(time_scale=5.0), tmp_path / "tty") as port:
+        yield port
+
+
+@pytest.fixture
+def link(sim):
+    link = SerialLink(str(sim.link_path), retry_period_s=0.1)
+    assert link.open(wait_s=3.0)
+    yield link
+    link.close()
+
+
+def test_replies_are_matched_to_their_commands_in_order(link):
+    commands = [link.send("P2201"), link.send("P2203"), link.send("P2234"), link.send("P2400")]
+    assert [c.wait(5).text_value() for c in commands] == ["SwiftPro", "3.2.0", "1", "0"]
+    assert len({c.id for c in commands}) == 4
+    assert link.stats.acknowledged == 4 and link.stats.failed == 0
+
+
+def test_firmware_errors_end_as_rejections_said_in_words(link):
+    move = link.send("G0", X=500, Y=0, Z=100)
+    with pytest.raises(CommandError, match="E22 out of range / unreachable"):
+        move.wait(5)
+    assert move.outcome is Outcome.REJECTED
+    with pytest.raises(CommandError, match="E21 parameter wrong"):
+        link.request("M2120")
+    assert link.stats.errors_by_code == {22: 1, 21: 1}
+
+
+def test_unknown_commands_fail_with_a_reason_not_a_timeout(link):
+    with pytest.raises(CommandError, match="the firmware does not know G9999"):
+        link.request("G9999")
+    assert link.stats.timeouts == 0
+
+
+def test_never_more_than_max_in_flight_unanswered(sim):
+    link = SerialLink(str(sim.link_path), max_in_flight=2)
+    link.open(wait_s=3.0)
+    peak = 0
+    stop = threading.Event()
+
+    def watch():
+        nonlocal peak
+        while not stop.is_set():
+            peak = max(peak, len(link._in_flight))
+            time.sleep(0.0005)
+
+    watcher = threading.Thread(target=watch)
+    watcher.start()
+    try:
+        commands = [link.send("G0", X=200 + i % 2 * 20, Y=0, Z=100, F=6000) for i in range(6)]
+        for c in commands:
+            c.wait(30)
+    finally:
+        stop.set()
+        watcher.join()
+        link.close()
+    assert peak == 2
+    assert sim.stats.bytes_dropped == 0  # the bound keeps the firmware's receive buffer from overflowing
+
+
+def test_lost_replies_time_out_and_garbled_lines_are_counted(tmp_path):
+    faults = Faults(drop_probability=0.3, garble_probability=0.2, seed=11)
+    with SimulatedPort(SimulatedArm(), tmp_path / "tty", faults=faults) as port:
+        link = SerialLink(str(port.link_path))
+        link.open(wait_s=3.0)
+        commands = [link.send("P2201", timeout_s=0.3) for _ in range(30)]
+        for c in commands:
+            try:
+                c.wait(20)
+            except CommandError:
+                pass
+        link.close()
+    outcomes = [c.outcome for c in commands]
+    assert Outcome.PENDING not in outcomes  # every command ended
+    assert outcomes.count(Outcome.FAILED) == link.stats.failed > 0
+    assert link.stats.acknowledged + link.stats.failed + link.stats.rejected == 30
+    assert link.stats.timeouts > 0 and link.stats.bad_lines > 0
+    assert all("no reply within 0.3 s" in c.reason for c in commands if c.outcome is Outcome.FAILED)
+
+
+def test_a_dropped_port_fails_waiting_commands_at_once_then_reconnects_and_reruns_hooks(sim):
+    link = SerialLink(str(sim.link_path), retry_period_s=0.1)
+    events, hooks = [], []
+    link.on_connection_change(lambda connected, message: events.append((connected, message)))
+    link.on_connect(lambda: hooks.append(link.request("P2201").text_value()))
+    link.open(wait_s=3.0)
+    wait_for(lambda: hooks, 3.0, "the connect hook")
+    move = link.send("G0", X=250, Y=0, Z=100, F=600, timeout_s=30)  # a slow move holds the firmware
+    time.sleep(0.2)
+    sim.unplug(for_seconds=0.5)
+    with pytest.raises(CommandError, match="serial link lost"):
+        move.wait(5)
+    failed_now = link.send("P2201")
+    assert failed_now.outcome is Outcome.FAILED and "not connected" in failed_now.reason
+    wait_for(lambda: link.connected, 5.0, "the reconnection")
+    wait_for(lambda: len(hooks) == 2, 3.0, "the connect hook after reconnecting")
+    assert link.request("P2203").text_value() == "3.2.0"
+    link.close()
+    assert [connected for connected, _ in events] == [True, False, True]
+    assert "lost" in events[1][1] and "reconnected" in events[2][1]
+    assert link.stats.disconnects == 1 and link.stats.reconnects == 1
+
+
+def test_open_of_a_missing_port_keeps_retrying_with_a_reason(tmp_path):
+    link = SerialLink(str(tmp_path / "absent"), retry_period_s=0.05)
+    assert not link.open(wait_s=0.3)
+    assert "cannot open" in link.stats.last_error
+    command = link.send("P2201")
+    assert command.outcome is Outcome.FAILED and "not connected" in command.reason
+    link.close()
