@@ -81,6 +81,9 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         link.stop()
+        st = link.stats
+        print(f"swiftpro-sim: stopped; {st.lines_received} lines received, {st.bytes_dropped} bytes dropped "
+              f"(receive buffer full), {st.lines_sent} lines sent", flush=True)
     return 0
 
 

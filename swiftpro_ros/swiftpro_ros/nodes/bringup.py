@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 
 
 def run(with_write: bool, with_state: bool) -> int:
@@ -32,10 +33,19 @@ def run(with_write: bool, with_state: bool) -> int:
             state_node = StateNode(driver_node.driver)
             driver_node.on_model_change(state_node.publish_description)
             nodes.append(state_node)
-        executor = MultiThreadedExecutor(num_threads=4)
-        for node in nodes:
+        # One executor per node: a command topic wakes only the write node's executor (low latency),
+        # while the driver's blocking services (move_to waits for the motion) get their own threads.
+        executors = [MultiThreadedExecutor(num_threads=3)] + [SingleThreadedExecutor() for _ in nodes[1:]]
+        for executor, node in zip(executors, nodes):
             executor.add_node(node)
-        executor.spin()
+        threads = [threading.Thread(target=e.spin, daemon=True) for e in executors[1:]]
+        for thread in threads:
+            thread.start()
+        try:
+            executors[0].spin()
+        finally:
+            for executor in executors:
+                executor.shutdown(timeout_sec=1.0)
     except SystemExit as error:
         print(error, file=sys.stderr)
         return 2

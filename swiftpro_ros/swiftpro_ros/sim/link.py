@@ -70,6 +70,9 @@ class SerialLink:
         self._master = self._slave = -1
         self.device_path = ""
         self._commands = 0
+        self._rx_clock = self._tx_clock = 0.0
+        # (time.monotonic() when the line's last byte arrived, line) for every line, when enabled.
+        self.line_log: list[tuple[float, str]] | None = None
 
     # ---- life cycle ----
     def start(self) -> str:
@@ -155,8 +158,19 @@ class SerialLink:
                 raise
             for byte in data:
                 if self.line_timing:
-                    time.sleep(BYTE_TIME_S)
+                    self._rx_clock = self._pace(self._rx_clock, 1)
                 self._receive_byte(byte)
+
+    @staticmethod
+    def _pace(clock: float, n_bytes: int) -> float:
+        """Wait until n more bytes have had their line time; the schedule absorbs sleep overshoot."""
+        now = time.monotonic()
+        start = clock if clock > now - 0.001 else now  # an idle line starts a new schedule
+        due = start + n_bytes * BYTE_TIME_S
+        delay = due - now
+        if delay > 0:
+            time.sleep(delay)
+        return due
 
     def _receive_byte(self, byte: int) -> None:
         with self._rx_cond:
@@ -168,6 +182,9 @@ class SerialLink:
                 return
             self._rx.append(byte)
             if byte == 0x0A:
+                if self.line_log is not None:
+                    start = self._rx.rfind(b"\n", 0, len(self._rx) - 1) + 1
+                    self.line_log.append((time.monotonic(), self._rx[start:-1].decode(errors="replace").strip()))
                 self._rx_cond.notify_all()
 
     def _next_line(self) -> str | None:
@@ -240,4 +257,4 @@ class SerialLink:
                 return
             self.stats.lines_sent += 1
             if self.line_timing:
-                time.sleep(len(data) * BYTE_TIME_S)
+                self._tx_clock = self._pace(self._tx_clock, len(data))
