@@ -1,0 +1,139 @@
+"""`swiftpro-calibrate`: fit, predict, plan and analyze from the command line."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from swiftpro_calibration.data import PoseData, read_csv
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.identifiability import analyze
+from swiftpro_calibration.pairing import pair
+from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
+from swiftpro_calibration.problem import Problem
+from swiftpro_calibration.recording import read_samples
+from swiftpro_calibration.report import report_lines, write_calibration
+from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_calibration.validation import cross_validate
+from swiftpro_ros.errors import SwiftproError
+from swiftpro_ros.files import write_atomic
+from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.kinematics.geometry import Geometry
+
+
+def load_poses(path: str, need_points: bool = True) -> PoseData:
+    """CSV pose data, or a rosbag2 recording (folder or .mcap) of the recorder."""
+    p = Path(path)
+    if p.is_dir() or p.suffix == ".mcap":
+        if not p.exists():
+            raise CalibrationError(f"no recording at {p}")
+        return pair(read_samples(p))
+    return read_csv(p, need_points=need_points)
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    data = load_poses(args.data)
+    options = FitOptions(identify_tracker=args.tracker_frame, robust=args.robust, fixed=tuple(args.fix))
+    progress = (lambda line: print(line, file=sys.stderr, flush=True)) if not args.quiet else None
+    result = fit(data, options, progress=progress)
+    validation = None
+    if args.folds and len(data) >= 2 * args.folds:
+        if progress:
+            progress(f"validating: {args.folds}-fold cross-validation")
+        validation = cross_validate(data, options, args.folds, free=result.free)
+    print("\n".join(report_lines(result, validation)))
+    plots = []
+    if args.plots:
+        from swiftpro_calibration.plots import parameter_plot, residual_plot
+
+        folder = Path(args.plots)
+        plots = [residual_plot(result, folder / "residuals.png"), parameter_plot(result, folder / "parameters.png")]
+    path = write_calibration(args.out, result, Mode(args.mode), validation, source=str(args.data))
+    print(f"wrote {path}" + "".join(f", {p}" for p in plots))
+    return 0
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    data = load_poses(args.angles, need_points=False)
+    geometry = Geometry.load(args.params) if args.params else Geometry.nominal(Mode(args.mode))
+    try:
+        points = vector_loop.tool_point(geometry, *data.angles_deg.T)
+    except SwiftproError as error:
+        raise CalibrationError(str(error)) from None
+    lines = ["x_mm,y_mm,z_mm"] + [f"{x:.6f},{y:.6f},{z:.6f}" for x, y, z in points]
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    geometry = Geometry.load(args.geometry) if args.geometry else None
+    candidates = candidate_poses(args.candidates, seed=args.seed)
+    chosen = candidates[plan_poses(args.count, candidates, geometry)]
+    text = plan_csv(chosen)
+    if args.out:
+        print(f"wrote {write_atomic(args.out, text)}: {len(chosen)} poses chosen from {len(candidates)} candidates")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    data = load_poses(args.data)
+    problem = Problem(data, args.tracker_frame)
+    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
+    report = analyze(jac.reshape(-1, jac.shape[2]), problem.names)
+    print(f"{len(data)} poses, {len(problem.names)} parameters")
+    print("\n".join(report.lines()))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="swiftpro-calibrate", description="Kinematic calibration of the uArm Swift Pro.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    f = sub.add_parser("fit", help="identify the geometry from pose data; write the calibration file")
+    f.add_argument("data", help="CSV (base_deg,left_deg,right_deg,x_mm,y_mm,z_mm) or a recording (.mcap / folder)")
+    f.add_argument("--out", required=True, help="calibration YAML to write (the driver's calibration_file)")
+    f.add_argument("--plots", help="folder for PNG figures")
+    f.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
+    f.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's 6-DOF pose")
+    f.add_argument("--fix", nargs="*", default=[], help="parameters to hold at nominal")
+    f.add_argument("--folds", type=int, default=5, help="k-fold validation (0 = none)")
+    f.add_argument("--mode", type=int, default=0, choices=range(4), help="end-effector mode of the data")
+    f.add_argument("--quiet", action="store_true", help="no progress lines")
+    f.set_defaults(run=cmd_fit)
+    p = sub.add_parser("predict", help="tool points (x_mm,y_mm,z_mm CSV on stdout) for drive angles")
+    p.add_argument("angles", help="CSV with base_deg,left_deg,right_deg (or _rad)")
+    p.add_argument("--params", help="calibration YAML (default: nominal = the firmware's FK)")
+    p.add_argument("--mode", type=int, default=0, choices=range(4))
+    p.set_defaults(run=cmd_predict)
+    pl = sub.add_parser("plan", help="choose the most informative calibration poses")
+    pl.add_argument("--count", type=int, default=40, help="poses to choose")
+    pl.add_argument("--candidates", type=int, default=2000, help="random reachable candidates to choose from")
+    pl.add_argument("--seed", type=int, default=0)
+    pl.add_argument("--geometry", help="geometry to plan for (default nominal)")
+    pl.add_argument("--out", help="plan CSV to write (default stdout)")
+    pl.set_defaults(run=cmd_plan)
+    a = sub.add_parser("analyze", help="identifiability of the data only (no fit)")
+    a.add_argument("data")
+    a.add_argument("--tracker-frame", action="store_true")
+    a.set_defaults(run=cmd_analyze)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (CalibrationError, SwiftproError) as error:
+        print(f"swiftpro-calibrate: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("swiftpro-calibrate: interrupted; nothing written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

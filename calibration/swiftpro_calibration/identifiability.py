@@ -1,0 +1,119 @@
+"""What the data can see: calibrability, singular values, named near-null combinations, O1-O4,
+and the automatic choice of parameters to hold fixed so the problem is well posed."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+# cond(J^T J) of the column-scaled Jacobian at most this ("good for a real mechanism", Sika et al.).
+MAX_CALIBRABILITY = 1e10
+INTERPRETATIONS = [
+    ({"effector_forward_mm", "effector_up_mm"},
+     "the thesis's b12/b13: only their sum vector b123 = b12 + b13 is seen (the effector's own frame may turn)"),
+    ({"crank_mm", "lever_mm"}, "the drive four-bar's scale (crank with lever): invisible at a parallelogram"),
+    ({"ground_link_forward_mm", "ground_link_up_mm", "plate_rear_mm"},
+     "loop 4's scale (ground link with the plate's rear arm): the thesis's free scale of loops 3-4"),
+    ({"plate_front_mm", "effector_forward_mm", "effector_up_mm"},
+     "loop 3's scale (plate's front arm with the effector vector): the thesis's free scale of loops 3-4"),
+    ({"right_offset_deg", "lever_bend_deg"}, "the right motor's offset trades against the lever's bend"),
+    ({"base_offset_deg", "tracker_rz_deg"}, "the base offset is a turn of the tracker about the base axis"),
+    ({"shoulder_height_mm", "tracker_z_mm"}, "the shoulder height is a vertical shift of the tracker"),
+    ({"shoulder_height_mm", "tool_down_mm"}, "height offsets: the shoulder height trades against the tool drop"),
+]
+
+
+@dataclass(frozen=True)
+class NullDirection:
+    singular_value: float  # of the column-scaled Jacobian
+    combination: dict[str, float]  # parameter -> weight (unscaled units, largest weight 1)
+    meaning: str
+
+    def describe(self) -> str:
+        terms = " ".join(f"{w:+.2f}*{name}" for name, w in self.combination.items())
+        return f"s = {self.singular_value:.2e}: {terms}" + (f"  ({self.meaning})" if self.meaning else "")
+
+
+@dataclass(frozen=True)
+class Identifiability:
+    names: tuple[str, ...]
+    calibrability_raw: float  # cond(J^T J)
+    calibrability_scaled: float  # cond(J^T J) with unit-norm columns
+    singular_values: np.ndarray  # of the scaled Jacobian, descending
+    null_directions: list[NullDirection]
+    observability: dict[str, float]  # O1..O4 on the scaled Jacobian
+    no_effect: list[str]  # parameters whose column is zero
+
+    def lines(self) -> list[str]:
+        out = [f"calibrability C = cond(J^T J): {self.calibrability_raw:.3g} raw, {self.calibrability_scaled:.3g} "
+               f"with scaled columns ({len(self.names)} parameters)",
+               "singular values (scaled): " + " ".join(f"{s:.3g}" for s in self.singular_values),
+               "observability: " + ", ".join(f"{k} = {v:.3g}" for k, v in self.observability.items())]
+        out += [f"no effect on the measurements: {name}" for name in self.no_effect]
+        out += ["near-null direction " + d.describe() for d in self.null_directions]
+        return out
+
+
+def _cond_sq(s: np.ndarray) -> float:
+    return float((s[0] / s[-1]) ** 2) if s[-1] > 0 else float("inf")
+
+
+def scaled(jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    norms = np.linalg.norm(jac, axis=0)
+    return jac / np.where(norms > 0, norms, 1.0), norms
+
+
+def _meaning(weights: dict[str, float]) -> str:
+    big = {name for name, w in weights.items() if abs(w) >= 0.3}
+    matches = [text for keys, text in INTERPRETATIONS if len(keys & big) >= 2]
+    return "; ".join(matches[:2])
+
+
+def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = MAX_CALIBRABILITY) -> Identifiability:
+    """Analyse a stacked Jacobian (rows = measurements, columns = ``names``)."""
+    zero = [names[j] for j in np.flatnonzero(np.linalg.norm(jac, axis=0) == 0)]
+    js, norms = scaled(jac)
+    s_raw = np.linalg.svd(jac, compute_uv=False)
+    _, s, vt = np.linalg.svd(js, full_matrices=False)
+    threshold = s[0] / np.sqrt(max_calibrability)
+    nulls = []
+    for k in np.flatnonzero(s < threshold):
+        v = vt[k] / np.where(norms > 0, norms, 1.0)  # back to the parameters' own units
+        v = v / np.abs(v).max()
+        weights = {names[j]: float(v[j]) for j in np.argsort(-np.abs(v)) if abs(v[j]) >= 0.1}
+        nulls.append(NullDirection(float(s[k]), weights, _meaning(weights)))
+    positive = s[s > 0]
+    m = jac.shape[0]
+    observability = {
+        "O1": float(np.exp(np.mean(np.log(positive))) / np.sqrt(m)) if len(positive) == len(s) else 0.0,
+        "O2": float(s[-1] / s[0]),
+        "O3": float(s[-1]),
+        "O4": float(s[-1] ** 2 / s[0]),
+    }
+    return Identifiability(tuple(names), _cond_sq(s_raw), _cond_sq(s), s, nulls, observability, zero)
+
+
+def choose_free(jac: np.ndarray, names: tuple[str, ...], candidates: list[str] | None = None,
+                max_calibrability: float = MAX_CALIBRABILITY) -> tuple[list[str], dict[str, str]]:
+    """Pick the parameters to identify (QR with column pivoting on the scaled Jacobian) so that their
+    calibrability stays within ``max_calibrability``; the rest are held fixed, each with the reason."""
+    candidates = list(candidates or names)
+    index = [names.index(n) for n in candidates]
+    js, norms = scaled(jac[:, index])
+    fixed: dict[str, str] = {}
+    for j in np.flatnonzero(norms == 0):
+        fixed[candidates[j]] = "has no effect on the measured points"
+    usable = [j for j in range(len(candidates)) if norms[j] > 0]
+    _, r, pivot = scipy.linalg.qr(js[:, usable], mode="economic", pivoting=True)
+    order = [usable[p] for p in pivot]
+    chosen: list[int] = []
+    for j in order:
+        trial = chosen + [j]
+        s = np.linalg.svd(js[:, trial], compute_uv=False)
+        if _cond_sq(s) <= max_calibrability:
+            chosen = trial
+        else:
+            fixed[candidates[j]] = "not identifiable from these poses (held at its current value)"
+    free = [candidates[j] for j in sorted(chosen)]
+    return free, fixed

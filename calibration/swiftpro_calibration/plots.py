@@ -1,0 +1,67 @@
+"""PNG figures of a fit: residuals per pose before and after (thesis Fig. 22), parameters per
+iteration (Fig. 23)."""
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from swiftpro_calibration.solver import FitResult  # noqa: E402
+from swiftpro_ros.files import write_atomic  # noqa: E402
+
+
+def _save(fig, path: Path) -> Path:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return write_atomic(path, buffer.getvalue())
+
+
+def residual_plot(result: FitResult, path: Path) -> Path:
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    index = np.arange(len(result.residual_norms_before))
+    axes[0].plot(index, result.residual_norms_before, ".", ms=3, color="tab:red")
+    axes[0].set_ylabel("before (mm)")
+    axes[0].set_title("Position residual per pose: nominal model (top), calibrated model (bottom)")
+    axes[1].plot(index, result.residual_norms_after, ".", ms=3, color="tab:green")
+    axes[1].set_ylabel("after (mm)")
+    axes[1].set_xlabel("pose")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def parameter_plot(result: FitResult, path: Path) -> Path:
+    history = np.array(result.history)
+    columns = [result.names.index(n) for n in result.free]
+    change = history[:, columns] - history[0, columns]
+    fig, ax = plt.subplots(figsize=(9, 6))
+    for k, name in enumerate(result.free):
+        ax.plot(np.arange(len(history)), change[:, k], marker=".", label=name)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("change from the start (mm or deg)")
+    ax.set_title("Identified parameters per iteration")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, path)
+
+
+def error_comparison_plot(before_mm: np.ndarray, after_mm: np.ndarray, path: Path,
+                          title: str = "Tool position error at test targets") -> Path:
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    index = np.arange(len(before_mm))
+    ax.bar(index - 0.2, before_mm, 0.4, label=f"before (RMS {np.sqrt(np.mean(before_mm ** 2)):.2f} mm)",
+           color="tab:red")
+    ax.bar(index + 0.2, after_mm, 0.4, label=f"after (RMS {np.sqrt(np.mean(after_mm ** 2)):.3f} mm)",
+           color="tab:green")
+    ax.set_xlabel("test target")
+    ax.set_ylabel("|tool - target| (mm)")
+    ax.set_title(title)
+    ax.legend()
+    ax.grid(alpha=0.3, axis="y")
+    return _save(fig, path)

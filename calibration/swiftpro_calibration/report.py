@@ -1,0 +1,69 @@
+"""The calibration report (text) and the calibration file the driver loads (YAML, written atomically)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from swiftpro_calibration.problem import rotation_to_vector
+from swiftpro_calibration.solver import FitResult
+from swiftpro_calibration.validation import Validation
+from swiftpro_ros.files import write_atomic
+from swiftpro_ros.kinematics.firmware import Mode
+
+
+def report_lines(result: FitResult, validation: Validation | None = None) -> list[str]:
+    lines = [f"calibration of {len(result.residual_norms_after)} poses: {result.iterations} iterations, "
+             f"{'converged' if result.converged else 'NOT converged'}, {result.seconds:.2f} s",
+             f"RMS position residual: {result.rms_before_mm:.4f} mm before, {result.rms_after_mm:.4f} mm after; "
+             f"sigma per coordinate {result.sigma_mm:.4f} mm"]
+    if validation is not None:
+        lines.append(validation.line())
+    lines.append("")
+    lines.append(f"{'parameter':26s} {'value':>12s} {'std dev':>10s}")
+    for name in result.free:
+        lines.append(f"{name:26s} {result.values[name]:12.4f} {result.std[name]:10.4f}")
+    lines.append("")
+    lines.append("held fixed (the data cannot see them, or asked):")
+    for name, why in result.fixed.items():
+        lines.append(f"  {name}: {why}")
+    lines.append("")
+    lines.append("identifiability at the start (nominal geometry, every parameter):")
+    lines += ["  " + line for line in result.start.lines()]
+    lines.append("identifiability of the identified parameters at the solution:")
+    lines += ["  " + line for line in result.final.lines()]
+    if result.correlations:
+        lines.append("correlations above 0.9:")
+        lines += [f"  {a} ~ {b}: {rho:+.3f}" for a, b, rho in result.correlations]
+    if result.outliers:
+        lines.append(f"outlier poses (data rows): {', '.join(str(i + 2) for i in result.outliers)}")
+    return lines
+
+
+def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NORMAL,
+                      validation: Validation | None = None, source: str = "") -> Path:
+    """The calibrated geometry in the driver's geometry format, with the fit's statistics beside it."""
+    document = {
+        "mode": int(mode),
+        "geometry": result.estimate.geometry.as_dict(),
+        "calibration": {
+            "source": source,
+            "poses": int(len(result.residual_norms_after)),
+            "identified": {name: {"value": result.values[name], "std": result.std[name]} for name in result.free},
+            "held_fixed": dict(result.fixed),
+            "calibrability_scaled": result.final.calibrability_scaled,
+            "rms_before_mm": result.rms_before_mm,
+            "rms_after_mm": result.rms_after_mm,
+            "sigma_mm": result.sigma_mm,
+        },
+    }
+    if validation is not None:
+        document["calibration"]["validation"] = dict(validation.__dict__)
+    if "tracker_x_mm" in result.names:
+        document["tracker_frame"] = {
+            "translation_mm": [float(v) for v in result.estimate.tracker_translation_mm],
+            "rotation_vector_deg": [float(v) for v in np.degrees(rotation_to_vector(result.estimate.tracker_rotation))],
+        }
+    header = "# Calibrated geometry of a uArm Swift Pro (swiftpro-calibrate fit); units in the names.\n"
+    return write_atomic(path, header + yaml.safe_dump(document, sort_keys=False))

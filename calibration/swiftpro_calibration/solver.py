@@ -1,0 +1,214 @@
+"""Gauss-Newton identification (thesis ch. 6) with a Levenberg-Marquardt fallback, robust weights,
+and the statistics that say how far to trust the result.
+
+Per iteration the cost is linear in the number of poses: the per-pose dependent angles are
+eliminated inside the model (implicit differentiation), so only the small normal matrix over the
+free parameters is formed.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, Identifiability, analyze, choose_free
+from swiftpro_calibration.problem import Estimate, Problem
+from swiftpro_ros.kinematics.geometry import Geometry
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    identify_tracker: bool = False
+    robust: bool = False  # soft-L1 weights on each pose's residual
+    robust_scale_mm: float = 0.1  # residual size where soft-L1 starts to discount a pose
+    max_iterations: int = 50
+    tolerance: float = 1e-10  # relative decrease of the cost that ends the iteration
+    max_calibrability: float = MAX_CALIBRABILITY
+    fixed: tuple[str, ...] = ()  # parameters the user holds fixed on purpose
+    free: tuple[str, ...] | None = None  # identify exactly these (skips the automatic choice)
+
+
+@dataclass
+class FitResult:
+    estimate: Estimate
+    names: tuple[str, ...]  # every unknown of the problem
+    free: list[str]
+    fixed: dict[str, str]  # name -> why it was held fixed
+    values: dict[str, float]  # identified values of the free parameters (units of the names)
+    std: dict[str, float]  # one standard deviation of each free parameter
+    correlations: list[tuple[str, str, float]]  # |rho| > 0.9
+    sigma_mm: float  # residual standard deviation per coordinate, from SSR / (m - n)
+    rms_before_mm: float
+    rms_after_mm: float
+    residual_norms_before: np.ndarray
+    residual_norms_after: np.ndarray
+    iterations: int
+    converged: bool
+    history: list[np.ndarray]  # every unknown's value per iteration (start included), order of names
+    cost_history: list[float]
+    start: Identifiability  # analysis at the starting point, over every unknown
+    final: Identifiability  # analysis at the solution, over the free parameters
+    outliers: list[int] = field(default_factory=list)
+    weights: np.ndarray | None = None
+    seconds: float = 0.0
+
+
+def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
+    return 1.0 / np.sqrt(1.0 + (norms / scale) ** 2)
+
+
+@dataclass
+class _Run:
+    """The state of the iteration, shared by both stages."""
+
+    estimate: Estimate
+    residual: np.ndarray
+    jac: np.ndarray
+    weights: np.ndarray
+    cost: float
+    history: list[np.ndarray]
+    costs: list[float]
+    iterations: int = 0
+    converged: bool = False
+
+
+def _cost(residual: np.ndarray, weights: np.ndarray) -> float:
+    return 0.5 * float(np.sum(weights[:, None] * residual * residual))
+
+
+def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray:
+    if not options.robust:
+        return np.ones(len(residual))
+    return _soft_l1_weights(np.linalg.norm(residual, axis=1), options.robust_scale_mm)
+
+
+def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress) -> None:
+    """Gauss-Newton while the cost decreases; damped (Levenberg-Marquardt) when a full step overshoots."""
+    lam = 0.0
+    run.converged = False
+    for _ in range(options.max_iterations):
+        j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
+        w = np.repeat(run.weights, 3)
+        a = j.T @ (w[:, None] * j)
+        g = j.T @ (w * run.residual.reshape(-1))
+        diag = np.where(np.diag(a) > 0, np.diag(a), 1.0)
+        accepted = False
+        for _ in range(30):
+            try:
+                delta = np.linalg.solve(a + lam * np.diag(diag), -g)
+            except np.linalg.LinAlgError:
+                lam = max(lam * 10, 1e-8)
+                continue
+            full = np.zeros(len(problem.names))
+            full[columns] = delta
+            trial = problem.step(run.estimate, full)
+            try:
+                trial_residual, trial_jac = problem.residuals(trial, derivatives=True)
+            except CalibrationError:  # the step left the mechanism's range: shorten it
+                lam = max(lam * 10, 1e-6)
+                continue
+            trial_weights = _weights(trial_residual, options)
+            trial_cost = _cost(trial_residual, trial_weights)
+            if trial_cost < run.cost:
+                accepted = True
+                break
+            lam = max(lam * 10, 1e-6)
+        if not accepted:
+            run.converged = True  # no step lowers the cost: at the minimum (to rounding)
+            return
+        decrease = (run.cost - trial_cost) / max(run.cost, 1e-300)
+        run.estimate, run.residual, run.jac, run.weights, run.cost = (trial, trial_residual, trial_jac,
+                                                                      trial_weights, trial_cost)
+        lam = lam / 10 if lam > 1e-9 else 0.0
+        run.iterations += 1
+        run.history.append(run.estimate.vector(options.identify_tracker))
+        run.costs.append(run.cost)
+        rms = float(np.sqrt(np.mean(np.sum(run.residual ** 2, axis=1))))
+        say(f"iteration {run.iterations}: RMS {rms:.4f} mm, cost {run.cost:.6g}" + (f", damping {lam:.1e}" if lam else ""))
+        if decrease < options.tolerance:
+            run.converged = True
+            return
+
+
+def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | None = None,
+        progress: Progress | None = None) -> FitResult:
+    """Identify the geometry (and optionally the tracker frame) from poses and measured points.
+
+    Stage 1 identifies what is visible at the start (near ideal parallelograms many directions are
+    exactly invisible to first order). Stage 2 analyses again at that solution, where the real
+    arm's deviations make more of them visible, frees what has become identifiable and iterates on.
+    """
+    say = progress or (lambda _line: None)
+    began = time.perf_counter()
+    problem = Problem(data, options.identify_tracker)
+    estimate = problem.initial_estimate(start)
+    residual, jac = problem.residuals(estimate, derivatives=True)
+    unknown = [n for n in problem.names if n not in options.fixed]
+    if len(data) * 3 <= len(unknown):
+        raise CalibrationError(f"{len(data)} poses give {3 * len(data)} coordinates, too few for "
+                               f"{len(unknown)} parameters: measure at least {len(unknown) // 3 + 1} poses "
+                               "(in practice several times more)")
+    if options.free is not None:
+        bad = [n for n in options.free if n not in problem.names]
+        if bad:
+            raise CalibrationError(f"unknown parameter(s) to identify: {', '.join(bad)}")
+    start_analysis = analyze(jac.reshape(-1, jac.shape[2]), problem.names, options.max_calibrability)
+    before = np.linalg.norm(residual, axis=1)
+    weights = _weights(residual, options)
+    run = _Run(estimate, residual, jac, weights, _cost(residual, weights),
+               [estimate.vector(options.identify_tracker)], [_cost(residual, weights)])
+    free: list[str] = []
+    fixed: dict[str, str] = {}
+    for stage in (1, 2):
+        if options.free is not None:
+            new_free = list(options.free)
+            new_fixed = {n: "held fixed by request" for n in problem.names if n not in new_free}
+        else:
+            new_free, new_fixed = choose_free(run.jac.reshape(-1, run.jac.shape[2]), problem.names, unknown,
+                                              options.max_calibrability)
+            new_fixed.update({n: "held fixed by request" for n in options.fixed})
+        if stage == 2 and new_free == free:
+            break
+        free, fixed = new_free, new_fixed
+        say(f"stage {stage}: {len(data)} poses, identifying {len(free)} of {len(problem.names)} parameters, "
+            f"holding {len(fixed)} fixed: {', '.join(fixed) or 'none'}")
+        columns = np.array([problem.names.index(n) for n in free])
+        _iterate(problem, run, columns, options, say)
+        if options.free is not None:
+            break
+    estimate, residual = run.estimate, run.residual
+    columns = np.array([problem.names.index(n) for n in free])
+    j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
+    after = np.linalg.norm(residual, axis=1)
+    m, n = residual.size, len(free)
+    sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
+    try:
+        covariance = sigma2 * np.linalg.inv(j.T @ j)
+    except np.linalg.LinAlgError:
+        raise CalibrationError("the normal matrix is singular at the solution: the poses do not excite "
+                               "the free parameters; plan more varied poses") from None
+    std = np.sqrt(np.maximum(np.diag(covariance), 0.0))
+    correlation = covariance / np.outer(std, std)
+    pairs = [(free[a], free[b], float(correlation[a, b])) for a in range(n) for b in range(a + 1, n)
+             if abs(correlation[a, b]) > 0.9]
+    values = estimate.vector(options.identify_tracker)
+    outliers: list[int] = []
+    if options.robust:
+        median = np.median(after)
+        mad = np.median(np.abs(after - median)) * 1.4826
+        outliers = np.flatnonzero(after > median + 5 * max(mad, 1e-9)).tolist()
+    return FitResult(
+        estimate=estimate, names=problem.names, free=free, fixed=fixed,
+        values={name: float(values[problem.names.index(name)]) for name in free},
+        std={name: float(s) for name, s in zip(free, std)}, correlations=pairs, sigma_mm=float(np.sqrt(sigma2)),
+        rms_before_mm=float(np.sqrt(np.mean(before ** 2))), rms_after_mm=float(np.sqrt(np.mean(after ** 2))),
+        residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
+        converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
+        final=analyze(j, tuple(free)), outliers=outliers, weights=run.weights if options.robust else None,
+        seconds=time.perf_counter() - began)

@@ -1,0 +1,56 @@
+"""Held-out validation: fit on some poses, measure the position error on the others."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.problem import Problem
+from swiftpro_calibration.solver import FitOptions, FitResult, fit
+
+
+@dataclass(frozen=True)
+class Validation:
+    folds: int
+    rms_before_mm: float  # held-out error of the nominal (firmware) model
+    max_before_mm: float
+    rms_after_mm: float  # held-out error of the calibrated model
+    max_after_mm: float
+
+    def line(self) -> str:
+        return (f"held-out ({self.folds}-fold) position error: before RMS {self.rms_before_mm:.3f} mm, "
+                f"max {self.max_before_mm:.3f} mm; after RMS {self.rms_after_mm:.3f} mm, "
+                f"max {self.max_after_mm:.3f} mm ({self.rms_before_mm / self.rms_after_mm:.0f}x lower)")
+
+
+def held_out_errors(result: FitResult, train: PoseData, test: PoseData, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pose error norms on ``test``: the nominal model (tracker frame aligned on ``train`` if it is
+    identified) and the calibrated one."""
+    problem = Problem(train, options.identify_tracker)
+    nominal = problem.initial_estimate()
+    test_problem = Problem(test, options.identify_tracker)
+    before = test_problem.predict(nominal)[0] - test.points_mm
+    after = test_problem.predict(result.estimate)[0] - test.points_mm
+    return np.linalg.norm(before, axis=1), np.linalg.norm(after, axis=1)
+
+
+def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: int = 0,
+                   free: list[str] | None = None) -> Validation:
+    """k-fold: every pose is predicted once by a fit that did not see it."""
+    if folds < 2:
+        raise CalibrationError("cross-validation needs at least 2 folds")
+    if len(data) < 2 * folds:
+        raise CalibrationError(f"{len(data)} poses are too few for {folds}-fold validation")
+    order = np.random.default_rng(seed).permutation(len(data))
+    before, after = np.empty(len(data)), np.empty(len(data))
+    fold_options = options if free is None else FitOptions(**{**options.__dict__, "free": tuple(free)})
+    for k in range(folds):
+        test_index = order[k::folds]
+        train_index = np.setdiff1d(order, test_index)
+        train, test = data.subset(train_index), data.subset(test_index)
+        result = fit(train, fold_options)
+        before[test_index], after[test_index] = held_out_errors(result, train, test, options)
+    return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()),
+                      float(np.sqrt(np.mean(after ** 2))), float(after.max()))
