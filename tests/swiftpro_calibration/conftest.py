@@ -1,0 +1,18 @@
+import numpy as np
+import pytest
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.planning import candidate_poses
+from swiftpro_ros.sim.dataset import measured_points
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+
+@pytest.fixture(scope="session")
+def truth():
+    return perturbed_geometry(7)
+
+
+@pytest.fixture(scope="session")
+def poses(truth) -> PoseData:
+    angles = candidate_poses(400, seed=11)
+    return PoseData(angles, measured_points(truth, angles, 0.02, seed=5))

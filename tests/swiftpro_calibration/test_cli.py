@@ -1,0 +1,96 @@
+"""`swiftpro-calibrate` as a user runs it."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.geometry import Geometry
+
+CLI = [sys.executable, "-m", "swiftpro_calibration.cli"]
+
+
+def run(*args, cwd=None):
+    return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+@pytest.fixture
+def data_csv(tmp_path, poses):
+    path = tmp_path / "poses.csv"
+    path.write_text(poses.subset(np.arange(200)).to_csv())
+    return path
+
+
+def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_csv, truth):
+    out = tmp_path / "cal.yaml"
+    result = run("fit", data_csv, "--out", out, "--plots", tmp_path / "plots")
+    assert result.returncode == 0, result.stderr
+    assert "iteration 1:" in result.stderr  # progress while it runs
+    assert "held-out (5-fold) position error" in result.stdout
+    assert "calibrability C = cond(J^T J)" in result.stdout and "near-null direction" in result.stdout
+    document = yaml.safe_load(out.read_text())
+    assert set(document["calibration"]["held_fixed"])
+    calibrated = Geometry.load(out)
+    assert abs(calibrated["lower_arm_mm"] - truth["lower_arm_mm"]) < 0.05
+    assert (tmp_path / "plots" / "residuals.png").stat().st_size > 1000
+    assert (tmp_path / "plots" / "parameters.png").stat().st_size > 1000
+
+
+def test_predict_without_params_equals_the_firmware_fk(tmp_path):
+    angles = np.array([[90.0, 45.0, 30.0], [30.0, 80.0, 20.0]])
+    path = tmp_path / "angles.csv"
+    path.write_text("base_deg,left_deg,right_deg\n" + "\n".join(",".join(map(str, a)) for a in angles) + "\n")
+    result = run("predict", path)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert lines[0] == "x_mm,y_mm,z_mm"
+    predicted = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    assert predicted == pytest.approx(np.array(firmware.fk(*angles.T)).T, abs=1e-6)
+
+
+def test_plan_writes_a_pose_plan(tmp_path):
+    result = run("plan", "--count", "12", "--candidates", "300", "--out", tmp_path / "plan.csv")
+    assert result.returncode == 0, result.stderr
+    assert len((tmp_path / "plan.csv").read_text().strip().splitlines()) == 13
+
+
+def test_analyze_reports_identifiability_only(data_csv):
+    result = run("analyze", data_csv)
+    assert result.returncode == 0, result.stderr
+    assert "calibrability C" in result.stdout and "O1 =" in result.stdout
+
+
+@pytest.mark.parametrize("content, message", [
+    ("base_deg,left_deg,right_deg,x_m,y_m,z_m\n90,40,30,200,0,100\n", "look like millimetres"),
+    ("base_deg,left_deg,right_deg,x_mm,y_mm,z_mm\n90,40,30,200,0,100\n60,50,20,150,80,90\n", "too few"),
+    ("nonsense\n", "no angle columns"),
+])
+def test_bad_input_gives_one_line_a_nonzero_exit_and_no_file(tmp_path, content, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(content)
+    out = tmp_path / "cal.yaml"
+    result = run("fit", path, "--out", out)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_predict_with_a_missing_calibration_file_says_so(tmp_path):
+    path = tmp_path / "angles.csv"
+    path.write_text("base_deg,left_deg,right_deg\n90,40,30\n")
+    result = run("predict", path, "--params", tmp_path / "missing.yaml")
+    assert result.returncode == 2 and "cannot read geometry file" in result.stderr
+
+
+def test_a_pose_the_model_cannot_close_is_named(tmp_path):
+    path = tmp_path / "angles.csv"
+    path.write_text("base_deg,left_deg,right_deg\n90,40,30\n")
+    params = Geometry.nominal().with_values(connecting_rod_mm=60.0).save(tmp_path / "short_rod.yaml")
+    result = run("predict", path, "--params", params)
+    assert result.returncode == 2
+    assert "loop 'crank-rod-lever' cannot close" in result.stderr and "Traceback" not in result.stderr

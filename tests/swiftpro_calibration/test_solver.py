@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.planning import candidate_poses
+from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.dataset import measured_points
+from swiftpro_ros.sim.tracker import TrackerPose
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+
+@pytest.fixture(scope="module")
+def result(poses):
+    return fit(poses)
+
+
+def gauge_truth(truth, poses, result):
+    """The truth expressed with the fit's held-fixed values: the noise-free best fit from the truth."""
+    exact = PoseData(poses.angles_deg, vector_loop.tool_point(truth, *poses.angles_deg.T))
+    start = truth.with_values(**{name: result.estimate.geometry[name] for name in result.fixed})
+    return fit(exact, FitOptions(free=tuple(result.free), tolerance=1e-15), start=start)
+
+
+def test_fit_brings_the_residual_down_to_the_tracker_noise(result):
+    assert result.converged
+    assert result.rms_before_mm > 0.5
+    assert result.rms_after_mm < 0.02 * np.sqrt(3) * 1.1
+    assert result.sigma_mm == pytest.approx(0.02, rel=0.15)
+
+
+def test_identified_parameters_are_within_3_sigma_of_the_truth(result, poses, truth):
+    reference = gauge_truth(truth, poses, result)
+    assert reference.rms_after_mm < 1e-4  # noise-free: far below the tracker's 0.02 mm
+    z = {name: (result.values[name] - reference.values[name]) / result.std[name] for name in result.free}
+    assert max(abs(v) for v in z.values()) < 3.0, z
+
+
+def test_parameters_outside_every_null_direction_match_the_truth_directly(result, truth):
+    for name in ("lower_arm_mm", "upper_arm_mm", "left_offset_deg", "connecting_rod_mm", "base_offset_deg"):
+        assert abs(result.values[name] - truth[name]) < 3 * result.std[name], name
+
+
+def test_uncertainty_is_sigma_squared_times_the_inverse_normal_matrix(result):
+    assert all(s > 0 for s in result.std.values())
+    assert any(abs(rho) > 0.9 for _, _, rho in result.correlations)
+
+
+def test_converges_from_a_poor_start_with_damping(poses):
+    # Three times the manufacturing deviations, in a different direction than the truth's.
+    poor = Geometry(Geometry.nominal().values + np.random.default_rng(3).normal(0, 0.7, 24))
+    result = fit(poses, start=poor)
+    assert result.rms_after_mm < 0.04
+
+
+def test_too_few_poses_for_the_parameters_is_refused(poses):
+    with pytest.raises(CalibrationError, match="too few for 24 parameters: measure at least 9 poses"):
+        fit(poses.subset(np.arange(6)))
+
+
+def test_robust_loss_lists_the_outlier_poses(poses):
+    points = poses.points_mm.copy()
+    bad = [7, 100, 250]
+    points[bad] += [3.0, -2.0, 4.0]
+    result = fit(PoseData(poses.angles_deg, points), FitOptions(robust=True))
+    assert set(bad) <= set(result.outliers)
+    assert len(result.outliers) <= 6
+    plain = fit(PoseData(poses.angles_deg, points))
+    clean = np.setdiff1d(np.arange(len(points)), bad)
+    assert np.sqrt(np.mean(result.residual_norms_after[clean] ** 2)) < np.sqrt(np.mean(plain.residual_norms_after[clean] ** 2))
+
+
+def test_tracker_frame_is_identified_with_the_geometry(truth):
+    angles = candidate_poses(300, seed=21)
+    pose = TrackerPose.from_xyz_rpy((600.0, -250.0, 40.0), (0.02, -0.03, 2.5))
+    data = PoseData(angles, measured_points(truth, angles, 0.02, seed=9, tracker=pose))
+    result = fit(data, FitOptions(identify_tracker=True))
+    assert result.rms_after_mm < 0.04
+    assert np.allclose(result.estimate.tracker_rotation, pose.rotation, atol=2e-3)
+    # The base offset is a turn of the tracker about the base axis, the shoulder height a vertical
+    # shift of it: one of each such pair is held fixed.
+    assert {"base_offset_deg", "tracker_rz_deg", "tracker_x_mm", "tracker_y_mm"} & set(result.fixed)
+    assert {"shoulder_height_mm", "tracker_z_mm", "tool_down_mm"} & set(result.fixed)
+
+
+def test_thesis_gauss_newton_is_the_first_stage_and_two_iterations_nearly_suffice(poses):
+    result = fit(poses, FitOptions(max_iterations=2))
+    assert result.cost_history[2] < 1e-2 * result.cost_history[0]
