@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 # cond(J^T J) of the column-scaled Jacobian at most this ("good for a real mechanism", Sika et al.).
 MAX_CALIBRABILITY = 1e10
@@ -64,18 +63,41 @@ def scaled(jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return jac / np.where(norms > 0, norms, 1.0), norms
 
 
+def scaled_normal(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """J^T J of the Jacobian with unit-norm columns, and those norms."""
+    norms = np.sqrt(np.maximum(np.diag(normal), 0.0))
+    safe = np.where(norms > 0, norms, 1.0)
+    return normal / np.outer(safe, safe), norms
+
+
+def _singular_from_normal(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Singular values (descending) and right singular vectors (rows) of J from J^T J."""
+    eigenvalues, vectors = np.linalg.eigh(normal)
+    order = np.argsort(eigenvalues)[::-1]
+    return np.sqrt(np.maximum(eigenvalues[order], 0.0)), vectors[:, order].T
+
+
 def _meaning(weights: dict[str, float]) -> str:
     big = {name for name, w in weights.items() if abs(w) >= 0.3}
     matches = [text for keys, text in INTERPRETATIONS if len(keys & big) >= 2]
     return "; ".join(matches[:2])
 
 
-def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = MAX_CALIBRABILITY) -> Identifiability:
-    """Analyse a stacked Jacobian (rows = measurements, columns = ``names``)."""
-    zero = [names[j] for j in np.flatnonzero(np.linalg.norm(jac, axis=0) == 0)]
-    js, norms = scaled(jac)
-    s_raw = np.linalg.svd(jac, compute_uv=False)
-    _, s, vt = np.linalg.svd(js, full_matrices=False)
+def analyze(jac: np.ndarray | None, names: tuple[str, ...], max_calibrability: float = MAX_CALIBRABILITY,
+            normal: np.ndarray | None = None, measurements: int | None = None) -> Identifiability:
+    """Analyse a stacked Jacobian (rows = measurements, columns = ``names``), or its normal matrix
+    J^T J for large data sets (then singular values below ~1e-8 of the largest are rounding)."""
+    if jac is not None:
+        js, norms = scaled(jac)
+        s_raw = np.linalg.svd(jac, compute_uv=False)
+        _, s, vt = np.linalg.svd(js, full_matrices=False)
+        m = jac.shape[0]
+    else:
+        ns, norms = scaled_normal(normal)
+        s_raw = _singular_from_normal(normal)[0]
+        s, vt = _singular_from_normal(ns)
+        m = int(measurements or 0)
+    zero = [names[j] for j in np.flatnonzero(norms == 0)]
     threshold = s[0] / np.sqrt(max_calibrability)
     nulls = []
     for k in np.flatnonzero(s < threshold):
@@ -84,9 +106,8 @@ def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = 
         weights = {names[j]: float(v[j]) for j in np.argsort(-np.abs(v)) if abs(v[j]) >= 0.1}
         nulls.append(NullDirection(float(s[k]), weights, _meaning(weights)))
     positive = s[s > 0]
-    m = jac.shape[0]
     observability = {
-        "O1": float(np.exp(np.mean(np.log(positive))) / np.sqrt(m)) if len(positive) == len(s) else 0.0,
+        "O1": float(np.exp(np.mean(np.log(positive))) / np.sqrt(max(m, 1))) if len(positive) == len(s) else 0.0,
         "O2": float(s[-1] / s[0]),
         "O3": float(s[-1]),
         "O4": float(s[-1] ** 2 / s[0]),
@@ -94,24 +115,35 @@ def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = 
     return Identifiability(tuple(names), _cond_sq(s_raw), _cond_sq(s), s, nulls, observability, zero)
 
 
-def choose_free(jac: np.ndarray, names: tuple[str, ...], candidates: list[str] | None = None,
+def choose_free(normal: np.ndarray, names: tuple[str, ...], candidates: list[str] | None = None,
                 max_calibrability: float = MAX_CALIBRABILITY) -> tuple[list[str], dict[str, str]]:
-    """Pick the parameters to identify (QR with column pivoting on the scaled Jacobian) so that their
-    calibrability stays within ``max_calibrability``; the rest are held fixed, each with the reason."""
+    """Pick the parameters to identify so that their calibrability stays within ``max_calibrability``;
+    the rest are held fixed, each with the reason.
+
+    Greedy, in the order of a pivoted Cholesky factorisation of the scaled normal matrix (the most
+    independent column first, like QR with column pivoting on J), keeping a column only if the
+    chosen set stays well conditioned. Works on J^T J, so it costs O(P^3) whatever the data size.
+    """
     candidates = list(candidates or names)
     index = [names.index(n) for n in candidates]
-    js, norms = scaled(jac[:, index])
-    fixed: dict[str, str] = {}
-    for j in np.flatnonzero(norms == 0):
-        fixed[candidates[j]] = "has no effect on the measured points"
-    usable = [j for j in range(len(candidates)) if norms[j] > 0]
-    _, r, pivot = scipy.linalg.qr(js[:, usable], mode="economic", pivoting=True)
-    order = [usable[p] for p in pivot]
+    ns, norms = scaled_normal(normal[np.ix_(index, index)])
+    fixed: dict[str, str] = {candidates[j]: "has no effect on the measured points" for j in np.flatnonzero(norms == 0)}
+    remaining = [j for j in range(len(candidates)) if norms[j] > 0]
+    residual = ns.copy()
+    order: list[int] = []
+    while remaining:  # pivoted Cholesky: take the column with the most unexplained variance
+        j = max(remaining, key=lambda k: residual[k, k])
+        order.append(j)
+        remaining.remove(j)
+        pivot = residual[j, j]
+        if pivot > 1e-300:
+            column = residual[:, j] / np.sqrt(pivot)
+            residual = residual - np.outer(column, column)
     chosen: list[int] = []
     for j in order:
         trial = chosen + [j]
-        s = np.linalg.svd(js[:, trial], compute_uv=False)
-        if _cond_sq(s) <= max_calibrability:
+        eigenvalues = np.linalg.eigvalsh(ns[np.ix_(trial, trial)])
+        if eigenvalues[0] > 0 and eigenvalues[-1] / eigenvalues[0] <= max_calibrability:
             chosen = trial
         else:
             fixed[candidates[j]] = "not identifiable from these poses (held at its current value)"

@@ -37,7 +37,8 @@ def plan_poses(count: int, candidates: np.ndarray, geometry: Geometry | None = N
         raise CalibrationError(f"cannot choose {count} poses from {len(candidates)} candidates")
     geometry = geometry or Geometry.nominal()
     jac = vector_loop.solve(geometry, *candidates.T, derivatives=True).d_tool_d_params  # (C, 3, P)
-    free, _ = choose_free(jac.reshape(-1, len(NAMES)), NAMES)
+    flat = jac.reshape(-1, len(NAMES))
+    free, _ = choose_free(flat.T @ flat, NAMES)
     columns = [NAMES.index(n) for n in free]
     js, _ = scaled(jac.reshape(-1, len(NAMES))[:, columns])
     blocks = js.reshape(len(candidates), 3, len(columns))

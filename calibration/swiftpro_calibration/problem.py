@@ -6,6 +6,8 @@ so its three unknowns are small rotations in degrees about the tracker's axes.
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -18,6 +20,9 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
 DEG = np.pi / 180.0
+MAX_CHUNK_POSES = 50_000  # bounds the memory of the tangents (about 25 kB per pose)
+WORKERS = min(4, os.cpu_count() or 1)
+_POOL = ThreadPoolExecutor(WORKERS, thread_name_prefix="calibration")
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -83,17 +88,27 @@ class Problem:
 
     def predict(self, estimate: Estimate, data: PoseData | None = None, derivatives: bool = False):
         data = data or self.data
-        b, l, r = data.angles_deg.T
-        try:
-            solution = vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
-        except LoopClosureError as error:
-            raise CalibrationError(f"the model cannot close for pose {error.poses[0]} "
-                                   f"(data row {error.poses[0] + 2}): {error}") from None
+        angles = data.angles_deg
+        chunk = min(MAX_CHUNK_POSES, max(2048, -(-len(angles) // WORKERS)))
+        starts = range(0, len(angles), chunk)
+
+        def solve(start: int):
+            b, l, r = angles[start:start + chunk].T
+            try:
+                return vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
+            except LoopClosureError as error:
+                pose = start + error.poses[0]
+                raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): {error}") from None
+
+        # Chunks bound the memory of the tangents; numpy releases the GIL, so threads use both cores.
+        parts = list(_POOL.map(solve, starts)) if len(starts) > 1 else [solve(0)]
+        tool = np.concatenate([p.tool for p in parts])
         rt = estimate.tracker_rotation.T
-        points = (solution.tool - estimate.tracker_translation_mm) @ rt.T
+        points = (tool - estimate.tracker_translation_mm) @ rt.T
         if not derivatives:
             return points, None
-        jac = np.einsum("ij,njk->nik", rt, solution.d_tool_d_params)
+        d_tool = np.concatenate([p.d_tool_d_params for p in parts])
+        jac = np.einsum("ij,njk->nik", rt, d_tool)
         if self.identify_tracker:
             d_translation = np.broadcast_to(-rt, (len(points), 3, 3))
             d_rotation = skew(points) * DEG

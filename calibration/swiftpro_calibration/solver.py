@@ -63,6 +63,11 @@ def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
     return 1.0 / np.sqrt(1.0 + (norms / scale) ** 2)
 
 
+SVD_ROWS_MAX = 300_000  # above this, identifiability comes from J^T J (much cheaper, less precise)
+STEP_IN_SIGMAS = 0.01  # stop once no parameter moves by more than this share of its uncertainty
+CHI2_DECREASE = 0.01  # ... or once the step lowers chi-square (SSR / sigma^2) by less than this
+
+
 @dataclass
 class _Run:
     """The state of the iteration, shared by both stages."""
@@ -88,15 +93,31 @@ def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray:
     return _soft_l1_weights(np.linalg.norm(residual, axis=1), options.robust_scale_mm)
 
 
+def _normal(run: _Run, columns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """J^T W J and J^T W r over the chosen columns (all when None)."""
+    j = run.jac.reshape(-1, run.jac.shape[2])
+    if columns is not None:
+        j = j[:, columns]
+    w = np.repeat(run.weights, 3)
+    return j.T @ (w[:, None] * j), j.T @ (w * run.residual.reshape(-1))
+
+
+def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max_calibrability: float) -> Identifiability:
+    j = run.jac.reshape(-1, run.jac.shape[2])
+    if columns is not None:
+        j = j[:, columns]
+    if j.shape[0] <= SVD_ROWS_MAX:
+        return analyze(j, names, max_calibrability)
+    return analyze(None, names, max_calibrability, normal=j.T @ j, measurements=j.shape[0])
+
+
 def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress) -> None:
     """Gauss-Newton while the cost decreases; damped (Levenberg-Marquardt) when a full step overshoots."""
     lam = 0.0
     run.converged = False
+    m = run.residual.size
     for _ in range(options.max_iterations):
-        j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
-        w = np.repeat(run.weights, 3)
-        a = j.T @ (w[:, None] * j)
-        g = j.T @ (w * run.residual.reshape(-1))
+        a, g = _normal(run, columns)
         diag = np.where(np.diag(a) > 0, np.diag(a), 1.0)
         accepted = False
         for _ in range(30):
@@ -109,7 +130,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             full[columns] = delta
             trial = problem.step(run.estimate, full)
             try:
-                trial_residual, trial_jac = problem.residuals(trial, derivatives=True)
+                trial_residual, _ = problem.residuals(trial)
             except CalibrationError:  # the step left the mechanism's range: shorten it
                 lam = max(lam * 10, 1e-6)
                 continue
@@ -123,15 +144,24 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             run.converged = True  # no step lowers the cost: at the minimum (to rounding)
             return
         decrease = (run.cost - trial_cost) / max(run.cost, 1e-300)
-        run.estimate, run.residual, run.jac, run.weights, run.cost = (trial, trial_residual, trial_jac,
-                                                                      trial_weights, trial_cost)
+        # How far the step moved each parameter, in its standard deviations.
+        sigma2 = 2.0 * trial_cost / max(m - len(columns), 1)
+        try:
+            std = np.sqrt(np.maximum(sigma2 * np.diag(np.linalg.inv(a)), 1e-300))
+            step_in_sigmas = float(np.max(np.abs(delta) / std))
+        except np.linalg.LinAlgError:
+            step_in_sigmas = float("inf")
+        run.estimate, run.residual, run.weights, run.cost = trial, trial_residual, trial_weights, trial_cost
+        run.jac = problem.residuals(trial, derivatives=True)[1]
         lam = lam / 10 if lam > 1e-9 else 0.0
         run.iterations += 1
         run.history.append(run.estimate.vector(options.identify_tracker))
         run.costs.append(run.cost)
         rms = float(np.sqrt(np.mean(np.sum(run.residual ** 2, axis=1))))
-        say(f"iteration {run.iterations}: RMS {rms:.4f} mm, cost {run.cost:.6g}" + (f", damping {lam:.1e}" if lam else ""))
-        if decrease < options.tolerance:
+        say(f"iteration {run.iterations}: RMS {rms:.4f} mm, largest step {step_in_sigmas:.2g} sigma"
+            + (f", damping {lam:.1e}" if lam else ""))
+        chi2_decrease = 2.0 * (run.costs[-2] - run.cost) / max(sigma2, 1e-300)
+        if decrease < options.tolerance or step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE:
             run.converged = True
             return
 
@@ -158,11 +188,11 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
         bad = [n for n in options.free if n not in problem.names]
         if bad:
             raise CalibrationError(f"unknown parameter(s) to identify: {', '.join(bad)}")
-    start_analysis = analyze(jac.reshape(-1, jac.shape[2]), problem.names, options.max_calibrability)
     before = np.linalg.norm(residual, axis=1)
     weights = _weights(residual, options)
     run = _Run(estimate, residual, jac, weights, _cost(residual, weights),
                [estimate.vector(options.identify_tracker)], [_cost(residual, weights)])
+    start_analysis = _analysis(run, problem.names, None, options.max_calibrability)
     free: list[str] = []
     fixed: dict[str, str] = {}
     for stage in (1, 2):
@@ -170,8 +200,7 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
             new_free = list(options.free)
             new_fixed = {n: "held fixed by request" for n in problem.names if n not in new_free}
         else:
-            new_free, new_fixed = choose_free(run.jac.reshape(-1, run.jac.shape[2]), problem.names, unknown,
-                                              options.max_calibrability)
+            new_free, new_fixed = choose_free(_normal(run)[0], problem.names, unknown, options.max_calibrability)
             new_fixed.update({n: "held fixed by request" for n in options.fixed})
         if stage == 2 and new_free == free:
             break
@@ -184,10 +213,10 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
             break
     estimate, residual = run.estimate, run.residual
     columns = np.array([problem.names.index(n) for n in free])
-    j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
     after = np.linalg.norm(residual, axis=1)
     m, n = residual.size, len(free)
     sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
+    j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
     try:
         covariance = sigma2 * np.linalg.inv(j.T @ j)
     except np.linalg.LinAlgError:
@@ -210,5 +239,5 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
         rms_before_mm=float(np.sqrt(np.mean(before ** 2))), rms_after_mm=float(np.sqrt(np.mean(after ** 2))),
         residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
         converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
-        final=analyze(j, tuple(free)), outliers=outliers, weights=run.weights if options.robust else None,
-        seconds=time.perf_counter() - began)
+        final=_analysis(run, tuple(free), columns, options.max_calibrability), outliers=outliers,
+        weights=run.weights if options.robust else None, seconds=time.perf_counter() - began)

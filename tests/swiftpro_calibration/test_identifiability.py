@@ -37,7 +37,7 @@ def test_loop_scales_are_named_near_null_at_the_ideal_parallelograms(poses):
 
 def test_choose_free_makes_the_problem_well_posed(poses, truth):
     jac = jacobian(poses, truth)
-    free, fixed = choose_free(jac, NAMES)
+    free, fixed = choose_free(jac.T @ jac, NAMES)
     chosen = jac[:, [NAMES.index(n) for n in free]]
     assert analyze(chosen, tuple(free)).calibrability_scaled <= MAX_CALIBRABILITY
     assert len(free) + len(fixed) == len(NAMES)
@@ -47,7 +47,7 @@ def test_choose_free_makes_the_problem_well_posed(poses, truth):
 
 def test_observability_indices_follow_their_definitions(poses, truth):
     jac = jacobian(poses, truth)
-    free, _ = choose_free(jac, NAMES)
+    free, _ = choose_free(jac.T @ jac, NAMES)
     report = analyze(jac[:, [NAMES.index(n) for n in free]], tuple(free))
     s = report.singular_values
     assert report.observability["O2"] == s[-1] / s[0]

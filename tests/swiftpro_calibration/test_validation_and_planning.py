@@ -35,7 +35,8 @@ def test_planned_poses_are_more_informative_than_random_ones():
     jac = vector_loop.solve(Geometry.nominal(), *candidates.T, derivatives=True).d_tool_d_params
     from swiftpro_calibration.identifiability import choose_free, scaled
 
-    free, _ = choose_free(jac.reshape(-1, len(NAMES)), NAMES)
+    flat = jac.reshape(-1, len(NAMES))
+    free, _ = choose_free(flat.T @ flat, NAMES)
     cols = [NAMES.index(n) for n in free]
 
     def logdet(index):

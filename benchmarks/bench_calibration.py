@@ -1,0 +1,97 @@
+"""Calibration accuracy and speed on data from the simulated arm (perturbed geometry, sigma 0.02 mm).
+
+Accuracy (issue 6): held-out RMS error within 1.2x of a fit with the true model structure started
+at the true parameters (the oracle), and at least 20x lower than the uncalibrated (firmware) error.
+Speed: 1e4 poses < 1 s, 1e6 < 60 s, linear between; >= 20x faster than scipy.optimize.least_squares
+with finite differences on the same problem (same free parameters, same data), timed side by side.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.planning import candidate_poses
+from swiftpro_calibration.problem import Estimate, Problem
+from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.dataset import measured_points
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+NOISE = 0.02
+
+
+def held_out_rms(problem_geometry: Geometry, test: PoseData) -> float:
+    predicted, _ = Problem(test).predict(Estimate(problem_geometry))
+    return float(np.sqrt(np.mean(np.sum((predicted - test.points_mm) ** 2, axis=1))))
+
+
+def accuracy(seeds=(3, 7, 42), poses: int = 300) -> None:
+    print(f"accuracy: {poses} training poses, 2000 held-out poses, noise {NOISE} mm per axis")
+    for seed in seeds:
+        truth = perturbed_geometry(seed)
+        angles = candidate_poses(poses + 2000, seed=100 + seed)
+        points = measured_points(truth, angles, NOISE, seed=200 + seed)
+        train = PoseData(angles[:poses], points[:poses])
+        test = PoseData(angles[poses:], points[poses:])
+        ours = fit(train)
+        oracle = fit(train, FitOptions(free=tuple(ours.free)), start=truth)
+        before = held_out_rms(Geometry.nominal(), test)
+        after = held_out_rms(ours.estimate.geometry, test)
+        best = held_out_rms(oracle.estimate.geometry, test)
+        print(f"  seed {seed:3d}: uncalibrated {before:.3f} mm, calibrated {after:.4f} mm, oracle {best:.4f} mm "
+              f"-> {after / best:.3f}x the oracle, {before / after:.0f}x lower than uncalibrated")
+
+
+def speed(sizes=(1_000, 10_000, 100_000, 1_000_000)) -> None:
+    truth = perturbed_geometry(7)
+    base = candidate_poses(20_000, seed=1)
+    print("speed (fit to convergence from the nominal geometry, both stages, no validation):")
+    for n in sizes:
+        angles = base[np.arange(n) % len(base)] + np.random.default_rng(n).normal(0, 0.01, (n, 3))
+        data = PoseData(angles, measured_points(truth, angles, NOISE, seed=n))
+        start = time.perf_counter()
+        result = fit(data)
+        elapsed = time.perf_counter() - start
+        print(f"  {n:>9,} poses: {elapsed:7.2f} s  ({result.iterations} iterations, {elapsed / n * 1e6:.1f} us/pose, "
+              f"RMS {result.rms_after_mm:.4f} mm)")
+        sys.stdout.flush()
+
+
+def versus_scipy(n: int = 2000) -> None:
+    truth = perturbed_geometry(7)
+    angles = candidate_poses(n, seed=2)
+    data = PoseData(angles, measured_points(truth, angles, NOISE, seed=3))
+    start = time.perf_counter()
+    ours = fit(data)
+    t_ours = time.perf_counter() - start
+    problem = Problem(data)
+    columns = [problem.names.index(name) for name in ours.free]
+    x0 = Geometry.nominal().values[columns]
+
+    def residuals(x):
+        values = Geometry.nominal().values.copy()
+        values[columns] = x
+        try:
+            return problem.residuals(Estimate(Geometry(values)))[0].ravel()
+        except CalibrationError:  # a step outside the mechanism's range: a large, flat penalty
+            return np.full(3 * n, 1e3)
+
+    start = time.perf_counter()
+    reference = least_squares(residuals, x0, jac="2-point", method="trf", x_scale="jac")
+    t_scipy = time.perf_counter() - start
+    rms_scipy = float(np.sqrt(np.mean(np.sum(reference.fun.reshape(-1, 3) ** 2, axis=1))))
+    print(f"versus scipy.optimize.least_squares (trf, 2-point finite differences), {n} poses, "
+          f"{len(columns)} free parameters:")
+    print(f"  ours {t_ours:.3f} s (RMS {ours.rms_after_mm:.4f} mm, includes choosing the free parameters); "
+          f"scipy {t_scipy:.3f} s (RMS {rms_scipy:.4f} mm, {reference.nfev} evaluations) -> {t_scipy / t_ours:.1f}x faster")
+
+
+if __name__ == "__main__":
+    accuracy()
+    versus_scipy()
+    speed()
