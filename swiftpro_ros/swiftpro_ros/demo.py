@@ -1,50 +1,238 @@
-"""`make demo`: what the project can show end to end so far.
+"""`make demo`: a whole commissioning-and-calibration session on the simulated arm.
 
-Foundation stage: two nodes in separate processes exchange swiftpro_msgs/SwiftproState over DDS
-(this process publishes, a `swiftpro_echo` process prints what it receives).
+1. a simulated arm whose true geometry is off by realistic manufacturing deviations, and a laser
+   tracker; 2. the driver on its port; 3. the positioning error before calibration at test targets;
+4. planned calibration poses, driven and recorded (MCAP and CSV); 5. the ~/calibrate service;
+6. the driver reloads the calibration and the same targets are measured again; 7. everything in
+one folder with a short report. Exits 0 only if the error really dropped.
 """
 from __future__ import annotations
 
-import math
+import argparse
+import shutil
+import subprocess
 import sys
 import time
+from pathlib import Path
 
-from swiftpro_ros.processes import ChildProcesses, python_module
+import numpy as np
 
-MESSAGES = 5
+from swiftpro_ros.processes import ChildProcesses
+
+STEP = "\n=== "
 
 
-def main() -> int:
-    import rclpy
-    from swiftpro_msgs.msg import SwiftproState
+def executable(name: str) -> str:
+    found = Path(sys.executable).with_name(name)
+    if not found.exists():
+        raise SystemExit(f"demo: {name} is not installed next to {sys.executable}; run `make demo`")
+    return str(found)
 
-    print("swiftpro_ros demo (foundation stage): two processes exchange SwiftproState over DDS.")
-    print("The simulator, driver and calibration steps are added by the issues that build them.\n")
-    with ChildProcesses() as children:
-        echo = children.start(python_module(
-            "swiftpro_ros.nodes.echo_node", "--count", str(MESSAGES), "--timeout", "30"))
+
+def wait_line(process: subprocess.Popen, text: str, timeout_s: float, what: str) -> str:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if text in line:
+            return line.strip()
+        if not line and process.poll() is not None:
+            break
+    raise SystemExit(f"demo: {what} did not start (exit code {process.poll()})")
+
+
+class Session:
+    """The demo's own ROS node: service clients, the tracker and state subscriptions."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from geometry_msgs.msg import PointStamped
+        from sensor_msgs.msg import JointState
+        from std_srvs.srv import Trigger
+
+        from swiftpro_msgs.msg import SwiftproState
+        from swiftpro_msgs.srv import Calibrate, MoveTo
+
         rclpy.init()
-        node = rclpy.create_node("swiftpro_demo_publisher")
-        publisher = node.create_publisher(SwiftproState, "SwiftproState_topic", 10)
+        self.rclpy = rclpy
+        self.node = rclpy.create_node("swiftpro_demo")
+        self.points: list[tuple[float, np.ndarray]] = []
+        self.state = None
+        self.joints = None
+        self.node.create_subscription(PointStamped, "tracker/point", self._on_point, 100)
+        self.node.create_subscription(SwiftproState, "SwiftproState_topic", lambda m: setattr(self, "state", m), 10)
+        self.node.create_subscription(JointState, "joint_states", lambda m: setattr(self, "joints", m), 10)
+        self.move = self.node.create_client(MoveTo, "swiftpro_driver/move_to")
+        self.finish = self.node.create_client(Trigger, "swiftpro_recorder/finish")
+        self.calibrate = self.node.create_client(Calibrate, "swiftpro_calibration_node/calibrate")
+        self.types = {"MoveTo": MoveTo, "Trigger": Trigger, "Calibrate": Calibrate}
+
+    def _on_point(self, msg) -> None:
+        self.points.append((time.monotonic(), np.array([msg.point.x, msg.point.y, msg.point.z]) * 1000.0))
+        del self.points[:-500]
+
+    def spin_until(self, condition, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            if time.monotonic() > deadline:
+                raise SystemExit(f"demo: timed out after {timeout_s} s waiting for {what}")
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def call(self, client, request, timeout_s: float, what: str):
+        self.spin_until(client.service_is_ready, 30.0, f"the {what} service")
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout_s, f"the {what} reply")
+        return future.result()
+
+    def move_to(self, point: np.ndarray) -> None:
+        MoveTo = self.types["MoveTo"]
+        response = self.call(self.move, MoveTo.Request(x=float(point[0]), y=float(point[1]), z=float(point[2])),
+                             60.0, "move_to")
+        if not response.success:
+            raise SystemExit(f"demo: move_to {np.round(point, 2).tolist()} failed: {response.message}")
+
+    def measure(self, settle_s: float = 0.15, window_s: float = 0.3) -> np.ndarray:
+        """Mean tracker point over a short window once the arm stands still."""
+        start = time.monotonic() + settle_s
+        self.spin_until(lambda: time.monotonic() > start + window_s, 10.0, "tracker points")
+        window = [p for t, p in self.points if start <= t <= start + window_s]
+        if len(window) < 3:
+            raise SystemExit("demo: too few tracker points; is the tracker publishing?")
+        return np.mean(window, axis=0)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def test_errors(session: Session, targets: np.ndarray, label: str) -> np.ndarray:
+    errors = []
+    for i, target in enumerate(targets):
+        session.move_to(target)
+        errors.append(float(np.linalg.norm(session.measure() - target)))
+        print(f"  target {i + 1}/{len(targets)} {np.round(target, 1).tolist()} mm: tool off by {errors[-1]:.3f} mm", flush=True)
+    errors = np.array(errors)
+    print(f"  {label}: RMS {np.sqrt(np.mean(errors ** 2)):.3f} mm, max {errors.max():.3f} mm")
+    return errors
+
+
+def write_report(out: Path, seed: int, before: np.ndarray, after: np.ndarray, calibration_message: str,
+                 poses: int) -> Path:
+    from swiftpro_ros.files import write_atomic
+
+    rms_b, rms_a = np.sqrt(np.mean(before ** 2)), np.sqrt(np.mean(after ** 2))
+    rows = "\n".join(f"| {i + 1} | {b:.3f} | {a:.3f} |" for i, (b, a) in enumerate(zip(before, after)))
+    text = f"""# swiftpro_ros demo report
+
+A simulated Swift Pro with a perturbed true geometry (seed {seed}), measured by a simulated laser
+tracker (0.02 mm noise), calibrated from {poses} planned poses.
+
+| | RMS error (mm) | max error (mm) |
+|---|---|---|
+| before calibration (firmware model) | {rms_b:.3f} | {before.max():.3f} |
+| after calibration (driver uses the calibrated model) | {rms_a:.3f} | {after.max():.3f} |
+
+The tool error at the test targets dropped {rms_b / rms_a:.1f}x.
+
+![error before and after](error_before_after.png)
+
+| test target | before (mm) | after (mm) |
+|---|---|---|
+{rows}
+
+## Files
+- [calibration.yaml](calibration.yaml): the calibrated geometry the driver loaded
+- [true_geometry.yaml](true_geometry.yaml): the simulator's truth, for comparison
+- [recording/poses.csv](recording/poses.csv) and [recording/recording/](recording/recording): the recorded poses (CSV) and the raw rosbag2 (MCAP)
+- [plots/residuals.png](plots/residuals.png), [plots/parameters.png](plots/parameters.png): the fit (residuals per pose, parameters per iteration)
+
+## Calibration report
+```
+{calibration_message}
+```
+"""
+    return write_atomic(out / "report.md", text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="swiftpro_demo", description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=7, help="seed of the simulated arm's deviations")
+    parser.add_argument("--poses", type=int, default=40, help="calibration poses to plan and record")
+    parser.add_argument("--targets", type=int, default=8, help="test targets measured before and after")
+    parser.add_argument("--time-scale", type=float, default=5.0, help="simulated time runs this much faster")
+    parser.add_argument("--output", type=Path, default=Path("demo-output"), help="folder for everything (replaced)")
+    args = parser.parse_args(argv)
+
+    from swiftpro_calibration.planning import candidate_poses, plan_poses
+    from swiftpro_calibration.plots import error_comparison_plot
+    from swiftpro_ros.kinematics import firmware
+
+    out = args.output.resolve()
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    link = out / "ttySwiftPro"
+    started = time.monotonic()
+    with ChildProcesses() as children:
+        print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}) and laser tracker", flush=True)
+        sim = children.start([executable("swiftpro-sim"), "--perturb", str(args.seed), "--link", str(link), "--tracker",
+                              "--time-scale", str(args.time_scale), "--write-truth", str(out / "true_geometry.yaml"),
+                              "--seed", str(args.seed)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        print("  " + wait_line(sim, "serving", 30, "swiftpro-sim"))
+        print(f"{STEP}2. driver on {link}", flush=True)
+        children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        children.start([executable("swiftpro_calibration_node"), "--ros-args", "-p", f"output:={out / 'calibration.yaml'}",
+                        "-p", f"dataset:={out / 'recording' / 'poses.csv'}", "-p", f"plots_dir:={out / 'plots'}"],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        session = Session()
         try:
-            step = 0
-            deadline = time.monotonic() + 35.0
-            while echo.poll() is None and time.monotonic() < deadline:
-                msg = SwiftproState()
-                msg.motor_angle1 = 90.0 + 10.0 * math.sin(step / 5.0)
-                msg.motor_angle2, msg.motor_angle3, msg.motor_angle4 = 60.0, 30.0, 90.0
-                msg.swiftpro_status = 1
-                publisher.publish(msg)
-                step += 1
-                rclpy.spin_once(node, timeout_sec=0.1)
+            session.spin_until(lambda: session.state is not None and session.joints is not None, 30.0,
+                               "SwiftproState_topic and /joint_states")
+            s = session.state
+            print(f"  SwiftproState_topic: angles B={s.motor_angle1:.2f} L={s.motor_angle2:.2f} R={s.motor_angle3:.2f} deg, "
+                  f"tool ({s.x:.2f}, {s.y:.2f}, {s.z:.2f}) mm")
+            print("  /joint_states: " + ", ".join(f"{n}={p:.3f}" for n, p in zip(session.joints.name, session.joints.position)))
+
+            targets = np.array(firmware.fk(*candidate_poses(args.targets, seed=1000 + args.seed).T)).T
+            print(f"{STEP}3. positioning error before calibration ({len(targets)} test targets, tracker vs target)", flush=True)
+            before = test_errors(session, targets, "before calibration")
+
+            plan = candidate_poses(1500, seed=args.seed)
+            chosen = plan[plan_poses(args.poses, plan)]
+            print(f"{STEP}4. {len(chosen)} planned calibration poses (D-optimal from {len(plan)} candidates), recorded", flush=True)
+            children.start([executable("swiftpro_recorder"), "--ros-args", "-p", f"output_dir:={out / 'recording'}"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            session.spin_until(lambda: session.finish.service_is_ready(), 30.0, "the recorder")
+            for i, angles in enumerate(chosen):
+                session.move_to(np.array(firmware.fk(*angles)).ravel())
+                session.spin_until(lambda t=time.monotonic(): time.monotonic() - t > 0.7, 5.0, "a still pose")
+                if (i + 1) % 10 == 0 or i + 1 == len(chosen):
+                    print(f"  pose {i + 1}/{len(chosen)} recorded", flush=True)
+            finished = session.call(session.finish, session.types["Trigger"].Request(), 30.0, "recorder finish")
+            if not finished.success:
+                raise SystemExit(f"demo: the recording failed: {finished.message}")
+            print("  " + finished.message)
+
+            print(f"{STEP}5. ~/calibrate", flush=True)
+            Calibrate = session.types["Calibrate"]
+            result = session.call(session.calibrate, Calibrate.Request(), 300.0, "calibrate")
+            if not result.success:
+                raise SystemExit(f"demo: calibration failed: {result.message}")
+            print("\n".join("  " + line for line in result.message.splitlines()))
+
+            print(f"{STEP}6. the same targets with the calibrated driver", flush=True)
+            after = test_errors(session, targets, "after calibration")
         finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
-        code = echo.wait(timeout=5)
-    if code != 0:
-        print("demo: the echo process did not receive the messages", file=sys.stderr)
+            session.close()
+    error_comparison_plot(before, after, out / "error_before_after.png")
+    report = write_report(out, args.seed, before, after, result.message, len(chosen))
+    rms_b, rms_a = np.sqrt(np.mean(before ** 2)), np.sqrt(np.mean(after ** 2))
+    print(f"{STEP}7. results in {out}: report {report.name}, plots, calibration.yaml, recording")
+    print(f"\ntool error at the test targets: RMS {rms_b:.3f} mm -> {rms_a:.3f} mm ({rms_b / rms_a:.1f}x lower); "
+          f"{time.monotonic() - started:.0f} s in all")
+    if not rms_a < rms_b / 3:
+        print("demo: the calibrated error did not drop enough", file=sys.stderr)
         return 1
-    print(f"\ndemo: {MESSAGES} SwiftproState messages crossed from one process to another over DDS.")
     return 0
 
 

@@ -20,6 +20,35 @@ DEFAULT_SPEED_MM_MIN = 6000.0
 SETTLE_TIMEOUT_S = 60.0
 
 
+def _crosses_min_radius(a: np.ndarray, b: np.ndarray, mode: firmware.Mode) -> bool:
+    samples = a + np.linspace(0.0, 1.0, 65)[:, None] * (b - a)
+    return bool(np.any(firmware.reach(samples[:, 0], samples[:, 1], samples[:, 2], mode) == firmware.Reach.MIN_RADIUS))
+
+
+def path_around_min_radius(start: np.ndarray, target: np.ndarray, mode: firmware.Mode) -> list[np.ndarray]:
+    """Waypoints ending at ``target``: the target alone when the straight path is allowed, else points
+    along an arc in polar coordinates (stretch, rotation, height) whose chords all stay outside."""
+    if not _crosses_min_radius(start, target, mode):
+        return [target]
+    s0, r0, h0 = (float(v) for v in firmware.polar_from_cartesian(*start))
+    s1, r1, h1 = (float(v) for v in firmware.polar_from_cartesian(*target))
+    stretch = max(s0, s1, 180.0)  # out to a comfortable radius, then round, then in
+    for segments in (4, 8, 16, 32):
+        u = np.linspace(0.0, 1.0, segments + 1)[1:]
+        rotation = r0 + u * (r1 - r0)
+        height = h0 + u * (h1 - h0)
+        bulge = stretch - (1 - u) * s0 - u * s1
+        radius = (1 - u) * s0 + u * s1 + np.sin(np.pi * u) * bulge
+        points = [np.array(firmware.cartesian_from_polar(r, a, h), dtype=float).ravel()
+                  for r, a, h in zip(radius, rotation, height)]
+        points[-1] = target
+        chain = [start] + points
+        if all(not _crosses_min_radius(a, b, mode) for a, b in zip(chain, chain[1:])) and \
+                all(int(firmware.reach(*p, mode)) == firmware.Reach.OK for p in points):
+            return points
+    return [target]  # no arc found: let the firmware say E26
+
+
 @dataclass(frozen=True)
 class ArmState:
     """What the arm really reports, with the tool point from the driver's model."""
@@ -110,13 +139,21 @@ class SwiftproDriver:
                 wait: bool = False, timeout_s: float | None = None) -> PendingCommand:
         """Send the tool to (x, y, z) mm; raises ``UnreachableError`` before sending a refused target.
 
-        With ``wait`` it returns once the motion has finished (``G2203`` answered), not merely acked.
+        A straight path through the minimum radius (which the firmware refuses with E26) is replaced
+        by an arc around the base. With ``wait`` it returns once the motion has finished (``G2203``
+        answered), not merely acknowledged.
         """
         sent = self.model.firmware_target(x, y, z)
         timeout = timeout_s or self.move_timeout_s
-        move = self.link.send("G0", timeout, X=sent[0], Y=sent[1], Z=sent[2], F=speed_mm_min)
+        state = self.state
+        start = (np.array(firmware.fk(state.base_deg, state.left_deg, state.right_deg, self.model.mode)).ravel()
+                 if state.valid else sent)
+        moves = [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=speed_mm_min)
+                 for p in path_around_min_radius(start, sent, self.model.mode)]
+        move = moves[-1]
         if wait:
-            move.wait(timeout + 5.0)
+            for command in moves:
+                command.wait(timeout + 5.0)
             self.link.request("G2203", timeout)
         return move
 

@@ -1,0 +1,93 @@
+"""`swiftpro_calibration_node`: the ~/calibrate service; writes the calibration file and tells the
+driver to use it."""
+from __future__ import annotations
+
+import sys
+import threading
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+
+from swiftpro_calibration.cli import load_poses
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.plots import parameter_plot, residual_plot
+from swiftpro_calibration.report import report_lines, write_calibration
+from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_calibration.validation import cross_validate
+from swiftpro_msgs.srv import Calibrate
+from swiftpro_ros.errors import SwiftproError
+from swiftpro_ros.nodes.params import declare
+
+
+class CalibrationNode(Node):
+    def __init__(self, **node_options) -> None:
+        super().__init__("swiftpro_calibration_node", **node_options)
+        self.default_dataset = declare(self, "dataset", "recording/poses.csv", "pose data used when a request names none")
+        self.default_output = declare(self, "output", "calibration.yaml", "calibration file written when a request names none")
+        self.driver = declare(self, "driver_node", "/swiftpro_driver", "driver node whose calibration_file is set")
+        self.folds = declare(self, "folds", 5, "k of the k-fold held-out validation (0 = none)", 0, 20)
+        self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
+        group = ReentrantCallbackGroup()
+        self.set_parameters = self.create_client(SetParameters, f"{self.driver}/set_parameters", callback_group=group)
+        self.create_service(Calibrate, "~/calibrate", self._calibrate, callback_group=group)
+
+    def _tell_driver(self, path: Path) -> str:
+        if not self.set_parameters.wait_for_service(timeout_sec=5.0):
+            return f"the driver {self.driver} is not running: load {path} yourself (calibration_file)"
+        request = SetParameters.Request(parameters=[Parameter(name="calibration_file", value=ParameterValue(
+            type=ParameterType.PARAMETER_STRING, string_value=str(path)))])
+        done = threading.Event()
+        future = self.set_parameters.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(10.0):
+            return f"the driver {self.driver} did not answer; load {path} yourself"
+        result = future.result().results[0]
+        return "the driver now uses it" if result.successful else f"the driver refused it: {result.reason}"
+
+    def _calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Calibrate.Response:
+        dataset = request.dataset or self.default_dataset
+        output = Path(request.output or self.default_output).resolve()
+        options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust)
+        try:
+            data = load_poses(dataset)
+            result = fit(data, options, progress=lambda line: self.get_logger().info(line))
+            validation = cross_validate(data, options, self.folds, free=result.free) \
+                if self.folds and len(data) >= 2 * self.folds else None
+            path = write_calibration(output, result, validation=validation, source=dataset)
+            if self.plots_dir:
+                residual_plot(result, Path(self.plots_dir) / "residuals.png")
+                parameter_plot(result, Path(self.plots_dir) / "parameters.png")
+        except (CalibrationError, SwiftproError) as error:
+            response.success, response.message = False, str(error)
+            self.get_logger().error(response.message)
+            return response
+        told = self._tell_driver(path)
+        response.success = True
+        response.message = "\n".join(report_lines(result, validation) + [f"wrote {path}; {told}"])
+        response.parameter_names = list(result.free)
+        response.values = [result.values[n] for n in result.free]
+        response.standard_deviations = [result.std[n] for n in result.free]
+        response.rms_before_mm = validation.rms_before_mm if validation else result.rms_before_mm
+        response.rms_after_mm = validation.rms_after_mm if validation else result.rms_after_mm
+        response.calibrability = result.final.calibrability_scaled
+        return response
+
+
+def main() -> int:
+    rclpy.init(args=sys.argv)
+    node = CalibrationNode()
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
