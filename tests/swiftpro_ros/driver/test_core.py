@@ -127,3 +127,20 @@ def test_calibrated_model_refuses_targets_whose_true_angles_break_a_limit():
     assert int(firmware.reach(*target)) == 0
     with pytest.raises(UnreachableError, match="left motor angle L outside"):
         model.firmware_target(*target)
+
+
+def test_a_path_through_the_minimum_radius_goes_round_the_base_instead(rig):
+    arm, driver = rig
+    driver.move_to(100.0, -150.0, 20.0, wait=True)
+    wait_for(lambda: abs(driver.state.y_mm + 150.0) < 0.3, 3.0, "the state at the first point")
+    rejected = driver.link.stats.rejected
+    driver.move_to(100.0, 150.0, 20.0, wait=True)  # the straight line passes the base at 43 mm
+    assert driver.link.stats.rejected == rejected
+    assert np.array(firmware.fk(*arm.physical_angles())).ravel() == pytest.approx([100, 150, 20], abs=0.05)
+
+
+def test_path_around_min_radius_is_the_target_alone_when_the_line_is_clear():
+    from swiftpro_ros.driver.core import path_around_min_radius
+
+    start, target = np.array([200.0, -50.0, 100.0]), np.array([220.0, 60.0, 80.0])
+    assert [p.tolist() for p in path_around_min_radius(start, target, Mode.NORMAL)] == [target.tolist()]

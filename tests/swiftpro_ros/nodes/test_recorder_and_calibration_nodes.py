@@ -1,0 +1,88 @@
+"""The recorder pairs angles with tracker points over DDS; the calibration node serves ~/calibrate."""
+import time
+
+import numpy as np
+import pytest
+from helpers.ros import ros_node, spin_until, wait_future
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+
+from swiftpro_calibration.data import PoseData, read_csv
+from swiftpro_calibration.planning import candidate_poses
+from swiftpro_ros.nodes.calibration_node import CalibrationNode
+from swiftpro_ros.nodes.recorder_node import RecorderNode
+from swiftpro_ros.sim.dataset import measured_points
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+
+def test_recorder_keeps_only_still_poses_and_writes_csv_and_mcap(tmp_path):
+    from geometry_msgs.msg import PointStamped
+    from std_srvs.srv import Trigger
+
+    from swiftpro_msgs.msg import SwiftproState
+
+    with ros_node("recorder_tester") as (node, executor):
+        recorder = RecorderNode(context=node.context,
+                                parameter_overrides=[Parameter("output_dir", value=str(tmp_path))])
+        executor.add_node(recorder)
+        states = node.create_publisher(SwiftproState, "SwiftproState_topic", 50)
+        points = node.create_publisher(PointStamped, "tracker/point", 200)
+        spin_until(executor, lambda: states.get_subscription_count() and points.get_subscription_count(), 10.0,
+                   "the recorder")
+        poses = [(90.0, 40.0, 30.0), (60.0, 55.0, 25.0)]
+        for k, pose in enumerate(poses):
+            for phase in ("hold", "move"):
+                end = time.monotonic() + (0.8 if phase == "hold" else 0.3)
+                i = 0
+                while time.monotonic() < end:
+                    angles = pose if phase == "hold" else tuple(a + 0.5 * i for a in pose)
+                    states.publish(SwiftproState(motor_angle1=angles[0], motor_angle2=angles[1], motor_angle3=angles[2]))
+                    msg = PointStamped()
+                    msg.header.stamp = node.get_clock().now().to_msg()
+                    msg.point.x, msg.point.y, msg.point.z = (0.2 + 0.1 * k, 0.01, 0.1) if phase == "hold" else (9, 9, 9)
+                    points.publish(msg)
+                    executor.spin_once(timeout_sec=0.02)
+                    i += 1
+        client = node.create_client(Trigger, "swiftpro_recorder/finish")
+        spin_until(executor, client.service_is_ready, 10.0, "~/finish")
+        response = wait_future(executor, client.call_async(Trigger.Request()), 10.0, "the finish reply")
+        executor.remove_node(recorder)
+        recorder.destroy_node()
+    assert response.success, response.message
+    data = read_csv(tmp_path / "poses.csv")
+    assert np.allclose(data.angles_deg, poses, atol=1e-9)
+    assert data.points_mm[:, 0] == pytest.approx([200.0, 300.0], abs=1e-6)
+    assert (tmp_path / "recording" / "recording.mcap").stat().st_size > 1000
+
+
+def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
+    from swiftpro_msgs.srv import Calibrate
+
+    truth = perturbed_geometry(3)
+    angles = candidate_poses(120, seed=8)
+    (tmp_path / "poses.csv").write_text(PoseData(angles, measured_points(truth, angles, 0.02, seed=1)).to_csv())
+    with ros_node("calibrate_tester") as (node, _):
+        calibration = CalibrationNode(context=node.context)
+        executor = MultiThreadedExecutor(num_threads=3, context=node.context)
+        executor.add_node(node)
+        executor.add_node(calibration)
+        client = node.create_client(Calibrate, "swiftpro_calibration_node/calibrate")
+        spin_until(executor, client.service_is_ready, 10.0, "~/calibrate")
+        request = Calibrate.Request(dataset=str(tmp_path / "poses.csv"), output=str(tmp_path / "cal.yaml"))
+        response = wait_future(executor, client.call_async(request), 120.0, "the calibrate reply")
+        bad = wait_future(executor, client.call_async(Calibrate.Request(dataset=str(tmp_path / "absent.csv"),
+                                                                          output=str(tmp_path / "no.yaml"))),
+                          30.0, "the reply to a bad request")
+        executor.remove_node(calibration)
+        calibration.destroy_node()
+        executor.shutdown()
+    assert response.success, response.message
+    assert "the driver /swiftpro_driver is not running" in response.message
+    assert (tmp_path / "cal.yaml").is_file()
+    assert response.rms_after_mm < 0.05 < 1.0 < response.rms_before_mm
+    assert len(response.parameter_names) == len(response.values) == len(response.standard_deviations) > 10
+    values = dict(zip(response.parameter_names, response.values))
+    assert abs(values["lower_arm_mm"] - truth["lower_arm_mm"]) < 0.05
+    assert 1.0 <= response.calibrability <= 1e10
+    assert not bad.success and "cannot read" in bad.message
+    assert not (tmp_path / "no.yaml").exists()
