@@ -24,6 +24,9 @@ def test_shortened_demo_calibrates_and_the_error_drops(tmp_path):
     assert "The tool error at the test targets dropped" in report
     calibrated = Geometry.load(out / "calibration.yaml")
     truth = Geometry.load(out / "true_geometry.yaml")
-    assert abs(calibrated["lower_arm_mm"] - truth["lower_arm_mm"]) < 0.1
-    assert yaml.safe_load((out / "calibration.yaml").read_text())["calibration"]["poses"] >= 20
+    document = yaml.safe_load((out / "calibration.yaml").read_text())["calibration"]
+    assert document["poses"] >= 20
+    # A parameter outside every null direction: within 4 of its standard deviations of the truth.
+    std = document["identified"]["lower_arm_mm"]["std"]
+    assert abs(calibrated["lower_arm_mm"] - truth["lower_arm_mm"]) < 4 * std
     assert not (out / "ttySwiftPro").exists()  # every process it started has stopped
