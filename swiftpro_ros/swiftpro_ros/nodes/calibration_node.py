@@ -2,11 +2,9 @@
 driver to use it."""
 from __future__ import annotations
 
-import sys
 import threading
 from pathlib import Path
 
-import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -22,6 +20,7 @@ from swiftpro_calibration.validation import cross_validate
 from swiftpro_msgs.srv import Calibrate
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.nodes.params import declare
+from swiftpro_ros.nodes.runner import run_node
 
 
 class CalibrationNode(Node):
@@ -79,15 +78,5 @@ class CalibrationNode(Node):
 
 
 def main() -> int:
-    rclpy.init(args=sys.argv)
-    node = CalibrationNode()
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # Threads: a long fit must not keep the driver's parameter reply from being processed.
+    return run_node(CalibrationNode, executor=MultiThreadedExecutor(num_threads=3))

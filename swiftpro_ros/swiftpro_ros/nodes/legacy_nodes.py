@@ -7,11 +7,9 @@ position_write_topic, only when the target changed, at most ``max_rate`` per sec
 from __future__ import annotations
 
 import math
-import sys
 import time
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -22,6 +20,7 @@ from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
 from swiftpro_ros.nodes.params import declare
+from swiftpro_ros.nodes.runner import run_node
 
 
 def firmware_angles_from_joints(joint1: float, joint2: float, joint3: float) -> tuple[float, float, float]:
@@ -78,22 +77,9 @@ class RvizNode(Node):
         self.publisher.publish(joints)
 
 
-def _spin(node_class) -> int:
-    rclpy.init(args=sys.argv)
-    node = node_class()
-    try:
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
 def moveit_main() -> int:
-    return _spin(MoveitNode)
+    return run_node(MoveitNode)
 
 
 def rviz_main() -> int:
-    return _spin(RvizNode)
+    return run_node(RvizNode)

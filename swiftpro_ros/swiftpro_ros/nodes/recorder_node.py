@@ -7,7 +7,6 @@ import threading
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -18,6 +17,7 @@ from swiftpro_calibration.recording import RecordingWriter
 from swiftpro_msgs.msg import SwiftproState
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.nodes.params import declare
+from swiftpro_ros.nodes.runner import run_node
 
 
 class RecorderNode(Node):
@@ -82,24 +82,14 @@ class RecorderNode(Node):
         return response
 
 
+def _finish_on_exit(node: RecorderNode) -> None:
+    """Stopped before ~/finish: still close the recording and write what was recorded."""
+    if node.writer is not None:
+        try:
+            print(f"swiftpro_recorder: {node.finish()}", file=sys.stderr)
+        except CalibrationError as error:
+            print(f"swiftpro_recorder: {error}", file=sys.stderr)
+
+
 def main() -> int:
-    rclpy.init(args=sys.argv)
-    try:
-        node = RecorderNode()
-    except SystemExit as error:
-        print(error, file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        if node.writer is not None:
-            try:
-                node.finish()
-            except CalibrationError as error:
-                print(f"swiftpro_recorder: {error}", file=sys.stderr)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(RecorderNode, on_exit=_finish_on_exit)

@@ -3,6 +3,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.waiting import wait_for
 
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
@@ -16,14 +17,6 @@ from swiftpro_ros.sim.link import SerialLink as SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 TARGETS = [(280.0, 100.0, 150.0), (330.0, 0.0, 100.0), (150.0, -200.0, 20.0), (200.0, 150.0, 60.0)]
-
-
-def wait_for(condition, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.01)
 
 
 @pytest.fixture

@@ -3,19 +3,12 @@ import threading
 import time
 
 import pytest
+from helpers.waiting import wait_for
 
 from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.link import Faults
 from swiftpro_ros.sim.link import SerialLink as SimulatedPort
-
-
-def wait_for(condition, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.01)
 
 
 @pytest.fixture

@@ -4,6 +4,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.waiting import wait_for
 import serial
 from helpers.sdk_client import SdkClient
 
@@ -17,14 +18,6 @@ from swiftpro_ros.sim.truth import perturbed_geometry
 def link(tmp_path):
     with SerialLink(SimulatedArm(perturbed_geometry(7)), tmp_path / "ttySwiftPro") as served:
         yield served
-
-
-def wait_for(condition, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.01)
 
 
 def test_sdk_session_device_info_position_polar_angles_pump_gripper_attach(link):
