@@ -8,7 +8,6 @@ processes never share it silently).
 """
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 
@@ -22,7 +21,8 @@ def run(with_write: bool, with_state: bool) -> int:
     from swiftpro_ros.nodes.write_node import WriteNode
 
     rclpy.init(args=sys.argv)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    # rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down and wake the
+    # executor (ExternalShutdownException); a handler of our own would replace them.
     nodes = []
     try:
         driver_node = DriverNode()

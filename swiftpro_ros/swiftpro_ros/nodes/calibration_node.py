@@ -79,4 +79,4 @@ class CalibrationNode(Node):
 
 def main() -> int:
     # Threads: a long fit must not keep the driver's parameter reply from being processed.
-    return run_node(CalibrationNode, executor=MultiThreadedExecutor(num_threads=3))
+    return run_node(CalibrationNode, lambda: MultiThreadedExecutor(num_threads=3))

@@ -1,7 +1,6 @@
 """Running one node as a process: init, spin until Ctrl-C or SIGTERM, always shut down."""
 from __future__ import annotations
 
-import signal
 import sys
 from collections.abc import Callable
 
@@ -10,18 +9,20 @@ from rclpy.executors import ExternalShutdownException, Executor, SingleThreadedE
 from rclpy.node import Node
 
 
-def run_node(make_node: Callable[[], Node], executor: Executor | None = None,
+def run_node(make_node: Callable[[], Node], make_executor: Callable[[], Executor] = SingleThreadedExecutor,
              on_exit: Callable[[Node], None] | None = None) -> int:
-    """``make_node`` may raise ``SystemExit`` with a message: printed, exit code 2."""
+    """``make_node`` may raise ``SystemExit`` with a message: printed, exit code 2. The executor is
+    made after ``rclpy.init()``, which it needs."""
     rclpy.init(args=sys.argv)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    # rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down and wake the
+    # executor (ExternalShutdownException); a handler of our own would replace them.
     try:
         node = make_node()
     except SystemExit as error:
         print(error, file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = executor or SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
     try:
         executor.spin()

@@ -40,12 +40,16 @@ def test_moveit_node_sends_only_changed_targets_at_a_bounded_rate():
         assert len(inbox.messages) == 1
         expected = np.array(firmware.fk(90 + math.degrees(0.1), 60, 30)).ravel()
         assert [inbox.last.x, inbox.last.y, inbox.last.z] == pytest.approx(expected, abs=1e-6)
-        for k in range(50):  # a fast sweep: 50 different targets in about half a second
+        sweep_start = time.monotonic()
+        for k in range(50):  # a fast sweep: 50 different targets
             publisher.publish(joint_state(0.1 + 0.01 * k, math.radians(60), math.radians(-90)))
             executor.spin_once(timeout_sec=0.01)
         deadline = time.monotonic() + 0.5
-        spin_until(executor, lambda: time.monotonic() > deadline, 2.0, "")
-        assert 2 <= len(inbox.messages) <= 12  # at most max_rate (10/s) plus the first
+        spin_until(executor, lambda: time.monotonic() > deadline, 2.0, "the last targets")
+        elapsed = time.monotonic() - sweep_start
+        # Changed targets get through, but never more than max_rate (10/s) of them.
+        assert 2 <= len(inbox.messages) <= 2 + 10 * elapsed
+        assert len(inbox.messages) < 50
         executor.remove_node(moveit)
         moveit.destroy_node()
 

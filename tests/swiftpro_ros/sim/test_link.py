@@ -63,8 +63,9 @@ def test_a_move_takes_its_real_time_over_the_pty(link):
         sdk.send("G0 X230 Y0 Z100 F6000", timeout=10)
         sdk.send("G2203", timeout=10)
         elapsed = time.monotonic() - start
-    expected = move_duration(30.0, 100.0, 100.0)
-    assert expected * 0.95 < elapsed < expected + 0.5
+        assert not link.arm.is_moving()
+    # Not faster than the trapezoidal profile allows (an upper bound would measure the machine's load).
+    assert elapsed >= move_duration(30.0, 100.0, 100.0) * 0.98
 
 
 def test_host_without_flow_control_loses_commands_while_the_planner_is_full(tmp_path):
