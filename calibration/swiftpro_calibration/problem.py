@@ -107,8 +107,8 @@ class Problem:
         points = (tool - estimate.tracker_translation_mm) @ rt.T
         if not derivatives:
             return points, None
-        d_tool = np.concatenate([p.d_tool_d_params for p in parts])
-        jac = np.einsum("ij,njk->nik", rt, d_tool)
+        d_tool = np.concatenate([p.d_tool_d_params for p in parts]) if len(parts) > 1 else parts[0].d_tool_d_params
+        jac = np.einsum("ij,njk->nik", rt, d_tool) if self.identify_tracker else d_tool
         if self.identify_tracker:
             d_translation = np.broadcast_to(-rt, (len(points), 3, 3))
             d_rotation = skew(points) * DEG

@@ -65,7 +65,7 @@ def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
 
 SVD_ROWS_MAX = 300_000  # above this, identifiability comes from J^T J (much cheaper, less precise)
 STEP_IN_SIGMAS = 0.01  # stop once no parameter moves by more than this share of its uncertainty
-CHI2_DECREASE = 0.01  # ... or once the step lowers chi-square (SSR / sigma^2) by less than this
+CHI2_DECREASE = 0.1  # ... or once the step lowers chi-square (SSR / sigma^2) by less than this
 
 
 @dataclass
@@ -119,12 +119,24 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
     for _ in range(options.max_iterations):
         a, g = _normal(run, columns)
         diag = np.where(np.diag(a) > 0, np.diag(a), 1.0)
+        sigma2_now = 2.0 * run.cost / max(m - len(columns), 1)
+        try:
+            gauss_newton = np.linalg.solve(a, -g)
+            # What the full Gauss-Newton step could still gain, in chi-square: nothing worth a step.
+            predicted = -(g @ gauss_newton + 0.5 * gauss_newton @ a @ gauss_newton) * 2.0 / max(sigma2_now, 1e-300)
+            if predicted < CHI2_DECREASE:
+                run.converged = True
+                return
+        except np.linalg.LinAlgError:
+            pass
         accepted = False
-        for _ in range(30):
+        for attempt in range(30):
+            if attempt:  # Gauss-Newton overshot: damp (Levenberg-Marquardt)
+                lam = max(lam * 10, 1e-6)
+            damping = lam
             try:
-                delta = np.linalg.solve(a + lam * np.diag(diag), -g)
+                delta = np.linalg.solve(a + damping * np.diag(diag), -g)
             except np.linalg.LinAlgError:
-                lam = max(lam * 10, 1e-8)
                 continue
             full = np.zeros(len(problem.names))
             full[columns] = delta
@@ -132,14 +144,12 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             try:
                 trial_residual, _ = problem.residuals(trial)
             except CalibrationError:  # the step left the mechanism's range: shorten it
-                lam = max(lam * 10, 1e-6)
                 continue
             trial_weights = _weights(trial_residual, options)
             trial_cost = _cost(trial_residual, trial_weights)
             if trial_cost < run.cost:
                 accepted = True
                 break
-            lam = max(lam * 10, 1e-6)
         if not accepted:
             run.converged = True  # no step lowers the cost: at the minimum (to rounding)
             return
@@ -161,7 +171,9 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         say(f"iteration {run.iterations}: RMS {rms:.4f} mm, largest step {step_in_sigmas:.2g} sigma"
             + (f", damping {lam:.1e}" if lam else ""))
         chi2_decrease = 2.0 * (run.costs[-2] - run.cost) / max(sigma2, 1e-300)
-        if decrease < options.tolerance or step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE:
+        # A damped step is short by construction: only undamped steps can say "converged".
+        small = damping == 0.0 and (step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE)
+        if decrease < options.tolerance or small:
             run.converged = True
             return
 

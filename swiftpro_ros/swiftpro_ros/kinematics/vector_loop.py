@@ -110,9 +110,12 @@ def _solve_dyad(name: str, residual, q1: Array, q2: Array, tol: float, max_iter:
 
 
 def _implicit(j: Array, df_explicit: Array) -> tuple[Array, Array]:
-    """Tangents of (q1, q2) from F(q, inputs) = 0: dq = -J^-1 dF_explicit."""
-    dq = -np.linalg.solve(j, df_explicit)
-    return dq[:, 0, :], dq[:, 1, :]
+    """Tangents of (q1, q2) from F(q, inputs) = 0: dq = -J^-1 dF_explicit (2 x 2 inverse in closed form)."""
+    det = (j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0])[:, None]
+    f0, f1 = df_explicit[:, 0, :], df_explicit[:, 1, :]
+    dq1 = (j[:, 0, 1, None] * f1 - j[:, 1, 1, None] * f0) / det
+    dq2 = (j[:, 1, 0, None] * f0 - j[:, 0, 0, None] * f1) / det
+    return dq1, dq2
 
 
 def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
