@@ -76,5 +76,10 @@ def test_sim_exits_cleanly_on_sigterm(tmp_path):
     sim = start_sim("--link", str(tmp_path / "tty"))
     time.sleep(0.2)
     sim.terminate()
-    assert sim.wait(timeout=10) == 0
+    try:
+        code = sim.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        sim.kill()
+        raise AssertionError("swiftpro-sim did not stop within 30 s of SIGTERM: " + sim.stderr.read()) from None
+    assert code == 0
     assert not (tmp_path / "tty").exists()

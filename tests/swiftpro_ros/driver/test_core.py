@@ -101,7 +101,8 @@ def test_calibrated_model_puts_the_tool_where_it_was_sent(tmp_path):
             for target in TARGETS:
                 driver.move_to(*target, wait=True)
                 errors[name].append(np.linalg.norm(arm.true_tool_point() - target))
-            wait_for(lambda: driver.state.valid, 3.0, "a report")
+            finished = time.time()
+            wait_for(lambda: driver.state.stamp > finished + 0.05, 3.0, "a report after the last move")
             reported = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
             link.close()
         if name == "calibrated":
