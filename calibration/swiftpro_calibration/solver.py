@@ -111,8 +111,14 @@ def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max
     return analyze(None, names, max_calibrability, normal=j.T @ j, measurements=j.shape[0])
 
 
-def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress) -> None:
-    """Gauss-Newton while the cost decreases; damped (Levenberg-Marquardt) when a full step overshoots."""
+def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress,
+             line_search: bool = False) -> None:
+    """Gauss-Newton while the cost decreases; damped (Levenberg-Marquardt) when a full step overshoots.
+
+    With ``line_search`` (near the solution, where the weakly identifiable directions curve) an
+    overshooting Gauss-Newton step is first halved along its own direction, which keeps its
+    component along those directions that damping would all but remove.
+    """
     lam = 0.0
     run.converged = False
     m = run.residual.size
@@ -130,12 +136,16 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         except np.linalg.LinAlgError:
             pass
         accepted = False
-        for attempt in range(30):
-            if attempt:  # Gauss-Newton overshot: damp (Levenberg-Marquardt)
+        fractions = [1.0, 0.5, 0.25] if line_search and lam == 0.0 else [1.0]
+        trials = [(0.0, f) for f in fractions] + [(None, 1.0)] * 30
+        for damping, fraction in trials:
+            if damping is None:  # Gauss-Newton overshot: damp (Levenberg-Marquardt)
                 lam = max(lam * 10, 1e-6)
-            damping = lam
+                damping = lam
+            elif lam:
+                damping = lam
             try:
-                delta = np.linalg.solve(a + damping * np.diag(diag), -g)
+                delta = fraction * np.linalg.solve(a + damping * np.diag(diag), -g)
             except np.linalg.LinAlgError:
                 continue
             full = np.zeros(len(problem.names))
@@ -220,7 +230,7 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
         say(f"stage {stage}: {len(data)} poses, identifying {len(free)} of {len(problem.names)} parameters, "
             f"holding {len(fixed)} fixed: {', '.join(fixed) or 'none'}")
         columns = np.array([problem.names.index(n) for n in free])
-        _iterate(problem, run, columns, options, say)
+        _iterate(problem, run, columns, options, say, line_search=stage == 2)
         if options.free is not None:
             break
     estimate, residual = run.estimate, run.residual
