@@ -3,7 +3,7 @@ import ast
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-CORE = [REPO / "swiftpro_ros" / "swiftpro_ros" / name for name in ("kinematics", "protocol", "sim")]
+CORE = [REPO / "swiftpro_ros" / "swiftpro_ros" / name for name in ("kinematics", "protocol", "sim", "driver")]
 CORE.append(REPO / "calibration" / "swiftpro_calibration")
 ROS_MODULES = {"rclpy", "rosidl_runtime_py", "swiftpro_msgs", "std_msgs", "sensor_msgs",
                "geometry_msgs", "std_srvs", "diagnostic_msgs", "builtin_interfaces"}

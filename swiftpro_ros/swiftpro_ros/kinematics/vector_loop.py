@@ -73,10 +73,6 @@ def _rot(angle: Array, v: Array) -> Array:
     return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], axis=-1)
 
 
-class _Loop:
-    """One 2 x 2 loop: F(q1, q2) = A + r2 * e(q2) - B - w(q1) = 0, with the dyad w, r2 from B, A."""
-
-
 def _solve_dyad(name: str, residual, q1: Array, q2: Array, tol: float, max_iter: int,
                 gap: Array, reach_short: Array, reach_long: Array) -> tuple[Array, Array, Array]:
     """Newton on one loop for all poses; returns q1, q2 and the 2x2 Jacobian at the solution."""
