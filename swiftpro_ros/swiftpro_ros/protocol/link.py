@@ -234,6 +234,11 @@ class SerialLink:
                              f"serial port {self.port} is not connected" + (f" ({self.stats.last_error})"
                                                                              if self.stats.last_error else ""))
                 return command
+            if not self._queue and len(self._in_flight) < self.max_in_flight and self._serial is not None:
+                # A free slot and nothing queued ahead: write now, without a hand-off to the writer
+                # thread (the topic-to-serial latency is mostly thread wake-ups).
+                self._transmit(command)
+                return command
             self._queue.append(command)
             self._slot.notify_all()
         return command
@@ -250,22 +255,25 @@ class SerialLink:
                     self._slot.wait(0.1)
                 if self._stop.is_set():
                     return
-                command = self._queue.popleft()
-                command.id = self._take_id()
-                command.line = f"#{command.id} {command.line}"
-                now = time.monotonic()
-                # The firmware answers in order: this command's clock starts, at the latest, when
-                # the one ahead of it is answered or times out.
-                ahead = max((c.deadline for c in self._in_flight.values()), default=now)
-                command.sent_at = now
-                command.deadline = max(now, ahead) + command.timeout_s
-                self._in_flight[command.id] = command
-                port = self._serial
-            try:
-                port.write((command.line + "\n").encode("ascii"))
-                self.stats.sent += 1
-            except (serial.SerialException, OSError) as error:
-                self._drop_port(f"write failed: {error}")
+                self._transmit(self._queue.popleft())
+
+    def _transmit(self, command: PendingCommand) -> None:
+        """Give the command its id and deadline and write it; called with the lock held, so
+        commands leave in the order they were sent."""
+        command.id = self._take_id()
+        command.line = f"#{command.id} {command.line}"
+        now = time.monotonic()
+        # The firmware answers in order: this command's clock starts, at the latest, when the one
+        # ahead of it is answered or times out.
+        ahead = max((c.deadline for c in self._in_flight.values()), default=now)
+        command.sent_at = now
+        command.deadline = max(now, ahead) + command.timeout_s
+        self._in_flight[command.id] = command
+        try:
+            self._serial.write((command.line + "\n").encode("ascii"))
+            self.stats.sent += 1
+        except (serial.SerialException, OSError) as error:
+            self._drop_port(f"write failed: {error}")
 
     def _take_id(self) -> int:
         for _ in range(MAX_ID):
