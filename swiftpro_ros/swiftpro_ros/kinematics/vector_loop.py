@@ -105,13 +105,11 @@ def _solve_dyad(name: str, residual, q1: Array, q2: Array, tol: float, max_iter:
     return q1, q2, j
 
 
-def _implicit(j: Array, df_explicit: Array) -> tuple[Array, Array]:
-    """Tangents of (q1, q2) from F(q, inputs) = 0: dq = -J^-1 dF_explicit (2 x 2 inverse in closed form)."""
+def _implicit(j: Array, df_explicit: Array) -> Array:
+    """Tangent of q1 from F(q1, q2, inputs) = 0: the first row of dq = -J^-1 dF_explicit (2 x 2 inverse
+    in closed form; the tool point depends on each loop only through its q1)."""
     det = (j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0])[:, None]
-    f0, f1 = df_explicit[:, 0, :], df_explicit[:, 1, :]
-    dq1 = (j[:, 0, 1, None] * f1 - j[:, 1, 1, None] * f0) / det
-    dq2 = (j[:, 1, 0, None] * f0 - j[:, 0, 0, None] * f1) / det
-    return dq1, dq2
+    return (j[:, 0, 1, None] * df_explicit[:, 1, :] - j[:, 1, 1, None] * df_explicit[:, 0, :]) / det
 
 
 def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
@@ -212,7 +210,7 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     df2[:, :, I["connecting_rod_mm"]] += _unit(rho)
     df2[:, :, I["lever_mm"]] -= u_lev
     df2[:, :, I["lever_bend_deg"]] -= lever * _perp(u_lev) * DEG
-    d_theta_u, _ = _implicit(j2, df2)
+    d_theta_u = _implicit(j2, df2)
     u_u = _unit(theta_u)
     d_wrist = d_elbow + d_scaled_unit(g["upper_arm_mm"], I["upper_arm_mm"], u_u, d_theta_u)
 
@@ -222,7 +220,7 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     df4[:, 1, I["ground_link_up_mm"]] += 1.0
     df4[:, :, I["rear_rod_mm"]] += _unit(sigma)
     df4[:, :, I["plate_rear_mm"]] -= _unit(psi)
-    d_psi, _ = _implicit(j4, df4)
+    d_psi = _implicit(j4, df4)
 
     # Loop 3.
     d_plate_angle = d_psi + _onehot((I["plate_angle_deg"], DEG))
@@ -230,15 +228,16 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
                                             d_plate_angle)
     df3 = d_plate_pivot - d_wrist
     df3[:, :, I["front_rod_mm"]] += _unit(tau)
-    df3[:, :, I["effector_forward_mm"]] -= _rot(eps, np.array([[1.0, 0.0]]))
-    df3[:, :, I["effector_up_mm"]] -= _rot(eps, np.array([[0.0, 1.0]]))
-    d_eps, _ = _implicit(j3, df3)
+    effector_x, effector_z = _rot(eps, np.array([[1.0, 0.0]])), _rot(eps, np.array([[0.0, 1.0]]))
+    df3[:, :, I["effector_forward_mm"]] -= effector_x
+    df3[:, :, I["effector_up_mm"]] -= effector_z
+    d_eps = _implicit(j3, df3)
 
     # Tool point in the arm plane, then the base rotation.
     t_rel = _rot(eps, tool_vec)
     d_tool_plane = d_wrist + _perp(t_rel)[:, :, None] * d_eps[:, None, :]
-    d_tool_plane[:, :, I["tool_forward_mm"]] += _rot(eps, np.array([[1.0, 0.0]]))
-    d_tool_plane[:, :, I["tool_down_mm"]] -= _rot(eps, np.array([[0.0, 1.0]]))
+    d_tool_plane[:, :, I["tool_forward_mm"]] += effector_x
+    d_tool_plane[:, :, I["tool_down_mm"]] -= effector_z
     d_beta = _onehot((I["base_offset_deg"], DEG), (COL_BASE, DEG))
     stretch = tool_plane[:, 0]
     d_tool = np.empty((n, 3, N_TANGENT))
