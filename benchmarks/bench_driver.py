@@ -76,7 +76,7 @@ def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight:
     with SimulatedPort(arm, tmp / f"tty-{name}", line_timing=True) as port:
         link = SerialLink(str(port.link_path), max_in_flight=in_flight)
         link.open(wait_s=3.0)
-        before_rx, before_tx = port.stats.lines_received, port.stats.lines_sent
+        before_rx = port.stats.lines_received
         start = time.monotonic()
         commands = [link.send(code, 10.0, **params) for code, params in code_params]
         for command in commands:

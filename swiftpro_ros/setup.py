@@ -5,7 +5,6 @@ The calibration library lives in ../calibration and the data files in ../urdf, .
 are read from pyproject.toml so that there is one list of them.
 """
 import tomllib
-from glob import glob
 from pathlib import Path
 
 from setuptools import find_packages, setup

@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from swiftpro_calibration.data import PoseData

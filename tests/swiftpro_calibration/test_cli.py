@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 import yaml
 
-from swiftpro_calibration.data import PoseData
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.geometry import Geometry
 

@@ -9,7 +9,6 @@ from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.tracker import TrackerPose
-from swiftpro_ros.sim.truth import perturbed_geometry
 
 
 @pytest.fixture(scope="module")

@@ -12,17 +12,7 @@ from swiftpro_ros.kinematics.geometry import CRANK_ZERO_DEG, Geometry
 from swiftpro_ros.kinematics.vector_loop import DEG, LoopSolution
 
 JOINT_NAMES = ("Joint1", "Joint2", "Joint3", "Joint4", "Joint5", "Joint6", "Joint7", "Joint8", "Joint9")
-JOINT_ROLES = {
-    "Joint1": "base rotation (z)",
-    "Joint2": "shoulder: lower arm, driven by the left motor",
-    "Joint3": "elbow: upper arm relative to the lower arm",
-    "Joint4": "wrist: effector relative to the upper arm (keeps it level)",
-    "Joint5": "right motor crank (passive in the plane, driven by the right motor)",
-    "Joint6": "connecting rod relative to the crank",
-    "Joint7": "rear levelling rod at its base pivot",
-    "Joint8": "elbow plate relative to the lower arm",
-    "Joint9": "front levelling rod relative to the elbow plate",
-}
+# What each joint is: the table in docs/kinematics.md.
 
 
 def joint_positions(geometry: Geometry, solution: LoopSolution, base_deg: ArrayLike,

@@ -74,7 +74,7 @@ def test_settings_are_restored_after_a_reconnection(tmp_path):
     arm = SimulatedArm(time_scale=10.0)
     with SimulatedPort(arm, tmp_path / "tty") as port:
         link = SerialLink(str(port.link_path), retry_period_s=0.1)
-        driver = SwiftproDriver(link, ArmModel(Mode.LASER), report_rate_hz=25.0)
+        SwiftproDriver(link, ArmModel(Mode.LASER), report_rate_hz=25.0)  # the link keeps its hooks
         link.open(wait_s=3.0)
         wait_for(lambda: arm.state.report_interval_s == 0.04, 3.0, "report settings")
         arm.state.report_interval_s, arm.state.mode = 0.0, Mode.NORMAL  # the arm was power-cycled
