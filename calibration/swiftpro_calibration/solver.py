@@ -66,6 +66,7 @@ def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
 SVD_ROWS_MAX = 300_000  # above this, identifiability comes from J^T J (much cheaper, less precise)
 STEP_IN_SIGMAS = 0.01  # stop once no parameter moves by more than this share of its uncertainty
 CHI2_DECREASE = 0.1  # ... or once the step lowers chi-square (SSR / sigma^2) by less than this
+MAX_CORRECTIONS = 8  # chord corrections per Jacobian
 
 
 @dataclass
@@ -81,6 +82,16 @@ class _Run:
     costs: list[float]
     iterations: int = 0
     converged: bool = False
+
+
+@dataclass(frozen=True)
+class _Point:
+    """An estimate with its residuals, robust weights and cost."""
+
+    estimate: Estimate
+    residual: np.ndarray
+    weights: np.ndarray
+    cost: float
 
 
 def _cost(residual: np.ndarray, weights: np.ndarray) -> float:
@@ -111,19 +122,58 @@ def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max
     return analyze(None, names, max_calibrability, normal=j.T @ j, measurements=j.shape[0])
 
 
-def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress,
-             line_search: bool = False) -> None:
-    """Gauss-Newton while the cost decreases; damped (Levenberg-Marquardt) when a full step overshoots.
+def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Point | None:
+    try:
+        residual, _ = problem.residuals(estimate)
+    except CalibrationError:  # the step left the mechanism's range
+        return None
+    weights = _weights(residual, options)
+    return _Point(estimate, residual, weights, _cost(residual, weights))
 
-    With ``line_search`` (near the solution, where the weakly identifiable directions curve) an
-    overshooting Gauss-Newton step is first halved along its own direction, which keeps its
-    component along those directions that damping would all but remove.
+
+def _corrected_step(problem: Problem, run: _Run, j: np.ndarray, row_weights: np.ndarray, columns: np.ndarray,
+                    matrix: np.ndarray, delta: np.ndarray, options: FitOptions, sigma2: float) -> _Point | None:
+    """The point ``delta`` away, then chord corrections: Gauss-Newton steps with the same Jacobian
+    (a residual evaluation each, no new derivatives) while they lower the cost.
+
+    Weakly identifiable directions make the valley of the cost curved: a step along the tangent
+    leaves it, and damping or halving that step creeps along the valley a fraction of a sigma per
+    Jacobian. The first correction is the second-order (geodesic) term that brings the step back.
     """
+    def moved(estimate: Estimate, step: np.ndarray) -> Estimate:
+        full = np.zeros(len(problem.names))
+        full[columns] = step
+        return problem.step(estimate, full)
+
+    point = _evaluate(problem, moved(run.estimate, delta), options)
+    if point is None:
+        return None
+    for _ in range(MAX_CORRECTIONS):
+        try:
+            correction = np.linalg.solve(matrix, -(j.T @ (row_weights * point.residual.reshape(-1))))
+        except np.linalg.LinAlgError:
+            break
+        corrected = _evaluate(problem, moved(point.estimate, correction), options)
+        if corrected is None or corrected.cost >= point.cost:
+            break
+        gain_chi2 = 2.0 * (point.cost - corrected.cost) / max(sigma2, 1e-300)
+        point = corrected
+        if gain_chi2 < CHI2_DECREASE:
+            break
+    return point
+
+
+def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress) -> None:
+    """Gauss-Newton with chord corrections while the cost decreases; damped (Levenberg-Marquardt)
+    when even the corrected full step does not lower it."""
     lam = 0.0
     run.converged = False
     m = run.residual.size
     for _ in range(options.max_iterations):
-        a, g = _normal(run, columns)
+        j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
+        row_weights = np.repeat(run.weights, 3)
+        weighted = row_weights[:, None] * j
+        a, g = j.T @ weighted, weighted.T @ run.residual.reshape(-1)
         diag = np.where(np.diag(a) > 0, np.diag(a), 1.0)
         sigma2_now = 2.0 * run.cost / max(m - len(columns), 1)
         try:
@@ -134,55 +184,45 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
                 run.converged = True
                 return
         except np.linalg.LinAlgError:
-            pass
-        accepted = False
-        fractions = [1.0, 0.5, 0.25] if line_search and lam == 0.0 else [1.0]
-        trials = [(0.0, f) for f in fractions] + [(None, 1.0)] * 30
-        for damping, fraction in trials:
-            if damping is None:  # Gauss-Newton overshot: damp (Levenberg-Marquardt)
-                lam = max(lam * 10, 1e-6)
-                damping = lam
-            elif lam:
-                damping = lam
+            lam = max(lam, 1e-6)
+        point = None
+        for _attempt in range(30):
+            matrix = a + lam * np.diag(diag)
             try:
-                delta = fraction * np.linalg.solve(a + damping * np.diag(diag), -g)
+                delta = np.linalg.solve(matrix, -g)
             except np.linalg.LinAlgError:
+                lam = max(lam * 10, 1e-6)
                 continue
-            full = np.zeros(len(problem.names))
-            full[columns] = delta
-            trial = problem.step(run.estimate, full)
-            try:
-                trial_residual, _ = problem.residuals(trial)
-            except CalibrationError:  # the step left the mechanism's range: shorten it
-                continue
-            trial_weights = _weights(trial_residual, options)
-            trial_cost = _cost(trial_residual, trial_weights)
-            if trial_cost < run.cost:
-                accepted = True
+            point = _corrected_step(problem, run, j, row_weights, columns, matrix, delta, options, sigma2_now)
+            if point is not None and point.cost < run.cost:
                 break
-        if not accepted:
+            point = None
+            lam = max(lam * 10, 1e-6)  # the corrected full step overshot: damp (Levenberg-Marquardt)
+        if point is None:
             run.converged = True  # no step lowers the cost: at the minimum (to rounding)
             return
-        decrease = (run.cost - trial_cost) / max(run.cost, 1e-300)
+        damped = lam > 0.0
+        decrease = (run.cost - point.cost) / max(run.cost, 1e-300)
         # How far the step moved each parameter, in its standard deviations.
-        sigma2 = 2.0 * trial_cost / max(m - len(columns), 1)
+        sigma2 = 2.0 * point.cost / max(m - len(columns), 1)
+        moved = point.estimate.vector(options.identify_tracker) - run.estimate.vector(options.identify_tracker)
         try:
             std = np.sqrt(np.maximum(sigma2 * np.diag(np.linalg.inv(a)), 1e-300))
-            step_in_sigmas = float(np.max(np.abs(delta) / std))
+            step_in_sigmas = float(np.max(np.abs(moved[columns]) / std))
         except np.linalg.LinAlgError:
             step_in_sigmas = float("inf")
-        run.estimate, run.residual, run.weights, run.cost = trial, trial_residual, trial_weights, trial_cost
-        run.jac = problem.residuals(trial, derivatives=True)[1]
-        lam = lam / 10 if lam > 1e-9 else 0.0
+        run.estimate, run.residual, run.weights, run.cost = point.estimate, point.residual, point.weights, point.cost
+        run.jac = problem.residuals(point.estimate, derivatives=True)[1]
         run.iterations += 1
         run.history.append(run.estimate.vector(options.identify_tracker))
         run.costs.append(run.cost)
         rms = float(np.sqrt(np.mean(np.sum(run.residual ** 2, axis=1))))
         say(f"iteration {run.iterations}: RMS {rms:.4f} mm, largest step {step_in_sigmas:.2g} sigma"
-            + (f", damping {lam:.1e}" if lam else ""))
+            + (f", damping {lam:.1e}" if damped else ""))
+        lam = lam / 10 if lam > 1e-9 else 0.0
         chi2_decrease = 2.0 * (run.costs[-2] - run.cost) / max(sigma2, 1e-300)
         # A damped step is short by construction: only undamped steps can say "converged".
-        small = damping == 0.0 and (step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE)
+        small = not damped and (step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE)
         if decrease < options.tolerance or small:
             run.converged = True
             return
@@ -230,7 +270,7 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
         say(f"stage {stage}: {len(data)} poses, identifying {len(free)} of {len(problem.names)} parameters, "
             f"holding {len(fixed)} fixed: {', '.join(fixed) or 'none'}")
         columns = np.array([problem.names.index(n) for n in free])
-        _iterate(problem, run, columns, options, say, line_search=stage == 2)
+        _iterate(problem, run, columns, options, say)
         if options.free is not None:
             break
     estimate, residual = run.estimate, run.residual
