@@ -88,9 +88,12 @@ def analyze(jac: np.ndarray | None, names: tuple[str, ...], max_calibrability: f
     """Analyse a stacked Jacobian (rows = measurements, columns = ``names``), or its normal matrix
     J^T J for large data sets (then singular values below ~1e-8 of the largest are rounding)."""
     if jac is not None:
-        js, norms = scaled(jac)
-        s_raw = np.linalg.svd(jac, compute_uv=False)
-        _, s, vt = np.linalg.svd(js, full_matrices=False)
+        # J = Q R: R has J's singular values, right singular vectors and column norms, so the
+        # decompositions below are of P x P matrices (and column scaling commutes with Q).
+        triangle = np.linalg.qr(jac, mode="r")
+        rs, norms = scaled(triangle)
+        s_raw = np.linalg.svd(triangle, compute_uv=False)
+        _, s, vt = np.linalg.svd(rs)
         m = jac.shape[0]
     else:
         ns, norms = scaled_normal(normal)

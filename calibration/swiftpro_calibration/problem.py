@@ -20,7 +20,7 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
 DEG = np.pi / 180.0
-MAX_CHUNK_POSES = 50_000  # bounds the memory of the tangents (about 25 kB per pose)
+MAX_CHUNK_POSES = 50_000  # bounds the memory of the derivatives (about 1 kB per pose)
 WORKERS = min(4, os.cpu_count() or 1)
 _POOL = ThreadPoolExecutor(WORKERS, thread_name_prefix="calibration")
 
@@ -76,6 +76,41 @@ class Estimate:
                                np.degrees(rotation_to_vector(self.tracker_rotation))])
 
 
+class Jacobian:
+    """d residual / d unknown for N poses, kept by axis: (3, n_unknowns, N), every row whole.
+
+    Poses last is the layout the model's reverse-mode derivatives come in, and the normal matrix
+    J^T W J is then three matrix products with no copy of the whole Jacobian.
+    """
+
+    def __init__(self, by_axis: np.ndarray) -> None:
+        self.by_axis = by_axis
+
+    @property
+    def n_unknowns(self) -> int:
+        return self.by_axis.shape[1]
+
+    def select(self, columns: np.ndarray | None) -> Jacobian:
+        """Only these unknowns (a copy, so the products below run on contiguous rows)."""
+        return self if columns is None else Jacobian(self.by_axis[:, columns])
+
+    def normal(self, weights: np.ndarray) -> np.ndarray:
+        """J^T W J, W the per-pose weights."""
+        return sum(axis @ (weights * axis).T for axis in self.by_axis)
+
+    def gradient(self, weights: np.ndarray, residual: np.ndarray) -> np.ndarray:
+        """J^T W r for residuals (N, 3)."""
+        return sum(axis @ (weights * r) for axis, r in zip(self.by_axis, residual.T))
+
+    def matrix(self) -> np.ndarray:
+        """The dense (3N, n_unknowns) Jacobian (rows: every pose's x, then y, then z)."""
+        return self.by_axis.transpose(0, 2, 1).reshape(-1, self.n_unknowns)
+
+    def per_pose(self) -> np.ndarray:
+        """(N, 3, n_unknowns) view."""
+        return self.by_axis.transpose(2, 0, 1)
+
+
 class Problem:
     """Residuals (predicted - measured, mm) and their Jacobian by every unknown, for a data set."""
 
@@ -86,7 +121,8 @@ class Problem:
         self.identify_tracker = identify_tracker
         self.names: tuple[str, ...] = NAMES + (TRACKER_NAMES if identify_tracker else ())
 
-    def predict(self, estimate: Estimate, data: PoseData | None = None, derivatives: bool = False):
+    def predict(self, estimate: Estimate, data: PoseData | None = None,
+                derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         data = data or self.data
         angles = data.angles_deg
         chunk = min(MAX_CHUNK_POSES, max(2048, -(-len(angles) // WORKERS)))
@@ -100,23 +136,26 @@ class Problem:
                 pose = start + error.poses[0]
                 raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): {error}") from None
 
-        # Chunks bound the memory of the tangents; numpy releases the GIL, so threads use both cores.
+        # Chunks bound the memory of the derivatives; numpy releases the GIL, so threads use both cores.
         parts = list(_POOL.map(solve, starts)) if len(starts) > 1 else [solve(0)]
-        tool = np.concatenate([p.tool for p in parts])
+        tool = np.concatenate([p.tool for p in parts]) if len(parts) > 1 else parts[0].tool
         rt = estimate.tracker_rotation.T
         points = (tool - estimate.tracker_translation_mm) @ rt.T
         if not derivatives:
             return points, None
-        d_tool = np.concatenate([p.d_tool_d_params for p in parts]) if len(parts) > 1 else parts[0].d_tool_d_params
-        jac = np.einsum("ij,njk->nik", rt, d_tool) if self.identify_tracker else d_tool
-        if self.identify_tracker:
-            d_translation = np.broadcast_to(-rt, (len(points), 3, 3))
-            d_rotation = skew(points) * DEG
-            jac = np.concatenate([jac, d_translation, d_rotation], axis=2)
-        return points, jac
+        n_params = len(NAMES)
+        d_tool = (np.concatenate([p.d_tool_by_axis[:, :n_params] for p in parts], axis=2) if len(parts) > 1
+                  else parts[0].d_tool_by_axis[:, :n_params])
+        if not self.identify_tracker:
+            return points, Jacobian(np.tensordot(rt, d_tool, axes=(1, 0)) if np.any(rt != np.eye(3)) else d_tool)
+        by_axis = np.empty((3, len(self.names), len(points)))
+        by_axis[:, :n_params] = np.tensordot(rt, d_tool, axes=(1, 0))
+        by_axis[:, n_params:n_params + 3] = -rt[:, :, None]
+        by_axis[:, n_params + 3:] = skew(points).transpose(1, 2, 0) * DEG
+        return points, Jacobian(by_axis)
 
-    def residuals(self, estimate: Estimate, derivatives: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-        """(N, 3) residuals and (N, 3, n_unknowns) Jacobian."""
+    def residuals(self, estimate: Estimate, derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
+        """(N, 3) residuals and, when asked, their Jacobian."""
         points, jac = self.predict(estimate, derivatives=derivatives)
         return points - self.data.points_mm, jac
 

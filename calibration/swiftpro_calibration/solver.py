@@ -16,7 +16,7 @@ import numpy as np
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, Identifiability, analyze, choose_free
-from swiftpro_calibration.problem import Estimate, Problem
+from swiftpro_calibration.problem import Estimate, Jacobian, Problem
 from swiftpro_ros.kinematics.geometry import Geometry
 
 Progress = Callable[[str], None]
@@ -75,7 +75,7 @@ class _Run:
 
     estimate: Estimate
     residual: np.ndarray
-    jac: np.ndarray
+    jac: Jacobian
     weights: np.ndarray
     cost: float
     history: list[np.ndarray]
@@ -104,22 +104,12 @@ def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray:
     return _soft_l1_weights(np.linalg.norm(residual, axis=1), options.robust_scale_mm)
 
 
-def _normal(run: _Run, columns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """J^T W J and J^T W r over the chosen columns (all when None)."""
-    j = run.jac.reshape(-1, run.jac.shape[2])
-    if columns is not None:
-        j = j[:, columns]
-    w = np.repeat(run.weights, 3)
-    return j.T @ (w[:, None] * j), j.T @ (w * run.residual.reshape(-1))
-
-
 def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max_calibrability: float) -> Identifiability:
-    j = run.jac.reshape(-1, run.jac.shape[2])
-    if columns is not None:
-        j = j[:, columns]
-    if j.shape[0] <= SVD_ROWS_MAX:
-        return analyze(j, names, max_calibrability)
-    return analyze(None, names, max_calibrability, normal=j.T @ j, measurements=j.shape[0])
+    j = run.jac.select(columns)
+    if 3 * len(run.residual) <= SVD_ROWS_MAX:
+        return analyze(j.matrix(), names, max_calibrability)
+    return analyze(None, names, max_calibrability, normal=j.normal(np.ones(len(run.residual))),
+                   measurements=3 * len(run.residual))
 
 
 def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Point | None:
@@ -131,7 +121,7 @@ def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Poi
     return _Point(estimate, residual, weights, _cost(residual, weights))
 
 
-def _corrected_step(problem: Problem, run: _Run, j: np.ndarray, row_weights: np.ndarray, columns: np.ndarray,
+def _corrected_step(problem: Problem, run: _Run, j: Jacobian, columns: np.ndarray,
                     matrix: np.ndarray, delta: np.ndarray, options: FitOptions, sigma2: float) -> _Point | None:
     """The point ``delta`` away, then chord corrections: Gauss-Newton steps with the same Jacobian
     (a residual evaluation each, no new derivatives) while they lower the cost.
@@ -150,7 +140,7 @@ def _corrected_step(problem: Problem, run: _Run, j: np.ndarray, row_weights: np.
         return None
     for _ in range(MAX_CORRECTIONS):
         try:
-            correction = np.linalg.solve(matrix, -(j.T @ (row_weights * point.residual.reshape(-1))))
+            correction = np.linalg.solve(matrix, -j.gradient(run.weights, point.residual))
         except np.linalg.LinAlgError:
             break
         corrected = _evaluate(problem, moved(point.estimate, correction), options)
@@ -170,10 +160,8 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
     run.converged = False
     m = run.residual.size
     for _ in range(options.max_iterations):
-        j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
-        row_weights = np.repeat(run.weights, 3)
-        weighted = row_weights[:, None] * j
-        a, g = j.T @ weighted, weighted.T @ run.residual.reshape(-1)
+        j = run.jac.select(columns)
+        a, g = j.normal(run.weights), j.gradient(run.weights, run.residual)
         diag = np.where(np.diag(a) > 0, np.diag(a), 1.0)
         sigma2_now = 2.0 * run.cost / max(m - len(columns), 1)
         try:
@@ -193,7 +181,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             except np.linalg.LinAlgError:
                 lam = max(lam * 10, 1e-6)
                 continue
-            point = _corrected_step(problem, run, j, row_weights, columns, matrix, delta, options, sigma2_now)
+            point = _corrected_step(problem, run, j, columns, matrix, delta, options, sigma2_now)
             if point is not None and point.cost < run.cost:
                 break
             point = None
@@ -262,7 +250,7 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
             new_free = list(options.free)
             new_fixed = {n: "held fixed by request" for n in problem.names if n not in new_free}
         else:
-            new_free, new_fixed = choose_free(_normal(run)[0], problem.names, unknown, options.max_calibrability)
+            new_free, new_fixed = choose_free(run.jac.normal(run.weights), problem.names, unknown, options.max_calibrability)
             new_fixed.update({n: "held fixed by request" for n in options.fixed})
         if stage == 2 and new_free == free:
             break
@@ -278,9 +266,8 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
     after = np.linalg.norm(residual, axis=1)
     m, n = residual.size, len(free)
     sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
-    j = run.jac.reshape(-1, run.jac.shape[2])[:, columns]
     try:
-        covariance = sigma2 * np.linalg.inv(j.T @ j)
+        covariance = sigma2 * np.linalg.inv(run.jac.select(columns).normal(np.ones(len(residual))))
     except np.linalg.LinAlgError:
         raise CalibrationError("the normal matrix is singular at the solution: the poses do not excite "
                                "the free parameters; plan more varied poses") from None

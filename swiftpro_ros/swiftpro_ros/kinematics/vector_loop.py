@@ -7,14 +7,20 @@ The arm plane holds four closed loops (ch. 5 of the thesis; ``docs/kinematics.md
 * loop 4, ground link - rear rod - elbow plate - lower arm: sets the elbow plate's orientation;
 * loop 3, elbow plate - front rod - effector - upper arm: sets the effector's tilt.
 
-Each loop is two scalar equations; the six dependent angles (upper arm, connecting rod, plate, rear
-rod, effector tilt, front rod) are solved per pose by Newton's method with the analytic Jacobian,
-vectorised over poses. Loops 2, 4, 3 are solved in that order (each needs only the ones before),
-so every Newton system is 2 x 2. The tool point rides on the effector: a tilt from imperfect
-levelling parallelograms moves it, which is how loops 3-4 show in a position measurement.
+Plane vectors are complex numbers (x forward + i z up), as in Raven's form of the vector-loop
+method: a link of length b at angle phi is b e^(i phi). Each of loops 2-4 is a dyad, two links
+between two known pivots A and B, so its two loop equations have a closed-form solution: the
+joint X lies where the circles |X - A| = b_a and |X - B| = b_b meet, on the side the mechanism is
+assembled on (the same for every pose: no loop comes near its collinear, singular shape). Loops 2,
+4, 3 are closed in that order (each needs only the ones before). The tool point rides on the
+effector: a tilt from imperfect levelling parallelograms moves it, which is how loops 3-4 show in a
+position measurement.
 
-Derivatives of the tool point with respect to every parameter and drive angle come from forward
-propagation of tangents and implicit differentiation through each loop (dq = -J_q^-1 dF).
+Derivatives of the tool point by every parameter and drive angle come from reverse-mode
+(adjoint) differentiation: the tool point in the arm plane has two coordinates, so two backward
+passes of scalars per pose give all 27 derivatives, where forward tangents would carry 27 columns
+through every step. Through a dyad the derivative is implicit (differentiating its two distance
+equations): with M the 2x2 matrix of the links' unit vectors, dX = M^-1 (db + e.dpivot).
 """
 from __future__ import annotations
 
@@ -28,12 +34,67 @@ from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.geometry import CRANK_ZERO_DEG, INDEX, NAMES, Geometry
 
 Array = NDArray[np.float64]
+Complex = NDArray[np.complex128]
 DEG = np.pi / 180.0
 N_PARAMS = len(NAMES)
-# Tangent columns: the parameters, then the drive angles B, L, R (all per unit of their names: mm, deg).
+# Derivative columns: the parameters, then the drive angles B, L, R (all per unit of their names: mm, deg).
 COL_BASE, COL_LEFT, COL_RIGHT = N_PARAMS, N_PARAMS + 1, N_PARAMS + 2
 N_TANGENT = N_PARAMS + 3
 DEPENDENT_ANGLES = ("upper_arm", "connecting_rod", "plate", "rear_rod", "effector_tilt", "front_rod")
+SINGULAR_SINE = 1e-9  # |sin| of the angle between a dyad's links below which it counts as collinear
+
+
+def _cis(angle: Array | float) -> Complex:
+    """e^(i angle): the unit vector at this angle."""
+    return np.exp(1j * angle)
+
+
+def _dot(u: Complex, v: Complex) -> Array:
+    return u.real * v.real + u.imag * v.imag
+
+
+def _cross(u: Complex, v: Complex) -> Array:
+    return u.real * v.imag - u.imag * v.real
+
+
+@dataclass(frozen=True)
+class Dyad:
+    """A closed dyad: unit vectors of its links from pivot A and from pivot B to their joint X."""
+
+    from_a: Complex  # (X - A) / b_a
+    from_b: Complex  # (X - B) / b_b
+    sine: Array  # sin of the angle between the links (from_a x from_b): 0 when collinear (singular)
+
+    def adjoint(self, x_bar: Complex) -> tuple[Array, Array]:
+        """Back-propagate the adjoint of X: returns (l_a, l_b), the adjoints of the two link
+        lengths; pivot A's adjoint gains l_a from_a and pivot B's l_b from_b (solves M^T l = x_bar)."""
+        return _cross(x_bar, self.from_b) / self.sine, _cross(self.from_a, x_bar) / self.sine
+
+
+def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, length_b: float) -> tuple[Complex, Dyad]:
+    """The joint X with |X - A| = length_a, |X - B| = length_b, left of the line A -> B, for N poses."""
+    span = pivot_b - pivot_a
+    gap = np.abs(span)
+    outside = (gap > length_a + length_b + 1e-9) | (gap < abs(length_a - length_b) - 1e-9)
+    if np.any(outside):
+        poses = np.flatnonzero(outside).tolist()
+        raise LoopClosureError(
+            f"loop '{name}' cannot close for {len(poses)} pose(s) (first: pose {poses[0]}): the "
+            f"pivots are {gap[poses[0]]:.3f} mm apart but the two links span only "
+            f"{abs(length_a - length_b):.3f}..{length_a + length_b:.3f} mm (outside the mechanism's range)",
+            poses)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        along = (length_a * length_a - length_b * length_b + gap * gap) / (2.0 * gap)
+        height = np.sqrt(np.maximum(length_a * length_a - along * along, 0.0))
+        joint = pivot_a + span / gap * (along + 1j * height)
+    dyad = Dyad((joint - pivot_a) / length_a, (joint - pivot_b) / length_b, np.zeros(0))
+    sine = _cross(dyad.from_a, dyad.from_b)
+    singular = ~(np.abs(sine) >= SINGULAR_SINE)
+    if np.any(singular):
+        poses = np.flatnonzero(singular).tolist()
+        raise LoopClosureError(f"loop '{name}' is singular for {len(poses)} pose(s) (first: pose {poses[0]}): "
+                               "its two links are (nearly) collinear", poses)
+    return joint, Dyad(dyad.from_a, dyad.from_b, sine)
 
 
 @dataclass(frozen=True)
@@ -41,210 +102,142 @@ class LoopSolution:
     """Tool points of N poses and, when asked, their derivatives."""
 
     tool: Array  # (N, 3) tool point x, y, z, mm (firmware frame)
-    wrist: Array  # (N, 2) wrist point P in the arm plane (forward from the base axis, up), mm
-    dependent: dict[str, Array]  # the six dependent angles, radians, each (N,)
-    d_tool_d_params: Array | None = None  # (N, 3, n_params), mm per unit of each parameter
-    d_tool_d_joints: Array | None = None  # (N, 3, 3), mm per degree of B, L, R
+    wrist_plane: Complex  # (N,) wrist point P in the arm plane: forward from the base axis + i up, mm
+    directions: dict[str, Complex]  # unit vectors of the six dependent links, by DEPENDENT_ANGLES
+    # (3, N_TANGENT, N): d tool x, y, z / d each parameter (mm per unit of its name), then B, L, R
+    # (mm per degree); poses last, the layout the calibration's normal matrix is built from.
+    d_tool_by_axis: Array | None = None
+
+    @property
+    def d_tool_d_params(self) -> Array:
+        """(N, 3, n_params) view, mm per unit of each parameter."""
+        return self.d_tool_by_axis[:, :N_PARAMS].transpose(2, 0, 1)
+
+    @property
+    def d_tool_d_joints(self) -> Array:
+        """(N, 3, 3) view, mm per degree of B, L, R."""
+        return self.d_tool_by_axis[:, N_PARAMS:].transpose(2, 0, 1)
+
+    @property
+    def wrist(self) -> Array:
+        """(N, 2) wrist point P in the arm plane (forward from the base axis, up), mm."""
+        return np.stack([self.wrist_plane.real, self.wrist_plane.imag], axis=1)
+
+    @property
+    def dependent(self) -> dict[str, Array]:
+        """The six dependent angles, radians in (-pi, pi], each (N,)."""
+        return {name: np.angle(direction) for name, direction in self.directions.items()}
 
     @property
     def effector_tilt_deg(self) -> Array:
-        return np.degrees(self.dependent["effector_tilt"])
-
-
-def _unit(angle: Array) -> Array:
-    return np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-
-
-def _perp(v: Array) -> Array:
-    """v rotated by +90 degrees (the derivative of a unit vector by its angle)."""
-    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
-
-
-def _onehot(*columns_and_scales: tuple[int, float]) -> Array:
-    t = np.zeros((1, N_TANGENT))
-    for column, scale in columns_and_scales:
-        t[0, column] += scale
-    return t
-
-
-def _rot(angle: Array, v: Array) -> Array:
-    """Vectors v (N, 2) rotated by angle (N,)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], axis=-1)
-
-
-def _solve_dyad(name: str, residual, q1: Array, q2: Array, tol: float, max_iter: int,
-                gap: Array, reach_short: Array, reach_long: Array) -> tuple[Array, Array, Array]:
-    """Newton on one loop for all poses; returns q1, q2 and the 2x2 Jacobian at the solution."""
-    outside = (gap > reach_long + 1e-9) | (gap < reach_short - 1e-9)
-    if np.any(outside):
-        poses = np.flatnonzero(outside).tolist()
-        raise LoopClosureError(
-            f"loop '{name}' cannot close for {len(poses)} pose(s) (first: pose {poses[0]}): the "
-            f"pivots are {gap[poses[0]]:.3f} mm apart but the two links span only "
-            f"{reach_short[poses[0]]:.3f}..{reach_long[poses[0]]:.3f} mm (outside the mechanism's range)",
-            poses)
-    for _ in range(max_iter):
-        f, j = residual(q1, q2)
-        if np.max(np.abs(f), initial=0.0) < tol:
-            break
-        det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q1 = q1 - (j[:, 1, 1] * f[:, 0] - j[:, 0, 1] * f[:, 1]) / det
-            q2 = q2 - (-j[:, 1, 0] * f[:, 0] + j[:, 0, 0] * f[:, 1]) / det
-    f, j = residual(q1, q2)
-    det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
-    bad = ~(np.max(np.abs(f), axis=1) < 1e-9)
-    if np.any(bad):
-        poses = np.flatnonzero(bad).tolist()
-        scale = np.abs(j).max(axis=(1, 2))[poses[0]]
-        why = ("singular: its two links are (nearly) collinear" if abs(det[poses[0]]) < 1e-9 * scale**2
-               else "Newton's method did not converge")
-        raise LoopClosureError(
-            f"loop '{name}' did not close for {len(poses)} pose(s) (first: pose {poses[0]}): {why}", poses)
-    return q1, q2, j
-
-
-def _implicit(j: Array, df_explicit: Array) -> Array:
-    """Tangent of q1 from F(q1, q2, inputs) = 0: the first row of dq = -J^-1 dF_explicit (2 x 2 inverse
-    in closed form; the tool point depends on each loop only through its q1)."""
-    det = (j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0])[:, None]
-    return (j[:, 0, 1, None] * df_explicit[:, 1, :] - j[:, 1, 1, None] * df_explicit[:, 0, :]) / det
+        return np.degrees(np.angle(self.directions["effector_tilt"]))
 
 
 def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
-          derivatives: bool = False, tol: float = 1e-12, max_iter: int = 30) -> LoopSolution:
+          derivatives: bool = False) -> LoopSolution:
     """Close the four loops for N poses of drive angles (firmware convention, degrees)."""
     base_in, left_in, right_in = (np.atleast_1d(np.asarray(a, dtype=np.float64))
                                   for a in np.broadcast_arrays(base_deg, left_deg, right_deg))
-    v = geometry.values
-    g = {name: v[i] for name, i in INDEX.items()}
+    g = dict(zip(NAMES, geometry.values.tolist()))
     n = base_in.shape[0]
 
-    theta_l = (left_in + g["left_offset_deg"]) * DEG
-    theta_c = (CRANK_ZERO_DEG - right_in - g["right_offset_deg"]) * DEG
-    bend = g["lever_bend_deg"] * DEG
-    alpha = g["plate_angle_deg"] * DEG
-    shoulder = np.array([g["shoulder_forward_mm"], g["shoulder_height_mm"]])
-    u_l, u_c = _unit(theta_l), _unit(theta_c)
-    elbow = shoulder + g["lower_arm_mm"] * u_l
-    crank_end = shoulder + np.array([g["right_axis_forward_mm"], g["right_axis_up_mm"]]) + g["crank_mm"] * u_c
-    ground = shoulder + np.array([g["ground_link_forward_mm"], g["ground_link_up_mm"]])
-    effector_vec = np.array([[g["effector_forward_mm"], g["effector_up_mm"]]])
-    tool_vec = np.array([[g["tool_forward_mm"], -g["tool_down_mm"]]])
+    e_lower = _cis((left_in + g["left_offset_deg"]) * DEG)
+    e_crank = _cis((CRANK_ZERO_DEG - right_in - g["right_offset_deg"]) * DEG)
+    shoulder = complex(g["shoulder_forward_mm"], g["shoulder_height_mm"])
+    elbow = shoulder + g["lower_arm_mm"] * e_lower
+    crank_end = shoulder + complex(g["right_axis_forward_mm"], g["right_axis_up_mm"]) + g["crank_mm"] * e_crank
 
-    # Loop 2: crank_end + rod e(rho) = elbow + lever e(theta_u + pi + bend); unknowns theta_u, rho.
-    rod, lever = g["connecting_rod_mm"], g["lever_mm"]
+    # Loop 2: crank_end + rod e(rho) = elbow + lever e(theta_u + pi + bend).
+    lever, plate_rear = g["lever_mm"], g["plate_rear_mm"]
+    lever_end, loop2 = close_dyad("crank-rod-lever", crank_end, elbow, g["connecting_rod_mm"], lever)
+    e_upper = -loop2.from_b * _cis(-g["lever_bend_deg"] * DEG)
+    wrist = elbow + g["upper_arm_mm"] * e_upper
 
-    def loop2(theta_u: Array, rho: Array) -> tuple[Array, Array]:
-        u_rho, u_lev = _unit(rho), -_unit(theta_u + bend)
-        f = crank_end + rod * u_rho - elbow - lever * u_lev
-        j = np.stack([-lever * _perp(u_lev), rod * _perp(u_rho)], axis=-1)
-        return f, j
+    # Loop 4: ground + rear_rod e(sigma) = elbow + plate_rear e(psi).
+    ground = shoulder + complex(g["ground_link_forward_mm"], g["ground_link_up_mm"])
+    rear_end, loop4 = close_dyad("ground-rear rod-elbow plate", ground, elbow, g["rear_rod_mm"], plate_rear)
+    e_plate_front = loop4.from_b * _cis(g["plate_angle_deg"] * DEG)
+    plate_pivot = elbow + g["plate_front_mm"] * e_plate_front
 
-    gap2 = np.linalg.norm(crank_end - elbow, axis=1)
-    theta_u, rho, j2 = _solve_dyad("crank-rod-lever", loop2, theta_c - np.pi - bend, theta_l.copy(),
-                                   tol, max_iter, gap2, np.full(n, abs(rod - lever)), np.full(n, rod + lever))
-    wrist = elbow + g["upper_arm_mm"] * _unit(theta_u)
+    # Loop 3: plate_pivot + front_rod e(tau) = wrist + e(eps) effector.
+    effector = complex(g["effector_forward_mm"], g["effector_up_mm"])
+    arm = abs(effector)
+    effector_pivot, loop3 = close_dyad("elbow plate-front rod-effector", plate_pivot, wrist, g["front_rod_mm"], arm)
+    e_tilt = loop3.from_b * (effector.conjugate() / arm)
+    tool_offset = complex(g["tool_forward_mm"], -g["tool_down_mm"])
+    tool_plane = wrist + e_tilt * tool_offset
 
-    # Loop 4: ground + rear_rod e(sigma) = elbow + plate_rear e(psi); unknowns psi, sigma.
-    rear, plate_rear = g["rear_rod_mm"], g["plate_rear_mm"]
-
-    def loop4(psi: Array, sigma: Array) -> tuple[Array, Array]:
-        u_s, u_p = _unit(sigma), _unit(psi)
-        f = ground + rear * u_s - elbow - plate_rear * u_p
-        j = np.stack([-plate_rear * _perp(u_p), rear * _perp(u_s)], axis=-1)
-        return f, j
-
-    gap4 = np.linalg.norm(ground - elbow, axis=1)
-    psi0 = np.full(n, np.arctan2(g["ground_link_up_mm"], g["ground_link_forward_mm"]))
-    psi, sigma, j4 = _solve_dyad("ground-rear rod-elbow plate", loop4, psi0, theta_l.copy(), tol, max_iter,
-                                 gap4, np.full(n, abs(rear - plate_rear)), np.full(n, rear + plate_rear))
-
-    # Loop 3: plate_pivot + front_rod e(tau) = wrist + Rot(eps) effector_vec; unknowns eps, tau.
-    front = g["front_rod_mm"]
-    plate_pivot = elbow + g["plate_front_mm"] * _unit(psi + alpha)
-
-    def loop3(eps: Array, tau: Array) -> tuple[Array, Array]:
-        u_t = _unit(tau)
-        w = _rot(eps, effector_vec)
-        f = plate_pivot + front * u_t - wrist - w
-        j = np.stack([-_perp(w), front * _perp(u_t)], axis=-1)
-        return f, j
-
-    gap3 = np.linalg.norm(plate_pivot - wrist, axis=1)
-    arm = float(np.hypot(*effector_vec[0]))
-    eps0 = psi + alpha - np.arctan2(effector_vec[0, 1], effector_vec[0, 0])
-    eps, tau, j3 = _solve_dyad("elbow plate-front rod-effector", loop3, eps0, theta_u.copy(), tol, max_iter,
-                               gap3, np.full(n, abs(front - arm)), np.full(n, front + arm))
-
-    tool_plane = wrist + _rot(eps, tool_vec)
     beta = (base_in + g["base_offset_deg"]) * DEG
     sb, cb = np.sin(beta), np.cos(beta)
-    tool = np.stack([tool_plane[:, 0] * sb, -tool_plane[:, 0] * cb, tool_plane[:, 1]], axis=1)
-    dependent = dict(zip(DEPENDENT_ANGLES, (theta_u, rho, psi, sigma, eps, tau)))
+    stretch = tool_plane.real
+    tool = np.stack([stretch * sb, -stretch * cb, tool_plane.imag], axis=1)
+    directions = dict(zip(DEPENDENT_ANGLES, (e_upper, loop2.from_a, loop4.from_b, loop4.from_a, e_tilt, loop3.from_a)))
     if not derivatives:
-        return LoopSolution(tool, wrist, dependent)
+        return LoopSolution(tool, wrist, directions)
 
-    # ---- tangents (N, 2, D) of points and (N, D) of angles; D = parameters + B, L, R ----
-    I = INDEX  # noqa: E741 - short alias keeps the tangent algebra readable
-    d_theta_l = _onehot((I["left_offset_deg"], DEG), (COL_LEFT, DEG))
-    d_theta_c = _onehot((I["right_offset_deg"], -DEG), (COL_RIGHT, -DEG))
-    d_shoulder = np.zeros((1, 2, N_TANGENT))
-    d_shoulder[0, 0, I["shoulder_forward_mm"]] = d_shoulder[0, 1, I["shoulder_height_mm"]] = 1.0
-
-    def d_scaled_unit(length: float, length_col: int, u: Array, d_angle: Array) -> Array:
-        """Tangent of length * u(angle)."""
-        d = (length * _perp(u))[:, :, None] * d_angle[:, None, :]
-        d[:, :, length_col] += u if u.ndim == 2 else u[None, :]
-        return d
-
-    d_elbow = d_shoulder + d_scaled_unit(g["lower_arm_mm"], I["lower_arm_mm"], u_l, d_theta_l)
-    d_crank_end = d_shoulder + d_scaled_unit(g["crank_mm"], I["crank_mm"], u_c, d_theta_c)
-    d_crank_end[:, 0, I["right_axis_forward_mm"]] += 1.0
-    d_crank_end[:, 1, I["right_axis_up_mm"]] += 1.0
-
-    # Loop 2, explicit part of dF with theta_u, rho held.
-    u_lev = -_unit(theta_u + bend)
-    df2 = d_crank_end - d_elbow
-    df2[:, :, I["connecting_rod_mm"]] += _unit(rho)
-    df2[:, :, I["lever_mm"]] -= u_lev
-    df2[:, :, I["lever_bend_deg"]] -= lever * _perp(u_lev) * DEG
-    d_theta_u = _implicit(j2, df2)
-    u_u = _unit(theta_u)
-    d_wrist = d_elbow + d_scaled_unit(g["upper_arm_mm"], I["upper_arm_mm"], u_u, d_theta_u)
-
-    # Loop 4.
-    df4 = d_shoulder - d_elbow
-    df4[:, 0, I["ground_link_forward_mm"]] += 1.0
-    df4[:, 1, I["ground_link_up_mm"]] += 1.0
-    df4[:, :, I["rear_rod_mm"]] += _unit(sigma)
-    df4[:, :, I["plate_rear_mm"]] -= _unit(psi)
-    d_psi = _implicit(j4, df4)
-
+    # ---- reverse mode: adjoints (2, N) for the seeds d/d(stretch) and d/d(height) of tool_plane ----
+    grad = np.zeros((N_TANGENT, 2, n))  # d tool_plane (stretch, height) / d column
+    I = INDEX  # noqa: E741 - short alias keeps the adjoint algebra readable
+    seed = np.array([[1.0], [1.0j]])
+    # tool_plane = wrist + e(eps) tool_offset
+    wrist_bar = seed * np.ones(n)
+    grad[I["tool_forward_mm"]] = _dot(seed, e_tilt)
+    grad[I["tool_down_mm"]] = _dot(seed, -1j * e_tilt)
+    tilt_bar = _dot(seed, 1j * e_tilt * tool_offset)
+    # eps = angle(effector_pivot - wrist) - angle(effector)
+    pivot_bar = tilt_bar * (1j * loop3.from_b / arm)
+    wrist_bar -= pivot_bar
+    effector_bar = tilt_bar * (-1j * effector / arm ** 2)  # through -angle(effector)
     # Loop 3.
-    d_plate_angle = d_psi + _onehot((I["plate_angle_deg"], DEG))
-    d_plate_pivot = d_elbow + d_scaled_unit(g["plate_front_mm"], I["plate_front_mm"], _unit(psi + alpha),
-                                            d_plate_angle)
-    df3 = d_plate_pivot - d_wrist
-    df3[:, :, I["front_rod_mm"]] += _unit(tau)
-    effector_x, effector_z = _rot(eps, np.array([[1.0, 0.0]])), _rot(eps, np.array([[0.0, 1.0]]))
-    df3[:, :, I["effector_forward_mm"]] -= effector_x
-    df3[:, :, I["effector_up_mm"]] -= effector_z
-    d_eps = _implicit(j3, df3)
+    front_bar, arm_bar = loop3.adjoint(pivot_bar)
+    plate_pivot_bar = front_bar * loop3.from_a
+    wrist_bar += arm_bar * loop3.from_b
+    effector_bar = effector_bar + arm_bar * (effector / arm)
+    grad[I["front_rod_mm"]] = front_bar
+    grad[I["effector_forward_mm"]], grad[I["effector_up_mm"]] = effector_bar.real, effector_bar.imag
+    # plate_pivot = elbow + plate_front e(psi + alpha); psi = angle(rear_end - elbow)
+    elbow_bar = plate_pivot_bar.copy()
+    grad[I["plate_front_mm"]] = _dot(plate_pivot_bar, e_plate_front)
+    plate_bar = _dot(plate_pivot_bar, 1j * g["plate_front_mm"] * e_plate_front)
+    grad[I["plate_angle_deg"]] = plate_bar * DEG
+    rear_end_bar = plate_bar * (1j * loop4.from_b / plate_rear)
+    elbow_bar -= rear_end_bar
+    # Loop 4.
+    rear_bar, plate_rear_bar = loop4.adjoint(rear_end_bar)
+    ground_bar = rear_bar * loop4.from_a
+    elbow_bar += plate_rear_bar * loop4.from_b
+    grad[I["rear_rod_mm"]], grad[I["plate_rear_mm"]] = rear_bar, plate_rear_bar
+    grad[I["ground_link_forward_mm"]], grad[I["ground_link_up_mm"]] = ground_bar.real, ground_bar.imag
+    # wrist = elbow + upper e(theta_u); theta_u = angle(lever_end - elbow) - pi - bend
+    elbow_bar += wrist_bar
+    grad[I["upper_arm_mm"]] = _dot(wrist_bar, e_upper)
+    upper_bar = _dot(wrist_bar, 1j * g["upper_arm_mm"] * e_upper)
+    grad[I["lever_bend_deg"]] = -upper_bar * DEG
+    lever_end_bar = upper_bar * (1j * loop2.from_b / lever)
+    elbow_bar -= lever_end_bar
+    # Loop 2.
+    rod_bar, lever_bar = loop2.adjoint(lever_end_bar)
+    crank_end_bar = rod_bar * loop2.from_a
+    elbow_bar += lever_bar * loop2.from_b
+    grad[I["connecting_rod_mm"]], grad[I["lever_mm"]] = rod_bar, lever_bar
+    # crank_end = shoulder + right axis + crank e(theta_c); elbow = shoulder + lower e(theta_l)
+    grad[I["right_axis_forward_mm"]], grad[I["right_axis_up_mm"]] = crank_end_bar.real, crank_end_bar.imag
+    grad[I["crank_mm"]] = _dot(crank_end_bar, e_crank)
+    grad[I["right_offset_deg"]] = grad[COL_RIGHT] = -_dot(crank_end_bar, 1j * g["crank_mm"] * e_crank) * DEG
+    grad[I["lower_arm_mm"]] = _dot(elbow_bar, e_lower)
+    grad[I["left_offset_deg"]] = grad[COL_LEFT] = _dot(elbow_bar, 1j * g["lower_arm_mm"] * e_lower) * DEG
+    shoulder_bar = crank_end_bar + ground_bar + elbow_bar
+    grad[I["shoulder_forward_mm"]], grad[I["shoulder_height_mm"]] = shoulder_bar.real, shoulder_bar.imag
 
-    # Tool point in the arm plane, then the base rotation.
-    t_rel = _rot(eps, tool_vec)
-    d_tool_plane = d_wrist + _perp(t_rel)[:, :, None] * d_eps[:, None, :]
-    d_tool_plane[:, :, I["tool_forward_mm"]] += effector_x
-    d_tool_plane[:, :, I["tool_down_mm"]] -= effector_z
-    d_beta = _onehot((I["base_offset_deg"], DEG), (COL_BASE, DEG))
-    stretch = tool_plane[:, 0]
-    d_tool = np.empty((n, 3, N_TANGENT))
-    d_tool[:, 0] = sb[:, None] * d_tool_plane[:, 0] + (stretch * cb)[:, None] * d_beta
-    d_tool[:, 1] = -cb[:, None] * d_tool_plane[:, 0] + (stretch * sb)[:, None] * d_beta
-    d_tool[:, 2] = d_tool_plane[:, 1]
-    return LoopSolution(tool, wrist, dependent, d_tool[:, :, :N_PARAMS], d_tool[:, :, N_PARAMS:])
+    # The base rotation: tool = (stretch sin(beta), -stretch cos(beta), height).
+    by_axis = np.empty((3, N_TANGENT, n))
+    np.multiply(grad[:, 0], sb, out=by_axis[0])
+    np.multiply(grad[:, 0], -cb, out=by_axis[1])
+    by_axis[2] = grad[:, 1]
+    for column in (I["base_offset_deg"], COL_BASE):
+        by_axis[0, column] = stretch * cb * DEG
+        by_axis[1, column] = stretch * sb * DEG
+    return LoopSolution(tool, wrist, directions, by_axis)
 
 
 def tool_point(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike,
