@@ -83,7 +83,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     data = load_poses(args.data)
     problem = Problem(data, args.tracker_frame)
     _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
-    report = analyze(jac.matrix(), problem.names)
+    report = analyze(jac.triangle(), problem.names, measurements=3 * len(data))
     print(f"{len(data)} poses, {len(problem.names)} parameters")
     print("\n".join(report.lines()))
     return 0

@@ -70,36 +70,23 @@ def scaled_normal(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return normal / np.outer(safe, safe), norms
 
 
-def _singular_from_normal(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Singular values (descending) and right singular vectors (rows) of J from J^T J."""
-    eigenvalues, vectors = np.linalg.eigh(normal)
-    order = np.argsort(eigenvalues)[::-1]
-    return np.sqrt(np.maximum(eigenvalues[order], 0.0)), vectors[:, order].T
-
-
 def _meaning(weights: dict[str, float]) -> str:
     big = {name for name, w in weights.items() if abs(w) >= 0.3}
     matches = [text for keys, text in INTERPRETATIONS if len(keys & big) >= 2]
     return "; ".join(matches[:2])
 
 
-def analyze(jac: np.ndarray | None, names: tuple[str, ...], max_calibrability: float = MAX_CALIBRABILITY,
-            normal: np.ndarray | None = None, measurements: int | None = None) -> Identifiability:
-    """Analyse a stacked Jacobian (rows = measurements, columns = ``names``), or its normal matrix
-    J^T J for large data sets (then singular values below ~1e-8 of the largest are rounding)."""
-    if jac is not None:
-        # J = Q R: R has J's singular values, right singular vectors and column norms, so the
-        # decompositions below are of P x P matrices (and column scaling commutes with Q).
-        triangle = np.linalg.qr(jac, mode="r")
-        rs, norms = scaled(triangle)
-        s_raw = np.linalg.svd(triangle, compute_uv=False)
-        _, s, vt = np.linalg.svd(rs)
-        m = jac.shape[0]
-    else:
-        ns, norms = scaled_normal(normal)
-        s_raw = _singular_from_normal(normal)[0]
-        s, vt = _singular_from_normal(ns)
-        m = int(measurements or 0)
+def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = MAX_CALIBRABILITY,
+            measurements: int | None = None) -> Identifiability:
+    """Analyse a Jacobian (rows = ``measurements``, columns = ``names``), or any matrix with the same
+    J^T J, such as the R of its QR factorisation."""
+    # J = Q R: R has J's singular values, right singular vectors and column norms, so the
+    # decompositions below are of P x P matrices (and column scaling commutes with Q).
+    triangle = np.linalg.qr(jac, mode="r")
+    rs, norms = scaled(triangle)
+    s_raw = np.linalg.svd(triangle, compute_uv=False)
+    _, s, vt = np.linalg.svd(rs)
+    m = measurements if measurements is not None else jac.shape[0]
     zero = [names[j] for j in np.flatnonzero(norms == 0)]
     threshold = s[0] / np.sqrt(max_calibrability)
     nulls = []

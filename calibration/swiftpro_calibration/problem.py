@@ -20,7 +20,7 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
 DEG = np.pi / 180.0
-MAX_CHUNK_POSES = 50_000  # bounds the memory of the derivatives (about 1 kB per pose)
+BLOCK_POSES = 8192  # poses per model evaluation: the derivatives' temporaries of a block fit in cache
 WORKERS = min(4, os.cpu_count() or 1)
 _POOL = ThreadPoolExecutor(WORKERS, thread_name_prefix="calibration")
 
@@ -77,38 +77,47 @@ class Estimate:
 
 
 class Jacobian:
-    """d residual / d unknown for N poses, kept by axis: (3, n_unknowns, N), every row whole.
+    """d residual / d unknown, kept in blocks of poses, each (3, n_unknowns, n_block): every row whole.
 
-    Poses last is the layout the model's reverse-mode derivatives come in, and the normal matrix
-    J^T W J is then three matrix products with no copy of the whole Jacobian.
+    Poses last is the layout the model's reverse-mode derivatives come in; the normal matrix
+    J^T W J is then a sum of small matrix products per block, and the whole Jacobian is never
+    copied into one dense matrix (its R factor comes from a QR per block).
     """
 
-    def __init__(self, by_axis: np.ndarray) -> None:
-        self.by_axis = by_axis
+    def __init__(self, blocks: list[np.ndarray]) -> None:
+        self.blocks = blocks
+        self.bounds = np.cumsum([0] + [b.shape[2] for b in blocks])
 
     @property
     def n_unknowns(self) -> int:
-        return self.by_axis.shape[1]
+        return self.blocks[0].shape[1]
 
-    def select(self, columns: np.ndarray | None) -> Jacobian:
-        """Only these unknowns (a copy, so the products below run on contiguous rows)."""
-        return self if columns is None else Jacobian(self.by_axis[:, columns])
+    def _split(self, per_pose: np.ndarray) -> list[np.ndarray]:
+        return [per_pose[a:b] for a, b in zip(self.bounds[:-1], self.bounds[1:])]
 
-    def normal(self, weights: np.ndarray) -> np.ndarray:
-        """J^T W J, W the per-pose weights."""
-        return sum(axis @ (weights * axis).T for axis in self.by_axis)
+    def normal(self, weights: np.ndarray | None = None) -> np.ndarray:
+        """J^T W J, W the per-pose weights (1 when None)."""
+        if weights is None:
+            return sum(axis @ axis.T for block in self.blocks for axis in block)
+        return sum(axis @ (w * axis).T for block, w in zip(self.blocks, self._split(weights)) for axis in block)
 
     def gradient(self, weights: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """J^T W r for residuals (N, 3)."""
-        return sum(axis @ (weights * r) for axis, r in zip(self.by_axis, residual.T))
+        return sum(axis @ (w * r) for block, w, res in zip(self.blocks, self._split(weights), self._split(residual))
+                   for axis, r in zip(block, res.T))
 
-    def matrix(self) -> np.ndarray:
-        """The dense (3N, n_unknowns) Jacobian (rows: every pose's x, then y, then z)."""
-        return self.by_axis.transpose(0, 2, 1).reshape(-1, self.n_unknowns)
+    def triangle(self) -> np.ndarray:
+        """R of J = Q R (n_unknowns square): J's singular values, right singular vectors and column
+        norms, from a QR of each axis of each block and one of their stacked R factors. The R of
+        some of J's columns is that of the same columns of this R (Q is orthogonal)."""
+        axes = [axis for block in self.blocks for axis in block]
+        factors = list(_POOL.map(lambda axis: np.linalg.qr(axis.T, mode="r"), axes)) if len(axes) > 3 else \
+            [np.linalg.qr(axis.T, mode="r") for axis in axes]
+        return factors[0] if len(factors) == 1 else np.linalg.qr(np.vstack(factors), mode="r")
 
     def per_pose(self) -> np.ndarray:
-        """(N, 3, n_unknowns) view."""
-        return self.by_axis.transpose(2, 0, 1)
+        """(N, 3, n_unknowns)."""
+        return np.concatenate([b.transpose(2, 0, 1) for b in self.blocks])
 
 
 class Problem:
@@ -125,34 +134,33 @@ class Problem:
                 derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         data = data or self.data
         angles = data.angles_deg
-        chunk = min(MAX_CHUNK_POSES, max(2048, -(-len(angles) // WORKERS)))
-        starts = range(0, len(angles), chunk)
+        starts = range(0, len(angles), BLOCK_POSES)
+        rt = estimate.tracker_rotation.T
+        n_params = len(NAMES)
 
-        def solve(start: int):
-            b, l, r = angles[start:start + chunk].T
+        def solve(start: int) -> tuple[np.ndarray, np.ndarray | None]:
+            b, l, r = angles[start:start + BLOCK_POSES].T
             try:
-                return vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
+                solution = vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
             except LoopClosureError as error:
                 pose = start + error.poses[0]
                 raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): {error}") from None
+            points = (solution.tool - estimate.tracker_translation_mm) @ rt.T
+            if not derivatives:
+                return points, None
+            d_tool = solution.d_tool_by_axis[:, :n_params]
+            if not self.identify_tracker:
+                return points, np.tensordot(rt, d_tool, axes=(1, 0)) if np.any(rt != np.eye(3)) else d_tool
+            block = np.empty((3, len(self.names), len(points)))
+            block[:, :n_params] = np.tensordot(rt, d_tool, axes=(1, 0))
+            block[:, n_params:n_params + 3] = -rt[:, :, None]
+            block[:, n_params + 3:] = skew(points).transpose(1, 2, 0) * DEG
+            return points, block
 
-        # Chunks bound the memory of the derivatives; numpy releases the GIL, so threads use both cores.
+        # numpy releases the GIL, so threads use every core; blocks keep the temporaries in cache.
         parts = list(_POOL.map(solve, starts)) if len(starts) > 1 else [solve(0)]
-        tool = np.concatenate([p.tool for p in parts]) if len(parts) > 1 else parts[0].tool
-        rt = estimate.tracker_rotation.T
-        points = (tool - estimate.tracker_translation_mm) @ rt.T
-        if not derivatives:
-            return points, None
-        n_params = len(NAMES)
-        d_tool = (np.concatenate([p.d_tool_by_axis[:, :n_params] for p in parts], axis=2) if len(parts) > 1
-                  else parts[0].d_tool_by_axis[:, :n_params])
-        if not self.identify_tracker:
-            return points, Jacobian(np.tensordot(rt, d_tool, axes=(1, 0)) if np.any(rt != np.eye(3)) else d_tool)
-        by_axis = np.empty((3, len(self.names), len(points)))
-        by_axis[:, :n_params] = np.tensordot(rt, d_tool, axes=(1, 0))
-        by_axis[:, n_params:n_params + 3] = -rt[:, :, None]
-        by_axis[:, n_params + 3:] = skew(points).transpose(1, 2, 0) * DEG
-        return points, Jacobian(by_axis)
+        points = np.concatenate([p[0] for p in parts]) if len(parts) > 1 else parts[0][0]
+        return points, Jacobian([p[1] for p in parts]) if derivatives else None
 
     def residuals(self, estimate: Estimate, derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         """(N, 3) residuals and, when asked, their Jacobian."""

@@ -63,7 +63,6 @@ def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
     return 1.0 / np.sqrt(1.0 + (norms / scale) ** 2)
 
 
-SVD_ROWS_MAX = 300_000  # above this, identifiability comes from J^T J (much cheaper, less precise)
 STEP_IN_SIGMAS = 0.01  # stop once no parameter moves by more than this share of its uncertainty
 CHI2_DECREASE = 0.1  # ... or once the step lowers chi-square (SSR / sigma^2) by less than this
 MAX_CORRECTIONS = 8  # chord corrections per Jacobian
@@ -76,6 +75,7 @@ class _Run:
     estimate: Estimate
     residual: np.ndarray
     jac: Jacobian
+    normal: np.ndarray  # J^T W J over every unknown, at the estimate
     weights: np.ndarray
     cost: float
     history: list[np.ndarray]
@@ -105,11 +105,9 @@ def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray:
 
 
 def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max_calibrability: float) -> Identifiability:
-    j = run.jac.select(columns)
-    if 3 * len(run.residual) <= SVD_ROWS_MAX:
-        return analyze(j.matrix(), names, max_calibrability)
-    return analyze(None, names, max_calibrability, normal=j.normal(np.ones(len(run.residual))),
-                   measurements=3 * len(run.residual))
+    triangle = run.jac.triangle()
+    return analyze(triangle if columns is None else triangle[:, columns], names, max_calibrability,
+                   measurements=run.residual.size)
 
 
 def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Point | None:
@@ -121,7 +119,7 @@ def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Poi
     return _Point(estimate, residual, weights, _cost(residual, weights))
 
 
-def _corrected_step(problem: Problem, run: _Run, j: Jacobian, columns: np.ndarray,
+def _corrected_step(problem: Problem, run: _Run, columns: np.ndarray,
                     matrix: np.ndarray, delta: np.ndarray, options: FitOptions, sigma2: float) -> _Point | None:
     """The point ``delta`` away, then chord corrections: Gauss-Newton steps with the same Jacobian
     (a residual evaluation each, no new derivatives) while they lower the cost.
@@ -140,7 +138,7 @@ def _corrected_step(problem: Problem, run: _Run, j: Jacobian, columns: np.ndarra
         return None
     for _ in range(MAX_CORRECTIONS):
         try:
-            correction = np.linalg.solve(matrix, -j.gradient(run.weights, point.residual))
+            correction = np.linalg.solve(matrix, -run.jac.gradient(run.weights, point.residual)[columns])
         except np.linalg.LinAlgError:
             break
         corrected = _evaluate(problem, moved(point.estimate, correction), options)
@@ -160,8 +158,8 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
     run.converged = False
     m = run.residual.size
     for _ in range(options.max_iterations):
-        j = run.jac.select(columns)
-        a, g = j.normal(run.weights), j.gradient(run.weights, run.residual)
+        a = run.normal[np.ix_(columns, columns)]
+        g = run.jac.gradient(run.weights, run.residual)[columns]
         diag = np.where(np.diag(a) > 0, np.diag(a), 1.0)
         sigma2_now = 2.0 * run.cost / max(m - len(columns), 1)
         try:
@@ -181,7 +179,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             except np.linalg.LinAlgError:
                 lam = max(lam * 10, 1e-6)
                 continue
-            point = _corrected_step(problem, run, j, columns, matrix, delta, options, sigma2_now)
+            point = _corrected_step(problem, run, columns, matrix, delta, options, sigma2_now)
             if point is not None and point.cost < run.cost:
                 break
             point = None
@@ -201,6 +199,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             step_in_sigmas = float("inf")
         run.estimate, run.residual, run.weights, run.cost = point.estimate, point.residual, point.weights, point.cost
         run.jac = problem.residuals(point.estimate, derivatives=True)[1]
+        run.normal = run.jac.normal(run.weights)
         run.iterations += 1
         run.history.append(run.estimate.vector(options.identify_tracker))
         run.costs.append(run.cost)
@@ -240,7 +239,7 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
             raise CalibrationError(f"unknown parameter(s) to identify: {', '.join(bad)}")
     before = np.linalg.norm(residual, axis=1)
     weights = _weights(residual, options)
-    run = _Run(estimate, residual, jac, weights, _cost(residual, weights),
+    run = _Run(estimate, residual, jac, jac.normal(weights), weights, _cost(residual, weights),
                [estimate.vector(options.identify_tracker)], [_cost(residual, weights)])
     start_analysis = _analysis(run, problem.names, None, options.max_calibrability)
     free: list[str] = []
@@ -250,7 +249,7 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
             new_free = list(options.free)
             new_fixed = {n: "held fixed by request" for n in problem.names if n not in new_free}
         else:
-            new_free, new_fixed = choose_free(run.jac.normal(run.weights), problem.names, unknown, options.max_calibrability)
+            new_free, new_fixed = choose_free(run.normal, problem.names, unknown, options.max_calibrability)
             new_fixed.update({n: "held fixed by request" for n in options.fixed})
         if stage == 2 and new_free == free:
             break
@@ -267,7 +266,8 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
     m, n = residual.size, len(free)
     sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
     try:
-        covariance = sigma2 * np.linalg.inv(run.jac.select(columns).normal(np.ones(len(residual))))
+        normal = run.jac.normal() if options.robust else run.normal
+        covariance = sigma2 * np.linalg.inv(normal[np.ix_(columns, columns)])
     except np.linalg.LinAlgError:
         raise CalibrationError("the normal matrix is singular at the solution: the poses do not excite "
                                "the free parameters; plan more varied poses") from None

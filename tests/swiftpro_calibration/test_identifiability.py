@@ -8,7 +8,7 @@ from swiftpro_ros.kinematics.geometry import NAMES
 
 def jacobian(poses, geometry):
     _, jac = Problem(poses).residuals(Estimate(geometry), derivatives=True)
-    return jac.matrix()
+    return jac.per_pose().reshape(-1, len(NAMES))
 
 
 def test_nominal_model_is_not_calibrable_as_the_thesis_found(poses):
