@@ -6,11 +6,13 @@ so its three unknowns are small rotations in degrees about the tracker's axes.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
@@ -23,6 +25,13 @@ DEG = np.pi / 180.0
 BLOCK_POSES = 8192  # poses per model evaluation: the derivatives' temporaries of a block fit in cache
 WORKERS = min(4, os.cpu_count() or 1)
 _POOL = ThreadPoolExecutor(WORKERS, thread_name_prefix="calibration")
+_THREADPOOLS = ThreadpoolController()
+
+
+def blocks_in_parallel() -> contextlib.AbstractContextManager:
+    """While the pool runs blocks on every core, BLAS runs single-threaded: its own threads would
+    only compete for the same cores (measured on 2 cores: fits 10-25 % faster, and steadier)."""
+    return _THREADPOOLS.limit(limits=1, user_api="blas")
 
 
 def skew(v: np.ndarray) -> np.ndarray:

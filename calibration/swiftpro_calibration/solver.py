@@ -16,7 +16,7 @@ import numpy as np
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, Identifiability, analyze, choose_free
-from swiftpro_calibration.problem import Estimate, Jacobian, Problem
+from swiftpro_calibration.problem import Estimate, Jacobian, Problem, blocks_in_parallel
 from swiftpro_ros.kinematics.geometry import Geometry
 
 Progress = Callable[[str], None]
@@ -223,7 +223,11 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
     exactly invisible to first order). Stage 2 analyses again at that solution, where the real
     arm's deviations make more of them visible, frees what has become identifiable and iterates on.
     """
-    say = progress or (lambda _line: None)
+    with blocks_in_parallel():
+        return _fit(data, options, start, progress or (lambda _line: None))
+
+
+def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progress) -> FitResult:
     began = time.perf_counter()
     problem = Problem(data, options.identify_tracker)
     estimate = problem.initial_estimate(start)
