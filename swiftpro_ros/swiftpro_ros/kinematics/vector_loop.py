@@ -86,15 +86,19 @@ def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, l
     with np.errstate(divide="ignore", invalid="ignore"):
         along = (length_a * length_a - length_b * length_b + gap * gap) / (2.0 * gap)
         height = np.sqrt(np.maximum(length_a * length_a - along * along, 0.0))
-        joint = pivot_a + span / gap * (along + 1j * height)
-    dyad = Dyad((joint - pivot_a) / length_a, (joint - pivot_b) / length_b, np.zeros(0))
-    sine = _cross(dyad.from_a, dyad.from_b)
-    singular = ~(np.abs(sine) >= SINGULAR_SINE)
+        # In the frame of A -> B the joint is at (along, height); its links' angle has sine
+        # (A->B x A->X) / (length_a length_b) = gap height / (length_a length_b).
+        sine = gap * height / (length_a * length_b)
+        local = np.empty(len(gap), dtype=np.complex128)
+        local.real, local.imag = along, height
+        from_a = span * local / (gap * length_a)
+    singular = ~(sine >= SINGULAR_SINE)
     if np.any(singular):
         poses = np.flatnonzero(singular).tolist()
         raise LoopClosureError(f"loop '{name}' is singular for {len(poses)} pose(s) (first: pose {poses[0]}): "
                                "its two links are (nearly) collinear", poses)
-    return joint, Dyad(dyad.from_a, dyad.from_b, sine)
+    joint = pivot_a + length_a * from_a
+    return joint, Dyad(from_a, (joint - pivot_b) / length_b, sine)
 
 
 @dataclass(frozen=True)
@@ -176,7 +180,8 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
         return LoopSolution(tool, wrist, directions)
 
     # ---- reverse mode: adjoints (2, N) for the seeds d/d(stretch) and d/d(height) of tool_plane ----
-    grad = np.zeros((N_TANGENT, 2, n))  # d tool_plane (stretch, height) / d column
+    by_axis = np.empty((3, N_TANGENT, n))
+    grad = by_axis[::2].transpose(1, 0, 2)  # [column, seed, pose]: d stretch into x's rows, d height into z's
     I = INDEX  # noqa: E741 - short alias keeps the adjoint algebra readable
     seed = np.array([[1.0], [1.0j]])
     # tool_plane = wrist + e(eps) tool_offset
@@ -185,7 +190,7 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     grad[I["tool_down_mm"]] = _dot(seed, -1j * e_tilt)
     tilt_bar = _dot(seed, 1j * e_tilt * tool_offset)
     # eps = angle(effector_pivot - wrist) - angle(effector)
-    pivot_bar = tilt_bar * (1j * loop3.from_b / arm)
+    pivot_bar = tilt_bar * (loop3.from_b * (1j / arm))
     wrist_bar -= pivot_bar
     effector_bar = tilt_bar * (-1j * effector / arm ** 2)  # through -angle(effector)
     # Loop 3.
@@ -200,7 +205,7 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     grad[I["plate_front_mm"]] = _dot(plate_pivot_bar, e_plate_front)
     plate_bar = _dot(plate_pivot_bar, 1j * g["plate_front_mm"] * e_plate_front)
     grad[I["plate_angle_deg"]] = plate_bar * DEG
-    rear_end_bar = plate_bar * (1j * loop4.from_b / plate_rear)
+    rear_end_bar = plate_bar * (loop4.from_b * (1j / plate_rear))
     elbow_bar -= rear_end_bar
     # Loop 4.
     rear_bar, plate_rear_bar = loop4.adjoint(rear_end_bar)
@@ -213,7 +218,7 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     grad[I["upper_arm_mm"]] = _dot(wrist_bar, e_upper)
     upper_bar = _dot(wrist_bar, 1j * g["upper_arm_mm"] * e_upper)
     grad[I["lever_bend_deg"]] = -upper_bar * DEG
-    lever_end_bar = upper_bar * (1j * loop2.from_b / lever)
+    lever_end_bar = upper_bar * (loop2.from_b * (1j / lever))
     elbow_bar -= lever_end_bar
     # Loop 2.
     rod_bar, lever_bar = loop2.adjoint(lever_end_bar)
@@ -230,13 +235,11 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     grad[I["shoulder_forward_mm"]], grad[I["shoulder_height_mm"]] = shoulder_bar.real, shoulder_bar.imag
 
     # The base rotation: tool = (stretch sin(beta), -stretch cos(beta), height).
-    by_axis = np.empty((3, N_TANGENT, n))
-    np.multiply(grad[:, 0], sb, out=by_axis[0])
-    np.multiply(grad[:, 0], -cb, out=by_axis[1])
-    by_axis[2] = grad[:, 1]
-    for column in (I["base_offset_deg"], COL_BASE):
-        by_axis[0, column] = stretch * cb * DEG
-        by_axis[1, column] = stretch * sb * DEG
+    # Every column but the base's was written above: those turn only the stretch.
+    np.multiply(by_axis[0], -cb, out=by_axis[1])
+    by_axis[0] *= sb
+    turn = (I["base_offset_deg"], COL_BASE)
+    by_axis[0, turn], by_axis[1, turn], by_axis[2, turn] = stretch * cb * DEG, stretch * sb * DEG, 0.0
     return LoopSolution(tool, wrist, directions, by_axis)
 
 
