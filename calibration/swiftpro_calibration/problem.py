@@ -22,10 +22,18 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
 DEG = np.pi / 180.0
-BLOCK_POSES = 8192  # poses per model evaluation: the derivatives' temporaries of a block fit in cache
+MAX_BLOCK_POSES = 8192  # poses per model evaluation: the derivatives' temporaries of a block fit in cache
+MIN_BLOCK_POSES = 2048  # below this a thread's share is mostly Python overhead, which holds the GIL
 WORKERS = min(4, os.cpu_count() or 1)
 _POOL = ThreadPoolExecutor(WORKERS, thread_name_prefix="calibration")
 _THREADPOOLS = ThreadpoolController()
+
+
+def block_size(poses: int) -> int:
+    """Equal blocks, at least one per worker where there is enough work, none above the maximum."""
+    target = min(MAX_BLOCK_POSES, max(MIN_BLOCK_POSES, -(-poses // WORKERS)))
+    blocks = max(1, -(-poses // target))
+    return max(1, -(-poses // blocks))
 
 
 def blocks_in_parallel() -> contextlib.AbstractContextManager:
@@ -110,8 +118,10 @@ class Jacobian:
             return sum(axis @ axis.T for block in self.blocks for axis in block)
         return sum(axis @ (w * axis).T for block, w in zip(self.blocks, self._split(weights)) for axis in block)
 
-    def gradient(self, weights: np.ndarray, residual: np.ndarray) -> np.ndarray:
-        """J^T W r for residuals (N, 3)."""
+    def gradient(self, weights: np.ndarray | None, residual: np.ndarray) -> np.ndarray:
+        """J^T W r for residuals (N, 3), W the per-pose weights (1 when None)."""
+        if weights is None:
+            return sum(axis @ r for block, res in zip(self.blocks, self._split(residual)) for axis, r in zip(block, res.T))
         return sum(axis @ (w * r) for block, w, res in zip(self.blocks, self._split(weights), self._split(residual))
                    for axis, r in zip(block, res.T))
 
@@ -143,12 +153,13 @@ class Problem:
                 derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         data = data or self.data
         angles = data.angles_deg
-        starts = range(0, len(angles), BLOCK_POSES)
+        size = block_size(len(angles))
+        starts = range(0, len(angles), size)
         rt = estimate.tracker_rotation.T
         n_params = len(NAMES)
 
         def solve(start: int) -> tuple[np.ndarray, np.ndarray | None]:
-            b, l, r = angles[start:start + BLOCK_POSES].T
+            b, l, r = angles[start:start + size].T
             try:
                 solution = vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
             except LoopClosureError as error:

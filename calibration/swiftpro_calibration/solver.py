@@ -76,7 +76,7 @@ class _Run:
     residual: np.ndarray
     jac: Jacobian
     normal: np.ndarray  # J^T W J over every unknown, at the estimate
-    weights: np.ndarray
+    weights: np.ndarray | None  # robust weights per pose; None: all 1
     cost: float
     history: list[np.ndarray]
     costs: list[float]
@@ -90,17 +90,19 @@ class _Point:
 
     estimate: Estimate
     residual: np.ndarray
-    weights: np.ndarray
+    weights: np.ndarray | None
     cost: float
 
 
-def _cost(residual: np.ndarray, weights: np.ndarray) -> float:
+def _cost(residual: np.ndarray, weights: np.ndarray | None) -> float:
+    if weights is None:
+        return 0.5 * float(np.sum(residual * residual))
     return 0.5 * float(np.sum(weights[:, None] * residual * residual))
 
 
-def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray:
+def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray | None:
     if not options.robust:
-        return np.ones(len(residual))
+        return None
     return _soft_l1_weights(np.linalg.norm(residual, axis=1), options.robust_scale_mm)
 
 
@@ -108,6 +110,19 @@ def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max
     triangle = run.jac.triangle()
     return analyze(triangle if columns is None else triangle[:, columns], names, max_calibrability,
                    measurements=run.residual.size)
+
+
+def _final_analysis(run: _Run, free: list[str], columns: np.ndarray, normal: np.ndarray,
+                    options: FitOptions) -> Identifiability:
+    """At the solution, over the free parameters. A set chosen here is well conditioned by
+    construction, so the Cholesky factor of its normal matrix serves as J's R (no QR of J)."""
+    if options.free is None:
+        try:
+            return analyze(np.linalg.cholesky(normal).T, tuple(free), options.max_calibrability,
+                           measurements=run.residual.size)
+        except np.linalg.LinAlgError:
+            pass
+    return _analysis(run, tuple(free), columns, options.max_calibrability)
 
 
 def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Point | None:
@@ -269,9 +284,9 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
     after = np.linalg.norm(residual, axis=1)
     m, n = residual.size, len(free)
     sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
+    normal = (run.jac.normal() if options.robust else run.normal)[np.ix_(columns, columns)]
     try:
-        normal = run.jac.normal() if options.robust else run.normal
-        covariance = sigma2 * np.linalg.inv(normal[np.ix_(columns, columns)])
+        covariance = sigma2 * np.linalg.inv(normal)
     except np.linalg.LinAlgError:
         raise CalibrationError("the normal matrix is singular at the solution: the poses do not excite "
                                "the free parameters; plan more varied poses") from None
@@ -292,5 +307,5 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
         rms_before_mm=float(np.sqrt(np.mean(before ** 2))), rms_after_mm=float(np.sqrt(np.mean(after ** 2))),
         residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
         converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
-        final=_analysis(run, tuple(free), columns, options.max_calibrability), outliers=outliers,
-        weights=run.weights if options.robust else None, seconds=time.perf_counter() - began)
+        final=_final_analysis(run, free, columns, normal, options), outliers=outliers,
+        weights=run.weights, seconds=time.perf_counter() - began)
