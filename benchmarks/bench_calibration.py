@@ -99,34 +99,39 @@ def scipy_fits(problem: Problem, columns: list[int], methods) -> list[tuple[str,
     return out
 
 
-def versus_scipy(sizes=(2000, 10000)) -> None:
+def versus_scipy(sizes=(2000, 10000), data_seeds=(2, 5, 8)) -> None:
     """Side by side on the same data, model and start. Two ways to hand scipy the problem: as posed
     (all 24 parameters, what one would write without an identifiability analysis), and as our fit
     makes it well posed (only the parameters it chose to identify: a head start scipy cannot find
-    itself). scipy gets each of its methods; the fastest is the one compared."""
+    itself). scipy gets each of its methods; its fastest is the one compared. On the problem as
+    posed scipy's evaluation count swings widely with the data (the null directions), hence
+    several data sets."""
     truth = perturbed_geometry(7)
+    print("versus scipy.optimize.least_squares (2-point finite differences); ours = median of 3 fits, "
+          "choosing the free parameters included")
     for n in sizes:
-        angles = candidate_poses(n, seed=2)
-        data = PoseData(angles, measured_points(truth, angles, NOISE, seed=3))
-        fit(data)  # warm-up (thread pool, caches), as for scipy's runs after ours
-        t_ours, ours = median_seconds(lambda: fit(data))
-        problem = Problem(data)
-        print(f"versus scipy.optimize.least_squares (2-point finite differences), {n} poses: ours {t_ours:.3f} s "
-              f"(median of 3; RMS {ours.rms_after_mm:.5f} mm, choosing the free parameters included)")
-        setups = (
-            ("as posed, 24 parameters", list(range(len(problem.names))),
-             (("trf", {"method": "trf"}), ("lm", {"method": "lm"}))),
-            (f"well posed by our fit, {len(ours.free)} parameters", [problem.names.index(x) for x in ours.free],
-             (("trf", {"method": "trf"}), ("trf x_scale=jac", {"method": "trf", "x_scale": "jac"}),
-              ("lm", {"method": "lm"}))),
-        )
-        for title, columns, methods in setups:
-            runs = scipy_fits(problem, columns, methods)
-            for label, seconds, rms, calls in runs:
-                print(f"  scipy {title}, {label}: {seconds:.3f} s, RMS {rms:.5f} mm, {calls} residual evaluations")
-            best = min(runs, key=lambda r: r[1])
-            print(f"  -> {best[1] / t_ours:.1f}x faster than scipy's fastest ({best[0]}) {title}")
-        sys.stdout.flush()
+        for data_seed in data_seeds:
+            angles = candidate_poses(n, seed=data_seed)
+            data = PoseData(angles, measured_points(truth, angles, NOISE, seed=data_seed + 1))
+            fit(data)  # warm-up (thread pool, caches)
+            t_ours, ours = median_seconds(lambda: fit(data))
+            problem = Problem(data)
+            line = f"  {n:>6} poses, data {data_seed}: ours {t_ours:.3f} s (RMS {ours.rms_after_mm:.5f} mm)"
+            setups = (
+                ("as posed (24 parameters)", list(range(len(problem.names))),
+                 (("trf", {"method": "trf"}), ("lm", {"method": "lm"}))),
+                (f"well posed ({len(ours.free)})", [problem.names.index(x) for x in ours.free],
+                 (("trf", {"method": "trf"}), ("trf x_scale=jac", {"method": "trf", "x_scale": "jac"}),
+                  ("lm", {"method": "lm"}))),
+            )
+            for title, columns, methods in setups:
+                runs = scipy_fits(problem, columns, methods)
+                best = min(runs, key=lambda r: r[1])
+                rms = max(r[2] for r in runs)
+                line += (f"; scipy {title}: {best[1]:.3f} s by {best[0]} ({best[3]} evaluations, RMS <= {rms:.5f} mm)"
+                         f" -> {best[1] / t_ours:.1f}x")
+            print(line)
+            sys.stdout.flush()
 
 
 if __name__ == "__main__":
