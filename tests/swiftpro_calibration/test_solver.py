@@ -4,6 +4,7 @@ import pytest
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.planning import candidate_poses
+from swiftpro_calibration import solver
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
@@ -87,3 +88,13 @@ def test_tracker_frame_is_identified_with_the_geometry(truth):
 def test_thesis_gauss_newton_is_the_first_stage_and_two_iterations_nearly_suffice(poses):
     result = fit(poses, FitOptions(max_iterations=2))
     assert result.cost_history[2] < 1e-2 * result.cost_history[0]
+
+
+def test_chord_corrections_reach_the_minimum_with_one_jacobian_per_stage(poses, result, monkeypatch):
+    assert result.iterations <= 3
+    # Restarted at the solution with the same free parameters, nothing is left to gain.
+    again = fit(poses, FitOptions(free=tuple(result.free)), start=result.estimate.geometry)
+    assert 2 * (result.cost_history[-1] - again.cost_history[-1]) / result.sigma_mm ** 2 < 0.1
+    # Without them, damped steps creep along the curved valley of the weak directions.
+    monkeypatch.setattr(solver, "MAX_CORRECTIONS", 0)
+    assert fit(poses).iterations > 3 * result.iterations

@@ -103,3 +103,33 @@ def test_parameter_table_indexes_the_derivative_columns():
     assert sol.d_tool_d_params.shape == (1, 3, len(NAMES))
     # At B = 90 the tool's forward direction is +x: tool_forward_mm moves x by exactly 1 mm per mm.
     assert sol.d_tool_d_params[0, :, INDEX["tool_forward_mm"]] == pytest.approx([1.0, 0.0, 0.0], abs=1e-12)
+
+
+def test_dyad_joint_is_at_both_link_lengths_on_the_left_of_its_pivots():
+    rng = np.random.default_rng(2)
+    a = rng.normal(0, 50, 100) + 1j * rng.normal(0, 50, 100)
+    b = a + 80.0 * np.exp(1j * rng.uniform(-np.pi, np.pi, 100))
+    joint, dyad = vector_loop.close_dyad("test", a, b, 60.0, 45.0)
+    assert np.abs(np.abs(joint - a) - 60.0).max() < 1e-12
+    assert np.abs(np.abs(joint - b) - 45.0).max() < 1e-12
+    assert np.all(np.imag(np.conj(b - a) * (joint - a)) > 0)  # left of A -> B
+    assert np.allclose(dyad.sine, np.imag(np.conj(dyad.from_a) * dyad.from_b))
+
+
+def test_fully_stretched_dyad_is_reported_singular():
+    with pytest.raises(LoopClosureError, match=r"loop 'test' is singular .* collinear") as info:
+        vector_loop.close_dyad("test", np.array([0.0 + 0j, 0.0 + 0j]), np.array([100.0 + 0j, 90.0 + 0j]), 60.0, 40.0)
+    assert info.value.poses == [0]
+
+
+def test_dyad_adjoint_is_the_transpose_of_its_implicit_derivative():
+    # dX = M^-1 (d lengths) for fixed pivots: the adjoint must give x_bar . dX for any x_bar.
+    a, b = np.array([0.0 + 0j]), np.array([70.0 + 10j])
+    joint, dyad = vector_loop.close_dyad("test", a, b, 50.0, 40.0)
+    h = 1e-6
+    d_joint = [(vector_loop.close_dyad("test", a, b, 50.0 + h, 40.0)[0] - joint) / h,
+               (vector_loop.close_dyad("test", a, b, 50.0, 40.0 + h)[0] - joint) / h]
+    x_bar = np.array([0.3 - 0.8j])
+    length_bars = dyad.adjoint(x_bar)
+    for numeric, analytic in zip(d_joint, length_bars):
+        assert np.real(np.conj(x_bar) * numeric) == pytest.approx(analytic, abs=1e-5)
