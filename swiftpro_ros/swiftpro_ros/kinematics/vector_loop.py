@@ -70,6 +70,13 @@ class Dyad:
         lengths; pivot A's adjoint gains l_a from_a and pivot B's l_b from_b (solves M^T l = x_bar)."""
         return _cross(x_bar, self.from_b) / self.sine, _cross(self.from_a, x_bar) / self.sine
 
+    def adjoint_of_angle_b(self, angle_bar: Array, length_b: float) -> tuple[Array, Array, Complex, Complex]:
+        """Back-propagate the adjoint of the angle of link B (the direction of X - B): returns the
+        adjoints of length_a, length_b, pivot A and pivot B."""
+        x_bar = angle_bar * (self.from_b * (1j / length_b))  # d angle = (i from_b / length_b) . d(X - B)
+        l_a, l_b = self.adjoint(x_bar)
+        return l_a, l_b, l_a * self.from_a, l_b * self.from_b - x_bar
+
 
 def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, length_b: float) -> tuple[Complex, Dyad]:
     """The joint X with |X - A| = length_a, |X - B| = length_b, left of the line A -> B, for N poses."""
@@ -185,45 +192,31 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     I = INDEX  # noqa: E741 - short alias keeps the adjoint algebra readable
     seed = np.array([[1.0], [1.0j]])
     # tool_plane = wrist + e(eps) tool_offset
-    wrist_bar = seed * np.ones(n)
+    wrist_bar = seed * np.ones(n, dtype=np.complex128)
     grad[I["tool_forward_mm"]] = _dot(seed, e_tilt)
     grad[I["tool_down_mm"]] = _dot(seed, -1j * e_tilt)
     tilt_bar = _dot(seed, 1j * e_tilt * tool_offset)
-    # eps = angle(effector_pivot - wrist) - angle(effector)
-    pivot_bar = tilt_bar * (loop3.from_b * (1j / arm))
-    wrist_bar -= pivot_bar
-    effector_bar = tilt_bar * (-1j * effector / arm ** 2)  # through -angle(effector)
-    # Loop 3.
-    front_bar, arm_bar = loop3.adjoint(pivot_bar)
-    plate_pivot_bar = front_bar * loop3.from_a
-    wrist_bar += arm_bar * loop3.from_b
-    effector_bar = effector_bar + arm_bar * (effector / arm)
+    # eps = angle(effector_pivot - wrist) - angle(effector); loop 3
+    front_bar, arm_bar, plate_pivot_bar, wrist_from_loop3 = loop3.adjoint_of_angle_b(tilt_bar, arm)
+    wrist_bar += wrist_from_loop3
+    effector_bar = tilt_bar * (-1j * effector / arm ** 2) + arm_bar * (effector / arm)  # angle and length
     grad[I["front_rod_mm"]] = front_bar
     grad[I["effector_forward_mm"]], grad[I["effector_up_mm"]] = effector_bar.real, effector_bar.imag
-    # plate_pivot = elbow + plate_front e(psi + alpha); psi = angle(rear_end - elbow)
-    elbow_bar = plate_pivot_bar.copy()
+    # plate_pivot = elbow + plate_front e(psi + alpha); psi = angle(rear_end - elbow); loop 4
     grad[I["plate_front_mm"]] = _dot(plate_pivot_bar, e_plate_front)
     plate_bar = _dot(plate_pivot_bar, 1j * g["plate_front_mm"] * e_plate_front)
     grad[I["plate_angle_deg"]] = plate_bar * DEG
-    rear_end_bar = plate_bar * (loop4.from_b * (1j / plate_rear))
-    elbow_bar -= rear_end_bar
-    # Loop 4.
-    rear_bar, plate_rear_bar = loop4.adjoint(rear_end_bar)
-    ground_bar = rear_bar * loop4.from_a
-    elbow_bar += plate_rear_bar * loop4.from_b
+    rear_bar, plate_rear_bar, ground_bar, elbow_from_loop4 = loop4.adjoint_of_angle_b(plate_bar, plate_rear)
+    elbow_bar = plate_pivot_bar + elbow_from_loop4
     grad[I["rear_rod_mm"]], grad[I["plate_rear_mm"]] = rear_bar, plate_rear_bar
     grad[I["ground_link_forward_mm"]], grad[I["ground_link_up_mm"]] = ground_bar.real, ground_bar.imag
-    # wrist = elbow + upper e(theta_u); theta_u = angle(lever_end - elbow) - pi - bend
+    # wrist = elbow + upper e(theta_u); theta_u = angle(lever_end - elbow) - pi - bend; loop 2
     elbow_bar += wrist_bar
     grad[I["upper_arm_mm"]] = _dot(wrist_bar, e_upper)
     upper_bar = _dot(wrist_bar, 1j * g["upper_arm_mm"] * e_upper)
     grad[I["lever_bend_deg"]] = -upper_bar * DEG
-    lever_end_bar = upper_bar * (loop2.from_b * (1j / lever))
-    elbow_bar -= lever_end_bar
-    # Loop 2.
-    rod_bar, lever_bar = loop2.adjoint(lever_end_bar)
-    crank_end_bar = rod_bar * loop2.from_a
-    elbow_bar += lever_bar * loop2.from_b
+    rod_bar, lever_bar, crank_end_bar, elbow_from_loop2 = loop2.adjoint_of_angle_b(upper_bar, lever)
+    elbow_bar += elbow_from_loop2
     grad[I["connecting_rod_mm"]], grad[I["lever_mm"]] = rod_bar, lever_bar
     # crank_end = shoulder + right axis + crank e(theta_c); elbow = shoulder + lower e(theta_l)
     grad[I["right_axis_forward_mm"]], grad[I["right_axis_up_mm"]] = crank_end_bar.real, crank_end_bar.imag
