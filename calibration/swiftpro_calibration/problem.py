@@ -101,9 +101,14 @@ class Jacobian:
     copied into one dense matrix (its R factor comes from a QR per block).
     """
 
-    def __init__(self, blocks: list[np.ndarray]) -> None:
+    def __init__(self, blocks: list[np.ndarray], normals: list[np.ndarray] | None = None) -> None:
         self.blocks = blocks
         self.bounds = np.cumsum([0] + [b.shape[2] for b in blocks])
+        self._normals = normals  # each block's J^T J, when computed beside it
+
+    @staticmethod
+    def block_normal(block: np.ndarray) -> np.ndarray:
+        return sum(axis @ axis.T for axis in block)
 
     @property
     def n_unknowns(self) -> int:
@@ -115,7 +120,7 @@ class Jacobian:
     def normal(self, weights: np.ndarray | None = None) -> np.ndarray:
         """J^T W J, W the per-pose weights (1 when None)."""
         if weights is None:
-            return sum(axis @ axis.T for block in self.blocks for axis in block)
+            return sum(self._normals or [self.block_normal(block) for block in self.blocks])
         return sum(axis @ (w * axis).T for block, w in zip(self.blocks, self._split(weights)) for axis in block)
 
     def gradient(self, weights: np.ndarray | None, residual: np.ndarray) -> np.ndarray:
@@ -158,7 +163,12 @@ class Problem:
         rt = estimate.tracker_rotation.T
         n_params = len(NAMES)
 
-        def solve(start: int) -> tuple[np.ndarray, np.ndarray | None]:
+        def solve(start: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+            points, block = evaluate(start)
+            # The block's J^T J while it is in cache, on this block's thread.
+            return points, block, (Jacobian.block_normal(block) if block is not None else None)
+
+        def evaluate(start: int) -> tuple[np.ndarray, np.ndarray | None]:
             b, l, r = angles[start:start + size].T
             try:
                 solution = vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
@@ -180,7 +190,7 @@ class Problem:
         # numpy releases the GIL, so threads use every core; blocks keep the temporaries in cache.
         parts = list(_POOL.map(solve, starts)) if len(starts) > 1 else [solve(0)]
         points = np.concatenate([p[0] for p in parts]) if len(parts) > 1 else parts[0][0]
-        return points, Jacobian([p[1] for p in parts]) if derivatives else None
+        return points, Jacobian([p[1] for p in parts], [p[2] for p in parts]) if derivatives else None
 
     def residuals(self, estimate: Estimate, derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         """(N, 3) residuals and, when asked, their Jacobian."""
