@@ -166,9 +166,11 @@ def _corrected_step(problem: Problem, run: _Run, columns: np.ndarray,
     return point
 
 
-def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress) -> None:
+def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress,
+             until_undamped: bool = False) -> None:
     """Gauss-Newton with chord corrections while the cost decreases; damped (Levenberg-Marquardt)
-    when even the corrected full step does not lower it."""
+    when even the corrected full step does not lower it. With ``until_undamped``, stop after the
+    first full (undamped) step."""
     lam = 0.0
     run.converged = False
     m = run.residual.size
@@ -228,6 +230,8 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         if decrease < options.tolerance or small:
             run.converged = True
             return
+        if until_undamped and not damped:
+            return
 
 
 def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | None = None,
@@ -271,12 +275,16 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
             new_free, new_fixed = choose_free(run.normal, problem.names, unknown, options.max_calibrability)
             new_fixed.update({n: "held fixed by request" for n in options.fixed})
         if stage == 2 and new_free == free:
+            if not run.converged:
+                _iterate(problem, run, columns, options, say)  # nothing new to free: finish stage 1
             break
         free, fixed = new_free, new_fixed
         say(f"stage {stage}: {len(data)} poses, identifying {len(free)} of {len(problem.names)} parameters, "
             f"holding {len(fixed)} fixed: {', '.join(fixed) or 'none'}")
         columns = np.array([problem.names.index(n) for n in free])
-        _iterate(problem, run, columns, options, say)
+        # Stage 1 only has to bring the estimate where a full step works: stage 2 analyses again
+        # there and iterates on every parameter it frees, so converging stage 1 first buys nothing.
+        _iterate(problem, run, columns, options, say, until_undamped=stage == 1 and options.free is None)
         if options.free is not None:
             break
     estimate, residual = run.estimate, run.residual
