@@ -134,33 +134,43 @@ def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Poi
     return _Point(estimate, residual, weights, _cost(residual, weights))
 
 
-def _corrected_step(problem: Problem, run: _Run, columns: np.ndarray,
-                    matrix: np.ndarray, delta: np.ndarray, options: FitOptions, sigma2: float) -> _Point | None:
-    """The point ``delta`` away, then chord corrections: Gauss-Newton steps with the same Jacobian
-    (a residual evaluation each, no new derivatives) while they lower the cost.
+def _corrected_step(problem: Problem, run: _Run, columns: np.ndarray, normal: np.ndarray, gradient: np.ndarray,
+                    matrix: np.ndarray, fraction: float, options: FitOptions, sigma2: float) -> _Point | None:
+    """A (damped, shortened) Gauss-Newton step, then chord corrections: with the same Jacobian (a
+    residual evaluation each, no new derivatives), while they lower the cost.
 
     Weakly identifiable directions make the valley of the cost curved: a step along the tangent
     leaves it, and damping or halving that step creeps along the valley a fraction of a sigma per
-    Jacobian. The first correction is the second-order (geodesic) term that brings the step back.
+    Jacobian. A correction solves the step's equation again with the model's nonlinear remainder
+    N(d) = r(x + d) - r(x) - J d included, matrix d = -(fraction g + J^T W N(d)): for the full,
+    undamped step this is the chord (simplified Newton) method, whose first correction is the
+    second-order (geodesic) term; a fraction follows the curved valley part of the way.
     """
-    def moved(estimate: Estimate, step: np.ndarray) -> Estimate:
+    def moved(step: np.ndarray) -> Estimate:
         full = np.zeros(len(problem.names))
         full[columns] = step
-        return problem.step(estimate, full)
+        return problem.step(run.estimate, full)
 
-    point = _evaluate(problem, moved(run.estimate, delta), options)
+    try:
+        delta = np.linalg.solve(matrix, -fraction * gradient)
+    except np.linalg.LinAlgError:
+        return None
+    point = _evaluate(problem, moved(delta), options)
     if point is None:
         return None
     for _ in range(MAX_CORRECTIONS):
+        # fraction g + J^T W N(d) = J^T W r(x + d) - (J^T W J) d - (1 - fraction) g
+        remainder = (run.jac.gradient(run.weights, point.residual)[columns] - normal @ delta
+                     - (1.0 - fraction) * gradient)
         try:
-            correction = np.linalg.solve(matrix, -run.jac.gradient(run.weights, point.residual)[columns])
+            corrected_delta = np.linalg.solve(matrix, -remainder)
         except np.linalg.LinAlgError:
             break
-        corrected = _evaluate(problem, moved(point.estimate, correction), options)
+        corrected = _evaluate(problem, moved(corrected_delta), options)
         if corrected is None or corrected.cost >= point.cost:
             break
         gain_chi2 = 2.0 * (point.cost - corrected.cost) / max(sigma2, 1e-300)
-        point = corrected
+        point, delta = corrected, corrected_delta
         if gain_chi2 < CHI2_DECREASE:
             break
     return point
@@ -189,22 +199,23 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         except np.linalg.LinAlgError:
             lam = max(lam, 1e-6)
         point = None
+        # Full undamped step, then along the same curved valley part of the way, then damping.
+        fractions = [1.0, 0.5, 0.25] if lam == 0.0 else [1.0]
         for _attempt in range(30):
-            matrix = a + lam * np.diag(diag)
-            try:
-                delta = np.linalg.solve(matrix, -g)
-            except np.linalg.LinAlgError:
-                lam = max(lam * 10, 1e-6)
-                continue
-            point = _corrected_step(problem, run, columns, matrix, delta, options, sigma2_now)
-            if point is not None and point.cost < run.cost:
+            for fraction in fractions:
+                point = _corrected_step(problem, run, columns, a, g, a + lam * np.diag(diag), fraction, options,
+                                        sigma2_now)
+                if point is not None and point.cost < run.cost:
+                    break
+                point = None
+            if point is not None:
                 break
-            point = None
-            lam = max(lam * 10, 1e-6)  # the corrected full step overshot: damp (Levenberg-Marquardt)
+            fractions = [1.0]
+            lam = max(lam * 10, 1e-6)  # the corrected step overshot: damp (Levenberg-Marquardt)
         if point is None:
             run.converged = True  # no step lowers the cost: at the minimum (to rounding)
             return
-        damped = lam > 0.0
+        damped = lam > 0.0 or fraction < 1.0  # a shortened step: it cannot say "converged"
         decrease = (run.cost - point.cost) / max(run.cost, 1e-300)
         # How far the step moved each parameter, in its standard deviations.
         sigma2 = 2.0 * point.cost / max(m - len(columns), 1)
@@ -225,7 +236,6 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             + (f", damping {lam:.1e}" if damped else ""))
         lam = lam / 10 if lam > 1e-9 else 0.0
         chi2_decrease = 2.0 * (run.costs[-2] - run.cost) / max(sigma2, 1e-300)
-        # A damped step is short by construction: only undamped steps can say "converged".
         small = not damped and (step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE)
         if decrease < options.tolerance or small:
             run.converged = True

@@ -1,15 +1,16 @@
 import numpy as np
 import pytest
 
+from swiftpro_calibration import solver
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.planning import candidate_poses
-from swiftpro_calibration import solver
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.tracker import TrackerPose
+from swiftpro_ros.sim.truth import perturbed_geometry
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +96,20 @@ def test_chord_corrections_reach_the_minimum_with_one_jacobian_per_stage(poses, 
     # Restarted at the solution with the same free parameters, nothing is left to gain.
     again = fit(poses, FitOptions(free=tuple(result.free)), start=result.estimate.geometry)
     assert 2 * (result.cost_history[-1] - again.cost_history[-1]) / result.sigma_mm ** 2 < 0.1
-    # Without them, damped steps creep along the curved valley of the weak directions.
+    # Without them, shortened and damped steps creep along the curved valley of the weak directions.
     monkeypatch.setattr(solver, "MAX_CORRECTIONS", 0)
-    assert fit(poses).iterations > 3 * result.iterations
+    assert fit(poses).iterations > result.iterations
+
+
+@pytest.mark.parametrize("seed", [5, 42])
+def test_sloppy_data_still_converge_to_a_lower_cost_than_plain_damping(seed, monkeypatch):
+    # 40 poses and encoder-like noise: the weak directions' valley is long and curved.
+    truth = perturbed_geometry(seed)
+    angles = candidate_poses(40, seed=seed + 50)
+    data = PoseData(angles, measured_points(truth, angles, 0.08, seed=seed))
+    result = fit(data)
+    assert result.converged
+    monkeypatch.setattr(solver, "MAX_CORRECTIONS", 0)
+    plain = fit(data)
+    assert result.cost_history[-1] <= plain.cost_history[-1] * (1 + 1e-9)
+    assert result.iterations < plain.iterations
