@@ -277,6 +277,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
     start_analysis = _analysis(run, problem.names, None, options.max_calibrability)
     free: list[str] = []
     fixed: dict[str, str] = {}
+    columns = np.zeros(0, dtype=int)
     for stage in (1, 2):
         if options.free is not None:
             new_free = list(options.free)

@@ -113,3 +113,19 @@ def test_sloppy_data_still_converge_to_a_lower_cost_than_plain_damping(seed, mon
     plain = fit(data)
     assert result.cost_history[-1] <= plain.cost_history[-1] * (1 + 1e-9)
     assert result.iterations < plain.iterations
+
+
+def test_stage_one_is_finished_when_stage_two_frees_nothing_new(poses, monkeypatch):
+    first_choice, choose_free = [], solver.choose_free
+
+    def same_choice_twice(*args, **kwargs):
+        first_choice.append(first_choice[0] if first_choice else choose_free(*args, **kwargs))
+        return first_choice[-1]
+
+    monkeypatch.setattr(solver, "choose_free", same_choice_twice)
+    result = fit(poses)
+    assert len(first_choice) == 2 and result.converged
+    free = tuple(first_choice[0][0])
+    monkeypatch.undo()
+    reference = fit(poses, FitOptions(free=free))  # one stage, iterated to convergence
+    assert 2 * abs(result.cost_history[-1] - reference.cost_history[-1]) / result.sigma_mm ** 2 < 0.1
