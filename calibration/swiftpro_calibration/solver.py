@@ -1,9 +1,9 @@
-"""Gauss-Newton identification (thesis ch. 6) with a Levenberg-Marquardt fallback, robust weights,
-and the statistics that say how far to trust the result.
+"""Gauss-Newton identification (thesis ch. 6) with chord corrections, a Levenberg-Marquardt
+fallback, robust weights, and the statistics that say how far to trust the result.
 
 Per iteration the cost is linear in the number of poses: the per-pose dependent angles are
-eliminated inside the model (implicit differentiation), so only the small normal matrix over the
-free parameters is formed.
+eliminated inside the model (closed-form dyads, implicit derivatives through them), so only the
+small normal matrix over the parameters is formed.
 """
 from __future__ import annotations
 
