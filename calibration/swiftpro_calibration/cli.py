@@ -5,6 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
 
 from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.errors import CalibrationError
@@ -62,6 +63,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         points = vector_loop.tool_point(geometry, *data.angles_deg.T)
     except SwiftproError as error:
         raise CalibrationError(str(error)) from None
+    points = np.round(points, 6) + 0.0  # + 0.0: no "-0.000000" for what rounds to zero
     lines = ["x_mm,y_mm,z_mm"] + [f"{x:.6f},{y:.6f},{z:.6f}" for x, y, z in points]
     sys.stdout.write("\n".join(lines) + "\n")
     return 0

@@ -48,6 +48,7 @@ def test_predict_without_params_equals_the_firmware_fk(tmp_path):
     assert lines[0] == "x_mm,y_mm,z_mm"
     predicted = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
     assert predicted == pytest.approx(np.array(firmware.fk(*angles.T)).T, abs=1e-6)
+    assert lines[1].split(",")[1] == "0.000000"  # B = 90: y is zero, not "-0.000000"
 
 
 def test_plan_writes_a_pose_plan(tmp_path):
