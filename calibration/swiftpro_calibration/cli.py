@@ -9,7 +9,7 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.identifiability import analyze
+from swiftpro_calibration.identifiability import MAX_STD, analyze
 from swiftpro_calibration.pairing import pair
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.problem import Problem
@@ -36,7 +36,8 @@ def load_poses(path: str, need_points: bool = True) -> PoseData:
 
 def cmd_fit(args: argparse.Namespace) -> int:
     data = load_poses(args.data)
-    options = FitOptions(identify_tracker=args.tracker_frame, robust=args.robust, fixed=tuple(args.fix))
+    options = FitOptions(identify_tracker=args.tracker_frame, robust=args.robust, fixed=tuple(args.fix),
+                         max_std=args.max_std or None)
     progress = (lambda line: print(line, file=sys.stderr, flush=True)) if not args.quiet else None
     result = fit(data, options, progress=progress)
     validation = None
@@ -101,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
     f.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's 6-DOF pose")
     f.add_argument("--fix", nargs="*", default=[], help="parameters to hold at nominal")
+    f.add_argument("--max-std", type=float, default=MAX_STD, metavar="S",
+                   help=f"hold fixed what the data would know only to worse than S (mm or deg, one sigma; "
+                        f"default {MAX_STD:g}; 0 = no such bound, only the calibrability bound)")
     f.add_argument("--folds", type=int, default=5, help="k-fold validation (0 = none)")
     f.add_argument("--mode", type=int, default=0, choices=range(4), help="end-effector mode of the data")
     f.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -15,7 +15,7 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, Identifiability, analyze, choose_free
+from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, MAX_STD, Identifiability, analyze, choose_free
 from swiftpro_calibration.problem import Estimate, Jacobian, Problem, blocks_in_parallel
 from swiftpro_ros.kinematics.geometry import Geometry
 
@@ -32,6 +32,9 @@ class FitOptions:
     max_calibrability: float = MAX_CALIBRABILITY
     fixed: tuple[str, ...] = ()  # parameters the user holds fixed on purpose
     free: tuple[str, ...] | None = None  # identify exactly these (skips the automatic choice)
+    # In stage 2, also hold fixed what the noise would leave known to worse than this, one sigma, in
+    # the units of the names (mm or deg); None: only the calibrability bound.
+    max_std: float | None = MAX_STD
 
 
 @dataclass
@@ -110,6 +113,37 @@ def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max
     triangle = run.jac.triangle()
     return analyze(triangle if columns is None else triangle[:, columns], names, max_calibrability,
                    measurements=run.residual.size)
+
+
+def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict[str, str], unknown: list[str],
+                       restart: Estimate, options: FitOptions,
+                       say: Progress) -> tuple[list[str], dict[str, str], np.ndarray]:
+    """Stage 3: with sigma^2 from the converged fit, hold fixed what it knows only to worse than
+    ``max_std``, and iterate again from ``restart`` (stage 1's solution, where those parameters
+    still have their starting values: the data cannot tell them from those).
+
+    A parameter known to +-10 mm lets the least-squares minimum wander along a flat valley: the
+    fit is no better on held-out poses (worse, measured), its values unphysical, and far outside
+    the data it may not close its loops at all.
+    """
+    sigma2 = 2.0 * run.cost / max(run.residual.size - len(free), 1)
+    bounded, reasons = choose_free(run.normal, problem.names, unknown, options.max_calibrability,
+                                   sigma2=sigma2, max_std=options.max_std)
+    reasons.update({n: "held fixed by request" for n in options.fixed})
+    if set(bounded) == set(free):
+        return free, fixed, np.array([problem.names.index(n) for n in free])
+    residual, jac = problem.residuals(restart, derivatives=True)  # it closed in stage 1
+    run.estimate, run.residual, run.jac = restart, residual, jac
+    run.weights = _weights(residual, options)
+    run.cost, run.normal = _cost(residual, run.weights), jac.normal(run.weights)
+    run.history.append(restart.vector(options.identify_tracker))  # the restart: the iteration's reference
+    run.costs.append(run.cost)
+    released = [n for n in free if n not in bounded]
+    say(f"stage 3: identifying {len(bounded)} parameters, from stage 1's solution; held fixed as the data know "
+        f"them only to worse than {options.max_std:g}: {', '.join(released) or 'none'}")
+    columns = np.array([problem.names.index(n) for n in bounded])
+    _iterate(problem, run, columns, options, say)
+    return bounded, reasons, columns
 
 
 def _final_analysis(run: _Run, free: list[str], columns: np.ndarray, normal: np.ndarray,
@@ -233,7 +267,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         run.costs.append(run.cost)
         rms = float(np.sqrt(np.mean(np.sum(run.residual ** 2, axis=1))))
         say(f"iteration {run.iterations}: RMS {rms:.4f} mm, largest step {step_in_sigmas:.2g} sigma"
-            + (f", damping {lam:.1e}" if damped else ""))
+            + (f", damping {lam:.1e}" if lam > 0.0 else f", {fraction:g} of the step" if damped else ""))
         lam = lam / 10 if lam > 1e-9 else 0.0
         chi2_decrease = 2.0 * (run.costs[-2] - run.cost) / max(sigma2, 1e-300)
         small = not damped and (step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE)
@@ -278,6 +312,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
     free: list[str] = []
     fixed: dict[str, str] = {}
     columns = np.zeros(0, dtype=int)
+    after_stage_1 = run.estimate
     for stage in (1, 2):
         if options.free is not None:
             new_free = list(options.free)
@@ -296,8 +331,12 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
         # Stage 1 only has to bring the estimate where a full step works: stage 2 analyses again
         # there and iterates on every parameter it frees, so converging stage 1 first buys nothing.
         _iterate(problem, run, columns, options, say, until_undamped=stage == 1 and options.free is None)
+        if stage == 1:
+            after_stage_1 = run.estimate
         if options.free is not None:
             break
+    if options.free is None and options.max_std is not None:
+        free, fixed, columns = _bound_uncertainty(problem, run, free, fixed, unknown, after_stage_1, options, say)
     estimate, residual = run.estimate, run.residual
     columns = np.array([problem.names.index(n) for n in free])
     after = np.linalg.norm(residual, axis=1)

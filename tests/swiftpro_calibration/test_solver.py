@@ -34,7 +34,9 @@ def test_fit_brings_the_residual_down_to_the_tracker_noise(result):
 
 def test_identified_parameters_are_within_3_sigma_of_the_truth(result, poses, truth):
     reference = gauge_truth(truth, poses, result)
-    assert reference.rms_after_mm < 1e-4  # noise-free: far below the tracker's 0.02 mm
+    # Noise-free, what the held-fixed (invisible or too weakly visible) parameters leave is far
+    # below the tracker's 0.02 mm.
+    assert reference.rms_after_mm < 1e-3
     z = {name: (result.values[name] - reference.values[name]) / result.std[name] for name in result.free}
     assert max(abs(v) for v in z.values()) < 3.0, z
 
@@ -52,7 +54,7 @@ def test_uncertainty_is_sigma_squared_times_the_inverse_normal_matrix(result):
 def test_converges_from_a_poor_start_with_damping(poses):
     # Three times the manufacturing deviations, in a different direction than the truth's.
     poor = Geometry(Geometry.nominal().values + np.random.default_rng(3).normal(0, 0.7, 24))
-    result = fit(poses, start=poor)
+    result = fit(poses, FitOptions(max_std=None), start=poor)  # the start is no prior here
     assert result.rms_after_mm < 0.04
 
 
@@ -92,13 +94,16 @@ def test_thesis_gauss_newton_is_the_first_stage_and_two_iterations_nearly_suffic
 
 
 def test_chord_corrections_reach_the_minimum_with_one_jacobian_per_stage(poses, result, monkeypatch):
-    assert result.iterations <= 3
+    assert result.iterations <= 4  # stages 1, 2 and the uncertainty bound's 3, one of them twice
     # Restarted at the solution with the same free parameters, nothing is left to gain.
     again = fit(poses, FitOptions(free=tuple(result.free)), start=result.estimate.geometry)
     assert 2 * (result.cost_history[-1] - again.cost_history[-1]) / result.sigma_mm ** 2 < 0.1
-    # Without them, shortened and damped steps creep along the curved valley of the weak directions.
+    # Without them, shortened and damped steps creep along the curved valley of the weak directions
+    # (with every parameter the calibrability bound allows free, where that valley is longest).
+    every = FitOptions(max_std=None)
+    corrected = fit(poses, every)
     monkeypatch.setattr(solver, "MAX_CORRECTIONS", 0)
-    assert fit(poses).iterations > result.iterations
+    assert fit(poses, every).iterations > corrected.iterations
 
 
 @pytest.mark.parametrize("seed", [5, 42])
@@ -107,10 +112,11 @@ def test_sloppy_data_still_converge_to_a_lower_cost_than_plain_damping(seed, mon
     truth = perturbed_geometry(seed)
     angles = candidate_poses(40, seed=seed + 50)
     data = PoseData(angles, measured_points(truth, angles, 0.08, seed=seed))
-    result = fit(data)
+    every = FitOptions(max_std=None)  # every parameter the calibrability bound allows: the hard case
+    result = fit(data, every)
     assert result.converged
     monkeypatch.setattr(solver, "MAX_CORRECTIONS", 0)
-    plain = fit(data)
+    plain = fit(data, every)
     assert result.cost_history[-1] <= plain.cost_history[-1] * (1 + 1e-9)
     assert result.iterations < plain.iterations
 
@@ -124,8 +130,28 @@ def test_stage_one_is_finished_when_stage_two_frees_nothing_new(poses, monkeypat
 
     monkeypatch.setattr(solver, "choose_free", same_choice_twice)
     result = fit(poses)
-    assert len(first_choice) == 2 and result.converged
+    assert len(first_choice) >= 2 and result.converged
     free = tuple(first_choice[0][0])
     monkeypatch.undo()
     reference = fit(poses, FitOptions(free=free))  # one stage, iterated to convergence
     assert 2 * abs(result.cost_history[-1] - reference.cost_history[-1]) / result.sigma_mm ** 2 < 0.1
+
+
+def test_what_the_noise_leaves_unknown_is_held_fixed_not_left_to_wander():
+    # 40 poses and encoder-like noise: some parameters would be known only to several mm.
+    truth = perturbed_geometry(7)
+    angles = candidate_poses(2040, seed=57)
+    points = measured_points(truth, angles, 0.08, seed=7)
+    train, test = PoseData(angles[:40], points[:40]), PoseData(angles[40:], points[40:])
+    bounded, unbounded = fit(train), fit(train, FitOptions(max_std=None))
+    assert bounded.converged
+    assert any("known only to worse than 1 " in why for why in bounded.fixed.values())
+    assert max(bounded.std.values()) < 1.5 < max(unbounded.std.values())
+    assert max(abs(bounded.values[n] - truth[n]) for n in bounded.free) < 1.0
+    assert max(abs(unbounded.values[n] - truth[n]) for n in unbounded.free) > 5.0
+
+    def held_out_rms(result):
+        predicted = vector_loop.tool_point(result.estimate.geometry, *test.angles_deg.T)
+        return np.sqrt(np.mean(np.sum((predicted - test.points_mm) ** 2, axis=1)))
+
+    assert held_out_rms(bounded) <= held_out_rms(unbounded)
