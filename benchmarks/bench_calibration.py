@@ -108,13 +108,16 @@ def versus_scipy(sizes=(2000, 10000), data_seeds=(2, 5, 8)) -> None:
     several data sets."""
     truth = perturbed_geometry(7)
     print("versus scipy.optimize.least_squares (2-point finite differences); ours = median of 3 fits, "
-          "choosing the free parameters included")
+          "choosing the free parameters included, no uncertainty bound (stage 3)")
     for n in sizes:
         for data_seed in data_seeds:
             angles = candidate_poses(n, seed=data_seed)
             data = PoseData(angles, measured_points(truth, angles, NOISE, seed=data_seed + 1))
-            fit(data)  # warm-up (thread pool, caches)
-            t_ours, ours = median_seconds(lambda: fit(data))
+            # The same least-squares problem for both: without stage 3's uncertainty bound, which
+            # changes the problem (fewer parameters, a higher minimum), not the solver.
+            options = FitOptions(max_std=None)
+            fit(data, options)  # warm-up (thread pool, caches)
+            t_ours, ours = median_seconds(lambda: fit(data, options))
             problem = Problem(data)
             line = f"  {n:>6} poses, data {data_seed}: ours {t_ours:.3f} s (RMS {ours.rms_after_mm:.5f} mm)"
             setups = (
