@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-import threading
+import time
 from pathlib import Path
 
 from swiftpro_ros.errors import GeometryFileError
@@ -65,18 +65,17 @@ def main(argv: list[str] | None = None) -> int:
     arm.state.power = not args.no_power
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed)
     link = SerialLink(arm, args.link, line_timing=args.line_timing, faults=faults)
-    device = link.start()
-    where = f"{device} (link {args.link})" if args.link else device
-    print(f"swiftpro-sim: serving a simulated Swift Pro (firmware 3.2.0) on {where}", flush=True)
-    if args.perturb is not None:
-        print(f"swiftpro-sim: true geometry drawn from seed {args.perturb}", flush=True)
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, _stop_like_ctrl_c)
     try:
+        device = link.start()
+        where = f"{device} (link {args.link})" if args.link else device
+        print(f"swiftpro-sim: serving a simulated Swift Pro (firmware 3.2.0) on {where}", flush=True)
+        if args.perturb is not None:
+            print(f"swiftpro-sim: true geometry drawn from seed {args.perturb}", flush=True)
         if args.tracker:
-            return _run_with_tracker(arm, args, ros_args, stop)
-        while not stop.wait(0.2):
-            pass
+            return _run_with_tracker(arm, args, ros_args)
+        while True:
+            time.sleep(3600)
     except KeyboardInterrupt:
         pass
     finally:
@@ -87,9 +86,15 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _run_with_tracker(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str],
-                      stop: threading.Event) -> int:
+def _stop_like_ctrl_c(signum: int, frame: object) -> None:
+    # Raise, do not set an Event: Event.set() takes a lock that the interrupted main thread may
+    # hold (inside Event.wait), and then never returns; that hung a SIGTERM'd simulator now and then.
+    raise KeyboardInterrupt
+
+
+def _run_with_tracker(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str]) -> int:
     import rclpy
+    from rclpy.executors import ExternalShutdownException
 
     from swiftpro_ros.nodes.tracker_node import TOPIC, TrackerNode
 
@@ -100,8 +105,10 @@ def _run_with_tracker(arm: SimulatedArm, args: argparse.Namespace, ros_args: lis
     print(f"swiftpro-sim: laser tracker publishing {TOPIC} at {args.tracker_rate} Hz, "
           f"noise {args.tracker_noise} mm", flush=True)
     try:
-        while rclpy.ok() and not stop.is_set():
+        while rclpy.ok():  # rclpy's own SIGINT/SIGTERM handlers shut the context down
             rclpy.spin_once(node, timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

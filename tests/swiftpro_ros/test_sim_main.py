@@ -83,3 +83,12 @@ def test_sim_exits_cleanly_on_sigterm(tmp_path):
         raise AssertionError("swiftpro-sim did not stop within 30 s of SIGTERM: " + sim.stderr.read()) from None
     assert code == 0
     assert not (tmp_path / "tty").exists()
+
+
+def test_sigterm_handler_raises_rather_than_taking_a_lock():
+    # A handler that set a threading.Event could deadlock on the lock the interrupted main thread
+    # held inside Event.wait (it hung a SIGTERM'd simulator now and then); raising cannot.
+    from swiftpro_ros import sim_main
+
+    with pytest.raises(KeyboardInterrupt):
+        sim_main._stop_like_ctrl_c(signal.SIGTERM, None)
