@@ -4,7 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from helpers.ros import ros_node, spin_until
+from helpers.ros import call_idempotent, ros_node, spin_until
 
 from swiftpro_ros.processes import ChildProcesses, python_module
 
@@ -44,9 +44,8 @@ def test_moveto_service_round_trip_to_another_process():
                                 stdout=subprocess.PIPE)
         client = node.create_client(MoveTo, "moveto_echo")
         spin_until(executor, client.service_is_ready, 30.0, "the MoveTo server in another process")
-        future = client.call_async(MoveTo.Request(x=200.0, y=-10.5, z=120.25))
-        spin_until(executor, future.done, 10.0, "the MoveTo response")
-        response = future.result()
+        response = call_idempotent(executor, client, MoveTo.Request(x=200.0, y=-10.5, z=120.25), 30.0,
+                                   "the MoveTo response")
         server_pid = server.pid
     assert response.success
     assert (response.x, response.y, response.z) == (200.0, -10.5, 120.25)

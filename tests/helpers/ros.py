@@ -41,6 +41,25 @@ def wait_future(executor: SingleThreadedExecutor, future, timeout_s: float, what
     return future.result()
 
 
+def call_idempotent(executor: SingleThreadedExecutor, client, request, timeout_s: float, what: str,
+                    attempts: int = 3):
+    """Call a service that may safely run twice, asking again if a reply does not come.
+
+    Right after discovery a Fast DDS server can see the request before it has matched the
+    client's reply reader; it then drops the reply ("failed to send response (timeout)", seen
+    under load), and the client would wait forever.
+    """
+    for attempt in range(attempts):
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout_s / attempts
+        while not future.done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f"timed out after {timeout_s} s ({attempts} requests) waiting for {what}")
+
+
 class Inbox:
     """Collects the messages of one subscription."""
 
