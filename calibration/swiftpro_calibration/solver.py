@@ -285,6 +285,8 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
     Stage 1 identifies what is visible at the start (near ideal parallelograms many directions are
     exactly invisible to first order). Stage 2 analyses again at that solution, where the real
     arm's deviations make more of them visible, frees what has become identifiable and iterates on.
+    Stage 3, when the noise leaves some of those known only to worse than ``options.max_std``,
+    holds them at stage 1's values and iterates on the rest from stage 1's solution.
     """
     with blocks_in_parallel():
         return _fit(data, options, start, progress or (lambda _line: None))
