@@ -40,10 +40,16 @@ class CalibrationNode(Node):
             return f"the driver {self.driver} is not running: load {path} yourself (calibration_file)"
         request = SetParameters.Request(parameters=[Parameter(name="calibration_file", value=ParameterValue(
             type=ParameterType.PARAMETER_STRING, string_value=str(path)))])
-        done = threading.Event()
-        future = self.set_parameters.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(10.0):
+        # Twice if need be (setting a parameter again is harmless): right after discovery Fast DDS
+        # can drop a reply ("failed to send response"), and the first call is right after it.
+        for _attempt in range(2):
+            done = threading.Event()
+            future = self.set_parameters.call_async(request)
+            future.add_done_callback(lambda _f, done=done: done.set())
+            if done.wait(5.0):
+                break
+            self.set_parameters.remove_pending_request(future)
+        else:
             return f"the driver {self.driver} did not answer; load {path} yourself"
         result = future.result().results[0]
         return "the driver now uses it" if result.successful else f"the driver refused it: {result.reason}"
