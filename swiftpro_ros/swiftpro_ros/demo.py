@@ -65,6 +65,7 @@ class Session:
         self.finish = self.node.create_client(Trigger, "swiftpro_recorder/finish")
         self.calibrate = self.node.create_client(Calibrate, "swiftpro_calibration_node/calibrate")
         self.types = {"MoveTo": MoveTo, "Trigger": Trigger, "Calibrate": Calibrate}
+        self.settled: set[int] = set()  # clients whose server has had time to match their reply reader
 
     def _on_point(self, msg) -> None:
         self.points.append((time.monotonic(), np.array([msg.point.x, msg.point.y, msg.point.z]) * 1000.0))
@@ -79,6 +80,12 @@ class Session:
 
     def call(self, client, request, timeout_s: float, what: str):
         self.spin_until(client.service_is_ready, 30.0, f"the {what} service")
+        if id(client) not in self.settled:
+            # Ready means we see the server; right after that, Fast DDS's server may not yet see
+            # our reply reader and would drop the first reply ("failed to send response").
+            settle = time.monotonic() + 0.5
+            self.spin_until(lambda: time.monotonic() > settle, 1.0, "discovery to settle")
+            self.settled.add(id(client))
         future = client.call_async(request)
         self.spin_until(future.done, timeout_s, f"the {what} reply")
         return future.result()
