@@ -26,6 +26,18 @@ def ros_node(name: str) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
         rclpy.shutdown(context=context)
 
 
+@contextmanager
+def hosted(executor, node: Node) -> Iterator[Node]:
+    """Spin a node under test on the test's executor; remove and destroy it afterwards, also when
+    the test fails."""
+    executor.add_node(node)
+    try:
+        yield node
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+
+
 def spin_until(executor: SingleThreadedExecutor, condition: Callable[[], bool], timeout_s: float,
                what: str) -> None:
     """Spin until ``condition()`` holds; fail with ``what`` after ``timeout_s``."""

@@ -4,7 +4,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers.ros import Inbox, ros_node, spin_until
+from helpers.ros import Inbox, hosted, ros_node, spin_until
 
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.joints import JOINT_NAMES
@@ -25,9 +25,7 @@ def test_moveit_node_sends_only_changed_targets_at_a_bounded_rate():
     from sensor_msgs.msg import JointState
     from swiftpro_msgs.msg import Position
 
-    with ros_node("moveit_tester") as (node, executor):
-        moveit = MoveitNode(context=node.context)
-        executor.add_node(moveit)
+    with ros_node("moveit_tester") as (node, executor), hosted(executor, MoveitNode(context=node.context)):
         inbox = Inbox(node, Position, "position_write_topic")
         publisher = node.create_publisher(JointState, "move_group/fake_controller_joint_states", 10)
         spin_until(executor, lambda: publisher.get_subscription_count() > 0, 10.0, "the moveit node")
@@ -50,17 +48,13 @@ def test_moveit_node_sends_only_changed_targets_at_a_bounded_rate():
         # Changed targets get through, but never more than max_rate (10/s) of them.
         assert 2 <= len(inbox.messages) <= 2 + 10 * elapsed
         assert len(inbox.messages) < 50
-        executor.remove_node(moveit)
-        moveit.destroy_node()
 
 
 def test_rviz_node_turns_swiftpro_state_into_every_joint():
     from sensor_msgs.msg import JointState
     from swiftpro_msgs.msg import SwiftproState
 
-    with ros_node("rviz_tester") as (node, executor):
-        rviz = RvizNode(context=node.context)
-        executor.add_node(rviz)
+    with ros_node("rviz_tester") as (node, executor), hosted(executor, RvizNode(context=node.context)):
         inbox = Inbox(node, JointState, "joint_states")
         publisher = node.create_publisher(SwiftproState, "SwiftproState_topic", 10)
         spin_until(executor, lambda: publisher.get_subscription_count() > 0, 10.0, "the rviz node")
@@ -74,5 +68,3 @@ def test_rviz_node_turns_swiftpro_state_into_every_joint():
         assert list(inbox.last.name) == list(JOINT_NAMES)
         assert inbox.last.position[0] == pytest.approx(math.radians(30.0), abs=1e-9)
         assert inbox.last.position[1] == pytest.approx(math.radians(50.0), abs=1e-9)
-        executor.remove_node(rviz)
-        rviz.destroy_node()

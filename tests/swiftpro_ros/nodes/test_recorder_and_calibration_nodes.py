@@ -3,7 +3,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers.ros import ros_node, spin_until, wait_future
+from helpers.ros import hosted, ros_node, spin_until, wait_future
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 
@@ -21,10 +21,9 @@ def test_recorder_keeps_only_still_poses_and_writes_csv_and_mcap(tmp_path):
 
     from swiftpro_msgs.msg import SwiftproState
 
-    with ros_node("recorder_tester") as (node, executor):
-        recorder = RecorderNode(context=node.context,
-                                parameter_overrides=[Parameter("output_dir", value=str(tmp_path))])
-        executor.add_node(recorder)
+    overrides = [Parameter("output_dir", value=str(tmp_path))]
+    with ros_node("recorder_tester") as (node, executor), \
+            hosted(executor, RecorderNode(context=node.context, parameter_overrides=overrides)):
         states = node.create_publisher(SwiftproState, "SwiftproState_topic", 50)
         points = node.create_publisher(PointStamped, "tracker/point", 200)
         spin_until(executor, lambda: states.get_subscription_count() and points.get_subscription_count(), 10.0,
@@ -46,8 +45,6 @@ def test_recorder_keeps_only_still_poses_and_writes_csv_and_mcap(tmp_path):
         client = node.create_client(Trigger, "swiftpro_recorder/finish")
         spin_until(executor, client.service_is_ready, 10.0, "~/finish")
         response = wait_future(executor, client.call_async(Trigger.Request()), 10.0, "the finish reply")
-        executor.remove_node(recorder)
-        recorder.destroy_node()
     assert response.success, response.message
     data = read_csv(tmp_path / "poses.csv")
     assert np.allclose(data.angles_deg, poses, atol=1e-9)
@@ -62,19 +59,16 @@ def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
     angles = candidate_poses(120, seed=8)
     (tmp_path / "poses.csv").write_text(PoseData(angles, measured_points(truth, angles, 0.02, seed=1)).to_csv())
     with ros_node("calibrate_tester") as (node, _):
-        calibration = CalibrationNode(context=node.context)
         executor = MultiThreadedExecutor(num_threads=3, context=node.context)
         executor.add_node(node)
-        executor.add_node(calibration)
-        client = node.create_client(Calibrate, "swiftpro_calibration_node/calibrate")
-        spin_until(executor, client.service_is_ready, 10.0, "~/calibrate")
-        request = Calibrate.Request(dataset=str(tmp_path / "poses.csv"), output=str(tmp_path / "cal.yaml"))
-        response = wait_future(executor, client.call_async(request), 120.0, "the calibrate reply")
-        bad = wait_future(executor, client.call_async(Calibrate.Request(dataset=str(tmp_path / "absent.csv"),
-                                                                          output=str(tmp_path / "no.yaml"))),
-                          30.0, "the reply to a bad request")
-        executor.remove_node(calibration)
-        calibration.destroy_node()
+        with hosted(executor, CalibrationNode(context=node.context)):
+            client = node.create_client(Calibrate, "swiftpro_calibration_node/calibrate")
+            spin_until(executor, client.service_is_ready, 10.0, "~/calibrate")
+            request = Calibrate.Request(dataset=str(tmp_path / "poses.csv"), output=str(tmp_path / "cal.yaml"))
+            response = wait_future(executor, client.call_async(request), 120.0, "the calibrate reply")
+            bad = wait_future(executor, client.call_async(Calibrate.Request(dataset=str(tmp_path / "absent.csv"),
+                                                                              output=str(tmp_path / "no.yaml"))),
+                              30.0, "the reply to a bad request")
         executor.shutdown()
     assert response.success, response.message
     assert "the driver /swiftpro_driver is not running" in response.message
