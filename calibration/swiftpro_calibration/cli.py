@@ -7,13 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_STD, analyze
-from swiftpro_calibration.pairing import pair
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.problem import Problem
-from swiftpro_calibration.recording import read_samples
+from swiftpro_calibration.recording import load_poses
 from swiftpro_calibration.report import report_lines, write_calibration
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_calibration.validation import cross_validate
@@ -22,16 +20,6 @@ from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
-
-
-def load_poses(path: str, need_points: bool = True) -> PoseData:
-    """CSV pose data, or a rosbag2 recording (folder or .mcap) of the recorder."""
-    p = Path(path)
-    if p.is_dir() or p.suffix == ".mcap":
-        if not p.exists():
-            raise CalibrationError(f"no recording at {p}")
-        return pair(read_samples(p))
-    return read_csv(p, need_points=need_points)
 
 
 def cmd_fit(args: argparse.Namespace) -> int:

@@ -1,4 +1,5 @@
-"""rosbag2 (MCAP) recordings of the arm's state and the tracker's points, read and written with rosbags."""
+"""rosbag2 (MCAP) recordings of the arm's state and the tracker's points, read and written with rosbags,
+and ``load_poses``: pose data from a recording or a CSV."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,8 +8,9 @@ import numpy as np
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.pairing import Samples
+from swiftpro_calibration.pairing import Samples, pair
 
 STATE_TOPIC = "/SwiftproState_topic"
 TRACKER_TOPIC = "/tracker/point"
@@ -83,3 +85,13 @@ def read_samples(path: str | Path) -> Samples:
     except Exception as error:  # rosbags raises several kinds for unreadable bags
         raise CalibrationError(f"cannot read the recording {path}: {error}") from None
     return Samples(np.array(angles).reshape(-1, 4), np.array(points).reshape(-1, 4))
+
+
+def load_poses(path: str | Path, need_points: bool = True) -> PoseData:
+    """CSV pose data, or a rosbag2 recording (folder or .mcap) of the recorder."""
+    p = Path(path)
+    if p.is_dir() or p.suffix == ".mcap":
+        if not p.exists():
+            raise CalibrationError(f"no recording at {p}")
+        return pair(read_samples(p))
+    return read_csv(p, need_points=need_points)

@@ -11,9 +11,9 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-from swiftpro_calibration.cli import load_poses
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.plots import parameter_plot, residual_plot
+from swiftpro_calibration.recording import load_poses
 from swiftpro_calibration.report import report_lines, write_calibration
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_calibration.validation import cross_validate
