@@ -164,11 +164,7 @@ class Problem:
         n_params = len(NAMES)
 
         def solve(start: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-            points, block = evaluate(start)
-            # The block's J^T J while it is in cache, on this block's thread.
-            return points, block, (Jacobian.block_normal(block) if block is not None else None)
-
-        def evaluate(start: int) -> tuple[np.ndarray, np.ndarray | None]:
+            """One block's points and, with derivatives, its Jacobian block and that block's J^T J."""
             b, l, r = angles[start:start + size].T
             try:
                 solution = vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
@@ -177,15 +173,17 @@ class Problem:
                 raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): {error}") from None
             points = (solution.tool - estimate.tracker_translation_mm) @ rt.T
             if not derivatives:
-                return points, None
+                return points, None, None
             d_tool = solution.d_tool_by_axis[:, :n_params]
             if not self.identify_tracker:
-                return points, np.tensordot(rt, d_tool, axes=(1, 0)) if np.any(rt != np.eye(3)) else d_tool
-            block = np.empty((3, len(self.names), len(points)))
-            block[:, :n_params] = np.tensordot(rt, d_tool, axes=(1, 0))
-            block[:, n_params:n_params + 3] = -rt[:, :, None]
-            block[:, n_params + 3:] = skew(points).transpose(1, 2, 0) * DEG
-            return points, block
+                block = np.tensordot(rt, d_tool, axes=(1, 0)) if np.any(rt != np.eye(3)) else d_tool
+            else:
+                block = np.empty((3, len(self.names), len(points)))
+                block[:, :n_params] = np.tensordot(rt, d_tool, axes=(1, 0))
+                block[:, n_params:n_params + 3] = -rt[:, :, None]
+                block[:, n_params + 3:] = skew(points).transpose(1, 2, 0) * DEG
+            # The block's J^T J while it is in cache, on this block's thread.
+            return points, block, Jacobian.block_normal(block)
 
         # numpy releases the GIL, so threads use every core; blocks keep the temporaries in cache.
         parts = list(_POOL.map(solve, starts)) if len(starts) > 1 else [solve(0)]

@@ -73,7 +73,7 @@ MAX_CORRECTIONS = 8  # chord corrections per Jacobian
 
 @dataclass
 class _Run:
-    """The state of the iteration, shared by both stages."""
+    """The state of the iteration, shared by every stage."""
 
     estimate: Estimate
     residual: np.ndarray
@@ -86,6 +86,18 @@ class _Run:
     iterations: int = 0
     converged: bool = False
 
+    @classmethod
+    def start(cls, point: _Point, jac: Jacobian, with_tracker: bool) -> _Run:
+        return cls(point.estimate, point.residual, jac, jac.normal(point.weights), point.weights, point.cost,
+                   [point.estimate.vector(with_tracker)], [point.cost])
+
+    def move_to(self, point: _Point, jac: Jacobian, with_tracker: bool) -> None:
+        """Take ``point`` (its Jacobian ``jac``) as the estimate, and record it."""
+        self.estimate, self.residual, self.weights, self.cost = point.estimate, point.residual, point.weights, point.cost
+        self.jac, self.normal = jac, jac.normal(point.weights)
+        self.history.append(point.estimate.vector(with_tracker))
+        self.costs.append(point.cost)
+
 
 @dataclass(frozen=True)
 class _Point:
@@ -95,6 +107,16 @@ class _Point:
     residual: np.ndarray
     weights: np.ndarray | None
     cost: float
+
+    @classmethod
+    def of(cls, estimate: Estimate, residual: np.ndarray, options: FitOptions) -> _Point:
+        weights = _weights(residual, options)
+        return cls(estimate, residual, weights, _cost(residual, weights))
+
+
+def _sigma2(cost: float, measurements: int, unknowns: int) -> float:
+    """Residual variance per coordinate, SSR / (m - n), from the cost SSR / 2."""
+    return 2.0 * cost / max(measurements - unknowns, 1)
 
 
 def _cost(residual: np.ndarray, weights: np.ndarray | None) -> float:
@@ -115,6 +137,15 @@ def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max
                    measurements=run.residual.size)
 
 
+def _choose(run: _Run, problem: Problem, unknown: list[str], options: FitOptions,
+            sigma2: float | None = None) -> tuple[list[str], dict[str, str]]:
+    """The parameters to identify at the run's estimate, and why each other one is held fixed."""
+    free, fixed = choose_free(run.normal, problem.names, unknown, options.max_calibrability,
+                              sigma2=sigma2, max_std=options.max_std if sigma2 is not None else None)
+    fixed.update({n: "held fixed by request" for n in options.fixed})
+    return free, fixed
+
+
 def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict[str, str], unknown: list[str],
                        restart: Estimate, options: FitOptions,
                        say: Progress) -> tuple[list[str], dict[str, str], np.ndarray]:
@@ -126,18 +157,12 @@ def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict
     fit is no better on held-out poses (worse, measured), its values unphysical, and far outside
     the data it may not close its loops at all.
     """
-    sigma2 = 2.0 * run.cost / max(run.residual.size - len(free), 1)
-    bounded, reasons = choose_free(run.normal, problem.names, unknown, options.max_calibrability,
-                                   sigma2=sigma2, max_std=options.max_std)
-    reasons.update({n: "held fixed by request" for n in options.fixed})
+    sigma2 = _sigma2(run.cost, run.residual.size, len(free))
+    bounded, reasons = _choose(run, problem, unknown, options, sigma2)
     if set(bounded) == set(free):
         return free, fixed, np.array([problem.names.index(n) for n in free])
     residual, jac = problem.residuals(restart, derivatives=True)  # it closed in stage 1
-    run.estimate, run.residual, run.jac = restart, residual, jac
-    run.weights = _weights(residual, options)
-    run.cost, run.normal = _cost(residual, run.weights), jac.normal(run.weights)
-    run.history.append(restart.vector(options.identify_tracker))  # the restart: the iteration's reference
-    run.costs.append(run.cost)
+    run.move_to(_Point.of(restart, residual, options), jac, options.identify_tracker)  # the restart is recorded
     released = [n for n in free if n not in bounded]
     say(f"stage 3: identifying {len(bounded)} parameters, from stage 1's solution; held fixed as the data know "
         f"them only to worse than {options.max_std:g}: {', '.join(released) or 'none'}")
@@ -164,8 +189,7 @@ def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Poi
         residual, _ = problem.residuals(estimate)
     except CalibrationError:  # the step left the mechanism's range
         return None
-    weights = _weights(residual, options)
-    return _Point(estimate, residual, weights, _cost(residual, weights))
+    return _Point.of(estimate, residual, options)
 
 
 def _corrected_step(problem: Problem, run: _Run, columns: np.ndarray, normal: np.ndarray, gradient: np.ndarray,
@@ -222,7 +246,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         a = run.normal[np.ix_(columns, columns)]
         g = run.jac.gradient(run.weights, run.residual)[columns]
         diag = np.where(np.diag(a) > 0, np.diag(a), 1.0)
-        sigma2_now = 2.0 * run.cost / max(m - len(columns), 1)
+        sigma2_now = _sigma2(run.cost, m, len(columns))
         try:
             gauss_newton = np.linalg.solve(a, -g)
             # What the full Gauss-Newton step could still gain, in chi-square: nothing worth a step.
@@ -252,19 +276,15 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         damped = lam > 0.0 or fraction < 1.0  # a shortened step: it cannot say "converged"
         decrease = (run.cost - point.cost) / max(run.cost, 1e-300)
         # How far the step moved each parameter, in its standard deviations.
-        sigma2 = 2.0 * point.cost / max(m - len(columns), 1)
+        sigma2 = _sigma2(point.cost, m, len(columns))
         moved = point.estimate.vector(options.identify_tracker) - run.estimate.vector(options.identify_tracker)
         try:
             std = np.sqrt(np.maximum(sigma2 * np.diag(np.linalg.inv(a)), 1e-300))
             step_in_sigmas = float(np.max(np.abs(moved[columns]) / std))
         except np.linalg.LinAlgError:
             step_in_sigmas = float("inf")
-        run.estimate, run.residual, run.weights, run.cost = point.estimate, point.residual, point.weights, point.cost
-        run.jac = problem.residuals(point.estimate, derivatives=True)[1]
-        run.normal = run.jac.normal(run.weights)
+        run.move_to(point, problem.residuals(point.estimate, derivatives=True)[1], options.identify_tracker)
         run.iterations += 1
-        run.history.append(run.estimate.vector(options.identify_tracker))
-        run.costs.append(run.cost)
         rms = float(np.sqrt(np.mean(np.sum(run.residual ** 2, axis=1))))
         say(f"iteration {run.iterations}: RMS {rms:.4f} mm, largest step {step_in_sigmas:.2g} sigma"
             + (f", damping {lam:.1e}" if lam > 0.0 else f", {fraction:g} of the step" if damped else ""))
@@ -307,9 +327,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
         if bad:
             raise CalibrationError(f"unknown parameter(s) to identify: {', '.join(bad)}")
     before = np.linalg.norm(residual, axis=1)
-    weights = _weights(residual, options)
-    run = _Run(estimate, residual, jac, jac.normal(weights), weights, _cost(residual, weights),
-               [estimate.vector(options.identify_tracker)], [_cost(residual, weights)])
+    run = _Run.start(_Point.of(estimate, residual, options), jac, options.identify_tracker)
     start_analysis = _analysis(run, problem.names, None, options.max_calibrability)
     free: list[str] = []
     fixed: dict[str, str] = {}
@@ -320,8 +338,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
             new_free = list(options.free)
             new_fixed = {n: "held fixed by request" for n in problem.names if n not in new_free}
         else:
-            new_free, new_fixed = choose_free(run.normal, problem.names, unknown, options.max_calibrability)
-            new_fixed.update({n: "held fixed by request" for n in options.fixed})
+            new_free, new_fixed = _choose(run, problem, unknown, options)
         if stage == 2 and new_free == free:
             if not run.converged:
                 _iterate(problem, run, columns, options, say)  # nothing new to free: finish stage 1
