@@ -1,7 +1,7 @@
 """Held-out validation: fit on some poses, measure the position error on the others."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,7 +45,7 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: in
         raise CalibrationError(f"{len(data)} poses are too few for {folds}-fold validation")
     order = np.random.default_rng(seed).permutation(len(data))
     before, after = np.empty(len(data)), np.empty(len(data))
-    fold_options = options if free is None else FitOptions(**{**options.__dict__, "free": tuple(free)})
+    fold_options = options if free is None else replace(options, free=tuple(free))
     for k in range(folds):
         test_index = order[k::folds]
         train_index = np.setdiff1d(order, test_index)
