@@ -78,13 +78,16 @@ class Session:
                 raise SystemExit(f"demo: timed out after {timeout_s} s waiting for {what}")
             self.rclpy.spin_once(self.node, timeout_sec=0.02)
 
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() > end, seconds + 1.0, f"{seconds} s to pass")
+
     def call(self, client, request, timeout_s: float, what: str):
         self.spin_until(client.service_is_ready, 30.0, f"the {what} service")
         if id(client) not in self.settled:
             # Ready means we see the server; right after that, Fast DDS's server may not yet see
             # our reply reader and would drop the first reply ("failed to send response").
-            settle = time.monotonic() + 0.5
-            self.spin_until(lambda: time.monotonic() > settle, 1.0, "discovery to settle")
+            self.spin_for(0.5)
             self.settled.add(id(client))
         future = client.call_async(request)
         self.spin_until(future.done, timeout_s, f"the {what} reply")
@@ -100,7 +103,7 @@ class Session:
     def measure(self, settle_s: float = 0.15, window_s: float = 0.3) -> np.ndarray:
         """Mean tracker point over a short window once the arm stands still."""
         start = time.monotonic() + settle_s
-        self.spin_until(lambda: time.monotonic() > start + window_s, 10.0, "tracker points")
+        self.spin_for(settle_s + window_s)
         window = [p for t, p in self.points if start <= t <= start + window_s]
         if len(window) < 3:
             raise SystemExit("demo: too few tracker points; is the tracker publishing?")
@@ -212,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
             session.spin_until(lambda: session.finish.service_is_ready(), 30.0, "the recorder")
             for i, angles in enumerate(chosen):
                 session.move_to(np.array(firmware.fk(*angles)).ravel())
-                session.spin_until(lambda t=time.monotonic(): time.monotonic() - t > 0.7, 5.0, "a still pose")
+                session.spin_for(0.7)  # a still pose for the recorder
                 if (i + 1) % 10 == 0 or i + 1 == len(chosen):
                     print(f"  pose {i + 1}/{len(chosen)} recorded", flush=True)
             finished = session.call(session.finish, session.types["Trigger"].Request(), 30.0, "recorder finish")
