@@ -26,8 +26,8 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from swiftpro_ros.protocol.link import SerialLink  # noqa: E402
 from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
-from swiftpro_ros.sim.link import BYTE_TIME_S  # noqa: E402
-from swiftpro_ros.sim.link import SerialLink as SimulatedPort  # noqa: E402
+from swiftpro_ros.sim.port import BYTE_TIME_S  # noqa: E402
+from swiftpro_ros.sim.port import SimulatedPort  # noqa: E402
 
 
 def latency(tmp: Path, samples: int = 300, extra_args: tuple[str, ...] = (), label: str = "") -> None:
@@ -76,6 +76,7 @@ def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight:
     with SimulatedPort(arm, tmp / f"tty-{name}", line_timing=True) as port:
         link = SerialLink(str(port.link_path), max_in_flight=in_flight)
         link.open(wait_s=3.0)
+        link.wait_for_firmware(10.0)  # the open reset the board
         before_rx = port.stats.lines_received
         start = time.monotonic()
         commands = [link.send(code, 10.0, **params) for code, params in code_params]

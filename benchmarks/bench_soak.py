@@ -20,7 +20,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from helpers.soak import random_targets, run_soak  # noqa: E402
 
-from swiftpro_ros.sim.link import Faults  # noqa: E402
+from swiftpro_ros.sim.port import Faults  # noqa: E402
 
 MOVES = 100
 

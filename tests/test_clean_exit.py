@@ -12,7 +12,7 @@ from helpers.ros import ros_node
 
 from swiftpro_ros.processes import ChildProcesses
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.link import SerialLink as SimulatedPort
+from swiftpro_ros.sim.port import SimulatedPort
 
 BIN = Path(sys.executable).parent
 # console script -> the node it brings up (None: none of its own), and whether it drives an arm

@@ -1,5 +1,5 @@
-"""`swiftpro-sim`: a simulated Swift Pro (firmware 3.2.0) on a pseudo-terminal, optionally with a
-simulated laser tracker publishing over ROS 2."""
+"""`swiftpro-sim`: a simulated Swift Pro (firmware 3.2.0 or 4.10.0) on a pseudo-terminal, optionally
+with a simulated laser tracker publishing over ROS 2."""
 from __future__ import annotations
 
 import argparse
@@ -11,7 +11,7 @@ from pathlib import Path
 from swiftpro_ros.errors import GeometryFileError
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.link import Faults, SerialLink
+from swiftpro_ros.sim.port import DEFAULT_FIRMWARE, Faults, SimulatedPort, firmware_for
 from swiftpro_ros.sim.tracker import DEFAULT_NOISE_MM, LaserTracker, TrackerPose
 from swiftpro_ros.sim.truth import perturbed_geometry
 
@@ -26,6 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--link", type=Path, metavar="PATH", help="also make a symlink to the device, e.g. /tmp/ttySwiftPro")
     p.add_argument("--line-timing", action="store_true", help="every byte takes its 115200-baud time")
     p.add_argument("--time-scale", type=float, default=1.0, help="simulated time runs this many times faster")
+    p.add_argument("--firmware", default=DEFAULT_FIRMWARE, metavar="VERSION",
+                   help=f"firmware generation to speak: 3.2.0 (Marlin based, what most arms in the field run) "
+                        f"or 4.10.0 (Grbl based); default {DEFAULT_FIRMWARE}")
     p.add_argument("--no-power", action="store_true", help="the arm's power supply is unplugged (E24)")
     p.add_argument("--tracker", action="store_true", help="host the simulated laser tracker node (ROS 2)")
     p.add_argument("--tracker-rate", type=float, default=50.0, help="tracker measurements per second")
@@ -54,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
             geometry = Geometry.nominal()
         if args.time_scale <= 0:
             raise ValueError("--time-scale must be positive")
+        firmware_for(args.firmware)
         for name in ("garble", "drop"):
             if not 0.0 <= getattr(args, name) <= 1.0:
                 raise ValueError(f"--{name} is a probability between 0 and 1")
@@ -63,15 +67,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.write_truth:
         geometry.save(args.write_truth, comment="True geometry of a simulated Swift Pro (swiftpro-sim).")
     arm = SimulatedArm(geometry, time_scale=args.time_scale)
-    arm.state.power = not args.no_power
+    arm.power = not args.no_power
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed,
                     args.disconnect_every)
-    link = SerialLink(arm, args.link, line_timing=args.line_timing, faults=faults)
+    link = SimulatedPort(arm, args.link, line_timing=args.line_timing, faults=faults, firmware=args.firmware)
     signal.signal(signal.SIGTERM, _stop_like_ctrl_c)
     try:
         device = link.start()
         where = f"{device} (link {args.link})" if args.link else device
-        print(f"swiftpro-sim: serving a simulated Swift Pro (firmware 3.2.0) on {where}", flush=True)
+        print(f"swiftpro-sim: serving a simulated Swift Pro (firmware {args.firmware}) on {where}", flush=True)
         if args.perturb is not None:
             print(f"swiftpro-sim: true geometry drawn from seed {args.perturb}", flush=True)
         if args.tracker:

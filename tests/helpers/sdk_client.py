@@ -16,7 +16,7 @@ MAX_IN_FLIGHT = 2
 
 
 class SdkClient:
-    def __init__(self, port: str) -> None:
+    def __init__(self, port: str, wait_ready: bool = True) -> None:
         self.serial = serial.Serial(port, 115200, timeout=0.05)
         self._next_id = 1
         self._pending: dict[int, list[str] | None] = {}
@@ -26,6 +26,8 @@ class SdkClient:
         self._stop = threading.Event()
         self._reader = threading.Thread(target=self._read_loop, daemon=True)
         self._reader.start()
+        if wait_ready:  # opening the port reset the board: what the SDK's user does next
+            self.waiting_ready()
 
     def close(self) -> None:
         self._stop.set()
@@ -81,3 +83,17 @@ class SdkClient:
 
     def send(self, command: str, timeout: float = TIMEOUT_S) -> list[str]:
         return self.result(self.send_async(command), timeout)
+
+    def waiting_ready(self, timeout: float = 5.0) -> bool:
+        """What the SDK's README has a user call after connecting: ask for the power status (P2234)
+        until it is on, or an ``@5 V1`` report says so, for up to ``timeout`` s; returns it."""
+        start = time.monotonic()
+        while time.monotonic() - start < timeout:
+            if "@5 V1" in self.reports:
+                return True
+            try:
+                if self.send("P2234", 0.5) == ["ok", "V1"]:
+                    return True
+            except TimeoutError:
+                pass
+        return False

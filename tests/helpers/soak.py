@@ -18,8 +18,8 @@ import numpy as np
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.processes import ChildProcesses, python_module
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.link import Faults
-from swiftpro_ros.sim.link import SerialLink as SimulatedPort
+from swiftpro_ros.sim.port import Faults
+from swiftpro_ros.sim.port import SimulatedPort
 
 REACHED_MM = 0.3
 

@@ -19,6 +19,7 @@ log = logging.getLogger("swiftpro_ros.driver")
 HOME_XYZ_MM = (200.0, 0.0, 150.0)
 DEFAULT_SPEED_MM_MIN = 6000.0
 SETTLE_TIMEOUT_S = 60.0
+READY_TIMEOUT_S = 20.0  # a command waits this long for the start-up to end before it fails
 MOVE_ATTEMPTS = 3  # a move whose command may or may not have run is planned again from where the arm is
 
 
@@ -69,6 +70,7 @@ class ArmState:
     pump: bool = False
     gripper: bool = False
     attached: bool = True
+    power: bool = True  # the 12 V supply, as the board reports it (P2234, @5)
     stamp: float = 0.0  # time.time() of the report the angles came from; 0 = none yet
 
     @property
@@ -91,8 +93,12 @@ class SwiftproDriver:
         self._resync_before_move = False  # after a detach the arm may have been moved by hand
         self._lock = threading.Lock()
         self._state_callbacks: list[Callable[[ArmState], None]] = []
+        self._button_callbacks: list[Callable[[int, int], None]] = []
+        self._ready = threading.Event()  # the board has started and has its settings back
+        self.firmware_version = ""
         link.on_report(self._on_report)
-        link.on_connect(self._restore_settings)
+        link.on_connect(self._start_up)
+        link.on_connection_change(lambda connected, _: None if connected else self._ready.clear())
 
     # ---- state ----
     @property
@@ -109,7 +115,30 @@ class SwiftproDriver:
             state = self._state
         return state
 
+    def on_button(self, callback: Callable[[int, int], None]) -> None:
+        """``callback(button, action)``: button 0 menu, 1 play; action 1 click, 2 long press."""
+        self._button_callbacks.append(callback)
+
+    @property
+    def ready(self) -> bool:
+        return self._ready.is_set()
+
+    def wait_ready(self, timeout_s: float = READY_TIMEOUT_S) -> None:
+        """Block until the board has started and has its settings; ``CommandError`` if it does not."""
+        if not self._ready.wait(timeout_s):
+            raise CommandError("(start-up)", Outcome.FAILED,
+                               f"the arm did not start within {timeout_s:g} s ({self.link.stats.last_error or 'no answer'})")
+
     def _on_report(self, report: Report) -> None:
+        if report.kind == 4:
+            values = report.values()
+            if "B" in values and "V" in values:
+                for callback in self._button_callbacks:
+                    callback(int(values["B"]), int(values["V"]))
+            return
+        if report.kind == 5:
+            self._on_power(report.values().get("V") == 1)
+            return
         if report.kind != 3:
             return
         values = report.values()
@@ -131,16 +160,41 @@ class SwiftproDriver:
         for callback in self._state_callbacks:
             callback(state)
 
+    def _start_up(self) -> None:
+        """After every (re)connection and board reset: wait until the firmware answers (opening the
+        port resets the board, and what is sent while it boots is lost), then restore the settings."""
+        self._ready.clear()
+        self.firmware_version = self.link.wait_for_firmware(timeout_s=None)
+        self._restore_settings()
+        self._ready.set()
+
     def _restore_settings(self) -> None:
-        """After every (re)connection: the mode, position reports at the rate, and the toggles' state."""
+        """The mode, position reports at the rate, the buttons reported to us, and the toggles' state."""
         self.link.request("M2400", S=int(self.model.mode))
-        self.link.request("M2122", V=1)
         self.link.request("M2120", V=round(1.0 / self.report_rate_hz, 4))
+        # The base's buttons: reported as @4 instead of the firmware's own actions (a menu click
+        # would otherwise turn the motors off under a running program).
+        self.link.request("M2213", V=0)
+        power = self.link.request("P2234").text_value() != "0"
         pump = self.link.request("P2231").text_value()
         gripper = self.link.request("P2232").text_value()
         attached = self.link.request("M2203", N=0).text_value()
-        self._update(pump=pump != "0", gripper=gripper != "0", attached=attached == "1")
-        log.info("report settings restored (mode %d, @3 at %g Hz)", self.model.mode, self.report_rate_hz)
+        self._update(pump=pump != "0", gripper=gripper != "0", attached=attached == "1", power=power)
+        if not power:
+            # A board that booted without 12 V never read its encoders: its position is not the arm's.
+            self._resync_before_move = True
+            log.warning("the arm reports no 12 V power: moves fail (E24) until it is plugged in")
+        log.info("settings restored (firmware %s, mode %d, @3 at %g Hz)", self.firmware_version,
+                 self.model.mode, self.report_rate_hz)
+
+    def _on_power(self, on: bool) -> None:
+        was = self.state.power
+        self._update(power=on)
+        if on and not was:
+            log.info("12 V power is back: the position is read again before the next move")
+            self._resync_before_move = True
+        elif not on and was:
+            log.warning("12 V power lost: moves fail (E24) until it is back")
 
     def read_angles(self) -> tuple[float, float, float]:
         """Drive angles B, L, R (deg) queried now with P2200 (the link has checked all three are there);
@@ -161,6 +215,7 @@ class SwiftproDriver:
         """
         sent = self.model.firmware_target(x, y, z)
         timeout = timeout_s or self.move_timeout_s
+        self.wait_ready()
         self._resync()
         if not wait:
             return self._send_path(sent, speed_mm_min, timeout)[-1]
@@ -194,6 +249,7 @@ class SwiftproDriver:
         return self.model.tool_point(*self.read_angles())
 
     def set_attached(self, attached: bool) -> PendingCommand:
+        self.wait_ready()
         command = self.link.send("M17" if attached else "M2019")
         self._resync_before_move = not attached  # M17 re-reads the encoders; after M2019 nothing does
         self._track(command, attached=attached)
@@ -207,11 +263,13 @@ class SwiftproDriver:
             self._resync_before_move = False
 
     def set_pump(self, on: bool) -> PendingCommand:
+        self.wait_ready()
         command = self.link.send("M2231", V=int(on))
         self._track(command, pump=on)
         return command
 
     def set_gripper(self, closed: bool) -> PendingCommand:
+        self.wait_ready()
         command = self.link.send("M2232", V=int(closed))
         self._track(command, gripper=closed)
         return command
@@ -219,6 +277,7 @@ class SwiftproDriver:
     def set_wrist(self, angle_deg: float) -> PendingCommand:
         if not 0.0 <= angle_deg <= 180.0:
             raise ValueError(f"wrist angle {angle_deg} deg is outside 0..180")
+        self.wait_ready()
         return self.link.send("G2202", N=3, V=angle_deg, F=DEFAULT_SPEED_MM_MIN)
 
     def stop(self) -> PendingCommand:

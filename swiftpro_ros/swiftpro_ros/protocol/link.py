@@ -40,6 +40,8 @@ RESEND_BACKOFF_S = 0.02  # before the second send; doubles with each further one
 PROBE_AFTER_S = 0.25  # an unanswered command with nothing after it is probed after this long
 MAX_PROBES = 2  # a dozen bytes each: never enough to fill the firmware's receive buffer
 PROBE_CODE = "M2200"  # a query answered at once by every firmware: its reply shows what came before
+START_TIMEOUT_S = 15.0  # a freshly reset board answers within about 2 s (3.2.0: bootloader, swift_init)
+BOOT_BANNER = "start"  # the first line 3.2.0 prints after a reset (Marlin's setup)
 _REPLY_ID = re.compile(r"^\$(\d+)\b", re.ASCII)
 _SPLICED_REPORT = re.compile(r"@\d+(?: [A-Z][-+0-9.]*)*$")
 
@@ -119,6 +121,7 @@ class LinkStats:
     late_replies: int = 0  # replies to an id already answered or sent again
     spliced: int = 0  # reports taken out of the middle of another line
     probes: int = 0
+    board_resets: int = 0  # start-up banners seen: the board restarted (port open, power glitch)
     last_error: str = ""
     errors_by_code: dict[int, int] = field(default_factory=dict)
 
@@ -166,6 +169,7 @@ class SerialLink:
         self._report_callbacks: list[Callable[[Report], None]] = []
         self._connection_callbacks: list[Callable[[bool, str], None]] = []
         self._connect_hooks: list[Callable[[], None]] = []
+        self._hooks_running = 0
         self.stats = LinkStats()
 
     # ---- callbacks ----
@@ -219,9 +223,14 @@ class SerialLink:
         if not first:
             self.stats.reconnects += 1
         self._notify(True, f"serial port {self.port} {'open' if first else 'reconnected'}")
+        self._start_hooks()
+        return True
+
+    def _start_hooks(self) -> None:
+        with self._lock:
+            self._hooks_running += len(self._connect_hooks)
         for hook in self._connect_hooks:
             threading.Thread(target=self._run_hook, args=(hook,), daemon=True).start()
-        return True
 
     def _run_hook(self, hook: Callable[[], None]) -> None:
         try:
@@ -229,6 +238,21 @@ class SerialLink:
         except Exception as error:  # reported, and the link carries on
             self.stats.last_error = f"restoring settings after connecting failed: {error}"
             log.warning("connect hook failed: %s", error)
+        finally:
+            with self._lock:
+                self._hooks_running -= 1
+
+    def _board_restarted(self) -> None:
+        """The start-up banner: every command in flight is gone with the board's RAM, and the
+        settings must be made again (unless the hooks are already at it: a port open resets)."""
+        self.stats.board_resets += 1
+        log.warning("the arm's board restarted")
+        with self._lock:
+            for command in list(self._in_flight.values()):
+                self._lost(command, "the board restarted")
+            running = self._hooks_running > 0
+        if not running:
+            self._start_hooks()
 
     def _drop_port(self, reason: str, notify: bool = True) -> None:
         with self._lock:
@@ -291,6 +315,23 @@ class SerialLink:
     def request(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> Reply:
         """Send and wait for the reply; ``CommandError`` if rejected or failed."""
         return self.send(code, timeout_s, **params).wait(timeout_s + 30.0)
+
+    def wait_for_firmware(self, timeout_s: float | None = START_TIMEOUT_S) -> str:
+        """The firmware's version (``P2203``), asked until the board answers: opening the port resets
+        it, and what is sent while it boots is lost. ``None``: for as long as the port is open, saying
+        every ``START_TIMEOUT_S`` that it does not answer yet; else ``CommandError`` after the timeout."""
+        start = time.monotonic()
+        warn_at = start + START_TIMEOUT_S
+        while True:
+            try:
+                return self.request("P2203", 3.0).text_value()
+            except CommandError as error:
+                now = time.monotonic()
+                if not self.connected or (timeout_s is not None and now - start > timeout_s):
+                    raise
+                if now > warn_at:
+                    warn_at = now + START_TIMEOUT_S
+                    log.warning("the arm on %s does not answer yet: %s", self.port, error.reason)
 
     def _write_loop(self) -> None:
         while not self._stop.is_set():
@@ -393,6 +434,8 @@ class SerialLink:
             self._handle_reply(parsed, line)
         elif isinstance(parsed, Echo) and parsed.text.startswith("echo:Unknown command"):
             self._handle_unknown(parsed.text)
+        elif isinstance(parsed, Echo) and parsed.text == BOOT_BANNER:
+            self._board_restarted()
 
     def _handle_garbled(self, line: str) -> None:
         """A line that is not protocol: if it still names a command's id, that reply is lost."""

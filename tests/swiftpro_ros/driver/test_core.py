@@ -13,7 +13,7 @@ from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.protocol.link import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.link import SerialLink as SimulatedPort
+from swiftpro_ros.sim.port import SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 TARGETS = [(280.0, 100.0, 150.0), (330.0, 0.0, 100.0), (150.0, -200.0, 20.0), (200.0, 150.0, 60.0)]
@@ -27,12 +27,12 @@ def rig(tmp_path):
         driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=50.0)
         link.open(wait_s=3.0)
         wait_for(lambda: driver.state.valid, 5.0, "the first position report")
-        yield arm, driver
+        yield arm, driver, port
         link.close()
 
 
 def test_state_follows_the_arms_reports(rig):
-    arm, driver = rig
+    arm, driver, port = rig
     driver.move_to(200.0, 50.0, 120.0, wait=True)
     finished = time.time()
     wait_for(lambda: driver.state.stamp > finished + 0.05, 3.0, "a report after the move")
@@ -43,14 +43,14 @@ def test_state_follows_the_arms_reports(rig):
 
 
 def test_move_to_with_wait_returns_after_the_motion_finished(rig):
-    arm, driver = rig
+    arm, driver, port = rig
     driver.move_to(250.0, -60.0, 90.0, wait=True)
     assert not arm.is_moving()
     assert driver.reached_point() == pytest.approx([250, -60, 90], abs=0.3)
 
 
 def test_unreachable_targets_are_refused_before_sending_with_the_rule(rig):
-    arm, driver = rig
+    arm, driver, port = rig
     sent = driver.link.stats.sent
     with pytest.raises(UnreachableError, match="minimum radius"):
         driver.move_to(100.0, 0.0, 20.0)
@@ -60,14 +60,14 @@ def test_unreachable_targets_are_refused_before_sending_with_the_rule(rig):
 
 
 def test_toggles_are_tracked_once_acknowledged(rig):
-    arm, driver = rig
+    arm, driver, port = rig
     driver.set_pump(True).wait(5)
     driver.set_gripper(True).wait(5)
     wait_for(lambda: driver.state.pump and driver.state.gripper, 2.0, "pump and gripper state")
-    assert arm.state.pump and arm.state.gripper
+    assert port.firmware.state.pump and port.firmware.state.gripper
     driver.set_attached(False).wait(5)
     wait_for(lambda: not driver.state.attached, 2.0, "detached state")
-    assert not any(arm.state.attached)
+    assert not any(arm.motors_on)
 
 
 def test_settings_are_restored_after_a_reconnection(tmp_path):
@@ -76,11 +76,11 @@ def test_settings_are_restored_after_a_reconnection(tmp_path):
         link = SerialLink(str(port.link_path), retry_period_s=0.1)
         SwiftproDriver(link, ArmModel(Mode.LASER), report_rate_hz=25.0)  # the link keeps its hooks
         link.open(wait_s=3.0)
-        wait_for(lambda: arm.state.report_interval_s == 0.04, 3.0, "report settings")
-        arm.state.report_interval_s, arm.state.mode = 0.0, Mode.NORMAL  # the arm was power-cycled
-        port.unplug(for_seconds=0.3)
+        state = lambda: port.firmware.state  # noqa: E731 (a reset makes a new one)
+        wait_for(lambda: state().report_interval_s == 0.04, 5.0, "report settings")
+        port.unplug(for_seconds=0.3)  # the new port's open resets the board: every setting is lost
         wait_for(lambda: link.stats.reconnects == 1, 5.0, "the reconnection")
-        wait_for(lambda: arm.state.report_interval_s == 0.04 and arm.state.mode == Mode.LASER, 3.0,
+        wait_for(lambda: state().report_interval_s == 0.04 and state().mode == Mode.LASER, 8.0,
                  "restored report settings and mode")
         link.close()
 
@@ -124,7 +124,7 @@ def test_calibrated_model_refuses_targets_whose_true_angles_break_a_limit():
 
 
 def test_a_path_through_the_minimum_radius_goes_round_the_base_instead(rig):
-    arm, driver = rig
+    arm, driver, port = rig
     driver.move_to(100.0, -150.0, 20.0, wait=True)
     wait_for(lambda: abs(driver.state.y_mm + 150.0) < 0.3, 3.0, "the state at the first point")
     rejected = driver.link.stats.rejected

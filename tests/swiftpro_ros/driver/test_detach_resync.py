@@ -8,7 +8,7 @@ from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.protocol.link import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.link import SerialLink as SimulatedPort
+from swiftpro_ros.sim.port import SimulatedPort
 
 TARGET = (220.0, 40.0, 110.0)
 

@@ -9,7 +9,7 @@ from helpers.ros import Inbox, ros_node, spin_until, wait_future
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.joints import JOINT_NAMES
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.link import SerialLink as SimulatedPort
+from swiftpro_ros.sim.port import SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 BRINGUP = [sys.executable, "-m", "swiftpro_ros.nodes.bringup"]
@@ -125,17 +125,17 @@ def test_unreachable_position_is_refused_before_it_reaches_the_arm(rig):
 def test_wrist_attach_gripper_and_pump_topics(rig):
     from swiftpro_msgs.msg import Angle4th, Status
 
-    arm, _, node, executor, _ = rig
+    arm, port, node, executor, _ = rig
     pubs = {topic: node.create_publisher(t, topic, 10) for topic, t in
             [("angle4th_topic", Angle4th), ("gripper_topic", Status), ("pump_topic", Status)]}
     spin_until(executor, lambda: all(p.get_subscription_count() for p in pubs.values()), 10.0, "the write node")
     pubs["angle4th_topic"].publish(Angle4th(angle4th=45.0))
     pubs["gripper_topic"].publish(Status(status=1))
     pubs["pump_topic"].publish(Status(status=1))
-    wait_arm(rig, lambda: arm.state.wrist_deg == 45.0 and arm.state.gripper and arm.state.pump, 5.0, "wrist, gripper, pump")
+    wait_arm(rig, lambda: port.firmware.state.wrist_deg == 45.0 and port.firmware.state.gripper and port.firmware.state.pump, 5.0, "wrist, gripper, pump")
     pubs["pump_topic"].publish(Status(status=0))
     pubs["gripper_topic"].publish(Status(status=0))
-    wait_arm(rig, lambda: not arm.state.pump and not arm.state.gripper, 5.0, "pump and gripper off")
+    wait_arm(rig, lambda: not port.firmware.state.pump and not port.firmware.state.gripper, 5.0, "pump and gripper off")
 
 
 def test_status_topic_detaches_and_attaches(rig):
@@ -145,23 +145,24 @@ def test_status_topic_detaches_and_attaches(rig):
     publisher = node.create_publisher(Status, "swiftpro_status_topic", 10)
     spin_until(executor, lambda: publisher.get_subscription_count() > 0, 10.0, "the write node")
     publisher.publish(Status(status=0))
-    wait_arm(rig, lambda: not any(arm.state.attached), 5.0, "detached motors")
+    wait_arm(rig, lambda: not any(arm.motors_on), 5.0, "detached motors")
     publisher.publish(Status(status=1))
-    wait_arm(rig, lambda: all(arm.state.attached), 5.0, "attached motors")
+    wait_arm(rig, lambda: all(arm.motors_on), 5.0, "attached motors")
 
 
 def test_toggle_services(rig):
     from std_srvs.srv import SetBool
 
+    port = rig[1]
     arm = rig[0]
     assert call(rig, SetBool, "swiftpro_driver/pump", SetBool.Request(data=True)).success
-    assert arm.state.pump
+    assert port.firmware.state.pump
     assert call(rig, SetBool, "swiftpro_driver/gripper", SetBool.Request(data=True)).success
-    assert arm.state.gripper
+    assert port.firmware.state.gripper
     assert call(rig, SetBool, "swiftpro_driver/attach", SetBool.Request(data=False)).success
-    assert not any(arm.state.attached)
+    assert not any(arm.motors_on)
     assert call(rig, SetBool, "swiftpro_driver/attach", SetBool.Request(data=True)).success
-    assert all(arm.state.attached)
+    assert all(arm.motors_on)
     call(rig, SetBool, "swiftpro_driver/pump", SetBool.Request(data=False))
     call(rig, SetBool, "swiftpro_driver/gripper", SetBool.Request(data=False))
 
@@ -208,11 +209,11 @@ def test_diagnostics_show_the_link_and_its_counts(rig):
     assert status.name == "swiftpro_driver: serial link"
     assert values()["connected"] == "True" and int(values()["acknowledged"]) > 5
     rejected, e24 = int(values()["rejected"]), int(values().get("E24", 0))
-    arm.state.power = False  # the firmware answers moves with E24
+    arm.power = False  # the firmware answers moves with E24
     try:
         response = call(rig, MoveTo, "swiftpro_driver/move_to", MoveTo.Request(x=210.0, y=0.0, z=120.0))
     finally:
-        arm.state.power = True
+        arm.power = True
     assert not response.success and "E24" in response.message
     spin_until(executor, lambda: int(values().get("E24", 0)) > e24 and int(values()["rejected"]) > rejected, 5.0,
                "the E24 rejection counted on /diagnostics")

@@ -2,7 +2,7 @@
 every move reaches its target (the full figures are `benchmarks/bench_soak.py`)."""
 from helpers.soak import random_targets, run_soak
 
-from swiftpro_ros.sim.link import Faults
+from swiftpro_ros.sim.port import Faults
 
 
 def test_every_move_reaches_its_target_through_a_line_losing_and_garbling_lines(tmp_path):

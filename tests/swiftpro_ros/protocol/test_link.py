@@ -1,11 +1,13 @@
 """The host's serial link against the simulated arm over a real pty."""
+from dataclasses import replace
+
 import pytest
 from helpers.waiting import wait_for
 
 from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.link import Faults
-from swiftpro_ros.sim.link import SerialLink as SimulatedPort
+from swiftpro_ros.sim.port import Faults
+from swiftpro_ros.sim.port import SimulatedPort
 
 
 @pytest.fixture
@@ -18,15 +20,17 @@ def sim(tmp_path):
 def link(sim):
     link = SerialLink(str(sim.link_path), retry_period_s=0.1)
     assert link.open(wait_s=3.0)
+    link.wait_for_firmware(10.0)  # the open reset the board
     yield link
     link.close()
 
 
 def test_replies_are_matched_to_their_commands_in_order(link):
+    before = replace(link.stats)
     commands = [link.send("P2201"), link.send("P2203"), link.send("P2234"), link.send("P2400")]
     assert [c.wait(5).text_value() for c in commands] == ["SwiftPro", "3.2.0", "1", "0"]
     assert len({c.id for c in commands}) == 4
-    assert link.stats.acknowledged == 4 and link.stats.failed == 0
+    assert link.stats.acknowledged - before.acknowledged == 4 and link.stats.failed == before.failed
 
 
 def test_firmware_errors_end_as_rejections_said_in_words(link):
@@ -48,6 +52,7 @@ def test_unknown_commands_fail_with_a_reason_not_a_timeout(link):
 def test_never_more_than_max_in_flight_unanswered(sim):
     link = SerialLink(str(sim.link_path), max_in_flight=2)
     link.open(wait_s=3.0)
+    link.wait_for_firmware(10.0)  # the open reset the board
     try:
         commands = [link.send("G0", X=200 + i % 2 * 20, Y=0, Z=100, F=6000) for i in range(6)]
         for c in commands:
@@ -66,6 +71,8 @@ def test_lost_and_garbled_replies_are_asked_again_and_every_command_ends_once(tm
     with SimulatedPort(SimulatedArm(), tmp_path / "tty", faults=faults) as port:
         link = SerialLink(str(port.link_path), max_attempts=4)
         link.open(wait_s=3.0)
+        link.wait_for_firmware(10.0)  # the open reset the board
+        before, executed_before = replace(link.stats), port.stats.lines_received
         commands = [link.send("P2201", timeout_s=0.3) for _ in range(30)]
         for c in commands:
             try:
@@ -73,12 +80,13 @@ def test_lost_and_garbled_replies_are_asked_again_and_every_command_ends_once(tm
             except CommandError:
                 pass
         link.close()
-        executed = port.stats.lines_received
+        executed = port.stats.lines_received - executed_before
     outcomes = [c.outcome for c in commands]
     assert Outcome.PENDING not in outcomes  # every command ended
-    assert link.stats.acknowledged + link.stats.failed + link.stats.rejected == 30  # and only once
+    ended = [getattr(link.stats, k) - getattr(before, k) for k in ("acknowledged", "failed", "rejected")]
+    assert sum(ended) == 30  # and only once
     assert all(c.reply.text_value() == "SwiftPro" for c in commands if c.outcome is Outcome.ACKNOWLEDGED)
-    assert link.stats.resent > 0 and link.stats.bad_lines > 0
+    assert link.stats.resent > before.resent and link.stats.bad_lines > before.bad_lines
     assert executed > 30  # the resends really went to the firmware
     # Half the replies are hit, yet four sends get nearly every query through.
     assert outcomes.count(Outcome.ACKNOWLEDGED) >= 25
@@ -91,6 +99,7 @@ def test_a_dropped_port_fails_waiting_commands_at_once_then_reconnects_and_rerun
     link.on_connection_change(lambda connected, message: events.append((connected, message)))
     link.on_connect(lambda: hooks.append(link.request("P2201").text_value()))
     link.open(wait_s=3.0)
+    link.wait_for_firmware(10.0)  # the open reset the board
     wait_for(lambda: hooks, 3.0, "the connect hook")
     move = link.send("G0", X=250, Y=0, Z=100, F=600, timeout_s=30)  # a slow move holds the firmware
     wait_for(sim.arm.is_moving, 3.0, "the slow move under way")

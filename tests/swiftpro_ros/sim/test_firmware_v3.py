@@ -1,4 +1,4 @@
-"""The simulated arm's firmware behaviour and physics, driven through its command API."""
+"""Firmware 3.2.0 as simulated, over the simulated body, driven through its command API."""
 import numpy as np
 import pytest
 
@@ -6,7 +6,8 @@ from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.protocol.messages import parse_command, parse_reply_line
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, PLANNER_LOOKAHEAD_S, SimulatedArm, move_duration
+from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, SimulatedArm, move_duration
+from swiftpro_ros.sim.firmware_v3 import PLANNER_LOOKAHEAD_S, Firmware3
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 
@@ -28,27 +29,33 @@ def arm(clock) -> SimulatedArm:
     return SimulatedArm(clock=clock)
 
 
-def run(arm: SimulatedArm, line: str):
-    outcome = arm.execute(parse_command(line))
+@pytest.fixture
+def fw(arm) -> Firmware3:
+    return Firmware3(arm)
+
+
+def run(fw: Firmware3, line: str):
+    outcome = fw.execute(parse_command(line))
     return parse_reply_line(outcome.reply), outcome
 
 
-def test_nominal_arm_tool_is_where_the_firmware_fk_says(arm):
+def test_nominal_arm_tool_is_where_the_firmware_fk_says(arm, fw):
     angles = arm.physical_angles()
     assert arm.true_tool_point() == pytest.approx(np.array(firmware.fk(*angles)).ravel(), abs=1e-9)
 
 
 def test_perturbed_arm_tool_is_not_where_the_firmware_thinks(clock):
     arm = SimulatedArm(perturbed_geometry(7), clock=clock)
+    fw = Firmware3(arm)
     errors = []
     for i, target in enumerate([(250, 0, 150), (150, -150, 50), (120, 200, 120)]):
-        _, outcome = run(arm, f"#{i} G0 X{target[0]} Y{target[1]} Z{target[2]} F6000")
+        _, outcome = run(fw, f"#{i} G0 X{target[0]} Y{target[1]} Z{target[2]} F6000")
         clock.t += 10
         errors.append(np.linalg.norm(arm.true_tool_point() - target))
     assert max(errors) > 0.3
 
 
-def test_encoder_angles_are_12_bit_counts(arm):
+def test_encoder_angles_are_12_bit_counts(arm, fw):
     reading = arm.encoder_angles()
     counts = (reading - np.array([0.031, 0.017, 0.052])) / ENCODER_STEP_DEG
     assert counts == pytest.approx(np.round(counts), abs=1e-9)
@@ -57,17 +64,18 @@ def test_encoder_angles_are_12_bit_counts(arm):
 
 def test_reported_position_is_the_nominal_fk_of_the_encoder_angles(clock):
     arm = SimulatedArm(perturbed_geometry(3), clock=clock)
-    reply, _ = run(arm, "#1 P2220")
+    fw = Firmware3(arm)
+    reply, _ = run(fw, "#1 P2220")
     expected = np.array(firmware.fk(*arm.encoder_angles())).ravel()
     assert [reply.values()[k] for k in "XYZ"] == pytest.approx(expected, abs=0.006)
 
 
-def test_move_ack_comes_a_planner_lookahead_before_the_motion_ends(arm, clock):
+def test_move_ack_comes_a_planner_lookahead_before_the_motion_ends(arm, fw, clock):
     start = np.array(firmware.fk(*arm.physical_angles())).ravel()
-    reply, outcome = run(arm, f"#4 G0 X{start[0] + 20} Y{start[1]} Z{start[2]} F6000")
+    reply, outcome = run(fw, f"#4 G0 X{start[0] + 20} Y{start[1]} Z{start[2]} F6000")
     duration = move_duration(20.0, 100.0, 100.0)
     assert reply.accepted and reply.id == 4
-    assert outcome.blocks_reading
+    assert outcome.blocks and outcome.reads_while_blocked
     assert outcome.send_at - arm.now() == pytest.approx(duration - PLANNER_LOOKAHEAD_S, abs=1e-6)
     assert arm.is_moving()
     clock.t += duration / 2
@@ -78,106 +86,106 @@ def test_move_ack_comes_a_planner_lookahead_before_the_motion_ends(arm, clock):
     assert np.array(firmware.fk(*arm.physical_angles())).ravel() == pytest.approx(start + [20, 0, 0], abs=0.02)
 
 
-def test_g2203_waits_for_every_queued_move(arm, clock):
-    run(arm, "#1 G0 X200 Y0 Z100 F3000")
-    run(arm, "#2 G0 X200 Y50 Z100 F3000")
-    _, sync = run(arm, "#3 G2203")
-    _, query = run(arm, "#4 M2200")
+def test_g2203_waits_for_every_queued_move(arm, fw, clock):
+    run(fw, "#1 G0 X200 Y0 Z100 F3000")
+    run(fw, "#2 G0 X200 Y50 Z100 F3000")
+    _, sync = run(fw, "#3 G2203")
+    _, query = run(fw, "#4 M2200")
     assert parse_reply_line(query.reply).text_value() == "1"
     clock.t += arm.real_delay(sync.send_at) + 1e-6
     assert not arm.is_moving()
     assert np.array(firmware.fk(*arm.physical_angles())).ravel() == pytest.approx([200, 50, 100], abs=0.02)
 
 
-def test_unreachable_move_replies_ok_e22_and_does_not_move(arm):
+def test_unreachable_move_replies_ok_e22_and_does_not_move(arm, fw):
     before = arm.physical_angles()
-    reply, _ = run(arm, "#5 G0 X500 Y0 Z100")
+    reply, _ = run(fw, "#5 G0 X500 Y0 Z100")
     assert reply.line() == "$5 ok E22 unreachable"
     assert np.array_equal(arm.physical_angles(), before)
 
 
-def test_straight_path_through_the_minimum_radius_replies_e26(arm, clock):
+def test_straight_path_through_the_minimum_radius_replies_e26(arm, fw, clock):
     # routine_valid: the line x = 40 passes the base axis inside the 51 mm circle of the wrist height.
-    run(arm, "#1 G0 X40 Y-150 Z20 F6000")
+    run(fw, "#1 G0 X40 Y-150 Z20 F6000")
     clock.t += 10
-    reply, _ = run(arm, "#2 G0 X40 Y150 Z20 F6000")
+    reply, _ = run(fw, "#2 G0 X40 Y150 Z20 F6000")
     assert reply.line() == "$2 ok E26 unreachable"
     # The target rule's front offset is not taken off here: at x = 100 the path is allowed.
-    assert run(arm, "#3 G0 X100 Y150 Z20 F6000")[0].line() == "$3 ok"
+    assert run(fw, "#3 G0 X100 Y150 Z20 F6000")[0].line() == "$3 ok"
 
 
-def test_moves_without_power_reply_e24(arm):
-    arm.state.power = False
-    assert run(arm, "#1 G0 X200 Y0 Z100")[0].line() == "$1 E24"
-    assert run(arm, "#2 M17")[0].line() == "$2 E24"
-    assert run(arm, "#3 M2401 V22765")[0].line() == "$3 E24"
-    assert run(arm, "#4 P2234")[0].line() == "$4 ok V0"
+def test_moves_without_power_reply_e24(arm, fw):
+    arm.power = False
+    assert run(fw, "#1 G0 X200 Y0 Z100")[0].line() == "$1 E24"
+    assert run(fw, "#2 M17")[0].line() == "$2 E24"
+    assert run(fw, "#3 M2401 V22765")[0].line() == "$3 E24"
+    assert run(fw, "#4 P2234")[0].line() == "$4 ok V0"
 
 
-def test_bad_parameters_reply_e21_and_unknown_codes_echo_like_marlin(arm):
-    assert run(arm, "#1 G0 X1a0")[0].line() == "$1 E21"
-    assert run(arm, "#2 M2120")[0].line() == "$2 E21"
-    assert run(arm, "#3 M2400 S9")[0].line() == "$3 E21"
-    outcome = arm.execute(parse_command("#4 G9999"))
+def test_bad_parameters_reply_e21_and_unknown_codes_echo_like_marlin(arm, fw):
+    assert run(fw, "#1 G0 X1a0")[0].line() == "$1 E21"
+    assert run(fw, "#2 M2120")[0].line() == "$2 E21"
+    assert run(fw, "#3 M2400 S9")[0].line() == "$3 E21"
+    outcome = fw.execute(parse_command("#4 G9999"))
     assert outcome.reply == 'echo:Unknown command: "G9999"'
 
 
-def test_device_info_queries_answer_like_firmware_3_2_0(arm):
-    answers = {code: run(arm, f"#1 {code}")[0].text_value() for code in ("P2201", "P2202", "P2203", "P2204", "P2205")}
+def test_device_info_queries_answer_like_firmware_3_2_0(arm, fw):
+    answers = {code: run(fw, f"#1 {code}")[0].text_value() for code in ("P2201", "P2202", "P2203", "P2204", "P2205")}
     assert answers == {"P2201": "SwiftPro", "P2202": "3.3", "P2203": "3.2.0", "P2204": "3.2.0", "P2205": "D43639C1A2B3"}
 
 
-def test_angle_and_position_conversions_m2220_m2221_m2222(arm):
-    angles = run(arm, "#1 M2220 X200 Y0 Z100")[0].values()
+def test_angle_and_position_conversions_m2220_m2221_m2222(arm, fw):
+    angles = run(fw, "#1 M2220 X200 Y0 Z100")[0].values()
     expected = np.array(firmware.ik(200, 0, 100)).ravel()
     assert [angles[k] for k in "BLR"] == pytest.approx(expected, abs=0.006)
-    point = run(arm, f"#2 M2221 B{expected[0]} L{expected[1]} R{expected[2]}")[0].values()
+    point = run(fw, f"#2 M2221 B{expected[0]} L{expected[1]} R{expected[2]}")[0].values()
     assert [point[k] for k in "XYZ"] == pytest.approx([200, 0, 100], abs=0.006)
-    assert run(arm, "#3 M2222 X200 Y0 Z100 S0")[0].text_value() == "1"
-    assert run(arm, "#4 M2222 X500 Y0 Z100 S0")[0].text_value() == "0"
-    assert run(arm, "#5 M2220 X500 Y0 Z100")[0].line() == "$5 E22"
+    assert run(fw, "#3 M2222 X200 Y0 Z100 S0")[0].text_value() == "1"
+    assert run(fw, "#4 M2222 X500 Y0 Z100 S0")[0].text_value() == "0"
+    assert run(fw, "#5 M2220 X500 Y0 Z100")[0].line() == "$5 E22"
 
 
-def test_mode_and_offsets_change_the_reported_tool_point(arm):
-    normal = run(arm, "#1 P2220")[0].values()
-    run(arm, "#2 M2400 S1")
-    laser = run(arm, "#3 P2220")[0].values()
-    assert run(arm, "#4 P2400")[0].text_value() == "1"
+def test_mode_and_offsets_change_the_reported_tool_point(arm, fw):
+    normal = run(fw, "#1 P2220")[0].values()
+    run(fw, "#2 M2400 S1")
+    laser = run(fw, "#3 P2220")[0].values()
+    assert run(fw, "#4 P2400")[0].text_value() == "1"
     assert laser["Z"] - normal["Z"] == pytest.approx(74.55 - 51.04, abs=0.011)
-    run(arm, "#5 M2410 S60")
-    assert run(arm, "#6 P2220")[0].values()["Z"] - normal["Z"] == pytest.approx(74.55 - 60, abs=0.011)
-    run(arm, "#7 M2411 S70")
-    assert run(arm, "#8 P2221")[0].values()["S"] - normal["X"] == pytest.approx(70 - 56.65, abs=0.02)
+    run(fw, "#5 M2410 S60")
+    assert run(fw, "#6 P2220")[0].values()["Z"] - normal["Z"] == pytest.approx(74.55 - 60, abs=0.011)
+    run(fw, "#7 M2411 S70")
+    assert run(fw, "#8 P2221")[0].values()["S"] - normal["X"] == pytest.approx(70 - 56.65, abs=0.02)
 
 
-def test_single_joint_moves_and_the_wrist_servo(arm, clock):
-    _, outcome = run(arm, "#1 G2202 N0 V60 F6000")
+def test_single_joint_moves_and_the_wrist_servo(arm, fw, clock):
+    _, outcome = run(fw, "#1 G2202 N0 V60 F6000")
     clock.t += arm.real_delay(outcome.send_at) + 2.0
-    assert run(arm, "#2 P2206 N0")[0].values()["V"] == pytest.approx(60.0, abs=0.06)
-    run(arm, "#3 G2202 N3 V45")
-    assert run(arm, "#4 P2206 N3")[0].text_value() == "45.00"
-    assert run(arm, "#5 G2202 N1 V150")[0].line() == "$5 E22"
+    assert run(fw, "#2 P2206 N0")[0].values()["V"] == pytest.approx(60.0, abs=0.06)
+    run(fw, "#3 G2202 N3 V45")
+    assert run(fw, "#4 P2206 N3")[0].text_value() == "45.00"
+    assert run(fw, "#5 G2202 N1 V150")[0].line() == "$5 E22"
 
 
-def test_polar_and_relative_moves(arm, clock):
-    run(arm, "#1 G2201 S200 R60 H80 F6000")
+def test_polar_and_relative_moves(arm, fw, clock):
+    run(fw, "#1 G2201 S200 R60 H80 F6000")
     clock.t += 10
-    polar = run(arm, "#2 P2221")[0].values()
+    polar = run(fw, "#2 P2221")[0].values()
     assert [polar[k] for k in "SRH"] == pytest.approx([200, 60, 80], abs=0.3)
-    run(arm, "#3 G2205 S10 R0 H-5 F6000")
+    run(fw, "#3 G2205 S10 R0 H-5 F6000")
     clock.t += 10
-    polar = run(arm, "#4 P2221")[0].values()
+    polar = run(fw, "#4 P2221")[0].values()
     assert [polar[k] for k in "SRH"] == pytest.approx([210, 60, 75], abs=0.3)
-    before = run(arm, "#5 P2220")[0].values()
-    run(arm, "#6 G2204 X0 Y0 Z10 F6000")
+    before = run(fw, "#5 P2220")[0].values()
+    run(fw, "#6 G2204 X0 Y0 Z10 F6000")
     clock.t += 10
-    assert run(arm, "#7 P2220")[0].values()["Z"] == pytest.approx(before["Z"] + 10, abs=0.3)
+    assert run(fw, "#7 P2220")[0].values()["Z"] == pytest.approx(before["Z"] + 10, abs=0.3)
 
 
-def test_quick_stop_halts_mid_move(arm, clock):
-    run(arm, "#1 G0 X250 Y0 Z100 F6000")
+def test_quick_stop_halts_mid_move(arm, fw, clock):
+    run(fw, "#1 G0 X250 Y0 Z100 F6000")
     clock.t += 0.3
-    run(arm, "#2 M2000")
+    run(fw, "#2 M2000")
     stopped = arm.physical_angles()
     clock.t += 5
     assert np.array_equal(arm.physical_angles(), stopped)
@@ -186,61 +194,63 @@ def test_quick_stop_halts_mid_move(arm, clock):
 
 def test_detached_arm_is_moved_by_hand_and_the_encoders_see_it(clock):
     arm = SimulatedArm(perturbed_geometry(5), clock=clock)
+    fw = Firmware3(arm)
     with pytest.raises(RuntimeError, match="detach them"):
         arm.move_by_hand(60, 50, 30)
-    run(arm, "#1 M2019")
-    assert run(arm, "#2 M2203 N1")[0].text_value() == "0"
+    run(fw, "#1 M2019")
+    assert run(fw, "#2 M2203 N1")[0].text_value() == "0"
     arm.move_by_hand(60, 50, 30)
-    angles = run(arm, "#3 P2200")[0].values()
+    angles = run(fw, "#3 P2200")[0].values()
     assert [angles[k] for k in "BLR"] == pytest.approx([60, 50, 30], abs=0.05)
     assert arm.true_tool_point() == pytest.approx(vector_loop.tool_point(arm.geometry, 60, 50, 30)[0], abs=0.01)
-    run(arm, "#4 M17")
-    position = run(arm, "#5 P2220")[0].values()
+    run(fw, "#4 M17")
+    position = run(fw, "#5 P2220")[0].values()
     assert [position[k] for k in "XYZ"] == pytest.approx(np.array(firmware.fk(60, 50, 30)).ravel(), abs=0.3)
 
 
-def test_pump_and_gripper_state(arm):
-    run(arm, "#1 M2231 V1")
-    run(arm, "#2 M2232 V1")
-    assert run(arm, "#3 P2231")[0].text_value() == "1"
-    assert run(arm, "#4 P2232")[0].text_value() == "1"
-    run(arm, "#5 M2231 V0")
-    assert run(arm, "#6 P2231")[0].text_value() == "0"
+def test_pump_and_gripper_state(arm, fw):
+    run(fw, "#1 M2231 V1")
+    run(fw, "#2 M2232 V1")
+    assert run(fw, "#3 P2231")[0].text_value() == "1"
+    assert run(fw, "#4 P2232")[0].text_value() == "1"
+    run(fw, "#5 M2231 V0")
+    assert run(fw, "#6 P2231")[0].text_value() == "0"
 
 
-def test_encoder_calibration_accepts_only_the_reference_key(arm):
-    assert run(arm, "#1 M2401 V22765")[0].line() == "$1 ok"
-    assert run(arm, "#2 M2401 V1")[0].line() == "$2 E25"
+def test_encoder_calibration_accepts_only_the_reference_key(arm, fw):
+    assert run(fw, "#1 M2401 V22765")[0].line() == "$1 ok"
+    assert run(fw, "#2 M2401 V1")[0].line() == "$2 E25"
 
 
-def test_position_reports_at_the_m2120_interval_and_motion_stop_report(arm, clock):
-    run(arm, "#1 M2120 V0.125")
-    run(arm, "#2 M2122 V1")
+def test_position_reports_at_the_m2120_interval_and_motion_stop_report(arm, fw, clock):
+    run(fw, "#1 M2120 V0.125")
+    run(fw, "#2 M2122 V1")
     reports = []
     for _ in range(10):
         clock.t += 0.0625  # exact in binary, so the 0.125 s interval is hit exactly
-        reports += arm.poll_reports()
+        reports += fw.poll_reports()
     positions = [r for r in reports if r.startswith("@3 ")]
     assert len(positions) == 5
     assert parse_reply_line(positions[0]).values()["R"] == 90.0
-    _, outcome = run(arm, "#3 G0 X210 Y0 Z100 F6000")
+    _, outcome = run(fw, "#3 G0 X210 Y0 Z100 F6000")
     clock.t += 0.1
-    assert "@9 V0" not in arm.poll_reports()
+    assert "@9 V0" not in fw.poll_reports()
     clock.t += 5
-    assert "@9 V0" in arm.poll_reports()
-    run(arm, "#4 M2120 V0")
+    assert "@9 V0" in fw.poll_reports()
+    run(fw, "#4 M2120 V0")
     clock.t += 1
-    assert not [r for r in arm.poll_reports() if r.startswith("@3")]
+    assert not [r for r in fw.poll_reports() if r.startswith("@3")]
 
 
 def real_duration_of_a_30_mm_move(time_scale: float) -> float:
     """Real (clock) seconds from a move's command until the arm stands at its target."""
     clock = FakeClock()
     arm = SimulatedArm(clock=clock, time_scale=time_scale)
-    run(arm, "#1 G0 X200 Y0 Z100 F6000")
+    fw = Firmware3(arm)
+    run(fw, "#1 G0 X200 Y0 Z100 F6000")
     clock.t += 60.0
     assert not arm.is_moving()
-    run(arm, "#2 G0 X230 Y0 Z100 F6000")
+    run(fw, "#2 G0 X230 Y0 Z100 F6000")
     start, step = clock.t, 1e-3 / time_scale
     while arm.is_moving():
         clock.t += step
@@ -257,11 +267,12 @@ def test_time_scale_runs_motion_faster():
 
 def test_true_geometry_of_another_mode_moves_the_tool(clock):
     arm = SimulatedArm(Geometry.nominal(Mode.PEN), clock=clock)
-    run(arm, "#1 M2400 S3")
-    reply = run(arm, "#2 P2220")[0].values()
+    fw = Firmware3(arm)
+    run(fw, "#1 M2400 S3")
+    reply = run(fw, "#2 P2220")[0].values()
     assert arm.true_tool_point() == pytest.approx([reply[k] for k in "XYZ"], abs=0.15)
 
 
-def test_an_unreachable_polar_move_is_refused_without_the_forced_ok(arm):
+def test_an_unreachable_polar_move_is_refused_without_the_forced_ok(arm, fw):
     # uarm_gcode_G2201 returns the error itself; only the Cartesian moves force `ok E22 unreachable`.
-    assert run(arm, "#1 G2201 S500 R90 H100 F6000")[0].line() == "$1 E22"
+    assert run(fw, "#1 G2201 S500 R90 H100 F6000")[0].line() == "$1 E22"

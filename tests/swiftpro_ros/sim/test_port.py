@@ -10,13 +10,14 @@ from helpers.sdk_client import SdkClient
 
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
-from swiftpro_ros.sim.link import BYTE_TIME_S, Faults, SerialLink
+from swiftpro_ros.sim.firmware_v3 import BOOT_LINES
+from swiftpro_ros.sim.port import BYTE_TIME_S, Faults, SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 
 @pytest.fixture
 def link(tmp_path):
-    with SerialLink(SimulatedArm(perturbed_geometry(7)), tmp_path / "ttySwiftPro") as served:
+    with SimulatedPort(SimulatedArm(perturbed_geometry(7)), tmp_path / "ttySwiftPro") as served:
         yield served
 
 
@@ -51,8 +52,8 @@ def test_error_replies_reach_the_client(link):
         assert sdk.send("G0 X500 Y0 Z100") == ["ok", "E22", "unreachable"]
         assert sdk.send("M2120") == ["E21"]
         sdk.serial.write(b"#77 G9999\n")
-        wait_for(lambda: sdk.other_lines, 2.0, "Marlin's unknown-command echo")
-        assert sdk.other_lines == ['echo:Unknown command: "G9999"']
+        wait_for(lambda: len(sdk.other_lines) > len(BOOT_LINES), 2.0, "Marlin's unknown-command echo")
+        assert sdk.other_lines == [*BOOT_LINES, 'echo:Unknown command: "G9999"']
 
 
 def test_a_move_takes_its_real_time_over_the_pty(link):
@@ -70,8 +71,9 @@ def test_a_move_takes_its_real_time_over_the_pty(link):
 
 def test_host_without_flow_control_loses_commands_while_the_planner_is_full(tmp_path):
     arm = SimulatedArm()
-    with SerialLink(arm, tmp_path / "tty") as served:
+    with SimulatedPort(arm, tmp_path / "tty") as served:
         port = serial.Serial(str(served.link_path), 115200, timeout=0.1)
+        served.wait_started(5.0)
         # The maker's ROS 1 node: no ids, never reads, one G0 after another.
         lines = [f"G0 X{200 + (i % 2) * 40} Y{i % 7} Z100 F10000\r\n" for i in range(40)]
         port.write("".join(lines).encode())
@@ -85,10 +87,14 @@ def test_line_timing_makes_every_byte_take_its_baud_time(tmp_path):
     # Twelve queries written in one go (111 bytes: they fit the receive buffer), read back as soon
     # as each byte is there. Without line timing a pty moves all of it in well under a millisecond.
     commands = [f"#{i} P2220\n".encode() for i in range(1, 13)]
-    with SerialLink(SimulatedArm(), tmp_path / "tty", line_timing=True) as served:
+    with SimulatedPort(SimulatedArm(), tmp_path / "tty", line_timing=True) as served:
         served.line_log = []
         port = serial.Serial(str(served.link_path), 115200, timeout=0.5)
         try:
+            served.wait_started(5.0)
+            time.sleep(0.05)
+            port.reset_input_buffer()  # the start lines
+            served.line_log.clear()
             start = time.monotonic()
             port.write(b"".join(commands))
             replies = [port.read_until(b"\n") for _ in commands]
@@ -107,7 +113,7 @@ def test_line_timing_makes_every_byte_take_its_baud_time(tmp_path):
 
 def test_garbled_and_dropped_reply_faults(tmp_path):
     faults = Faults(garble_probability=0.3, drop_probability=0.3, seed=3)
-    with SerialLink(SimulatedArm(), tmp_path / "tty", faults=faults) as served, \
+    with SimulatedPort(SimulatedArm(), tmp_path / "tty", faults=faults) as served, \
             SdkClient(str(served.link_path)) as sdk:
         answered = 0
         for _ in range(40):
@@ -120,7 +126,7 @@ def test_garbled_and_dropped_reply_faults(tmp_path):
 
 
 def test_late_replies_fault(tmp_path):
-    with SerialLink(SimulatedArm(), tmp_path / "tty", faults=Faults(reply_delay_s=0.3)) as served, \
+    with SimulatedPort(SimulatedArm(), tmp_path / "tty", faults=Faults(reply_delay_s=0.3)) as served, \
             SdkClient(str(served.link_path)) as sdk:
         start = time.monotonic()
         assert sdk.send("P2201") == ["ok", "VSwiftPro"]
@@ -129,10 +135,11 @@ def test_late_replies_fault(tmp_path):
 
 def test_disconnect_after_n_commands_then_the_port_returns_at_the_same_link(tmp_path):
     link_path = tmp_path / "ttySwiftPro"
-    faults = Faults(disconnect_after=3, reconnect_after_s=0.5)
-    with SerialLink(SimulatedArm(), link_path, faults=faults) as served:
+    faults = Faults(reconnect_after_s=0.5)
+    with SimulatedPort(SimulatedArm(), link_path, faults=faults) as served:
         first_device = os.readlink(link_path)
         sdk = SdkClient(str(link_path))
+        faults.disconnect_after = served.commands_run + 3  # after waiting_ready's queries
         for _ in range(3):
             sdk.send("P2201")
         wait_for(lambda: not link_path.exists(), 2.0, "the port to disappear")
@@ -148,7 +155,9 @@ def test_disconnect_after_n_commands_then_the_port_returns_at_the_same_link(tmp_
 
 def test_no_power_is_reported_over_the_port(tmp_path):
     arm = SimulatedArm()
-    arm.state.power = False
-    with SerialLink(arm, tmp_path / "tty") as served, SdkClient(str(served.link_path)) as sdk:
+    arm.power = False
+    with SimulatedPort(arm, tmp_path / "tty") as served, SdkClient(str(served.link_path), wait_ready=False) as sdk:
+        assert not sdk.waiting_ready(timeout=3.0)  # the SDK's wait gives up: no power
+        assert "@5 V1" not in sdk.reports
         assert sdk.send("P2234") == ["ok", "V0"]
         assert sdk.send("G0 X200 Y0 Z100") == ["E24"]

@@ -1,0 +1,357 @@
+"""Firmware 3.2.0 (Marlin 1.1.0-RC7 based), as its source shows it, over the simulated body.
+
+Functions named in comments are the firmware's (``lib/Marlin/Marlin_main.cpp``, ``uArmSwift.cpp``,
+``uArmService.cpp``, ``stepper.cpp``; tag 3.2.0); the behaviour is described in our words.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.firmware import Mode, Reach
+from swiftpro_ros.protocol.messages import Command
+from swiftpro_ros.sim.arm import Button, move_duration
+from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Handler, Interpreter, Result, constant
+
+DEVICE_NAME = "SwiftPro"
+HARDWARE_VERSION = "3.3"
+FIRMWARE_VERSION = "3.2.0"
+API_VERSION = "3.2.0"
+MAC = "D43639C1A2B3"
+
+MAX_SPEED_MM_S = 100.0  # spec sheet
+MAX_JOINT_SPEED_DEG_S = 120.0
+ACCELERATION_MM_S2 = {Mode.NORMAL: 100.0, Mode.LASER: 25.0, Mode.PRINT_3D: 25.0, Mode.PEN: 25.0}
+PLANNER_LOOKAHEAD_S = 0.16  # the planner's blocks still to run when a G0's last segment is queued
+CALIBRATION_KEY = "22765"  # M2401 V22765 stores the encoder reference
+M17_DELAY_S = 1.0  # gcode_M17: delay(1000) before update_current_pos, reading nothing meanwhile
+BOOTLOADER_S = 0.5  # after the DTR reset, bytes go to the bootloader and are lost (an estimate)
+INIT_S = 1.2  # setup() to the command loop: swift_init's delay(1000) and the rest
+POWER_REPORT_S = 1.0  # the first @5 after the command loop starts (the service's power check)
+BOOT_LINES = ("start", "echo: External Reset", "echo:Marlin 1.1.0-RC7", "echo: Last Updated: 2017-08-23 | Author: (UFACTORY)",
+              "echo: Compiled: Aug 23 2017", "echo: Free Memory: 2335  PlannerBufferBytes: 1232")
+UNSET_ANGLES = np.zeros(3)  # what the firmware believes after a boot that could not read the encoders
+
+
+class Firmware3(Interpreter):
+    """The 3.2.0 command interpreter: one command loop, replies in order, moves block the loop."""
+
+    VERSION = FIRMWARE_VERSION
+    RX_BYTES = 64  # HardwareSerial's ring (Arduino core, SERIAL_RX_BUFFER_SIZE)
+    QUEUE_SLOTS = 4  # Marlin BUFSIZE: the running command and three read ahead
+
+    def __init__(self, arm) -> None:
+        super().__init__(arm)
+        self._power_reported: bool | None = None
+        self._next_power_report: float | None = None
+        self._tip_reported = arm.tip_switch
+
+    # ---- start-up ----
+    def boot(self) -> list[tuple[float, str]]:
+        self.state = FirmwareState()
+        self.arm.halt()
+        self.arm.motors_on = [True] * 4
+        if self.arm.power:
+            self.arm.take_encoders_as_position()  # setup: update_current_pos
+        else:
+            self.arm.forget_position(UNSET_ANGLES)  # the encoders need the 12 V: nothing is read
+        self._power_reported = None
+        self._next_power_report = None
+        lines = [(BOOTLOADER_S, BOOT_LINES[0])] + [(0.0, line) for line in BOOT_LINES[1:]]
+        return lines + [(INIT_S, "")]
+
+    def started(self) -> None:
+        """The command loop has begun: the power report follows a second later."""
+        self._next_power_report = self.arm.now() + POWER_REPORT_S
+
+    # ---- replies ----
+    def unknown(self, text: str) -> Execution:
+        return Execution(f'echo:Unknown command: "{text}"')
+
+    def shape(self, command: Command, status: str, payload: str, send_at: float | None) -> Execution:
+        parts = [f"${command.id}"] if command.id is not None else []
+        parts.append(status)
+        if payload:
+            parts.append(payload)
+        blocks = send_at is not None
+        return Execution(" ".join(parts), send_at, blocks, reads_while_blocked=command.code != "M17",
+                         drops_queued=command.code == "M2000")
+
+    # ---- reports ----
+    def poll_reports(self) -> list[str]:
+        """Lines due now: ``@3`` at the interval, ``@9 V0`` when motion stops, ``@4`` buttons
+        (after ``M2213 V0``), ``@5`` power, ``@6`` tip switch."""
+        with self.arm.lock:
+            lines = []
+            if self.motion_stopped() and self.state.motion_report:
+                lines.append("@9 V0")
+            lines += self.interval_reports(2)
+            for button, long in self.arm.take_button_events():
+                lines += self._button(button, long)
+            if self._next_power_report is not None and self.arm.now() >= self._next_power_report:
+                if self._power_reported != self.arm.power:
+                    self._power_reported = self.arm.power
+                    lines.append(f"@5 V{int(self.arm.power)}")
+            if self.arm.tip_switch != self._tip_reported:
+                self._tip_reported = self.arm.tip_switch
+                lines.append(f"@6 N0 V{int(self.arm.tip_switch)}")
+            return lines
+
+    def _button(self, button: Button, long: bool) -> list[str]:
+        if self.state.buttons_reported:
+            return [f"@4 B{int(button)} V{2 if long else 1}"]
+        if button is Button.MENU and not long:
+            # handleButtonEvent: a menu click starts learning mode, which lets the motors go.
+            self.arm.halt()
+            self.arm.motors_on = [False] * 4
+        return []
+
+    # ---- motion ----
+    def _plan(self, end_angles: np.ndarray, speed_mm_min: float, straight: tuple | None = None) -> float:
+        t = self.arm.now()
+        start_angles = self.arm.planned_angles()
+        if straight is not None:
+            a, b = straight
+        else:
+            a = np.array(firmware.fk(*start_angles, self.state.tool))
+            b = np.array(firmware.fk(*end_angles, self.state.tool))
+        distance = float(np.linalg.norm(b - a))
+        speed = min(max(speed_mm_min, 1.0) / 60.0, MAX_SPEED_MM_S)
+        duration = move_duration(distance, speed, ACCELERATION_MM_S2[self.state.mode])
+        if straight is None:
+            joint_span = float(np.max(np.abs(end_angles - start_angles)))
+            duration = max(duration, joint_span / MAX_JOINT_SPEED_DEG_S)
+            motion = self.arm.plan(end_angles, duration)
+        else:
+            motion = self.arm.plan(end_angles, duration, a, b, self.state.tool)
+        return max(t, motion.end - PLANNER_LOOKAHEAD_S)
+
+    def _move_to(self, target: np.ndarray, speed: float, straight: bool = True) -> Result:
+        """``straight``: G0/G1/G2204 check the path (routine_valid); the polar moves do not."""
+        if not self.arm.power:
+            return "E24", "", None
+        start = self.planned_xyz()
+        if int(firmware.reach(*target, self.state.tool)) != Reach.OK:
+            return "ok E22", "unreachable", None
+        if straight and firmware.path_crosses_min_radius(start, target, self.state.tool)[0]:
+            return "ok E26", "unreachable", None
+        end_angles = np.array(firmware.ik(*target, self.state.tool), dtype=float)
+        self.state.last_target = tuple(float(v) for v in target)
+        return "ok", "", self._plan(end_angles, speed, (start, target))
+
+    def _g0(self, c: Command) -> Result:
+        cur = self.planned_xyz()
+        target = np.array([c.number("X", cur[0]), c.number("Y", cur[1]), c.number("Z", cur[2])])
+        return self._move_to(target, c.number("F", 1000.0))
+
+    def _g2204(self, c: Command) -> Result:
+        target = self.planned_xyz() + np.array([c.number("X", 0.0), c.number("Y", 0.0), c.number("Z", 0.0)])
+        return self._move_to(target, c.number("F", 1000.0))
+
+    def _g2201(self, c: Command) -> Result:
+        s, r, h = firmware.polar_from_cartesian(*self.planned_xyz())
+        target = np.array(firmware.cartesian_from_polar(c.number("S", float(s)), c.number("R", float(r)),
+                                                        c.number("H", float(h))), dtype=float)
+        status, payload, send_at = self._move_to(target, c.number("F", 1000.0), straight=False)
+        # G2201's result (gcode_get_destination_polor) is not forced to ok: `$n E22`
+        if status.startswith("ok E"):
+            return status[3:], "", None
+        return status, payload, send_at
+
+    def _g2205(self, c: Command) -> Result:
+        s, r, h = firmware.polar_from_cartesian(*self.planned_xyz())
+        target = np.array(firmware.cartesian_from_polar(float(s) + c.number("S", 0.0), float(r) + c.number("R", 0.0),
+                                                        float(h) + c.number("H", 0.0)), dtype=float)
+        return self._move_to(target, c.number("F", 1000.0), straight=False)
+
+    def _g2202(self, c: Command) -> Result:
+        joint, value = int(c.number("N")), c.number("V")
+        if joint == 3:
+            if not 0.0 <= value <= 180.0:
+                return "E22", "", None
+            self.state.wrist_deg = value
+            self.arm.wrist_pot_deg = value
+            return "ok", "", None
+        if joint not in (0, 1, 2):
+            return "E21", "", None
+        if not self.arm.power:
+            return "E24", "", None
+        angles = self.arm.planned_angles()
+        angles[joint] = value
+        if int(firmware.joint_reach(*angles)) != Reach.OK:
+            return "E22", "", None
+        return "ok", "", self._plan(angles, c.number("F", 1000.0))
+
+    def _g2203(self, c: Command) -> Result:
+        return "ok", "", self.arm.motion_end()
+
+    def _g2004(self, c: Command) -> Result:
+        return "ok", "", self.arm.now() + c.number("P", 0.0) / 1000.0
+
+    def _m2000(self, c: Command) -> Result:
+        # uarm_gcode_M2000: the planner is emptied, the queued commands are dropped, and the
+        # position is read back from the encoders (update_current_pos).
+        self.arm.halt()
+        self.arm.take_encoders_as_position()
+        return "ok", "", None
+
+    def _attach_all(self, c: Command) -> Result:
+        if not self.arm.power:
+            return "E24", "", None
+        self.arm.motors_on = [True] * 4
+        self.arm.take_encoders_as_position()
+        return "ok", "", self.arm.now() + M17_DELAY_S
+
+    def _detach_all(self, c: Command) -> Result:
+        # M2019 is disable_all_steppers() alone: the firmware's position is left as it was.
+        self.arm.halt()
+        self.arm.motors_on = [False] * 4
+        return "ok", "", None
+
+    def _attach_one(self, c: Command, on: bool) -> Result:
+        joint = int(c.number("N"))
+        if joint not in range(4):
+            return "E21", "", None
+        if not on:
+            self.arm.halt()
+        self.arm.motors_on[joint] = on
+        return "ok", "", None
+
+    def _attached(self, c: Command) -> Result:
+        joint = int(c.number("N"))
+        if joint not in range(4):
+            return "E21", "", None
+        return "ok", f"V{int(self.arm.motors_on[joint])}", None
+
+    def _m2120(self, c: Command) -> Result:
+        interval = c.number("V")
+        if interval < 0:
+            return "E21", "", None
+        self.set_report_interval(interval)
+        return "ok", "", None
+
+    def _m2122(self, c: Command) -> Result:
+        self.state.motion_report = c.number("V") != 0
+        return "ok", "", None
+
+    def _m2213(self, c: Command) -> Result:
+        self.state.buttons_reported = c.number("V") == 0
+        return "ok", "", None
+
+    def _m2220(self, c: Command) -> Result:
+        b, l, r = firmware.ik(c.number("X"), c.number("Y"), c.number("Z"), self.state.tool)
+        if int(firmware.joint_reach(b, l, r)) != Reach.OK:
+            return "E22", "", None
+        return "ok", f"B{float(b):.2f} L{float(l):.2f} R{float(r):.2f}", None
+
+    def _m2221(self, c: Command) -> Result:
+        x, y, z = firmware.fk(c.number("B"), c.number("L"), c.number("R"), self.state.tool)
+        return "ok", f"X{float(x):.2f} Y{float(y):.2f} Z{float(z):.2f}", None
+
+    def _m2222(self, c: Command) -> Result:
+        code = int(firmware.reach(c.number("X"), c.number("Y"), c.number("Z"), self.state.tool))
+        return "ok", f"V{1 if code == Reach.OK else 0}", None
+
+    def _m2231(self, c: Command) -> Result:
+        self.state.pump = c.number("V") != 0
+        return "ok", "", None
+
+    def _m2232(self, c: Command) -> Result:
+        self.state.gripper = c.number("V") != 0
+        return "ok", "", None
+
+    def _m2400(self, c: Command) -> Result:
+        mode = int(c.number("S"))
+        if mode not in range(4):
+            return "E21", "", None
+        self.set_tool(Mode(mode))
+        self.arm.take_encoders_as_position()
+        return "ok", "", None
+
+    def _m2401(self, c: Command) -> Result:
+        if not self.arm.power:
+            return "E24", "", None
+        if c.params.get("V") == CALIBRATION_KEY or "B" in c.params:
+            self.arm.take_encoders_as_position()
+            return "ok", "", None
+        return "E25", "", None
+
+    def _m2410(self, c: Command) -> Result:
+        height = c.number("S", firmware.MODE_OFFSETS[self.state.mode].height_mm)
+        if not 0.0 <= height <= 150.0:
+            return "E21", "", None
+        self.set_tool(height=height)
+        self.arm.take_encoders_as_position()
+        return "ok", "", None
+
+    def _m2411(self, c: Command) -> Result:
+        front = c.number("S")
+        if not 0.0 <= front <= 150.0:
+            return "E21", "", None
+        self.set_tool(front=front)
+        self.arm.take_encoders_as_position()
+        return "ok", "", None
+
+    def _query_angles(self, c: Command) -> Result:
+        b, l, r = self.arm.encoder_angles()
+        return "ok", f"B{b:.2f} L{l:.2f} R{r:.2f}", None
+
+    def _query_joint(self, c: Command) -> Result:
+        joint = int(c.number("N"))
+        if joint == 3:
+            return "ok", f"V{self.state.wrist_deg:.2f}", None
+        if joint not in (0, 1, 2):
+            return "E21", "", None
+        return "ok", f"V{self.arm.encoder_angles()[joint]:.2f}", None
+
+    def _query_position(self, c: Command) -> Result:
+        x, y, z = self.reported_position()
+        return "ok", f"X{x:.2f} Y{y:.2f} Z{z:.2f}", None
+
+    def _query_polar(self, c: Command) -> Result:
+        s, r, h = firmware.polar_from_cartesian(*self.reported_position())
+        return "ok", f"S{float(s):.2f} R{float(r):.2f} H{float(h):.2f}", None
+
+    HANDLERS: dict[str, Handler] = {
+        "G0": _g0,
+        "G1": _g0,
+        "G2201": _g2201,
+        "G2202": _g2202,
+        "G2203": _g2203,
+        "G2204": _g2204,
+        "G2205": _g2205,
+        "G2004": _g2004,
+        "M17": _attach_all,
+        "M2019": _detach_all,
+        "M2000": _m2000,
+        "M2120": _m2120,
+        "M2122": _m2122,
+        "M2200": lambda fw, c: ("ok", f"V{int(fw.arm.is_moving())}", None),
+        "M2201": lambda fw, c: fw._attach_one(c, True),
+        "M2202": lambda fw, c: fw._attach_one(c, False),
+        "M2203": _attached,
+        "M2213": _m2213,
+        "M2220": _m2220,
+        "M2221": _m2221,
+        "M2222": _m2222,
+        "M2231": _m2231,
+        "M2232": _m2232,
+        "M2400": _m2400,
+        "M2401": _m2401,
+        "M2410": _m2410,
+        "M2411": _m2411,
+        "P2200": _query_angles,
+        "P2201": constant(DEVICE_NAME),
+        "P2202": constant(HARDWARE_VERSION),
+        "P2203": constant(FIRMWARE_VERSION),
+        "P2204": constant(API_VERSION),
+        "P2205": constant(MAC),
+        "P2206": _query_joint,
+        "P2220": _query_position,
+        "P2221": _query_polar,
+        "P2231": lambda fw, c: ("ok", f"V{int(fw.state.pump)}", None),
+        "P2232": lambda fw, c: ("ok", f"V{int(fw.state.gripper)}", None),
+        "P2233": lambda fw, c: ("ok", f"V{int(fw.arm.tip_switch)}", None),
+        "P2234": lambda fw, c: ("ok", f"V{int(fw.arm.power)}", None),
+        "P2400": lambda fw, c: ("ok", f"V{int(fw.state.mode)}", None),
+    }

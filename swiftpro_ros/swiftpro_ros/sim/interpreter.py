@@ -1,0 +1,130 @@
+"""What both simulated firmware generations share: the execution record, the settings a firmware
+keeps, and the commands they answer alike. Each generation's own rules live in its module."""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.firmware import Mode, ToolOffset
+from swiftpro_ros.protocol.messages import Command, ProtocolError
+from swiftpro_ros.sim.arm import SimulatedArm
+
+Result = tuple[str, str, float | None]  # (status "ok" / "E21" / "ok E22", payload, reply time or None)
+Handler = Callable[["Interpreter", Command], Result]
+
+
+@dataclass
+class Execution:
+    """What running one command produced: the reply line, when it leaves, what the loop does meanwhile."""
+
+    reply: str | None
+    send_at: float | None = None  # simulated time; None = at once
+    blocks: bool = False  # the command loop runs nothing else until send_at
+    reads_while_blocked: bool = True  # serial lines keep filling the command queue meanwhile
+    drops_queued: bool = False  # the commands already queued behind it vanish without a reply
+
+
+@dataclass
+class FirmwareState:
+    """The settings a firmware keeps in RAM; a reset brings back these defaults."""
+
+    wrist_deg: float = 90.0  # last commanded wrist servo angle, degrees
+    pump: bool = False
+    gripper: bool = False
+    mode: Mode = Mode.NORMAL
+    tool: ToolOffset = firmware.MODE_OFFSETS[Mode.NORMAL]
+    report_interval_s: float = 0.0
+    motion_report: bool = False
+    buttons_reported: bool = False  # M2213 V0: @4 events instead of the firmware's own actions
+    last_target: tuple[float, float, float] | None = None  # mm, the last move's target
+
+
+class Interpreter:
+    """A firmware's command interpreter over a ``SimulatedArm``; subclasses fill ``HANDLERS``."""
+
+    VERSION = ""
+    HANDLERS: dict[str, Handler] = {}
+    RX_BYTES = 64  # the serial receive buffer
+    QUEUE_SLOTS = 4  # whole lines read ahead of the one running
+    LINE_END = "\r\n"
+
+    def __init__(self, arm: SimulatedArm) -> None:
+        self.arm = arm
+        self.state = FirmwareState()
+        self.commands_executed = 0
+        self._next_report = 0.0
+        self._was_moving = False
+
+    def execute(self, command: Command) -> Execution:
+        """Run one command as the firmware would."""
+        with self.arm.lock:
+            self.commands_executed += 1
+            handler = self.HANDLERS.get(command.code)
+            if handler is None:
+                return self.unknown(command.code)
+            try:
+                status, payload, send_at = handler(self, command)
+            except ProtocolError:
+                status, payload, send_at = "E21", "", None
+            return self.shape(command, status, payload, send_at)
+
+    def unknown(self, text: str) -> Execution:
+        raise NotImplementedError
+
+    def shape(self, command: Command, status: str, payload: str, send_at: float | None) -> Execution:
+        raise NotImplementedError
+
+    def boot(self) -> list[tuple[float, str]]:
+        """Reset to the defaults; the lines printed while starting, each with its delay (simulated
+        seconds after the one before); the command loop runs after the last."""
+        raise NotImplementedError
+
+    def poll_reports(self) -> list[str]:
+        raise NotImplementedError
+
+    # ---- shared helpers ----
+    def reported_position(self) -> tuple[float, float, float]:
+        b, l, r = self.arm.encoder_angles()
+        x, y, z = firmware.fk(b, l, r, self.state.tool)
+        return float(x), float(y), float(z)
+
+    def planned_xyz(self) -> np.ndarray:
+        return np.array(firmware.fk(*self.arm.planned_angles(), self.state.tool), dtype=float)
+
+    def position_report(self, decimals: int) -> str:
+        x, y, z = self.reported_position()
+        return f"@3 X{x:.{decimals}f} Y{y:.{decimals}f} Z{z:.{decimals}f} R{self.arm.wrist_pot_deg:.{decimals}f}"
+
+    def interval_reports(self, decimals: int) -> list[str]:
+        interval = self.state.report_interval_s
+        t = self.arm.now()
+        if interval > 0 and t >= self._next_report:
+            self._next_report = max(self._next_report + interval, t)
+            return [self.position_report(decimals)]
+        return []
+
+    def set_report_interval(self, interval: float) -> None:
+        self.state.report_interval_s = interval
+        self._next_report = self.arm.now() + interval
+
+    def motion_stopped(self) -> bool:
+        """True once each time the arm comes to rest."""
+        self.arm.settle()
+        moving = self.arm.is_moving()
+        stopped = self._was_moving and not moving
+        self._was_moving = moving
+        return stopped
+
+    def set_tool(self, mode: Mode | None = None, height: float | None = None, front: float | None = None) -> None:
+        tool = firmware.MODE_OFFSETS[mode] if mode is not None else self.state.tool
+        if mode is not None:
+            self.state.mode = mode
+        self.state.tool = ToolOffset(tool.height_mm if height is None else height,
+                                     tool.front_mm if front is None else front)
+
+
+def constant(text: str) -> Handler:
+    return lambda fw, c: ("ok", f"V{text}", None)
