@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Position.msg"
   "msg/Angle4th.msg"
   "msg/Status.msg"
+  "msg/ButtonEvent.msg"
   "srv/MoveTo.srv"
   "srv/Calibrate.srv"
   DEPENDENCIES builtin_interfaces

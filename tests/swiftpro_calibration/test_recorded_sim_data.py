@@ -10,6 +10,7 @@ from swiftpro_calibration.solver import fit
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.protocol.messages import parse_command, parse_reply_line
 from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.firmware_v3 import Firmware3
 from swiftpro_ros.sim.tracker import LaserTracker
 from swiftpro_ros.sim.truth import perturbed_geometry
 
@@ -24,13 +25,14 @@ class FakeClock:
 def record(seed: int, poses: int = 300) -> PoseData:
     clock = FakeClock()
     arm = SimulatedArm(perturbed_geometry(seed), clock=clock)
+    fw = Firmware3(arm)
     tracker = LaserTracker(arm, noise_mm=0.02, seed=seed)
     angles, points = [], []
     for i, pose in enumerate(candidate_poses(poses, seed=100 + seed)):
         x, y, z = (float(v) for v in firmware.fk(*pose))
-        arm.execute(parse_command(f"#{i} G0 X{x:.4f} Y{y:.4f} Z{z:.4f} F6000"))
+        fw.execute(parse_command(f"#{i} G0 X{x:.4f} Y{y:.4f} Z{z:.4f} F6000"))
         clock.t += 30.0  # the move is over
-        reported = parse_reply_line(arm.execute(parse_command("#1 P2200")).reply).values()
+        reported = parse_reply_line(fw.execute(parse_command("#1 P2200")).reply).values()
         angles.append([reported["B"], reported["L"], reported["R"]])
         points.append(np.mean([tracker.measure().point_mm for _ in range(10)], axis=0))
     return PoseData(np.array(angles), np.array(points))

@@ -9,6 +9,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
+from swiftpro_msgs.msg import ButtonEvent
 from swiftpro_msgs.srv import MoveTo
 from swiftpro_ros.driver.core import DEFAULT_SPEED_MM_MIN, SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
@@ -42,6 +43,8 @@ class DriverNode(Node):
         self._model_callbacks: list = []
         group = ReentrantCallbackGroup()
         self.diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.buttons = self.create_publisher(ButtonEvent, "~/buttons", 10)
+        self.driver.on_button(self._on_button)
         for kind, name, handler in ((SetBool, "attach", self._attach), (SetBool, "pump", self._pump),
                                     (SetBool, "gripper", self._gripper), (Trigger, "home", self._home),
                                     (Trigger, "stop", self._stop), (Trigger, "reload_calibration", self._reload),
@@ -61,6 +64,12 @@ class DriverNode(Node):
     def destroy_node(self) -> None:
         self.link.close()
         super().destroy_node()
+
+    def _on_button(self, button: int, action: int) -> None:
+        """From the link's reader thread: a press of a base button (the firmware no longer acts on it)."""
+        msg = ButtonEvent(button=button, action=action)
+        msg.stamp = self.get_clock().now().to_msg()
+        self.buttons.publish(msg)
 
     # ---- diagnostics ----
     def _on_connection_change(self, connected: bool, message: str) -> None:
@@ -90,7 +99,9 @@ class DriverNode(Node):
                   "resent": s.resent, "malformed_replies": s.malformed, "late_replies": s.late_replies,
                   "spliced_reports": s.spliced, "probes": s.probes,
                   "disconnects": s.disconnects, "reconnects": s.reconnects, "last_error": s.last_error,
-                  "model": "calibrated" if self.driver.model.calibrated else "firmware"}
+                  "model": "calibrated" if self.driver.model.calibrated else "firmware",
+                  "firmware": self.driver.firmware_version or "unknown", "ready": self.driver.ready,
+                  "power": self.driver.state.power, "board_resets": s.board_resets}
         values.update({f"E{code}": count for code, count in sorted(s.errors_by_code.items())})
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])

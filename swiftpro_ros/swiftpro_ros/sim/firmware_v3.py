@@ -74,8 +74,9 @@ class Firmware3(Interpreter):
         if payload:
             parts.append(payload)
         blocks = send_at is not None
-        return Execution(" ".join(parts), send_at, blocks, reads_while_blocked=command.code != "M17",
-                         drops_queued=command.code == "M2000")
+        # While a command holds the loop (a G0 waiting for planner space, G2203, G2004, M17's delay)
+        # nothing reads the serial port: bytes wait in the 64-byte ring (idle() does not read).
+        return Execution(" ".join(parts), send_at, blocks, drops_queued=command.code == "M2000")
 
     # ---- reports ----
     def poll_reports(self) -> list[str]:

@@ -9,7 +9,7 @@ import numpy as np
 
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode, ToolOffset
-from swiftpro_ros.protocol.messages import Command, ProtocolError
+from swiftpro_ros.protocol.messages import Command, ProtocolError, parse_command
 from swiftpro_ros.sim.arm import SimulatedArm
 
 Result = tuple[str, str, float | None]  # (status "ok" / "E21" / "ok E22", payload, reply time or None)
@@ -23,8 +23,9 @@ class Execution:
     reply: str | None
     send_at: float | None = None  # simulated time; None = at once
     blocks: bool = False  # the command loop runs nothing else until send_at
-    reads_while_blocked: bool = True  # serial lines keep filling the command queue meanwhile
+    reads_while_blocked: bool = False  # serial lines keep filling the command queue meanwhile
     drops_queued: bool = False  # the commands already queued behind it vanish without a reply
+    when_idle: bool = False  # the reply waits until no motion is left (4.x's G/M replies)
 
 
 @dataclass
@@ -50,6 +51,7 @@ class Interpreter:
     RX_BYTES = 64  # the serial receive buffer
     QUEUE_SLOTS = 4  # whole lines read ahead of the one running
     LINE_END = "\r\n"
+    KEEPS_BYTES_DURING_INIT = True  # bytes that arrive after the bootloader wait for the command loop
 
     def __init__(self, arm: SimulatedArm) -> None:
         self.arm = arm
@@ -71,6 +73,20 @@ class Interpreter:
                 status, payload, send_at = "E21", "", None
             return self.shape(command, status, payload, send_at)
 
+    def receive_line(self, line: str) -> Execution | None:
+        """One line from the command queue (never empty); None: no reply at all."""
+        try:
+            command = parse_command(line)
+        except ProtocolError:
+            body = line.split(" ", 1)[1] if line.startswith("#") and " " in line else line
+            return self.unknown(body)
+        return self.execute(command)
+
+    def realtime(self, byte: int) -> list[str] | None:
+        """A byte acted on as it arrives, anywhere in a line (4.x's ``!``, 0x18 ...): the lines it
+        prints; None: an ordinary byte."""
+        return None
+
     def unknown(self, text: str) -> Execution:
         raise NotImplementedError
 
@@ -84,6 +100,13 @@ class Interpreter:
 
     def poll_reports(self) -> list[str]:
         raise NotImplementedError
+
+    def started(self) -> None:
+        """The command loop has begun."""
+
+    def busy(self) -> bool:
+        """Replies held until idle (``Execution.when_idle``) wait while this is true."""
+        return self.arm.is_moving()
 
     # ---- shared helpers ----
     def reported_position(self) -> tuple[float, float, float]:

@@ -22,7 +22,6 @@ import tty
 from dataclasses import dataclass
 from pathlib import Path
 
-from swiftpro_ros.protocol.messages import ProtocolError, parse_command
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.firmware_v3 import Firmware3
 from swiftpro_ros.sim.interpreter import Execution, Interpreter
@@ -90,6 +89,7 @@ class SimulatedPort:
         self._reset = threading.Event()
         self.started = threading.Event()  # the firmware's command loop runs (cleared by a reset)
         self._replies: list[tuple[float, int, str]] = []  # (send at, order, line) for deferred replies
+        self._idle_replies: list[str | None] = []  # replies that leave when the arm is idle
         self._reply_order = 0
         self._write_lock = threading.Lock()  # one line at a time on the wire
         self._wire_lock = threading.Lock()  # one chunk at a time (an interrupt's line takes only this)
@@ -218,6 +218,7 @@ class SimulatedPort:
             self._rx.clear()
             self._commands_queued.clear()
             self._replies.clear()
+            self._idle_replies.clear()
             self.started.clear()
             self._reset.set()
             self._cond.notify_all()
@@ -234,6 +235,12 @@ class SimulatedPort:
         return due
 
     def _receive_byte(self, byte: int) -> None:
+        if not self._booting:
+            printed = self.firmware.realtime(byte)
+            if printed is not None:
+                for line in printed:
+                    self._send(line, from_interrupt=True)
+                return
         with self._cond:
             if self._booting:
                 self.stats.bytes_lost_at_boot += 1
@@ -291,13 +298,9 @@ class SimulatedPort:
             if line is None:
                 continue
             self.stats.lines_received += 1
-            try:
-                command = parse_command(line)
-            except ProtocolError:
-                body = line.split(" ", 1)[1] if line.startswith("#") and " " in line else line
-                self._send(self.firmware.unknown(body).reply)
-                continue
-            self._run(self.firmware.execute(command))
+            execution = self.firmware.receive_line(line)
+            if execution is not None:
+                self._run(execution)
 
     def _boot(self) -> None:
         with self._cond:
@@ -306,18 +309,23 @@ class SimulatedPort:
         for i, (delay, line) in enumerate(self.firmware.boot()):
             if self._stop.wait(self.arm.real_delay(self.arm.now() + delay)) or self._reset.is_set():
                 return
-            if i == 0:
+            if i == 0 and self.firmware.KEEPS_BYTES_DURING_INIT:
                 with self._cond:
                     self._booting = False  # the bootloader has handed over; bytes now wait in the buffer
             if line:
                 self._send(line)
         with self._cond:
-            self._reading = True
+            self._booting, self._reading = False, True
             self._pull_lines()
         self.firmware.started()
         self.started.set()
 
     def _run(self, execution: Execution) -> None:
+        if execution.when_idle:
+            with self._cond:  # answered once no motion is left, in order, while the loop goes on (4.x)
+                self._idle_replies.append(execution.reply)
+            self._count_command()
+            return
         if execution.send_at is not None and not execution.blocks:
             with self._cond:  # answered later, in order, while the loop goes on (4.x)
                 self._reply_order += 1
@@ -364,12 +372,16 @@ class SimulatedPort:
             with self._cond:
                 booting = self._booting or self._reset.is_set()
                 now = self.arm.now()
-                due = sorted(r for r in self._replies if r[0] <= now)
+                due = [line for _, _, line in sorted(r for r in self._replies if r[0] <= now)]
                 self._replies = [r for r in self._replies if r[0] > now]
+                if self._idle_replies and not self.firmware.busy():
+                    due += self._idle_replies
+                    self._idle_replies = []
             if booting:
                 continue
-            for _, _, line in due:
-                self._send(line)
+            for line in due:
+                if line:
+                    self._send(line)
             for line in self.firmware.poll_reports():
                 self._send(line, from_interrupt=line.startswith("@9"))
 

@@ -75,7 +75,7 @@ def test_move_ack_comes_a_planner_lookahead_before_the_motion_ends(arm, fw, cloc
     reply, outcome = run(fw, f"#4 G0 X{start[0] + 20} Y{start[1]} Z{start[2]} F6000")
     duration = move_duration(20.0, 100.0, 100.0)
     assert reply.accepted and reply.id == 4
-    assert outcome.blocks and outcome.reads_while_blocked
+    assert outcome.blocks and not outcome.reads_while_blocked  # idle() does not read serial
     assert outcome.send_at - arm.now() == pytest.approx(duration - PLANNER_LOOKAHEAD_S, abs=1e-6)
     assert arm.is_moving()
     clock.t += duration / 2
