@@ -19,17 +19,34 @@ FIRMWARE_VERSION = "3.2.0"
 API_VERSION = "3.2.0"
 MAC = "D43639C1A2B3"
 
-MAX_SPEED_MM_S = 100.0  # spec sheet
-MAX_JOINT_SPEED_DEG_S = 120.0
-ACCELERATION_MM_S2 = {Mode.NORMAL: 100.0, Mode.LASER: 25.0, Mode.PRINT_3D: 25.0, Mode.PEN: 25.0}
-PLANNER_LOOKAHEAD_S = 0.16  # the planner's blocks still to run when a G0's last segment is queued
+# line_to_destination cuts a move into segments of 1/100 s at F and queues each segment's angles with
+# buffer_line(..., F/60): the planner's axes are degrees, so F is a joint-space rate, degrees/min.
+DEFAULT_FEED = 1500.0  # feedrate_mm_m at boot; F is modal
+MAX_JOINT_SPEED_DEG_S = 2000.0  # DEFAULT_MAX_FEEDRATE, per axis
+ACCELERATION_DEG_S2 = {Mode.NORMAL: 200.0, Mode.LASER: 25.0, Mode.PRINT_3D: 25.0, Mode.PEN: 25.0}  # set_acceleration
+PLANNER_LOOKAHEAD_S = 0.16  # 11 usable blocks of ~10 ms and the deceleration: a G0's ok comes this early
+STOP_DISCARD_S = 0.5  # after M2000 the stepper ISR throws new blocks away (cleaning_buffer_counter 5000 x 100 us)
 CALIBRATION_KEY = "22765"  # M2401 V22765 stores the encoder reference
 M17_DELAY_S = 1.0  # gcode_M17: delay(1000) before update_current_pos, reading nothing meanwhile
 BOOTLOADER_S = 0.5  # after the DTR reset, bytes go to the bootloader and are lost (an estimate)
 INIT_S = 1.2  # setup() to the command loop: swift_init's delay(1000) and the rest
 POWER_REPORT_S = 1.0  # the first @5 after the command loop starts (the service's power check)
-BOOT_LINES = ("start", "echo: External Reset", "echo:Marlin 1.1.0-RC7", "echo: Last Updated: 2017-08-23 | Author: (UFACTORY)",
-              "echo: Compiled: Aug 23 2017", "echo: Free Memory: 2335  PlannerBufferBytes: 1232")
+# Marlin's setup: the banner, the reset cause (DTR: an external reset) and Config_PrintSettings.
+BOOT_LINES = (
+    "start", "echo: External Reset", "Marlin 1.1.0-RC7",
+    "echo: Last Updated: 2016-07-31 12:00 | Author: (none, default config)", "Compiled: Sep 20 2017",
+    "echo: Free Memory: 3017  PlannerBufferBytes: 1200", "echo:Hardcoded Default Settings Loaded",
+    "echo:Steps per unit:", "echo:  M92 X320.00 Y320.00 Z320.00 E84.88",
+    "echo:Maximum feedrates (mm/s):", "echo:  M203 X2000.00 Y2000.00 Z2000.00 E25.00",
+    "echo:Maximum Acceleration (mm/s2):", "echo:  M201 X2000 Y2000 Z2000 E10000",
+    "echo:Accelerations: P=printing, R=retract and T=travel", "echo:  M204 P25.00 R25.00 T100.00",
+    "echo:Advanced variables: S=Min feedrate (mm/s), T=Min travel feedrate (mm/s), B=minimum segment time (ms), "
+    "X=maximum XY jerk (mm/s),  Z=maximum Z jerk (mm/s),  E=maximum E jerk (mm/s)",
+    "echo:  M205 S0.00 T0.00 B20000 X1.00 Z1.00 E5.00", "echo:Home offset (mm)", "echo:  M206 X0.00 Y0.00 Z0.00",
+    "echo:PID settings:", "echo:  M301 P22.20 I1.08 D114.00", "echo:Filament settings: Disabled",
+    "echo:  M200 D1.75", "echo:  M200 D0",
+)
+NO_POWER = "No Power Connected!"  # update_current_pos without 12 V, and @3 in its place
 UNSET_ANGLES = np.zeros(3)  # what the firmware believes after a boot that could not read the encoders
 
 
@@ -42,6 +59,9 @@ class Firmware3(Interpreter):
 
     def __init__(self, arm) -> None:
         super().__init__(arm)
+        self._feed = DEFAULT_FEED
+        self._discard_until = -1.0
+        self._commanded_xyz: np.ndarray | None = None  # current_position after a queued move
         self._power_reported: bool | None = None
         self._next_power_report: float | None = None
         self._tip_reported = arm.tip_switch
@@ -49,16 +69,24 @@ class Firmware3(Interpreter):
     # ---- start-up ----
     def boot(self) -> list[tuple[float, str]]:
         self.state = FirmwareState()
+        self._feed, self._discard_until, self._commanded_xyz = DEFAULT_FEED, -1.0, None
         self.arm.halt()
         self.arm.motors_on = [True] * 4
+        lines = [(BOOTLOADER_S, BOOT_LINES[0])] + [(0.0, line) for line in BOOT_LINES[1:]]
         if self.arm.power:
-            self.arm.take_encoders_as_position()  # setup: update_current_pos
+            self.arm.take_encoders_as_position()  # swift_init: update_current_pos
         else:
             self.arm.forget_position(UNSET_ANGLES)  # the encoders need the 12 V: nothing is read
+            lines.append((0.0, NO_POWER))
         self._power_reported = None
         self._next_power_report = None
-        lines = [(BOOTLOADER_S, BOOT_LINES[0])] + [(0.0, line) for line in BOOT_LINES[1:]]
         return lines + [(INIT_S, "")]
+
+    def _update_current_pos(self) -> None:
+        """uArmSwift.cpp:update_current_pos: the encoders become the position (with 12 V only)."""
+        self._commanded_xyz = None
+        if self.arm.power:
+            self.arm.take_encoders_as_position()
 
     def started(self) -> None:
         """The command loop has begun: the power report follows a second later."""
@@ -69,14 +97,18 @@ class Firmware3(Interpreter):
         return Execution(f'echo:Unknown command: "{text}"')
 
     def shape(self, command: Command, status: str, payload: str, send_at: float | None) -> Execution:
+        printed_before, _, status = status.rpartition("\r\n")  # a line the command printed first
         parts = [f"${command.id}"] if command.id is not None else []
         parts.append(status)
         if payload:
             parts.append(payload)
+        if status.startswith("ok E"):
+            parts[-1] += "\r\n"  # the forced `ok E22 unreachable` is followed by an empty line
         blocks = send_at is not None
         # While a command holds the loop (a G0 waiting for planner space, G2203, G2004, M17's delay)
         # nothing reads the serial port: bytes wait in the 64-byte ring (idle() does not read).
-        return Execution(" ".join(parts), send_at, blocks, drops_queued=command.code == "M2000")
+        reply = f"{printed_before}\r\n{' '.join(parts)}" if printed_before else " ".join(parts)
+        return Execution(reply, send_at, blocks, drops_queued=command.code == "M2000")
 
     # ---- reports ----
     def poll_reports(self) -> list[str]:
@@ -86,7 +118,7 @@ class Firmware3(Interpreter):
             lines = []
             if self.motion_stopped() and self.state.motion_report:
                 lines.append("@9 V0")
-            lines += self.interval_reports(2)
+            lines += [line if self.arm.power else NO_POWER for line in self.interval_reports(2)]
             for button, long in self.arm.take_button_events():
                 lines += self._button(button, long)
             if self._next_power_report is not None and self.arm.now() >= self._next_power_report:
@@ -108,29 +140,42 @@ class Firmware3(Interpreter):
         return []
 
     # ---- motion ----
-    def _plan(self, end_angles: np.ndarray, speed_mm_min: float, straight: tuple | None = None) -> float:
+    def _feed_of(self, c: Command) -> float:
+        """F is modal and taken only when positive (gcode_get_destination)."""
+        feed = c.number("F", 0.0)
+        if feed > 0:
+            self._feed = feed
+        return self._feed
+
+    def _plan(self, end_angles: np.ndarray, feed: float, straight: tuple | None = None) -> float:
+        """Queue the move; the reply time (its last segment queued). ``feed``: degrees/min of the
+        joint-space vector, what the planner makes of F."""
         t = self.arm.now()
         start_angles = self.arm.planned_angles()
         if straight is not None:
             a, b = straight
+            u = np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(b - a) / 2.0) + 2))[:, None]
+            points = a + u * (b - a)
+            path = np.stack(firmware.ik(points[:, 0], points[:, 1], points[:, 2], self.state.tool), axis=1)
+            length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
         else:
-            a = np.array(firmware.fk(*start_angles, self.state.tool))
-            b = np.array(firmware.fk(*end_angles, self.state.tool))
-        distance = float(np.linalg.norm(b - a))
-        speed = min(max(speed_mm_min, 1.0) / 60.0, MAX_SPEED_MM_S)
-        duration = move_duration(distance, speed, ACCELERATION_MM_S2[self.state.mode])
+            length = float(np.linalg.norm(end_angles - start_angles))
+        speed = min(feed / 60.0, MAX_JOINT_SPEED_DEG_S)
+        duration = move_duration(length, speed, ACCELERATION_DEG_S2[self.state.mode])
+        if not self.arm.power or t < self._discard_until:
+            # No 12 V: the steppers step but the motors do not turn. Just after M2000: the stepper
+            # ISR throws the blocks away. Either way the firmware now believes it is at the target.
+            self.arm.forget_position(end_angles)
+            return t
         if straight is None:
-            joint_span = float(np.max(np.abs(end_angles - start_angles)))
-            duration = max(duration, joint_span / MAX_JOINT_SPEED_DEG_S)
             motion = self.arm.plan(end_angles, duration)
         else:
             motion = self.arm.plan(end_angles, duration, a, b, self.state.tool)
         return max(t, motion.end - PLANNER_LOOKAHEAD_S)
 
-    def _move_to(self, target: np.ndarray, speed: float, straight: bool = True) -> Result:
-        """``straight``: G0/G1/G2204 check the path (routine_valid); the polar moves do not."""
-        if not self.arm.power:
-            return "E24", "", None
+    def _move_to(self, target: np.ndarray, feed: float, straight: bool = True) -> Result:
+        """``straight``: G0/G1/G2204 check the path (routine_valid); the polar moves do not. There is
+        no power check: without 12 V the move is answered as usual and nothing turns."""
         start = self.planned_xyz()
         if int(firmware.reach(*target, self.state.tool)) != Reach.OK:
             return "ok E22", "unreachable", None
@@ -138,22 +183,23 @@ class Firmware3(Interpreter):
             return "ok E26", "unreachable", None
         end_angles = np.array(firmware.ik(*target, self.state.tool), dtype=float)
         self.state.last_target = tuple(float(v) for v in target)
-        return "ok", "", self._plan(end_angles, speed, (start, target))
+        self._commanded_xyz = np.asarray(target, dtype=float)  # set_current_to_destination
+        return "ok", "", self._plan(end_angles, feed, (start, target))
 
     def _g0(self, c: Command) -> Result:
         cur = self.planned_xyz()
         target = np.array([c.number("X", cur[0]), c.number("Y", cur[1]), c.number("Z", cur[2])])
-        return self._move_to(target, c.number("F", 1000.0))
+        return self._move_to(target, self._feed_of(c))
 
     def _g2204(self, c: Command) -> Result:
         target = self.planned_xyz() + np.array([c.number("X", 0.0), c.number("Y", 0.0), c.number("Z", 0.0)])
-        return self._move_to(target, c.number("F", 1000.0))
+        return self._move_to(target, self._feed_of(c))
 
     def _g2201(self, c: Command) -> Result:
         s, r, h = firmware.polar_from_cartesian(*self.planned_xyz())
         target = np.array(firmware.cartesian_from_polar(c.number("S", float(s)), c.number("R", float(r)),
                                                         c.number("H", float(h))), dtype=float)
-        status, payload, send_at = self._move_to(target, c.number("F", 1000.0), straight=False)
+        status, payload, send_at = self._move_to(target, self._feed_of(c), straight=False)
         # G2201's result (gcode_get_destination_polor) is not forced to ok: `$n E22`
         if status.startswith("ok E"):
             return status[3:], "", None
@@ -163,7 +209,7 @@ class Firmware3(Interpreter):
         s, r, h = firmware.polar_from_cartesian(*self.planned_xyz())
         target = np.array(firmware.cartesian_from_polar(float(s) + c.number("S", 0.0), float(r) + c.number("R", 0.0),
                                                         float(h) + c.number("H", 0.0)), dtype=float)
-        return self._move_to(target, c.number("F", 1000.0), straight=False)
+        return self._move_to(target, self._feed_of(c), straight=False)
 
     def _g2202(self, c: Command) -> Result:
         joint, value = int(c.number("N")), c.number("V")
@@ -175,33 +221,37 @@ class Firmware3(Interpreter):
             return "ok", "", None
         if joint not in (0, 1, 2):
             return "E21", "", None
-        if not self.arm.power:
-            return "E24", "", None
         angles = self.arm.planned_angles()
         angles[joint] = value
         if int(firmware.joint_reach(*angles)) != Reach.OK:
             return "E22", "", None
-        return "ok", "", self._plan(angles, c.number("F", 1000.0))
+        self._commanded_xyz = np.array(firmware.fk(*angles, self.state.tool), dtype=float)
+        return "ok", "", self._plan(angles, self._feed_of(c))
 
     def _g2203(self, c: Command) -> Result:
         return "ok", "", self.arm.motion_end()
 
     def _g2004(self, c: Command) -> Result:
-        return "ok", "", self.arm.now() + c.number("P", 0.0) / 1000.0
+        # gcode_G4 first waits for the motion to end, then dwells P ms (or S s).
+        dwell = c.number("P", 0.0) / 1000.0 if "P" in c.params else c.number("S", 0.0)
+        return "ok", "", self.arm.motion_end() + dwell
 
     def _m2000(self, c: Command) -> Result:
         # uarm_gcode_M2000: the planner is emptied, the queued commands are dropped, and the
         # position is read back from the encoders (update_current_pos).
         self.arm.halt()
-        self.arm.take_encoders_as_position()
-        return "ok", "", None
+        self._discard_until = self.arm.now() + STOP_DISCARD_S
+        self._update_current_pos()
+        return self._no_power_note("ok"), "", None
+
+    def _no_power_note(self, status: str) -> str:
+        """update_current_pos prints its complaint before the reply when there is no 12 V."""
+        return status if self.arm.power else f"{NO_POWER}\r\n{status}"
 
     def _attach_all(self, c: Command) -> Result:
-        if not self.arm.power:
-            return "E24", "", None
         self.arm.motors_on = [True] * 4
-        self.arm.take_encoders_as_position()
-        return "ok", "", self.arm.now() + M17_DELAY_S
+        self._update_current_pos()
+        return self._no_power_note("ok"), "", self.arm.now() + M17_DELAY_S
 
     def _detach_all(self, c: Command) -> Result:
         # M2019 is disable_all_steppers() alone: the firmware's position is left as it was.
@@ -266,14 +316,14 @@ class Firmware3(Interpreter):
         if mode not in range(4):
             return "E21", "", None
         self.set_tool(Mode(mode))
-        self.arm.take_encoders_as_position()
+        self._update_current_pos()
         return "ok", "", None
 
     def _m2401(self, c: Command) -> Result:
         if not self.arm.power:
             return "E24", "", None
         if c.params.get("V") == CALIBRATION_KEY or "B" in c.params:
-            self.arm.take_encoders_as_position()
+            self._update_current_pos()
             return "ok", "", None
         return "E25", "", None
 
@@ -281,16 +331,18 @@ class Firmware3(Interpreter):
         height = c.number("S", firmware.MODE_OFFSETS[self.state.mode].height_mm)
         if not 0.0 <= height <= 150.0:
             return "E21", "", None
-        self.set_tool(height=height)
-        self.arm.take_encoders_as_position()
+        if self.arm.power:  # without 12 V the offset commands silently do nothing
+            self.set_tool(height=height)
+            self._update_current_pos()
         return "ok", "", None
 
     def _m2411(self, c: Command) -> Result:
         front = c.number("S")
         if not 0.0 <= front <= 150.0:
             return "E21", "", None
-        self.set_tool(front=front)
-        self.arm.take_encoders_as_position()
+        if self.arm.power:  # without 12 V the offset commands silently do nothing
+            self.set_tool(front=front)
+            self._update_current_pos()
         return "ok", "", None
 
     def _query_angles(self, c: Command) -> Result:
@@ -299,15 +351,22 @@ class Firmware3(Interpreter):
 
     def _query_joint(self, c: Command) -> Result:
         joint = int(c.number("N"))
-        if joint == 3:
-            return "ok", f"V{self.state.wrist_deg:.2f}", None
-        if joint not in (0, 1, 2):
-            return "E21", "", None
-        return "ok", f"V{self.arm.encoder_angles()[joint]:.2f}", None
+        if joint not in range(4):
+            return "E22", "", None
+        value = self.state.wrist_deg if joint == 3 else self.arm.encoder_angles()[joint]
+        # uarm_gcode_P2206 writes "V..\r\n" into the reply, which is then printed with println:
+        # an empty line follows.
+        return "ok", f"V{value:.2f}\r\n", None
 
     def _query_position(self, c: Command) -> Result:
-        x, y, z = self.reported_position()
+        # uarm_gcode_P2220 prints current_position: a queued move's target, measured only after
+        # boot, M17, M2000 and M2400 (update_current_pos).
+        x, y, z = self._commanded_xyz if self._commanded_xyz is not None else self.reported_position()
         return "ok", f"X{x:.2f} Y{y:.2f} Z{z:.2f}", None
+
+    def reported_wrist_deg(self) -> float:
+        """@3's R: the wrist servo's analog feedback, mapped to whole degrees (get_current_angle_adc)."""
+        return float(round(self.arm.wrist_pot_deg))
 
     def _query_polar(self, c: Command) -> Result:
         s, r, h = firmware.polar_from_cartesian(*self.reported_position())

@@ -119,7 +119,11 @@ class Interpreter:
 
     def position_report(self, decimals: int) -> str:
         x, y, z = self.reported_position()
-        return f"@3 X{x:.{decimals}f} Y{y:.{decimals}f} Z{z:.{decimals}f} R{self.arm.wrist_pot_deg:.{decimals}f}"
+        return f"@3 X{x:.{decimals}f} Y{y:.{decimals}f} Z{z:.{decimals}f} R{self.reported_wrist_deg():.{decimals}f}"
+
+    def reported_wrist_deg(self) -> float:
+        """The wrist angle in ``@3``: the last commanded one, unless the firmware reads it back."""
+        return self.state.wrist_deg
 
     def interval_reports(self, decimals: int) -> list[str]:
         interval = self.state.report_interval_s

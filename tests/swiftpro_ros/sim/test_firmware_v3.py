@@ -6,7 +6,7 @@ from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.protocol.messages import parse_command, parse_reply_line
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, SimulatedArm, move_duration
+from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import PLANNER_LOOKAHEAD_S, Firmware3
 from swiftpro_ros.sim.truth import perturbed_geometry
 
@@ -73,10 +73,10 @@ def test_reported_position_is_the_nominal_fk_of_the_encoder_angles(clock):
 def test_move_ack_comes_a_planner_lookahead_before_the_motion_ends(arm, fw, clock):
     start = np.array(firmware.fk(*arm.physical_angles())).ravel()
     reply, outcome = run(fw, f"#4 G0 X{start[0] + 20} Y{start[1]} Z{start[2]} F6000")
-    duration = move_duration(20.0, 100.0, 100.0)
+    duration = move_duration(joint_path_length(start, start + [20, 0, 0]), 100.0, 200.0)
     assert reply.accepted and reply.id == 4
     assert outcome.blocks and not outcome.reads_while_blocked  # idle() does not read serial
-    assert outcome.send_at - arm.now() == pytest.approx(duration - PLANNER_LOOKAHEAD_S, abs=1e-6)
+    assert outcome.send_at - arm.now() == pytest.approx(duration - PLANNER_LOOKAHEAD_S, abs=1e-4)  # 2 mm samples
     assert arm.is_moving()
     clock.t += duration / 2
     midway = np.array(firmware.fk(*arm.physical_angles())).ravel()
@@ -114,12 +114,20 @@ def test_straight_path_through_the_minimum_radius_replies_e26(arm, fw, clock):
     assert run(fw, "#3 G0 X100 Y150 Z20 F6000")[0].line() == "$3 ok"
 
 
-def test_moves_without_power_reply_e24(arm, fw):
+def test_without_power_moves_are_answered_ok_and_nothing_turns(arm, fw, clock):
     arm.power = False
-    assert run(fw, "#1 G0 X200 Y0 Z100")[0].line() == "$1 E24"
-    assert run(fw, "#2 M17")[0].line() == "$2 E24"
-    assert run(fw, "#3 M2401 V22765")[0].line() == "$3 E24"
-    assert run(fw, "#4 P2234")[0].line() == "$4 ok V0"
+    before = arm.physical_angles()
+    assert run(fw, "#1 G0 X200 Y50 Z100 F6000")[0].line() == "$1 ok"  # no power check on moves
+    clock.t += 10
+    assert np.array_equal(arm.physical_angles(), before)
+    position = run(fw, "#2 P2220")[0].values()  # the firmware believes it moved
+    assert [position[k] for k in "XYZ"] == pytest.approx([200, 50, 100], abs=0.01)
+    assert fw.execute(parse_command("#3 M17")).reply == "No Power Connected!\r\n$3 ok"
+    assert run(fw, "#4 M2401 V22765")[0].line() == "$4 E24"  # the one command that says so
+    assert run(fw, "#5 P2234")[0].line() == "$5 ok V0"
+    fw.set_report_interval(0.1)
+    clock.t += 0.2
+    assert fw.poll_reports() == ["No Power Connected!"]  # in place of @3
 
 
 def test_bad_parameters_reply_e21_and_unknown_codes_echo_like_marlin(arm, fw):
@@ -259,9 +267,34 @@ def real_duration_of_a_30_mm_move(time_scale: float) -> float:
     return clock.t - start
 
 
+def joint_path_length(a, b, samples: int = 2000) -> float:
+    """Degrees the joints travel (Euclidean in joint space) along the straight line a -> b."""
+    points = np.asarray(a, float) + np.linspace(0, 1, samples)[:, None] * (np.asarray(b, float) - a)
+    angles = np.stack(firmware.ik(points[:, 0], points[:, 1], points[:, 2]), axis=1)
+    return float(np.sum(np.linalg.norm(np.diff(angles, axis=0), axis=1)))
+
+
+def test_f_is_the_joint_space_rate_in_degrees_per_minute(arm, fw, clock):
+    # line_to_destination queues segments with buffer_line(..., F/60) and the planner's axes are degrees.
+    run(fw, "#1 G2202 N0 V90 F6000")
+    clock.t += 10
+    _, outcome = run(fw, "#2 G2202 N0 V30 F6000")  # 60 degrees at 100 deg/s, 200 deg/s^2
+    assert outcome.send_at + PLANNER_LOOKAHEAD_S - arm.now() == pytest.approx(move_duration(60, 100, 200), abs=1e-6)
+    _, slow = run(fw, "#3 G2202 N0 V90 F600")  # 10 deg/s
+    assert slow.send_at - outcome.send_at == pytest.approx(move_duration(60, 10, 200), abs=1e-6)
+
+
+def test_f_is_modal(arm, fw, clock):
+    run(fw, "#1 G2202 N0 V90 F600")
+    clock.t += 20
+    _, outcome = run(fw, "#2 G2202 N0 V60")  # no F: the last one stays
+    assert outcome.send_at + PLANNER_LOOKAHEAD_S - arm.now() == pytest.approx(move_duration(30, 10, 200), abs=1e-6)
+
+
 def test_time_scale_runs_motion_faster():
     real_time = real_duration_of_a_30_mm_move(1.0)
-    assert real_time == pytest.approx(move_duration(30.0, 100.0, 100.0), rel=0.01)  # 100 mm/s, 100 mm/s^2
+    expected = move_duration(joint_path_length([200, 0, 100], [230, 0, 100]), 100.0, 200.0)
+    assert real_time == pytest.approx(expected, rel=0.02)
     assert real_duration_of_a_30_mm_move(10.0) == pytest.approx(real_time / 10.0, rel=0.01)
 
 
@@ -276,3 +309,103 @@ def test_true_geometry_of_another_mode_moves_the_tool(clock):
 def test_an_unreachable_polar_move_is_refused_without_the_forced_ok(arm, fw):
     # uarm_gcode_G2201 returns the error itself; only the Cartesian moves force `ok E22 unreachable`.
     assert run(fw, "#1 G2201 S500 R90 H100 F6000")[0].line() == "$1 E22"
+
+
+def test_quick_stop_throws_away_moves_for_half_a_second_and_the_position_drifts(arm, fw, clock):
+    run(fw, "#1 G0 X250 Y0 Z100 F6000")
+    clock.t += 0.2
+    run(fw, "#2 M2000")
+    stopped = arm.physical_angles()
+    assert run(fw, "#3 G0 X200 Y80 Z100 F6000")[0].line() == "$3 ok"  # answered, never run
+    clock.t += 5
+    assert np.array_equal(arm.physical_angles(), stopped)
+    believed = run(fw, "#4 P2220")[0].values()
+    assert [believed[k] for k in "XYZ"] == pytest.approx([200, 80, 100], abs=0.01)  # not where it stands
+    run(fw, "#5 M17")  # update_current_pos: the encoders again
+    measured = run(fw, "#6 P2220")[0].values()
+    assert [measured[k] for k in "XYZ"] == pytest.approx(np.array(firmware.fk(*stopped)).ravel(), abs=0.3)
+
+
+def test_quick_stop_drops_the_commands_queued_behind_it(arm, fw):
+    assert fw.execute(parse_command("#1 M2000")).drops_queued
+    assert not fw.execute(parse_command("#2 P2220")).drops_queued
+
+
+def test_p2220_is_the_commanded_position_until_the_encoders_are_read_again(clock):
+    arm = SimulatedArm(perturbed_geometry(3), clock=clock)
+    fw = Firmware3(arm)
+    run(fw, "#1 G0 X200.004 Y10 Z100 F6000")
+    commanded = run(fw, "#2 P2220")[0].values()
+    assert [commanded[k] for k in "XYZ"] == [200.0, 10.0, 100.0]  # at once, mid-move, exactly the target
+    clock.t += 10
+    run(fw, "#3 M2400 S0")
+    measured = run(fw, "#4 P2220")[0].values()
+    assert [measured[k] for k in "XYZ"] != [200.0, 10.0, 100.0]  # 12-bit encoders seldom land on it
+    assert [measured[k] for k in "XYZ"] == pytest.approx([200, 10, 100], abs=0.3)
+
+
+def test_p2206_is_followed_by_an_empty_line_and_refuses_joints_past_3(arm, fw):
+    assert fw.execute(parse_command("#1 P2206 N3")).reply == "$1 ok V90.00\r\n"
+    assert run(fw, "#2 P2206 N4")[0].line() == "$2 E22"
+
+
+def test_the_forced_unreachable_reply_is_followed_by_an_empty_line(arm, fw):
+    assert fw.execute(parse_command("#1 G0 X500 Y0 Z100")).reply == "$1 ok E22 unreachable\r\n"
+
+
+def test_position_reports_carry_the_wrist_potentiometer_in_whole_degrees(arm, fw, clock):
+    arm.wrist_pot_deg = 47.6  # the servo's feedback, not the command
+    run(fw, "#1 M2120 V0.1")
+    clock.t += 0.2
+    report = fw.poll_reports()[0]
+    assert report.endswith(" R48.00")
+
+
+def test_a_menu_click_lets_the_motors_go_unless_the_buttons_are_reported(arm, fw, clock):
+    fw.started()
+    arm.press(Button.PLAY, long=True)
+    arm.press(Button.MENU)
+    assert not [r for r in fw.poll_reports() if r.startswith("@4")]
+    assert not any(arm.motors_on)  # handleButtonEvent: learning mode
+    run(fw, "#1 M17")
+    assert run(fw, "#2 M2213 V0")[0].line() == "$2 ok"
+    arm.press(Button.MENU)
+    arm.press(Button.PLAY, long=True)
+    assert [r for r in fw.poll_reports() if r.startswith("@4")] == ["@4 B0 V1", "@4 B1 V2"]
+    assert all(arm.motors_on)
+
+
+def test_power_is_reported_a_second_after_start_and_on_every_change(arm, fw, clock):
+    fw.boot()
+    fw.started()
+    assert not [r for r in fw.poll_reports() if r.startswith("@5")]
+    clock.t += 1.01
+    assert "@5 V1" in fw.poll_reports()
+    arm.power = False
+    clock.t += 0.1
+    assert "@5 V0" in fw.poll_reports()
+    assert "@5 V0" not in fw.poll_reports()
+
+
+def test_the_tip_switch_is_reported_when_it_changes(arm, fw):
+    arm.tip_switch = True
+    assert "@6 N0 V1" in fw.poll_reports()
+    assert run(fw, "#1 P2233")[0].text_value() == "1"
+    arm.tip_switch = False
+    assert "@6 N0 V0" in fw.poll_reports()
+
+
+def test_dwell_waits_for_the_motion_to_end_first(arm, fw, clock):
+    run(fw, "#1 G0 X200 Y60 Z100 F6000")
+    _, dwell = run(fw, "#2 G2004 P500")
+    assert dwell.send_at == pytest.approx(arm.motion_end() + 0.5)
+
+
+def test_a_boot_without_power_never_reads_the_encoders(arm, fw):
+    arm.power = False
+    lines = [line for _, line in fw.boot()]
+    assert lines[0] == "start" and "No Power Connected!" in lines
+    arm.power = True
+    assert not np.allclose(run(fw, "#1 P2200")[0].values()["L"], 0.0)  # the encoders are real ...
+    reply = run(fw, "#2 M2221 B0 L0 R0")[0].values()  # ... but the firmware stands where it believes
+    assert fw.planned_xyz() == pytest.approx([reply[k] for k in "XYZ"], abs=0.01)
