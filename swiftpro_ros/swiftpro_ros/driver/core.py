@@ -216,6 +216,9 @@ class SwiftproDriver:
         sent = self.model.firmware_target(x, y, z)
         timeout = timeout_s or self.move_timeout_s
         self.wait_ready()
+        if not self.state.power:
+            # 3.2.0 answers a move without 12 V with ok and nothing turns: refuse it here.
+            raise CommandError("G0", Outcome.REJECTED, "the arm has no 12 V power (P2234/@5 say so): plug it in")
         self._resync()
         if not wait:
             return self._send_path(sent, speed_mm_min, timeout)[-1]
@@ -241,8 +244,12 @@ class SwiftproDriver:
         state = self.state
         start = (np.array(firmware.fk(state.base_deg, state.left_deg, state.right_deg, self.model.mode)).ravel()
                  if state.valid else sent)
-        return [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=speed_mm_min)
-                for p in path_around_min_radius(start, sent, self.model.mode)]
+        # F is a joint-space rate (degrees/min) on the firmware: each leg gets the F that makes the
+        # tool's average speed the one asked for.
+        points = path_around_min_radius(start, sent, self.model.mode)
+        return [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2],
+                               F=round(firmware.joint_feed(a, p, speed_mm_min, self.model.mode), 1))
+                for a, p in zip([start] + points[:-1], points)]
 
     def reached_point(self) -> np.ndarray:
         """The tool point (mm) by the driver's model of the angles the encoders read now."""
@@ -256,8 +263,10 @@ class SwiftproDriver:
         return command
 
     def _resync(self) -> None:
-        """Before the first move after a detach: M17, the one command that re-reads the encoders
-        without other effects (3.2.0 plans a G0 from the position it had before the hand move)."""
+        """Before the first move after a detach, a quick stop or power coming back: M17, the one
+        command that re-reads the encoders without other effects (3.2.0 plans a G0 from the position
+        it believes in, which a hand move, a stop's thrown-away moves or a boot without 12 V made
+        wrong); its one-second delay also outlasts the stop's half second of thrown-away moves."""
         if self._resync_before_move:
             self.link.request("M17", 5.0)
             self._resync_before_move = False
@@ -281,6 +290,9 @@ class SwiftproDriver:
         return self.link.send("G2202", N=3, V=angle_deg, F=DEFAULT_SPEED_MM_MIN)
 
     def stop(self) -> PendingCommand:
+        """Quick stop. The firmware drops what was queued behind it, and throws new moves away for
+        half a second while believing they ran: the next move re-reads the encoders first."""
+        self._resync_before_move = True
         return self.link.send("M2000")
 
     def home(self, wait: bool = True) -> PendingCommand:

@@ -150,6 +150,25 @@ def cartesian_from_polar(stretch: ArrayLike, rotation_deg: ArrayLike,
     return s * np.sin(rad), -s * np.cos(rad), h.copy()
 
 
+def joint_path_deg(start: ArrayLike, target: ArrayLike, mode: Tool = Mode.NORMAL, step_mm: float = 2.0) -> float:
+    """Degrees the three drive joints travel together (the Euclidean length in joint space) when the
+    tool goes straight from ``start`` to ``target`` (mm)."""
+    a, b = np.asarray(start, dtype=float), np.asarray(target, dtype=float)
+    u = np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(b - a) / step_mm) + 2))[:, None]
+    points = a + u * (b - a)
+    path = np.stack(ik(points[:, 0], points[:, 1], points[:, 2], mode), axis=1)
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+
+
+def joint_feed(start: ArrayLike, target: ArrayLike, speed_mm_min: float, mode: Tool = Mode.NORMAL) -> float:
+    """The F (degrees/min of the joint-space vector, what the planner's F means) that moves the tool
+    from ``start`` to ``target`` at ``speed_mm_min`` on average."""
+    distance = float(np.linalg.norm(np.asarray(target, dtype=float) - np.asarray(start, dtype=float)))
+    if distance < 1e-6:
+        return speed_mm_min
+    return speed_mm_min * joint_path_deg(start, target, mode) / distance
+
+
 def min_radius_mm(z: ArrayLike) -> Array:
     """The firmware's minimum reach around the base axis at *wrist* height z (mm: the tool's z plus
     the mode's height offset, as ``inverse_kinematics`` adds it before ``get_radius_from_height``);

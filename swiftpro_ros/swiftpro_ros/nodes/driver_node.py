@@ -32,7 +32,9 @@ class DriverNode(Node):
         calibration = declare(self, "calibration_file", "", "calibrated geometry YAML; empty = firmware model")
         retry = declare(self, "reconnect_period", 1.0, "seconds between attempts to reopen a lost port", 0.05, 60.0)
         in_flight = declare(self, "max_in_flight", 2, "commands sent before their replies arrive", 1, 4)
-        self.speed = declare(self, "speed", DEFAULT_SPEED_MM_MIN, "default feed rate of moves, mm/min", 1.0, 20000.0)
+        self.speed = declare(self, "speed", DEFAULT_SPEED_MM_MIN,
+                             "default average speed of the tool along a move, mm/min (sent as the "
+                             "firmware's joint-space F)", 1.0, 20000.0)
         self.move_timeout = declare(self, "move_timeout", 60.0, "seconds a move may take before it fails", 1.0, 600.0)
         try:
             model = ArmModel.from_file(Mode(mode), calibration or None)

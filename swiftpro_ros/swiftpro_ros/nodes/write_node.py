@@ -16,7 +16,7 @@ class WriteNode(Node):
     def __init__(self, driver: SwiftproDriver) -> None:
         super().__init__("swiftpro_write_node")
         self.driver = driver
-        self.speed = declare(self, "speed", 6000.0, "feed rate of position_write_topic moves, mm/min", 1.0, 20000.0)
+        self.speed = declare(self, "speed", 6000.0, "average tool speed of position_write_topic moves, mm/min", 1.0, 20000.0)
         self.create_subscription(Position, "position_write_topic", self._position, 10)
         self.create_subscription(Angle4th, "angle4th_topic", self._angle4th, 10)
         self.create_subscription(Status, "swiftpro_status_topic", self._status, 10)

@@ -181,8 +181,13 @@ class SerialLink:
         self._connection_callbacks.append(callback)
 
     def on_connect(self, hook: Callable[[], None]) -> None:
-        """Run after every (re)connection, e.g. to restore report settings."""
+        """Run after every (re)connection and board restart, e.g. to restore report settings; at
+        once (in its own thread) when the port is open already."""
         self._connect_hooks.append(hook)
+        if self.connected:
+            with self._lock:
+                self._hooks_running += 1
+            threading.Thread(target=self._run_hook, args=(hook,), daemon=True).start()
 
     @property
     def connected(self) -> bool:

@@ -19,6 +19,7 @@ def arm_and_link(tmp_path):
     with SimulatedPort(arm, tmp_path / "tty") as port:
         link = SerialLink(str(port.link_path))
         assert link.open(wait_s=3.0)
+        link.wait_for_firmware(10.0)  # opening the port reset the board
         yield arm, link
         link.close()
 

@@ -208,15 +208,21 @@ def test_diagnostics_show_the_link_and_its_counts(rig):
 
     assert status.name == "swiftpro_driver: serial link"
     assert values()["connected"] == "True" and int(values()["acknowledged"]) > 5
-    rejected, e24 = int(values()["rejected"]), int(values().get("E24", 0))
-    arm.power = False  # the firmware answers moves with E24
+    assert values()["firmware"] == "3.2.0" and values()["ready"] == "True" and values()["power"] == "True"
+    arm.power = False  # 3.2.0 would answer a move with ok and not turn: the driver refuses it
     try:
+        spin_until(executor, lambda: values()["power"] == "False", 10.0, "no power on /diagnostics")
         response = call(rig, MoveTo, "swiftpro_driver/move_to", MoveTo.Request(x=210.0, y=0.0, z=120.0))
     finally:
         arm.power = True
-    assert not response.success and "E24" in response.message
-    spin_until(executor, lambda: int(values().get("E24", 0)) > e24 and int(values()["rejected"]) > rejected, 5.0,
-               "the E24 rejection counted on /diagnostics")
+    assert not response.success and "no 12 V" in response.message
+    spin_until(executor, lambda: values()["power"] == "True", 10.0, "power back on /diagnostics")
+    bad_lines, faults = int(values()["bad_lines"]), rig[1].faults
+    faults.garble_probability = 1.0  # a noisy cable for a moment: the @3 reports come garbled
+    try:
+        spin_until(executor, lambda: int(values()["bad_lines"]) > bad_lines, 10.0, "bad lines counted")
+    finally:
+        faults.garble_probability = 0.0
     assert inbox.last.status[0].level == DiagnosticStatus.WARN
 
 

@@ -65,8 +65,9 @@ def test_a_move_takes_its_real_time_over_the_pty(link):
         sdk.send("G2203", timeout=10)
         elapsed = time.monotonic() - start
         assert not link.arm.is_moving()
-    # Not faster than the trapezoidal profile allows (an upper bound would measure the machine's load).
-    assert elapsed >= move_duration(30.0, 100.0, 100.0) * 0.98
+    # Not faster than the trapezoidal profile allows (an upper bound would measure the machine's load):
+    # F6000 is 100 deg/s of the joint vector, 200 deg/s^2, along the joints' path for 30 mm.
+    assert elapsed >= move_duration(firmware.joint_path_deg([200, 0, 100], [230, 0, 100]), 100.0, 200.0) * 0.98
 
 
 def test_host_without_flow_control_loses_commands_while_the_planner_is_full(tmp_path):
@@ -160,4 +161,5 @@ def test_no_power_is_reported_over_the_port(tmp_path):
         assert not sdk.waiting_ready(timeout=3.0)  # the SDK's wait gives up: no power
         assert "@5 V1" not in sdk.reports
         assert sdk.send("P2234") == ["ok", "V0"]
-        assert sdk.send("G0 X200 Y0 Z100") == ["E24"]
+        assert sdk.send("G0 X200 Y0 Z100") == ["ok"]  # 3.2.0 has no power check on moves
+        assert sdk.send("M2401 V22765") == ["E24"]
