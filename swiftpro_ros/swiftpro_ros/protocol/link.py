@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import serial
 
 from swiftpro_ros.protocol.commands import CommandSpec, Resend, reply_problem, spec_of
+from swiftpro_ros.protocol.dialects import MARLIN_3, Dialect
 from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, error_in_words,
                                             make_command, parse_reply_line)
 
@@ -39,10 +40,10 @@ MAX_ATTEMPTS = 4  # sends of one command, the first included
 RESEND_BACKOFF_S = 0.02  # before the second send; doubles with each further one
 PROBE_AFTER_S = 0.25  # an unanswered command with nothing after it is probed after this long
 MAX_PROBES = 2  # a dozen bytes each: never enough to fill the firmware's receive buffer
-PROBE_CODE = "M2200"  # a query answered at once by every firmware: its reply shows what came before
 START_TIMEOUT_S = 15.0  # a freshly reset board answers within about 2 s (3.2.0: bootloader, swift_init)
-BOOT_BANNER = "start"  # the first line 3.2.0 prints after a reset (Marlin's setup)
 _REPLY_ID = re.compile(r"^\$(\d+)\b", re.ASCII)
+_EMPTY_REPLY = re.compile(r"^\$(\d+)$", re.ASCII)  # 4.x: a G-code error without a code
+_REPLY_INSIDE = re.compile(r"\$\d+ (?:ok|E\d+)\b", re.ASCII)
 _SPLICED_REPORT = re.compile(r"@\d+(?: [A-Z][-+0-9.]*)*$")
 
 
@@ -170,6 +171,7 @@ class SerialLink:
         self._connection_callbacks: list[Callable[[bool, str], None]] = []
         self._connect_hooks: list[Callable[[], None]] = []
         self._hooks_running = 0
+        self.dialect: Dialect = MARLIN_3  # until the firmware says otherwise (set_dialect)
         self.stats = LinkStats()
 
     # ---- callbacks ----
@@ -421,6 +423,16 @@ class SerialLink:
         if self._splice_head:
             # The line before ended where a report cut into it: this is its rest.
             line, self._splice_head = self._splice_head + line, ""
+        if line[0] not in "$@":
+            inside = _REPLY_INSIDE.search(line)
+            if inside:  # 4.x's P2231 prints debug text with no line end before its reply
+                self.stats.bad_lines += 1
+                log.warning("text before a reply from the arm: %r", line[:inside.start()])
+                line = line[inside.start():]
+        empty = _EMPTY_REPLY.match(line)
+        if empty:
+            self._handle_empty_reply(int(empty.group(1)))
+            return
         spliced = _SPLICED_REPORT.search(line)
         if spliced and spliced.start() > 0 and line[0] in "$o":
             self.stats.spliced += 1
@@ -431,7 +443,9 @@ class SerialLink:
         except ProtocolError:
             self._handle_garbled(line)
             return
-        if isinstance(parsed, Report):
+        if isinstance(parsed, Report) and parsed.kind == 1 and not parsed.payload:
+            self._board_restarted()  # 4.x's start: `@1`
+        elif isinstance(parsed, Report):
             self.stats.reports += 1
             for callback in self._report_callbacks:
                 self._guarded(callback, parsed)
@@ -439,8 +453,10 @@ class SerialLink:
             self._handle_reply(parsed, line)
         elif isinstance(parsed, Echo) and parsed.text.startswith("echo:Unknown command"):
             self._handle_unknown(parsed.text)
-        elif isinstance(parsed, Echo) and parsed.text == BOOT_BANNER:
+        elif isinstance(parsed, Echo) and parsed.text == MARLIN_3.boot_banner:
             self._board_restarted()
+        elif isinstance(parsed, Echo) and parsed.text.startswith("E23"):
+            self._buffer_full()
 
     def _handle_garbled(self, line: str) -> None:
         """A line that is not protocol: if it still names a command's id, that reply is lost."""
@@ -454,6 +470,9 @@ class SerialLink:
                     self._lost(command, f"its reply came garbled ({line!r})")
 
     def _handle_reply(self, reply: Reply, line: str) -> None:
+        if reply.id is None and reply.ok and self.dialect.split_classes:
+            log.debug("realtime acknowledgement from the arm: %r", line)  # 4.x's `ok` for 0x18, `~`, `!`
+            return
         with self._lock:
             command = self._in_flight.get(reply.id) if reply.id is not None else None
             if command is None:
@@ -471,7 +490,9 @@ class SerialLink:
                 return
             # The firmware answers in order: whatever was sent before this one and is still
             # unanswered will never be answered.
-            for earlier in [c for c in self._in_flight.values() if c.seq < command.seq]:
+            order = self.dialect.order_class(command.code)
+            for earlier in [c for c in self._in_flight.values()
+                            if c.seq < command.seq and self.dialect.order_class(c.code) == order]:
                 self._lost(earlier, "its reply never came (a later command was answered)")
             problem = reply_problem(command.code, reply)
             if problem is not None:
@@ -488,6 +509,40 @@ class SerialLink:
             self.stats.errors_by_code[reply.error] = self.stats.errors_by_code.get(reply.error, 0) + 1
             self._finish(command, Outcome.REJECTED, f"firmware error {error_in_words(reply.error)}", reply)
         self._slot.notify_all()
+
+    def _handle_empty_reply(self, command_id: int) -> None:
+        """4.x answers a G-code error (a missing F, a bad word) with the bare id."""
+        with self._lock:
+            command = self._in_flight.get(command_id)
+            if command is None:
+                self.stats.bad_lines += 1
+                return
+            self._forget(command)
+            self._finish(command, Outcome.REJECTED, "the firmware refused it without an error code (a G-code error)")
+            self._slot.notify_all()
+
+    def _buffer_full(self) -> None:
+        """4.x's `E23 buffer full` (no id): the newest G/M command was not queued."""
+        with self._lock:
+            newest = [c for c in self._in_flight.values() if self.dialect.order_class(c.code) == "sync"]
+            if newest:
+                self._lost(max(newest, key=lambda c: c.seq), "the firmware's command queue was full (E23)")
+
+    def set_dialect(self, dialect: Dialect) -> None:
+        """Speak as ``dialect``'s firmware does (the driver sets it from ``P2203``)."""
+        with self._lock:
+            self.dialect = dialect
+
+    def send_realtime(self, byte: bytes) -> None:
+        """Write one realtime byte (4.x acts on it anywhere in the input: 0x18 stops at once)."""
+        with self._lock:
+            if self._serial is None:
+                raise CommandError(repr(byte), Outcome.FAILED, f"serial port {self.port} is not connected")
+            try:
+                self._serial.write(byte)
+            except (serial.SerialException, OSError) as error:
+                self._drop_port(f"write failed: {error}")
+                raise CommandError(repr(byte), Outcome.FAILED, f"write failed: {error}") from None
 
     def _handle_unknown(self, text: str) -> None:
         with self._lock:
@@ -568,7 +623,9 @@ class SerialLink:
         last = next(reversed(self._in_flight.values()))
         if probes >= MAX_PROBES or now - last.sent_at < self.probe_after_s * 2 ** probes:
             return
-        self._transmit(PendingCommand(PROBE_CODE, PROBE_CODE, DEFAULT_TIMEOUT_S, probe=True))
+        code = self.dialect.probe_for(last.code)
+        if code is not None:
+            self._transmit(PendingCommand(code, code, DEFAULT_TIMEOUT_S, probe=True))
 
     def _finish(self, command: PendingCommand, outcome: Outcome, reason: str, reply: Reply | None = None) -> None:
         if command.done():

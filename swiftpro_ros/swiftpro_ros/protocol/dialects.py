@@ -1,0 +1,53 @@
+"""What differs between the firmware generations, as the host must speak to each.
+
+3.2.0 (Marlin based) answers every command in order, from one command loop; 4.x (Grbl based)
+answers ``P``/``S`` queries at once and holds every ``G``/``M`` reply until the arm is idle, so
+replies are in order only within each of those two classes. (Read from the firmware's source:
+``Marlin_main.cpp`` for 3.2.0; ``uarm_protocol.c:receive_cmd_line``/``report_parse_result`` for
+V4.10.0; see ``docs/firmware.md``.)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Dialect:
+    name: str
+    split_classes: bool  # True: P/S and G/M replies are each in order, not with each other
+    probe_code: str | None  # a query answered at once that shows what came before it (None: none)
+    unsupported: frozenset[str]  # commands this firmware does not have (the host must not send them)
+    degrees_per_feed_unit: float  # what one unit of F is, in joint degrees per minute
+    move_reply_means_done: bool  # a move's ok comes when the motion has ended
+    boot_banner: str  # the line that says the board has (re)started
+
+    def order_class(self, code: str) -> str:
+        """Replies are in order within a class."""
+        if self.split_classes and code[:1] in ("P", "S"):
+            return "async"
+        return "sync"
+
+    def probe_for(self, code: str) -> str | None:
+        """The probe that can show a lost reply of ``code`` (one in the same order class)."""
+        if self.probe_code is None or self.order_class(self.probe_code) != self.order_class(code):
+            return None
+        return self.probe_code
+
+
+MARLIN_3 = Dialect("3.x", split_classes=False, probe_code="M2200", unsupported=frozenset(),
+                   degrees_per_feed_unit=1.0, move_reply_means_done=False, boot_banner="start")
+# 4.x: F is in planner units per minute, one unit being 80 joint degrees (settings: 6400 steps per
+# unit, 80 steps per degree); M2000, M2200 and G2203 answer E20; buttons are not reported.
+GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
+                 unsupported=frozenset({"M2000", "M2200", "G2203", "M2213"}),
+                 degrees_per_feed_unit=80.0, move_reply_means_done=True, boot_banner="@1")
+
+
+def dialect_for(version: str) -> Dialect:
+    """The dialect of a firmware version as ``P2203`` gives it (``3.2.0``, ``V4.10.0``, ``4.10.0``)."""
+    major = version.lstrip("vV").split(".", 1)[0]
+    if major == "4":
+        return GRBL_4
+    if major in ("3", "2", "1", "0"):
+        return MARLIN_3
+    raise ValueError(f"unknown firmware generation {version!r} (3.x and 4.x are supported)")
