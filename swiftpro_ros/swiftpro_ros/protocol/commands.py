@@ -29,7 +29,7 @@ class Resend(enum.Enum):
 class Payload(enum.Enum):
     NONE = "nothing"  # a plain `ok`
     NUMBERS = "letter-number fields"  # e.g. B90.00 L90.00 R40.00
-    TEXT = "one V<text> field"  # e.g. V3.2.0
+    TEXT = "one V<text> field"  # e.g. V3.2.0; 4.x's P2201 gives the text alone (SwiftPro)
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def reply_problem(code: str, reply: Reply) -> str | None:
     if spec.payload is Payload.NONE:
         return f"stray text {' '.join(payload)!r} after ok" if payload else None
     if spec.payload is Payload.TEXT:
-        if len(payload) != 1 or payload[0][:1] not in ("V", "v") or not _TEXT_VALUE.match(payload[0][1:]):
+        if len(payload) != 1 or not _TEXT_VALUE.match(payload[0]):
             return f"expected one V<text> field, got {' '.join(payload)!r}"
         return None
     letters = []

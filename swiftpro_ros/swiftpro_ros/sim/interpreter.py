@@ -52,6 +52,7 @@ class Interpreter:
     QUEUE_SLOTS = 4  # whole lines read ahead of the one running
     LINE_END = "\r\n"
     KEEPS_BYTES_DURING_INIT = True  # bytes that arrive after the bootloader wait for the command loop
+    INPUT_FLUSH_BYTES: frozenset[int] = frozenset()  # realtime bytes after which the input is flushed
 
     def __init__(self, arm: SimulatedArm) -> None:
         self.arm = arm

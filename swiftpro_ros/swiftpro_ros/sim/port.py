@@ -24,6 +24,7 @@ from pathlib import Path
 
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.firmware_v3 import Firmware3
+from swiftpro_ros.sim.firmware_v4 import Firmware4
 from swiftpro_ros.sim.interpreter import Execution, Interpreter
 
 BAUD = 115200
@@ -35,7 +36,7 @@ DEFAULT_FIRMWARE = "3.2.0"
 
 def firmware_for(version: str) -> type[Interpreter]:
     """The interpreter class of a firmware version (``3.2.0`` or ``4.10.0``)."""
-    known = {cls.VERSION: cls for cls in (Firmware3,)}
+    known = {cls.VERSION: cls for cls in (Firmware3, Firmware4)}
     if version not in known:
         raise ValueError(f"unknown firmware {version!r}: choose one of {', '.join(sorted(known))}")
     return known[version]
@@ -240,6 +241,9 @@ class SimulatedPort:
             if printed is not None:
                 for line in printed:
                     self._send(line, from_interrupt=True)
+                if byte in self.firmware.INPUT_FLUSH_BYTES:
+                    with self._cond:  # the re-initialisation after a reset byte flushes the input
+                        self._rx.clear()
                 return
         with self._cond:
             if self._booting:
@@ -321,12 +325,7 @@ class SimulatedPort:
         self.started.set()
 
     def _run(self, execution: Execution) -> None:
-        if execution.when_idle:
-            with self._cond:  # answered once no motion is left, in order, while the loop goes on (4.x)
-                self._idle_replies.append(execution.reply)
-            self._count_command()
-            return
-        if execution.send_at is not None and not execution.blocks:
+        if execution.send_at is not None and not execution.blocks and not execution.when_idle:
             with self._cond:  # answered later, in order, while the loop goes on (4.x)
                 self._reply_order += 1
                 self._replies.append((execution.send_at, self._reply_order, execution.reply))
@@ -346,9 +345,18 @@ class SimulatedPort:
                 self._pull_lines()
             if self._reset.is_set():
                 return
+        if execution.when_idle:
+            # Answered once no motion is left, in order, while the loop goes on (4.x's G/M).
+            with self._cond:
+                if self._idle_replies or self.firmware.busy():
+                    self._idle_replies.append(execution.reply)
+                    execution = None
+            if execution is None:
+                self._count_command()
+                return
         if self.faults.reply_delay_s:
             self._stop.wait(self.faults.reply_delay_s)
-        if execution.reply:
+        if execution.reply is not None:
             self._send(execution.reply)
         if execution.drops_queued:
             with self._cond:
@@ -380,7 +388,7 @@ class SimulatedPort:
             if booting:
                 continue
             for line in due:
-                if line:
+                if line is not None:
                     self._send(line)
             for line in self.firmware.poll_reports():
                 self._send(line, from_interrupt=line.startswith("@9"))
