@@ -11,7 +11,8 @@ import numpy as np
 
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import SwiftproError
-from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics import firmware, firmware_v4
+from swiftpro_ros.protocol.dialects import GRBL_4, dialect_for
 from swiftpro_ros.protocol.link import CommandError, Outcome, PendingCommand, SerialLink
 from swiftpro_ros.protocol.messages import Report
 
@@ -95,6 +96,8 @@ class SwiftproDriver:
         self._state_callbacks: list[Callable[[ArmState], None]] = []
         self._button_callbacks: list[Callable[[int, int], None]] = []
         self._ready = threading.Event()  # the board has started and has its settings back
+        self._last_path: list[PendingCommand] = []  # the moves of the last move_to
+        self._last_path_end = np.zeros(3)
         self.firmware_version = ""
         link.on_report(self._on_report)
         link.on_connect(self._start_up)
@@ -145,7 +148,7 @@ class SwiftproDriver:
         if not all(k in values for k in "XYZ"):
             return
         # @3 is the firmware's FK of its encoder angles: its exact inverse gives those angles back.
-        b, l, r = (float(a) for a in firmware.ik(values["X"], values["Y"], values["Z"], self.model.mode))
+        b, l, r = (float(a) for a in self.model.kinematics.ik(values["X"], values["Y"], values["Z"], self.model.mode))
         self._set_angles(b, l, r, wrist_deg=values.get("R", float("nan")))
 
     def _set_angles(self, b: float, l: float, r: float, **more: float) -> None:
@@ -165,6 +168,9 @@ class SwiftproDriver:
         port resets the board, and what is sent while it boots is lost), then restore the settings."""
         self._ready.clear()
         self.firmware_version = self.link.wait_for_firmware(timeout_s=None)
+        dialect = dialect_for(self.firmware_version)
+        self.link.set_dialect(dialect)
+        self.model.kinematics = firmware_v4 if dialect is GRBL_4 else firmware
         self._restore_settings()
         self._ready.set()
 
@@ -174,7 +180,8 @@ class SwiftproDriver:
         self.link.request("M2120", V=round(1.0 / self.report_rate_hz, 4))
         # The base's buttons: reported as @4 instead of the firmware's own actions (a menu click
         # would otherwise turn the motors off under a running program).
-        self.link.request("M2213", V=0)
+        if "M2213" not in self.link.dialect.unsupported:  # 4.x has no button reports
+            self.link.request("M2213", V=0)
         power = self.link.request("P2234").text_value() != "0"
         pump = self.link.request("P2231").text_value()
         gripper = self.link.request("P2232").text_value()
@@ -227,7 +234,7 @@ class SwiftproDriver:
             try:
                 for command in moves:
                     command.wait(timeout + 5.0)
-                self.link.request("G2203", timeout)
+                self._wait_motion_end(timeout)
                 return moves[-1]
             except CommandError as error:
                 # Only a command whose reply was lost is uncertain (it may have run); a refusal, a
@@ -236,20 +243,45 @@ class SwiftproDriver:
                     raise
                 log.warning("move to (%.2f, %.2f, %.2f): %s; planning it again from where the arm is",
                             x, y, z, error.reason)
-                self.link.request("G2203", timeout)  # whatever did run ends first
+                self._wait_motion_end(timeout)  # whatever did run ends first
                 self.read_angles()
         raise AssertionError("unreachable")  # the loop returns or raises
 
+    def _wait_motion_end(self, timeout: float) -> None:
+        """3.x acknowledges a move before it ends: G2203 answers when it has; 4.x's ok already means it."""
+        if not self.link.dialect.move_reply_means_done:
+            self.link.request("G2203", timeout)
+
     def _send_path(self, sent: np.ndarray, speed_mm_min: float, timeout: float) -> list[PendingCommand]:
-        state = self.state
-        start = (np.array(firmware.fk(state.base_deg, state.left_deg, state.right_deg, self.model.mode)).ravel()
-                 if state.valid else sent)
-        # F is a joint-space rate (degrees/min) on the firmware: each leg gets the F that makes the
-        # tool's average speed the one asked for.
-        points = path_around_min_radius(start, sent, self.model.mode)
-        return [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2],
-                               F=round(firmware.joint_feed(a, p, speed_mm_min, self.model.mode), 1))
-                for a, p in zip([start] + points[:-1], points)]
+        state, kin, mode = self.state, self.model.kinematics, self.model.mode
+        if any(not m.done() for m in self._last_path):
+            start = self._last_path_end  # queued behind moves still on their way: starts where they end
+        elif state.valid:
+            start = np.array(kin.fk(state.base_deg, state.left_deg, state.right_deg, mode)).ravel()
+        else:
+            start = sent
+        dialect = self.link.dialect
+        # 3.x goes straight and refuses straight paths through its minimum radius: an arc goes
+        # round; 4.x's G0 is one joint-space move and has no minimum radius.
+        points = [sent] if dialect is GRBL_4 else path_around_min_radius(start, sent, mode)
+        self._last_path = [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
+                           for a, p in zip([start] + points[:-1], points)]
+        self._last_path_end = sent
+        return self._last_path
+
+    def _feed(self, start: np.ndarray, target: np.ndarray, speed_mm_min: float) -> float:
+        """The F that makes the tool's average speed ``speed_mm_min``: F is a joint-space rate on both
+        generations (3.x: degrees/min along its straight line's joint path; 4.x: units of 80 degrees
+        per minute along the joint-space chord)."""
+        dialect = self.link.dialect
+        if dialect is GRBL_4:
+            kin, mode = self.model.kinematics, self.model.mode
+            distance = float(np.linalg.norm(np.subtract(target, start)))
+            chord = float(np.linalg.norm(np.subtract(np.ravel(kin.ik(*target, mode)), np.ravel(kin.ik(*start, mode)))))
+            degrees_per_min = speed_mm_min * chord / distance if distance > 1e-6 and np.isfinite(chord) else speed_mm_min
+        else:
+            degrees_per_min = firmware.joint_feed(start, target, speed_mm_min, self.model.mode)
+        return round(max(degrees_per_min / dialect.degrees_per_feed_unit, 0.01), 2)
 
     def reached_point(self) -> np.ndarray:
         """The tool point (mm) by the driver's model of the angles the encoders read now."""
@@ -293,6 +325,11 @@ class SwiftproDriver:
         """Quick stop. The firmware drops what was queued behind it, and throws new moves away for
         half a second while believing they ran: the next move re-reads the encoders first."""
         self._resync_before_move = True
+        if "M2000" in self.link.dialect.unsupported:
+            # 4.x: the reset byte stops at once and re-reads the encoders; a query answered at once
+            # says the board took it (the moves in flight are answered as it turns idle).
+            self.link.send_realtime(b"\x18")
+            return self.link.send("P2203")
         return self.link.send("M2000")
 
     def home(self, wait: bool = True) -> PendingCommand:

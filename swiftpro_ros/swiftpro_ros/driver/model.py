@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -20,10 +21,13 @@ class ArmModel:
     """
 
     def __init__(self, mode: Mode = Mode.NORMAL, calibration: Geometry | None = None,
-                 calibration_file: str | None = None) -> None:
+                 calibration_file: str | None = None, kinematics: ModuleType = firmware) -> None:
         self.mode = Mode(mode)
         self.calibration = calibration
         self.calibration_file = calibration_file
+        # The firmware generation's own kinematics (kinematics.firmware: 3.x; firmware_v4: 4.x):
+        # what its reports mean and where its targets go. The driver sets it from P2203.
+        self.kinematics = kinematics
 
     @classmethod
     def from_file(cls, mode: Mode, calibration_file: str | Path | None) -> ArmModel:
@@ -42,17 +46,20 @@ class ArmModel:
 
     def tool_point(self, base_deg: float, left_deg: float, right_deg: float) -> np.ndarray:
         if self.calibration is None:
-            return np.array(firmware.fk(base_deg, left_deg, right_deg, self.mode), dtype=float).ravel()
+            return np.array(self.kinematics.fk(base_deg, left_deg, right_deg, self.mode), dtype=float).ravel()
         return vector_loop.tool_point(self.calibration, base_deg, left_deg, right_deg)[0]
 
     def firmware_target(self, x: float, y: float, z: float) -> np.ndarray:
         """The point to send in G0 so that the tool lands at (x, y, z); raises for unreachable targets."""
-        firmware.check_reachable(x, y, z, self.mode)
+        kin = self.kinematics
+        code = int(kin.reach(x, y, z, self.mode))
+        if code != firmware.Reach.OK:
+            raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm is unreachable: {kin.describe(code)}")
         if self.calibration is None:
             return np.array([x, y, z], dtype=float)
         angles = vector_loop.drive_angles_for(self.calibration, [[x, y, z]], mode=self.mode)[0]
-        rule = int(firmware.joint_reach(*angles))
+        rule = int(kin.joint_reach(*angles))
         if rule != firmware.Reach.OK:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "
-                                   f"{np.round(angles, 2).tolist()} deg: {firmware.describe(rule)}")
-        return np.array(firmware.fk(*angles, self.mode), dtype=float).ravel()
+                                   f"{np.round(angles, 2).tolist()} deg: {kin.describe(rule)}")
+        return np.array(kin.fk(*angles, self.mode), dtype=float).ravel()

@@ -20,6 +20,7 @@ class Dialect:
     degrees_per_feed_unit: float  # what one unit of F is, in joint degrees per minute
     move_reply_means_done: bool  # a move's ok comes when the motion has ended
     boot_banner: str  # the line that says the board has (re)started
+    rx_bytes: int  # the board's serial receive buffer: what may wait unread while a command runs
 
     def order_class(self, code: str) -> str:
         """Replies are in order within a class."""
@@ -35,12 +36,14 @@ class Dialect:
 
 
 MARLIN_3 = Dialect("3.x", split_classes=False, probe_code="M2200", unsupported=frozenset(),
-                   degrees_per_feed_unit=1.0, move_reply_means_done=False, boot_banner="start")
+                   degrees_per_feed_unit=1.0, move_reply_means_done=False, boot_banner="start",
+                   rx_bytes=64)  # the Arduino core's ring; nothing reads it while a move waits
 # 4.x: F is in planner units per minute, one unit being 80 joint degrees (settings: 6400 steps per
 # unit, 80 steps per degree); M2000, M2200 and G2203 answer E20; buttons are not reported.
 GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
                  unsupported=frozenset({"M2000", "M2200", "G2203", "M2213"}),
-                 degrees_per_feed_unit=80.0, move_reply_means_done=True, boot_banner="@1")
+                 degrees_per_feed_unit=80.0, move_reply_means_done=True, boot_banner="@1",
+                 rx_bytes=128)  # serial.h RX_BUFFER_SIZE
 
 
 def dialect_for(version: str) -> Dialect:

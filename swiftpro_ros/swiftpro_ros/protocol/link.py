@@ -310,7 +310,8 @@ class SerialLink:
                              f"serial port {self.port} is not connected" + (f" ({self.stats.last_error})"
                                                                              if self.stats.last_error else ""))
                 return command
-            if not self._queue and self._busy() < self.max_in_flight and self._serial is not None:
+            if not self._queue and self._busy() < self.max_in_flight and self._serial is not None \
+                    and self._fits(command):
                 # A free slot and nothing queued ahead: write now, without a hand-off to the writer
                 # thread (the topic-to-serial latency is mostly thread wake-ups).
                 self._transmit(command)
@@ -344,7 +345,8 @@ class SerialLink:
         while not self._stop.is_set():
             with self._lock:
                 while not self._stop.is_set() and (
-                        not self._queue or self._busy() >= self.max_in_flight or self._serial is None):
+                        not self._queue or self._busy() >= self.max_in_flight or self._serial is None
+                        or not self._fits(self._queue[0])):
                     self._slot.wait(0.1)
                 if self._stop.is_set():
                     return
@@ -353,6 +355,16 @@ class SerialLink:
                     self._slot.wait(wait)
                     continue
                 self._transmit(self._queue.popleft())
+
+    def _fits(self, command: PendingCommand) -> bool:
+        """Whether the command's bytes fit the board's receive buffer beside what may still wait
+        there unread: every command in flight but the oldest (which the firmware has taken). A lone
+        command always goes."""
+        waiting = sorted(self._in_flight.values(), key=lambda c: c.seq)[1:]
+        if not self._in_flight:
+            return True
+        unread = sum(len(c.line) + 1 for c in waiting)
+        return unread + len(command.body) + len(f"#{MAX_ID} \n") <= self.dialect.rx_bytes
 
     def _busy(self) -> int:
         """Commands holding a slot; a probe (a dozen bytes) may come on top."""
@@ -625,7 +637,9 @@ class SerialLink:
             return
         code = self.dialect.probe_for(last.code)
         if code is not None:
-            self._transmit(PendingCommand(code, code, DEFAULT_TIMEOUT_S, probe=True))
+            probe = PendingCommand(code, code, DEFAULT_TIMEOUT_S, probe=True)
+            if self._fits(probe):
+                self._transmit(probe)
 
     def _finish(self, command: PendingCommand, outcome: Outcome, reason: str, reply: Reply | None = None) -> None:
         if command.done():

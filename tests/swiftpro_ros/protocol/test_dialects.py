@@ -11,13 +11,17 @@ from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
 @pytest.fixture
 def port():
     scripted = ScriptedPort()
+    scripted.links = []
     yield scripted
+    for link in scripted.links:  # a link left open would retry the pty's path, which a later test reuses
+        link.close()
     scripted.close()
 
 
 def open_4x(port: ScriptedPort, **options) -> SerialLink:
     options.setdefault("probe_after_s", 60.0)
     link = SerialLink(port.path, **options)
+    port.links.append(link)
     link.set_dialect(GRBL_4)
     assert link.open(wait_s=3.0)
     return link
@@ -46,6 +50,7 @@ def test_a_query_answered_before_a_move_does_not_make_the_move_lost(port):
 
 def test_on_3x_the_same_sequence_proves_the_move_lost(port):
     link = SerialLink(port.path, probe_after_s=60.0)
+    port.links.append(link)
     assert link.open(wait_s=3.0)
     move = link.send("G0", 30.0, X=200, Y=0, Z=100, F=30)
     link.send("P2220")

@@ -8,13 +8,17 @@ from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
 @pytest.fixture
 def port():
     scripted = ScriptedPort()
+    scripted.links = []
     yield scripted
+    for link in scripted.links:  # also when a test failed: a link left open would retry the pty's path
+        link.close()
     scripted.close()
 
 
 def open_link(port: ScriptedPort, **options) -> SerialLink:
     options.setdefault("probe_after_s", 60.0)  # no probe unless a test is about probes
     link = SerialLink(port.path, **options)
+    port.links.append(link)
     assert link.open(wait_s=3.0)
     return link
 

@@ -1,0 +1,119 @@
+"""The driver against both firmware generations the arm ships with (3.2.0 Marlin based, 4.10.0 Grbl
+based): it reads the version and speaks that dialect; every behaviour here holds on both."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers.waiting import wait_for
+
+from swiftpro_ros.driver.core import SwiftproDriver
+from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.kinematics import firmware, firmware_v4
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.protocol.dialects import GRBL_4, MARLIN_3
+from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.port import SimulatedPort
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+FIRMWARES = ["3.2.0", "4.10.0"]
+TARGETS = [(220.0, 40.0, 110.0), (180.0, -90.0, 60.0), (260.0, 20.0, 150.0)]
+
+
+class Rig:
+    def __init__(self, tmp_path, version: str, arm: SimulatedArm | None = None, model: ArmModel | None = None,
+                 line_timing: bool = False, **link_options) -> None:
+        self.arm = arm or SimulatedArm(time_scale=10.0)
+        self.port = SimulatedPort(self.arm, tmp_path / f"tty-{version}", line_timing=line_timing, firmware=version)
+        self.port.start()
+        self.link = SerialLink(str(self.port.link_path), retry_period_s=0.1, **link_options)
+        self.driver = SwiftproDriver(self.link, model or ArmModel(Mode.NORMAL), report_rate_hz=50.0)
+        self.link.open(wait_s=3.0)
+        self.driver.wait_ready(15.0)
+
+    def close(self) -> None:
+        self.link.close()
+        self.port.stop()
+
+
+@pytest.fixture(params=FIRMWARES)
+def rig(request, tmp_path):
+    made = Rig(tmp_path, request.param)
+    yield made
+    made.close()
+
+
+def test_the_driver_reads_the_version_and_speaks_its_dialect(rig):
+    version = rig.port.firmware.VERSION
+    assert rig.driver.firmware_version == version
+    four = version.startswith("4")
+    assert rig.link.dialect is (GRBL_4 if four else MARLIN_3)
+    assert rig.driver.model.kinematics is (firmware_v4 if four else firmware)
+    assert rig.port.firmware.state.report_interval_s == pytest.approx(0.02, abs=0.002)
+    wait_for(lambda: rig.driver.state.valid, 3.0, "position reports")
+
+
+def test_moves_land_where_sent_in_the_firmware_generation_s_own_coordinates(rig):
+    for target in TARGETS:
+        rig.driver.move_to(*target, wait=True)
+        assert not rig.arm.is_moving()
+        assert rig.driver.reached_point() == pytest.approx(target, abs=0.3)
+    assert rig.link.stats.failed == 0 and rig.link.stats.rejected == 0
+
+
+def test_after_a_detach_and_a_hand_move_the_next_move_lands_where_sent(rig):
+    rig.driver.move_to(*TARGETS[1], wait=True)
+    rig.driver.set_attached(False).wait(5)
+    b, l, r = rig.arm.physical_angles()
+    rig.arm.move_by_hand(b + 15.0, l - 10.0, r + 8.0)
+    rig.driver.move_to(*TARGETS[0], wait=True)
+    assert rig.driver.reached_point() == pytest.approx(TARGETS[0], abs=0.3)
+
+
+def test_after_a_quick_stop_the_next_move_lands_where_sent(rig):
+    rig.driver.move_to(200.0, -60.0, 120.0, wait=True)
+    rig.driver.move_to(200.0, 60.0, 120.0, speed_mm_min=600.0)
+    wait_for(rig.arm.is_moving, 3.0, "the motion")
+    rig.driver.stop().wait(5)
+    wait_for(lambda: not rig.arm.is_moving(), 3.0, "the stop")
+    rig.driver.move_to(*TARGETS[0], wait=True)
+    assert rig.driver.reached_point() == pytest.approx(TARGETS[0], abs=0.3)
+
+
+def test_settings_come_back_after_the_cable_is_pulled(rig):
+    rig.port.unplug(for_seconds=0.3)  # the new port's open resets the board
+    wait_for(lambda: rig.link.stats.reconnects == 1, 5.0, "the reconnection")
+    wait_for(lambda: rig.driver.ready and rig.port.firmware.state.report_interval_s > 0, 15.0, "the settings")
+    rig.driver.move_to(*TARGETS[2], wait=True)
+    assert rig.driver.reached_point() == pytest.approx(TARGETS[2], abs=0.3)
+
+
+@pytest.mark.parametrize("version", FIRMWARES)
+@pytest.mark.parametrize("in_flight", [1, 2, 3, 4])
+def test_no_command_is_lost_at_any_max_in_flight_with_the_real_buffer_sizes(tmp_path, version, in_flight):
+    # Every byte takes its line time, so lines arrive while the firmware runs the one before them.
+    made = Rig(tmp_path, version, SimulatedArm(time_scale=5.0), line_timing=True, max_in_flight=in_flight)
+    try:
+        before, link_before = made.port.stats.lines_received, replace(made.link.stats)
+        moves = [made.driver.move_to(200.5 + 30 * (i % 2), -10.25 + i, 100.75, speed_mm_min=20000.0)
+                 for i in range(12)]
+        for move in moves:
+            move.wait(30)
+        assert made.port.stats.bytes_dropped == 0
+        assert made.link.stats.failed == link_before.failed and made.link.stats.resent == link_before.resent
+        assert made.port.stats.lines_received - before >= 12
+    finally:
+        made.close()
+
+
+@pytest.mark.parametrize("version", FIRMWARES)
+def test_a_calibrated_model_puts_the_tool_on_target_on_both(tmp_path, version):
+    truth = perturbed_geometry(7)
+    calibration_file = truth.save(tmp_path / "cal.yaml")
+    made = Rig(tmp_path, version, SimulatedArm(truth, time_scale=10.0), ArmModel.from_file(Mode.NORMAL, calibration_file))
+    try:
+        for target in TARGETS:
+            made.driver.move_to(*target, wait=True)
+            assert np.linalg.norm(made.arm.true_tool_point() - target) < 0.05
+    finally:
+        made.close()
