@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from swiftpro_ros.processes import ChildProcesses
+from swiftpro_ros.sim.port import DEFAULT_FIRMWARE
 
 STEP = "\n=== "
 REQUIRED_DROP = 3.0  # the demo succeeds when calibration cuts the RMS error at the test targets this much
@@ -181,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--poses", type=int, default=40, help="calibration poses to plan and record")
     parser.add_argument("--targets", type=int, default=8, help="test targets measured before and after")
     parser.add_argument("--time-scale", type=float, default=5.0, help="simulated time runs this much faster")
+    parser.add_argument("--firmware", default=DEFAULT_FIRMWARE, metavar="VERSION",
+                        help=f"firmware the simulated arm runs: 3.2.0 or 4.10.0 (default {DEFAULT_FIRMWARE})")
     parser.add_argument("--output", type=Path, default=Path("demo-output"), help="folder for everything (replaced)")
     args = parser.parse_args(argv)
 
@@ -198,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}) and laser tracker", flush=True)
         sim = children.start([executable("swiftpro-sim"), "--perturb", str(args.seed), "--link", str(link), "--tracker",
                               "--time-scale", str(args.time_scale), "--write-truth", str(out / "true_geometry.yaml"),
-                              "--seed", str(args.seed)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                              "--seed", str(args.seed), "--firmware", args.firmware],
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         print("  " + wait_line(sim, "serving", 30, "swiftpro-sim"))
         print(f"{STEP}2. driver on {link}", flush=True)
         children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],

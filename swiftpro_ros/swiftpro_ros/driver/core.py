@@ -6,6 +6,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from types import ModuleType
 
 import numpy as np
 
@@ -87,6 +88,7 @@ class SwiftproDriver:
         if report_rate_hz <= 0:
             raise ValueError("report rate must be positive")
         self.link = link
+        self._kinematics: ModuleType = firmware  # the firmware generation's, from P2203
         self.model = model
         self.report_rate_hz = report_rate_hz
         self.move_timeout_s = move_timeout_s
@@ -102,6 +104,16 @@ class SwiftproDriver:
         link.on_report(self._on_report)
         link.on_connect(self._start_up)
         link.on_connection_change(lambda connected, _: None if connected else self._ready.clear())
+
+    @property
+    def model(self) -> ArmModel:
+        return self._model
+
+    @model.setter
+    def model(self, model: ArmModel) -> None:
+        """A new model (a calibration loaded) speaks the connected firmware's kinematics too."""
+        model.kinematics = self._kinematics
+        self._model = model
 
     # ---- state ----
     @property
@@ -170,7 +182,8 @@ class SwiftproDriver:
         self.firmware_version = self.link.wait_for_firmware(timeout_s=None)
         dialect = dialect_for(self.firmware_version)
         self.link.set_dialect(dialect)
-        self.model.kinematics = firmware_v4 if dialect is GRBL_4 else firmware
+        self._kinematics = firmware_v4 if dialect is GRBL_4 else firmware
+        self._model.kinematics = self._kinematics
         self._restore_settings()
         self._ready.set()
 

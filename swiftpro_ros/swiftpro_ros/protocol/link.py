@@ -446,7 +446,7 @@ class SerialLink:
             self._handle_empty_reply(int(empty.group(1)))
             return
         spliced = _SPLICED_REPORT.search(line)
-        if spliced and spliced.start() > 0 and line[0] in "$o":
+        if spliced and spliced.start() > 0 and line[0] in "$o@":
             self.stats.spliced += 1
             self._splice_head = line[:spliced.start()]
             line = spliced.group(0)

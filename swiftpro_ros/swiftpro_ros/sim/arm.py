@@ -97,6 +97,8 @@ class SimulatedArm:
         self._rest = np.array(HOME_ANGLES, dtype=float)  # firmware angles when nothing moves
         self._physical_offset = np.zeros(3)  # physical minus firmware angles (after hand moves)
         self._queue: list[Motion] = []
+        self._last_end: float | None = None  # the end of the last motion, until it counts as a stop
+        self._stop_count = 0  # times the planner ran dry (the firmware's @9 moments)
         self.motors_on = [True, True, True, True]  # B, L, R, wrist servo
         self.power = True  # the 12 V supply
         self.tip_switch = False  # the suction cup's limit switch is pressed
@@ -151,11 +153,13 @@ class SimulatedArm:
         with self.lock:
             self.settle()
             t = self.now()
+            self._count_stop(t)
             start = max([t] + [m.end for m in self._queue])
             motion = Motion(start, duration, self.planned_angles(), np.asarray(end_angles, dtype=float),
                             start_xyz, end_xyz, tool)
             self.motors_on[:3] = [True, True, True]
             self._queue.append(motion)
+            self._last_end = motion.end
             return motion
 
     def halt(self) -> None:
@@ -163,6 +167,21 @@ class SimulatedArm:
         with self.lock:
             self._rest = self._firmware_angles(self.now())
             self._queue.clear()
+            if self._last_end is not None:
+                self._stop_count += 1
+                self._last_end = None
+
+    def _count_stop(self, t: float) -> None:
+        if self._last_end is not None and self._last_end <= t:
+            self._stop_count += 1
+            self._last_end = None
+
+    def stops(self) -> int:
+        """How many times the motion has come to an end so far (a new move queued at once after
+        one ended still counts it)."""
+        with self.lock:
+            self._count_stop(self.now())
+            return self._stop_count
 
     def is_moving(self) -> bool:
         with self.lock:

@@ -59,7 +59,7 @@ class Interpreter:
         self.state = FirmwareState()
         self.commands_executed = 0
         self._next_report = 0.0
-        self._was_moving = False
+        self._stops_seen = arm.stops()
 
     def execute(self, command: Command) -> Execution:
         """Run one command as the firmware would."""
@@ -139,11 +139,10 @@ class Interpreter:
         self._next_report = self.arm.now() + interval
 
     def motion_stopped(self) -> bool:
-        """True once each time the arm comes to rest."""
+        """True once each time the arm has come to rest since the last call."""
         self.arm.settle()
-        moving = self.arm.is_moving()
-        stopped = self._was_moving and not moving
-        self._was_moving = moving
+        stops = self.arm.stops()
+        stopped, self._stops_seen = stops > self._stops_seen, stops
         return stopped
 
     def set_tool(self, mode: Mode | None = None, height: float | None = None, front: float | None = None) -> None:

@@ -391,7 +391,12 @@ class SimulatedPort:
                 if line is not None:
                     self._send(line)
             for line in self.firmware.poll_reports():
-                self._send(line, from_interrupt=line.startswith("@9"))
+                if line.startswith("@9"):
+                    # Printed from the stepper interrupt the moment the planner runs dry: into the
+                    # middle of whatever the main loop is printing.
+                    threading.Thread(target=self._send, args=(line, True), daemon=True).start()
+                else:
+                    self._send(line)
 
     def _send(self, line: str, from_interrupt: bool = False) -> None:
         if self.faults.drop_probability and self._random.random() < self.faults.drop_probability:
@@ -421,5 +426,7 @@ class SimulatedPort:
             except OSError:
                 return False
             if self.line_timing:
-                self._tx_clock = self._pace(self._tx_clock, len(data))
+                due = self._tx_clock = max(self._tx_clock, time.monotonic()) + len(data) * BYTE_TIME_S
+        if self.line_timing:  # the bytes' line time, outside the lock: an interrupt's line may cut in
+            time.sleep(max(0.0, due - time.monotonic()))
         return True

@@ -1,5 +1,6 @@
 """The simulator over a real pseudo-terminal, driven by a client that speaks the maker's SDK bytes."""
 import os
+import threading
 import time
 
 import numpy as np
@@ -9,6 +10,7 @@ import serial
 from helpers.sdk_client import SdkClient
 
 from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.protocol.link import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import BOOT_LINES
 from swiftpro_ros.sim.port import BYTE_TIME_S, Faults, SimulatedPort
@@ -163,3 +165,40 @@ def test_no_power_is_reported_over_the_port(tmp_path):
         assert sdk.send("P2234") == ["ok", "V0"]
         assert sdk.send("G0 X200 Y0 Z100") == ["ok"]  # 3.2.0 has no power check on moves
         assert sdk.send("M2401 V22765") == ["E24"]
+
+
+def test_a_line_from_the_stepper_interrupt_lands_inside_the_line_being_printed(tmp_path):
+    with SimulatedPort(SimulatedArm(), tmp_path / "tty", line_timing=True) as served:
+        client = serial.Serial(str(served.link_path), 115200, timeout=0.5)
+        try:
+            served.wait_started(5.0)
+            time.sleep(0.3)
+            client.reset_input_buffer()
+            long_line = "@3 X200.00 Y0.00 Z100.00 R90.00" * 3  # 8 ms on the wire
+            printer = threading.Thread(target=served._send, args=(long_line,))
+            printer.start()
+            time.sleep(0.003)
+            served._send("@9 V0", from_interrupt=True)
+            printer.join(2.0)
+            received = client.read(len(long_line) + 20).decode()
+        finally:
+            client.close()
+    first = received.split("\r\n")[0]
+    assert "@9 V0" in first and not first.startswith("@9")  # cut into the line, not after it
+    assert first.replace("@9 V0", "") == long_line[:len(first) - 5]
+
+
+def test_the_link_reads_every_line_right_while_interrupt_reports_cut_into_others(tmp_path):
+    with SimulatedPort(SimulatedArm(time_scale=10.0), tmp_path / "tty", line_timing=True) as served:
+        link = SerialLink(str(served.link_path))
+        try:
+            link.open(wait_s=3.0)
+            link.wait_for_firmware(10.0)
+            link.request("M2122", V=1)
+            link.request("M2120", V=0.01)  # @3 at 100 Hz: the wire is busy most of the time
+            for i in range(10):
+                link.request("G0", 10.0, X=200 + 20 * (i % 2), Y=0, Z=100, F=3000)
+                link.request("G2203", 10.0)
+            assert link.stats.failed == 0 and link.stats.malformed == 0 and link.stats.bad_lines == 0
+        finally:
+            link.close()
