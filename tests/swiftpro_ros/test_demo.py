@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import yaml
 
 from swiftpro_ros import demo
@@ -18,10 +19,11 @@ def report_rms(report: str) -> tuple[float, float]:
     return float(before.group(1)), float(after.group(1))
 
 
-def test_shortened_demo_calibrates_and_the_error_drops(tmp_path):
+@pytest.mark.parametrize("firmware", ["3.2.0", "4.10.0"])
+def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
     out = tmp_path / "demo-output"
     result = subprocess.run([sys.executable, "-m", "swiftpro_ros.demo", "--poses", "26", "--targets", "3",
-                             "--time-scale", "8", "--output", str(out)],
+                             "--time-scale", "8", "--output", str(out), "--firmware", firmware],
                             capture_output=True, text=True, timeout=400)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     for step in range(1, 8):

@@ -59,7 +59,19 @@ def test_perturb_7_serves_a_believable_arm_and_its_tracker_sees_the_true_tool(tm
     assert not link.exists()
 
 
+def test_firmware_4_is_served_when_asked_for(tmp_path):
+    link = tmp_path / "ttySwiftPro"
+    sim = start_sim("--firmware", "4.10.0", "--link", str(link))
+    try:
+        with SdkClient(str(link)) as sdk:
+            assert sdk.send("P2203") == ["ok", "V4.10.0"]
+            assert "@1" in sdk.reports and "device name : SwiftPro" in sdk.other_lines
+    finally:
+        assert stop_sim(sim) == 0
+
+
 @pytest.mark.parametrize("args, message", [
+    (["--firmware", "5.0"], "unknown firmware '5.0'"),
     (["--garble", "2"], "--garble is a probability"),
     (["--geometry", "/nonexistent.yaml"], "cannot read geometry file"),
     (["--time-scale", "0"], "--time-scale must be positive"),

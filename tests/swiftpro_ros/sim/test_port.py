@@ -49,6 +49,26 @@ def test_sdk_session_device_info_position_polar_angles_pump_gripper_attach(link)
         assert float(report[4][1:]) == 120.0
 
 
+def test_sdk_session_on_firmware_4(tmp_path):
+    """The maker's SDK against 4.10.0: what it sends works; what changed shows (4 decimals, no V in
+    P2201, a move's ok when the motion has ended, E20 for what 4.x dropped)."""
+    arm = SimulatedArm(perturbed_geometry(7), time_scale=5.0)
+    with SimulatedPort(arm, tmp_path / "tty4", firmware="4.10.0") as served, SdkClient(str(served.link_path)) as sdk:
+        assert sdk.send("P2201") == ["ok", "SwiftPro"]
+        assert sdk.send("P2203") == ["ok", "V4.10.0"]
+        assert sdk.send("G0 X200 Y20 Z120 F30", timeout=10) == ["ok"]
+        assert not arm.is_moving()  # the ok came when the motion had ended
+        x, y, z = (float(t[1:]) for t in sdk.send("P2220")[1:])
+        assert (x, y, z) == pytest.approx((200, 20, 120), abs=0.3)
+        assert len(sdk.send("P2220")[1].split(".")[1]) == 4
+        assert sdk.send("G2203") == ["E20"] and sdk.send("M2200") == ["E20"]
+        assert sdk.send("M2019") == ["ok"] and sdk.send("G0 X210 Y20 Z120 F30") == ["E27"]
+        assert sdk.send("M17") == ["ok"]
+        assert sdk.send("M2120 V0.05") == ["ok"]
+        wait_for(lambda: len(sdk.reports) >= 4, 3.0, "four @3 position reports")
+        assert sdk.reports[-1].startswith("@3 X")
+
+
 def test_error_replies_reach_the_client(link):
     with SdkClient(str(link.link_path)) as sdk:
         assert sdk.send("G0 X500 Y0 Z100") == ["ok", "E22", "unreachable"]
