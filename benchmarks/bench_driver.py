@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
+from swiftpro_ros.protocol.dialects import dialect_for  # noqa: E402
 from swiftpro_ros.protocol.link import SerialLink  # noqa: E402
 from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
 from swiftpro_ros.sim.port import BYTE_TIME_S  # noqa: E402
@@ -71,12 +73,14 @@ def latency(tmp: Path, samples: int = 300, extra_args: tuple[str, ...] = (), lab
           f"p99 {np.percentile(delays, 99):.3f} ms, max {delays.max():.3f} ms")
 
 
-def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight: int) -> None:
-    arm = SimulatedArm(time_scale=1000.0)  # moves finish at once: the line is the bottleneck
-    with SimulatedPort(arm, tmp / f"tty-{name}", line_timing=True) as port:
+def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight: int,
+           firmware: str = "3.2.0", time_scale: float = 1000.0) -> None:
+    arm = SimulatedArm(time_scale=time_scale)  # 1000: moves finish at once, the line is the bottleneck
+    with SimulatedPort(arm, tmp / f"tty-{name}-{firmware}-{in_flight}", line_timing=True, firmware=firmware) as port:
         link = SerialLink(str(port.link_path), max_in_flight=in_flight)
         link.open(wait_s=3.0)
-        link.wait_for_firmware(10.0)  # the open reset the board
+        link.set_dialect(dialect_for(link.wait_for_firmware(10.0)))  # the open reset the board
+        link_before = replace(link.stats)
         before_rx = port.stats.lines_received
         start = time.monotonic()
         commands = [link.send(code, 10.0, **params) for code, params in code_params]
@@ -89,9 +93,11 @@ def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight:
         executed = port.stats.lines_received - before_rx
     allowed = max(tx_bytes, rx_bytes) * BYTE_TIME_S
     lost = len(commands) - executed
-    print(f"driver link, {name:6s}, max_in_flight={in_flight}: {len(commands)} commands in {elapsed:.3f} s, "
-          f"{tx_bytes} B out / {rx_bytes} B back; line needs {allowed:.3f} s -> {100 * allowed / elapsed:.1f} % "
-          f"of the line rate; lost {lost}, acknowledged {link.stats.acknowledged}, failed {link.stats.failed}")
+    failed = link.stats.failed - link_before.failed
+    print(f"firmware {firmware}, driver link, {name:6s}, max_in_flight={in_flight}: {len(commands)} commands in "
+          f"{elapsed:.3f} s, {tx_bytes} B out / {rx_bytes} B back; line needs {allowed:.3f} s -> "
+          f"{100 * allowed / elapsed:.1f} % of the line rate; lost {lost}, failed {failed}, "
+          f"bytes dropped {port.stats.bytes_dropped}")
 
 
 def makers_way(lines: list[str], tmp: Path, name: str, time_scale: float) -> None:
@@ -122,10 +128,14 @@ def main() -> None:
         latency(tmp, label=" (state at 20 Hz, reports at 20 Hz)")
         latency(tmp, extra_args=("-p", "rate:=1.0", "-p", "report_rate:=1.0"), label=" (state and reports at 1 Hz)")
         wrist = [("G2202", {"N": 3, "V": 10 + i % 160, "F": 6000}) for i in range(400)]
-        moves = [("G0", {"X": 200 + 30 * (i % 2), "Y": i % 5, "Z": 100, "F": 6000}) for i in range(100)]
-        for in_flight in (1, 2, 4):
-            stream(wrist, tmp, "wrist", in_flight)
-        stream(moves, tmp, "moves", 2)
+        for firmware in ("3.2.0", "4.10.0"):
+            for in_flight in (1, 2, 3, 4):
+                stream(wrist, tmp, "wrist", in_flight, firmware)
+            # Real-time moves with long lines: what the receive buffer's size really allows.
+            real_moves = [("G0", {"X": 200.125 + 30 * (i % 2), "Y": -10.5 + i % 5, "Z": 100.25, "F": 2000.5})
+                          for i in range(30)]
+            for in_flight in (1, 2, 3, 4):
+                stream(real_moves, tmp, "moves", in_flight, firmware, time_scale=5.0)
         makers_way([f"G2202 N3 V{10 + i % 160} F6000" for i in range(400)], tmp, "wrist", 1000.0)
         makers_way([f"G0 X{200 + 30 * (i % 2)} Y{i % 5} Z100 F10000" for i in range(100)], tmp, "moves", 1.0)
 
