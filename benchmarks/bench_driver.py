@@ -26,7 +26,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from swiftpro_ros.protocol.dialects import dialect_for  # noqa: E402
-from swiftpro_ros.protocol.link import SerialLink  # noqa: E402
+from swiftpro_ros.protocol.link import Outcome, SerialLink  # noqa: E402
 from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
 from swiftpro_ros.sim.port import BYTE_TIME_S  # noqa: E402
 from swiftpro_ros.sim.port import SimulatedPort  # noqa: E402
@@ -49,7 +49,11 @@ def latency(tmp: Path, samples: int = 300, extra_args: tuple[str, ...] = (), lab
             deadline = time.monotonic() + 30
             while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
                 rclpy.spin_once(node, timeout_sec=0.05)
-            time.sleep(1.0)  # let the driver restore its settings first
+            # The port's open reset the board: let it boot and the driver restore its settings.
+            port.wait_started(15.0)
+            while port.firmware.state.report_interval_s == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(0.5)
             sent = {}
             for i in range(samples):
                 angle = 10.0 + (i % 160) + i * 1e-3
@@ -81,7 +85,6 @@ def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight:
         link.open(wait_s=3.0)
         link.set_dialect(dialect_for(link.wait_for_firmware(10.0)))  # the open reset the board
         link_before = replace(link.stats)
-        before_rx = port.stats.lines_received
         start = time.monotonic()
         commands = [link.send(code, 10.0, **params) for code, params in code_params]
         for command in commands:
@@ -90,9 +93,8 @@ def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight:
         tx_bytes = sum(len(c.line) + 1 for c in commands)
         rx_bytes = sum(len(c.reply.line()) + 2 for c in commands)
         link.close()
-        executed = port.stats.lines_received - before_rx
     allowed = max(tx_bytes, rx_bytes) * BYTE_TIME_S
-    lost = len(commands) - executed
+    lost = sum(c.outcome is not Outcome.ACKNOWLEDGED for c in commands)
     failed = link.stats.failed - link_before.failed
     print(f"firmware {firmware}, driver link, {name:6s}, max_in_flight={in_flight}: {len(commands)} commands in "
           f"{elapsed:.3f} s, {tx_bytes} B out / {rx_bytes} B back; line needs {allowed:.3f} s -> "
@@ -104,16 +106,17 @@ def makers_way(lines: list[str], tmp: Path, name: str, time_scale: float) -> Non
     arm = SimulatedArm(time_scale=time_scale)
     with SimulatedPort(arm, tmp / f"tty-maker-{name}", line_timing=True) as port:
         client = serial.Serial(str(port.link_path), 115200, timeout=0.05)
+        port.wait_started(15.0)  # the maker's node writes at once and loses it all to the boot: wait
         data = "".join(line + "\r\n" for line in lines).encode()
         start = time.monotonic()
         client.write(data)
         client.flush()
-        deadline = start + 120
-        while port.stats.lines_received + port.stats.bytes_dropped // 20 < len(lines) and time.monotonic() < deadline:
-            time.sleep(0.01)
-            if port.stats.lines_received >= len(lines):
-                break
-            if time.monotonic() - start > len(data) * BYTE_TIME_S * 1.5 + 2 and not arm.is_moving():
+        deadline, last_count, quiet_since = start + 120, -1, time.monotonic()
+        while time.monotonic() < deadline:  # until the arm is still and no line has arrived for 1 s
+            time.sleep(0.05)
+            if port.stats.lines_received != last_count or arm.is_moving():
+                last_count, quiet_since = port.stats.lines_received, time.monotonic()
+            elif time.monotonic() - quiet_since > 1.0:
                 break
         elapsed = time.monotonic() - start
         client.close()
