@@ -81,7 +81,7 @@ _ID = re.compile(r"\d*")
 
 
 @dataclass
-class Outcome:
+class Status:
     """What one command did: the status code, the reply's payload, text printed just before it,
     and when the command loop may go on (``None``: at once)."""
 
@@ -92,7 +92,7 @@ class Outcome:
     blocks: bool = False
 
 
-SSCANF_FAILED = Outcome(CMD_ERROR, prefix="sscanf 1\r\n")  # the failure branch prints (sscanf(...) < n) == 1
+SSCANF_FAILED = Status(CMD_ERROR, prefix="sscanf 1\r\n")  # the failure branch prints (sscanf(...) < n) == 1
 
 
 @dataclass
@@ -187,7 +187,7 @@ def _flag(payload: str, letter: str, highest: int) -> int | None:
     return None
 
 
-GHandler = Callable[["Firmware4", str], Outcome]
+GHandler = Callable[["Firmware4", str], Status]
 
 
 class Firmware4(Interpreter):
@@ -338,7 +338,7 @@ class Firmware4(Interpreter):
         return None  # '$' (Grbl's system commands) is not modelled; everything else has no reply
 
     @staticmethod
-    def _reply(id_text: str, outcome: Outcome) -> str:
+    def _reply(id_text: str, outcome: Status) -> str:
         """add_result_to_report: '$n', the status and the payload, spaces only between non-empty parts."""
         words = [w for w in (f"${id_text}" if id_text else "", status_text(outcome.code)) if w]
         line = " ".join(words)
@@ -354,7 +354,7 @@ class Firmware4(Interpreter):
         return Execution(line, send_at, send_at is not None, when_idle=command.code[:1] in ("G", "M"))
 
     # ---- gc_execute_line ----
-    def _gc_execute(self, line: str) -> Outcome:
+    def _gc_execute(self, line: str) -> Status:
         """gcode.c:gc_execute_line: G/M/P/S words go to the uArm handlers first (with the rest of the
         line); otherwise the few Grbl words modelled here (G0, G1, G90, G91 and no-op modal words)."""
         words: dict[str, float] = {}
@@ -364,58 +364,58 @@ class Firmware4(Interpreter):
         while i < len(line):
             letter = line[i]
             if not "A" <= letter <= "Z":
-                return Outcome(EXPECTED_LETTER)
+                return Status(EXPECTED_LETTER)
             parsed = read_float(line, i + 1)
             if parsed is None:
-                return Outcome(BAD_NUMBER)
+                return Status(BAD_NUMBER)
             value, i = parsed
             code = math.trunc(value)
             fraction = round(100 * (value - code))
             if letter in "MPS" and fraction > 0:
-                return Outcome(NOT_INTEGER)
+                return Status(NOT_INTEGER)
             if letter in "GMPS":
                 handler = self.COMMANDS[letter].get(code)
                 if handler is not None:
                     return handler(self, line[i:])
             if letter == "G":
                 if fraction > 0:
-                    return Outcome(NOT_INTEGER)
+                    return Status(NOT_INTEGER)
                 if code in (0, 1):
                     if motion is not None:
-                        return Outcome(MODAL_VIOLATION)
+                        return Status(MODAL_VIOLATION)
                     motion = code
                 elif code in (90, 91):
                     distance = code
                 elif code not in (17, 21, 40, 54, 61, 94):  # plane XY, mm, no cutter comp, G54, exact path, per min
-                    return Outcome(UNSUPPORTED)  # everything else Grbl has (G4, G10, G28, G92 ...) is not modelled
+                    return Status(UNSUPPORTED)  # everything else Grbl has (G4, G10, G28, G92 ...) is not modelled
                 continue
             if letter == "M":
                 if code not in (1, 3, 4, 5, 8, 9):  # optional stop, spindle and coolant: nothing on the arm
-                    return Outcome(UNSUPPORTED)  # M0/M2/M30 (program flow) are not modelled
+                    return Status(UNSUPPORTED)  # M0/M2/M30 (program flow) are not modelled
                 continue
             if letter == "P":
                 continue  # an unknown P code: Grbl marks a stale word bit (ambiguous in the source); ok
             if letter not in "FIJKLNPRSTXYZ":
-                return Outcome(UNSUPPORTED)
+                return Status(UNSUPPORTED)
             if letter in words:
-                return Outcome(WORD_REPEATED)
+                return Status(WORD_REPEATED)
             if letter in "FNPTS" and value < 0:
-                return Outcome(NEGATIVE_VALUE)
+                return Status(NEGATIVE_VALUE)
             words[letter] = value
         axes = {k: words[k] for k in "XYZ" if k in words}
         mode = self._motion_mode if motion is None else motion
         feed = words.get("F", self._feed)  # F is modal
         moving = bool(axes)  # axis words alone mean the modal motion
         if (motion is not None or moving) and mode == 1 and feed == 0:
-            return Outcome(UNDEFINED_FEED)
+            return Status(UNDEFINED_FEED)
         if set(words) - {"F", "N", "S", "T", "X", "Y", "Z"}:  # I, J, K, L, R: no G2/G3 here
-            return Outcome(UNUSED_WORDS)
+            return Status(UNUSED_WORDS)
         self._feed = feed
         if distance is not None:
             self._incremental = distance == 91
         self._motion_mode = mode
         if not moving:
-            return Outcome(OK)
+            return Status(OK)
         target = self._gc_position.copy()
         for k, axis in enumerate("XYZ"):
             if axis in axes:
@@ -426,19 +426,19 @@ class Firmware4(Interpreter):
         return outcome
 
     # ---- motion ----
-    def _mc_line(self, linear: bool, target: np.ndarray, feed: float) -> Outcome:
+    def _mc_line(self, linear: bool, target: np.ndarray, feed: float) -> Status:
         """motion_control.c:mc_line. E27 unless the three motors are enabled, E22 unless the target's
         angles are legal, F = 0: ok and nothing moves. G0 (``linear`` False): one joint-space block.
         G1-type: the Cartesian line from the commanded position in max(10, dist*30/F) points at
         F <= 100, each point a block, points with illegal angles skipped, slower acceleration."""
         if self._motor_bits & 0x07 != 0x07:
-            return Outcome(ENABLE_ERROR)
+            return Status(ENABLE_ERROR)
         tool = self.state.tool
         end = np.array(kin.ik(*target, tool), dtype=float)
         if int(kin.joint_reach(*end)) != Reach.OK:
-            return Outcome(COORD_ERROR)
+            return Status(COORD_ERROR)
         if feed == 0:
-            return Outcome(OK)
+            return Status(OK)
         accel = np.full(3, self.eeprom.acceleration_pu_s2)  # settings_init: the stored values again
         if linear:
             feed = min(feed, LINEAR_FEED_CAP)
@@ -457,7 +457,7 @@ class Firmware4(Interpreter):
         send_at = self._queue_blocks(angles, duration, linear)
         self._target = angles[-1].copy()
         self._run_flag = True
-        return Outcome(OK, send_at=send_at, blocks=send_at is not None)
+        return Status(OK, send_at=send_at, blocks=send_at is not None)
 
     @staticmethod
     def _block_time(direction_deg: np.ndarray, length_deg: float, feed: float, accel: np.ndarray) -> float:
@@ -617,7 +617,7 @@ class Firmware4(Interpreter):
             return lines
 
     # ---- G commands (uarm_protocol.c:uarm_execute_g_cmd) ----
-    def _g2004(self, p: str) -> Outcome:
+    def _g2004(self, p: str) -> Status:
         fields = scan(p, "Pd")
         if fields is None:
             return SSCANF_FAILED
@@ -626,16 +626,16 @@ class Firmware4(Interpreter):
         # after ms + 1 ticks (one tick when negative); with ms = 0 the tick never looks: no end.
         start = max(self.arm.now(), self._paused_until())
         self._delay_until = math.inf if ms == 0 else start + (max(ms, 0) + 1) / 1000.0
-        return Outcome(OK)
+        return Status(OK)
 
-    def _polar_move(self, p: str, relative: bool) -> Outcome:
+    def _polar_move(self, p: str, relative: bool) -> Status:
         """G2201 S R H F (absolute polar) and G2205 (relative to the commanded position)."""
         fields = scan(p, "SfRfHfFf")
         if fields is None:
             return SSCANF_FAILED
         values = [number(f) for f in fields]
         if None in values:
-            return Outcome(OK)  # read_float failed: the handler returns false, which is UARM_CMD_OK
+            return Status(OK)  # read_float failed: the handler returns false, which is UARM_CMD_OK
         s, r, h, feed = (float(v) for v in values)
         if relative:
             x, y, z = kin.fk(*self._target, self.state.tool)
@@ -643,18 +643,18 @@ class Firmware4(Interpreter):
         target = np.array(firmware.cartesian_from_polar(s, r, h), dtype=float)
         return self._mc_line(True, target, feed)
 
-    def _g2202(self, p: str) -> Outcome:
+    def _g2202(self, p: str) -> Status:
         fields = scan(p, "NdVfFf")
         if fields is None:
             return SSCANF_FAILED
         joint, value, feed = int(fields[0]), number(fields[1]), number(fields[2])
         if value is None or feed is None:
-            return Outcome(OK)
+            return Status(OK)
         if joint == 3:
             self._set_effector_angle(value)
-            return Outcome(OK)
+            return Status(OK)
         if joint not in (0, 1, 2):
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         angles = self._target.copy()  # the other joints: the commanded ones
         angles[joint] = value
         return self._mc_line(False, np.array(kin.fk(*angles, self.state.tool), dtype=float), feed)
@@ -670,210 +670,210 @@ class Firmware4(Interpreter):
         self.state.wrist_deg = angle
         self.arm.wrist_pot_deg = angle
 
-    def _g2204(self, p: str) -> Outcome:
+    def _g2204(self, p: str) -> Status:
         fields = scan(p, "XfYfZfFf")
         if fields is None:
             return SSCANF_FAILED
         values = [number(f) for f in fields]
         if None in values:
-            return Outcome(OK)
+            return Status(OK)
         offset = np.array(values[:3], dtype=float)
         target = np.array(kin.fk(*self._target, self.state.tool), dtype=float) + offset
         return self._mc_line(True, target, float(values[3]))
 
-    def _g2206(self, p: str) -> Outcome:
+    def _g2206(self, p: str) -> Status:
         fields = scan(p, "BfLfRfFf")
         if fields is None:
             return SSCANF_FAILED
         values = [number(f) for f in fields]
         if None in values:
-            return Outcome(OK)
+            return Status(OK)
         target = np.array(kin.fk(*values[:3], self.state.tool), dtype=float)
         return self._mc_line(False, target, float(values[3]))
 
     # ---- M commands (uarm_execute_m_cmd) ----
-    def _m17(self, p: str) -> Outcome:
+    def _m17(self, p: str) -> Status:
         """uarm_cmd_m17: all drivers and the effector on, then the encoders again. No delay."""
         self.arm.motors_on = [True] * 4
         self._motor_bits = 0x0F
         self._update_motor_position()
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2019(self, p: str) -> Outcome:
+    def _m2019(self, p: str) -> Status:
         """uarm_cmd_m2019 (and M18): all drivers and the effector off; later moves answer E27."""
         self.arm.halt()
         self._motions, self._held_motions = [], []  # what the planner still holds turns nothing
         self.arm.motors_on = [False] * 4
         self._motor_bits = 0x00
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m204(self, p: str) -> Outcome:
+    def _m204(self, p: str) -> Status:
         fields = scan(p, "Af")
         if fields is None:
             return SSCANF_FAILED
         value = number(fields[0])
         if value is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         self.eeprom.acceleration_pu_s2 = value  # $120..$122, stored
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2120(self, p: str) -> Outcome:
+    def _m2120(self, p: str) -> Status:
         fields = scan(p, "Vs")
         if fields is None:
             return SSCANF_FAILED
         seconds = number(fields[0])
         if seconds is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         ms = int(seconds * 1000)
         # cycle_report_start: a report every ms + 1 ticks of the 1 ms timer; 0 or less stops them.
         self.set_report_interval((ms + 1) / 1000.0 if ms > 0 else 0.0)
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2121(self, p: str) -> Outcome:
+    def _m2121(self, p: str) -> Status:
         self.set_report_interval(0.0)
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2122(self, p: str) -> Outcome:
+    def _m2122(self, p: str) -> Status:
         value = _flag(p, "V", 1)
         if value is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         self._run_flag = False
         self.state.motion_report = value == 1
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2123(self, p: str) -> Outcome:
+    def _m2123(self, p: str) -> Status:
         """Closed-loop re-sync on/off (its own corrective G0s are not simulated); V1 re-reads the encoders."""
         value = _flag(p, "V", 1)
         if value is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         if value == 1:
             self._update_motor_position()
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2124(self, p: str) -> Outcome:
-        return Outcome(OK) if _flag(p, "V", 1) is not None else Outcome(CMD_ERROR)
+    def _m2124(self, p: str) -> Status:
+        return Status(OK) if _flag(p, "V", 1) is not None else Status(CMD_ERROR)
 
-    def _m2201(self, p: str) -> Outcome:
+    def _m2201(self, p: str) -> Status:
         """uarm_cmd_m2201: N0..N2 enable all three drivers but set one bit each (base 0x04, left 0x01,
         right 0x02); N3 the effector (0x08). Then the encoders again."""
         joint = _flag(p, "N", 3)
         if joint is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         if joint == 3:
             self.arm.motors_on[3] = True
         else:
             self.arm.motors_on[:3] = [True, True, True]
         self._motor_bits |= (0x04, 0x01, 0x02, 0x08)[joint]
         self._update_motor_position()
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2202(self, p: str) -> Outcome:
+    def _m2202(self, p: str) -> Status:
         """uarm_cmd_m2202: disables that one driver (N0 base, N1 left, N2 right, N3 effector)."""
         joint = _flag(p, "N", 3)
         if joint is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         if joint < 3:
             self.arm.halt()
         self.arm.motors_on[joint] = False
         self._motor_bits &= ~(0x04, 0x01, 0x02, 0x08)[joint]
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2203(self, p: str) -> Outcome:
+    def _m2203(self, p: str) -> Status:
         """uarm_cmd_m2203 tests bit 1 << N: N0 answers for the left motor, N1 the right, N2 the base."""
         joint = _flag(p, "N", 3)
         if joint is None:
-            return Outcome(CMD_ERROR)
-        return Outcome(OK, f"V{int(bool(self._motor_bits & (1 << joint)))}")
+            return Status(CMD_ERROR)
+        return Status(OK, f"V{int(bool(self._motor_bits & (1 << joint)))}")
 
-    def _m2210(self, p: str) -> Outcome:
+    def _m2210(self, p: str) -> Status:
         """beep_tone: the buzzer sounds T ms; sync commands and every sync reply wait meanwhile."""
         fields = scan(p, "FuTd")
         if fields is None:
             return SSCANF_FAILED
         if number(fields[0]) is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         start = max(self.arm.now(), self._paused_until())
         self._beep_until = start + max(int(fields[1]), 0) / 1000.0
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2215(self, p: str) -> Outcome:
+    def _m2215(self, p: str) -> Status:
         self.eeprom.acceleration_pu_s2 = ACCELERATION_PU_S2  # settings_restore: Grbl's defaults
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2220(self, p: str) -> Outcome:
+    def _m2220(self, p: str) -> Status:
         """Coordinates to angles with no reach check: out of reach gives nan."""
         values = self._scan_numbers(p, "XfYfZf")
-        if isinstance(values, Outcome):
+        if isinstance(values, Status):
             return values
         b, l, r = kin.ik(*values, self.state.tool)
-        return Outcome(OK, _fixed((b, l, r), "BLR"))
+        return Status(OK, _fixed((b, l, r), "BLR"))
 
-    def _m2221(self, p: str) -> Outcome:
+    def _m2221(self, p: str) -> Status:
         values = self._scan_numbers(p, "BfLfRf")
-        if isinstance(values, Outcome):
+        if isinstance(values, Status):
             return values
-        return Outcome(OK, _fixed(kin.fk(*values, self.state.tool), "XYZ"))
+        return Status(OK, _fixed(kin.fk(*values, self.state.tool), "XYZ"))
 
-    def _m2222(self, p: str) -> Outcome:
+    def _m2222(self, p: str) -> Status:
         """is_angle_legal of a target (P1: X, Y, Z are S, R, H): ok V1 / ok V0."""
         fields = scan(p, "XfYfZfPd")
         if fields is None:
             return SSCANF_FAILED
         values = [number(f) for f in fields[:3]]
         if None in values or int(fields[3]) not in (0, 1):
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         point = firmware.cartesian_from_polar(*values) if int(fields[3]) == 1 else values
-        return Outcome(OK, f"V{int(int(kin.reach(*point, self.state.tool)) == Reach.OK)}")
+        return Status(OK, f"V{int(int(kin.reach(*point, self.state.tool)) == Reach.OK)}")
 
-    def _scan_numbers(self, p: str, spec: str) -> list[float] | Outcome:
+    def _scan_numbers(self, p: str, spec: str) -> list[float] | Status:
         """A bool handler's fields as numbers, or its failure (sscanf: E21 after 'sscanf 1'; read_float: E21)."""
         fields = scan(p, spec)
         if fields is None:
             return SSCANF_FAILED
         values = [number(f) for f in fields]
         if None in values:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         return [float(v) for v in values]
 
-    def _m2231(self, p: str) -> Outcome:
+    def _m2231(self, p: str) -> Status:
         value = _flag(p, "V", 2)
         if value is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         self._pump = value
         self.state.pump = value != 0
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2232(self, p: str) -> Outcome:
+    def _m2232(self, p: str) -> Status:
         value = _flag(p, "V", 1)
         if value is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         self.state.gripper = value == 1
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2233(self, p: str) -> Outcome:
+    def _m2233(self, p: str) -> Status:
         value = _flag(p, "V", 1)
         if value is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         self._laser = value == 1
-        return Outcome(OK)
+        return Status(OK)
 
-    def _pin_command(self, p: str, highest: int) -> Outcome:
+    def _pin_command(self, p: str, highest: int) -> Status:
         """M2240/M2241 N<pin>V<0|1> (digitalWrite / pinMode): checked, nothing to simulate."""
         fields = scan(p, "NdVd")
         if fields is None:
             return SSCANF_FAILED
         pin, value = int(fields[0]), int(fields[1])
-        return Outcome(OK) if 0 <= pin <= highest and value in (0, 1) else Outcome(CMD_ERROR)
+        return Status(OK) if 0 <= pin <= highest and value in (0, 1) else Status(CMD_ERROR)
 
-    def _m2400(self, p: str) -> Outcome:
+    def _m2400(self, p: str) -> Status:
         """uarm_cmd_m2400: one character after S (line[1] - '0'), so S10 is S1 and ':' is 10; an
         unknown value keeps the mode. Saved to EEPROM. A stepper mode homes its effector, which
         holds the loop until it times out (no such effector here)."""
         if len(p) < 2 or p[0] != "S" or not "0" <= p[1] <= "\x7f":
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         value = ord(p[1]) - ord("0")
         if not 0 <= value <= max(WorkMode):
-            return Outcome(OK)
+            return Status(OK)
         mode = WorkMode(value)
         offsets = (ToolOffset(self.eeprom.user_height_mm, self.eeprom.user_front_mm) if mode is WorkMode.USER
                    else kin.MODE_OFFSETS[mode])
@@ -884,13 +884,13 @@ class Firmware4(Interpreter):
         homing = EFFECTOR_HOMING_S.get(mode)
         if homing:  # protocol_main_loop only watches the effector's limit switch: no input, no reports
             self._loop_blocked_until = self.arm.now() + homing
-            return Outcome(OK, prefix="effect check timeout!\r\n", send_at=self._loop_blocked_until, blocks=True)
-        return Outcome(OK)
+            return Status(OK, prefix="effect check timeout!\r\n", send_at=self._loop_blocked_until, blocks=True)
+        return Status(OK)
 
     def _apply_tool(self) -> None:
         self.state.tool = self._eeprom_tool()
 
-    def _m2401(self, p: str) -> Outcome:
+    def _m2401(self, p: str) -> Status:
         """uarm_angle.c:single_point_reference, with no unlock code: the encoders' readings now become
         reference point B, stored; the start angles are read again (the step counts stay)."""
         body = self.arm.encoder_angles()
@@ -899,108 +899,108 @@ class Firmware4(Interpreter):
         reread = self._measured()
         self._target = self._target - self._init_angles + reread
         self._init_angles = reread
-        return Outcome(OK)
+        return Status(OK)
 
-    def _m2410(self, p: str) -> Outcome:
+    def _m2410(self, p: str) -> Status:
         """The height offset becomes the arm's own z now (S is ignored): the tool point reads Z = 0."""
         _, _, z = kin.fk(*self._measured(), ToolOffset(0.0, 0.0))
         self.eeprom.height_mm = float(z)
         self._save_user_offsets()
-        return Outcome(OK)
+        return Status(OK)
 
-    def _offset(self, p: str, letter: str, height: bool) -> Outcome:
+    def _offset(self, p: str, letter: str, height: bool) -> Status:
         """M2411 S<front> and M2413 H<height>: stored, and kept as the user mode's offsets."""
         values = self._scan_numbers(p, f"{letter}f")
-        if isinstance(values, Outcome):
+        if isinstance(values, Status):
             return values
         if height:
             self.eeprom.height_mm = values[0]
         else:
             self.eeprom.front_mm = values[0]
         self._save_user_offsets()
-        return Outcome(OK)
+        return Status(OK)
 
     def _save_user_offsets(self) -> None:
         """save_sys_param + save_user_endoffest."""
         self.eeprom.user_height_mm, self.eeprom.user_front_mm = self.eeprom.height_mm, self.eeprom.front_mm
         self._apply_tool()
 
-    def _m2412(self, p: str) -> Outcome:
+    def _m2412(self, p: str) -> Status:
         values = self._scan_numbers(p, "Vf")
-        if isinstance(values, Outcome):
+        if isinstance(values, Status):
             return values
         self.eeprom.effector_angle_offset = values[0]
-        return Outcome(OK)
+        return Status(OK)
 
     # ---- P commands (uarm_execute_p_cmd) ----
-    def _p2200(self, p: str) -> Outcome:
-        return Outcome(OK, _fixed(self._measured(), "BLR"))
+    def _p2200(self, p: str) -> Status:
+        return Status(OK, _fixed(self._measured(), "BLR"))
 
-    def _p2206(self, p: str) -> Outcome:
+    def _p2206(self, p: str) -> Status:
         joint = _flag(p, "N", 3)
         if joint is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         value = self.state.wrist_deg if joint == 3 else self._measured()[joint]  # N0 base, N1 left, N2 right
-        return Outcome(OK, f"V{value:.4f}")
+        return Status(OK, f"V{value:.4f}")
 
-    def _p2220(self, p: str) -> Outcome:
-        return Outcome(OK, _fixed(self.reported_position(), "XYZ"))
+    def _p2220(self, p: str) -> Status:
+        return Status(OK, _fixed(self.reported_position(), "XYZ"))
 
-    def _p2221(self, p: str) -> Outcome:
+    def _p2221(self, p: str) -> Status:
         """S = the tool point's radius, R = the measured base angle, H = z."""
         x, y, z = self.reported_position()
-        return Outcome(OK, _fixed((math.hypot(x, y), self._measured()[0], z), "SRH"))
+        return Status(OK, _fixed((math.hypot(x, y), self._measured()[0], z), "SRH"))
 
-    def _p2231(self, p: str) -> Outcome:
+    def _p2231(self, p: str) -> Status:
         """get_pump_status: with the pump output high it prints its two ADC readings first, with no
         line end, so they run into the reply."""
         if self._pump != 1:
-            return Outcome(OK, "V0")
+            return Status(OK, "V0")
         adc = PUMP_ADC_HOLDING if self.arm.tip_switch else PUMP_ADC_RUNNING
         value = 0 if adc < 10 else 2 if adc <= 70 else 1
-        return Outcome(OK, f"V{value}", prefix=f"value:{adc}      value2:{adc}")
+        return Status(OK, f"V{value}", prefix=f"value:{adc}      value2:{adc}")
 
-    def _p2236(self, p: str) -> Outcome:
+    def _p2236(self, p: str) -> Status:
         fields = scan(p, "Nd")
         if fields is None:
             return SSCANF_FAILED
-        return Outcome(OK, "V1") if int(fields[0]) in (0, 1) else Outcome(CMD_ERROR)  # pulled up: released
+        return Status(OK, "V1") if int(fields[0]) in (0, 1) else Status(CMD_ERROR)  # pulled up: released
 
-    def _p2240(self, p: str) -> Outcome:
+    def _p2240(self, p: str) -> Status:
         fields = scan(p, "Nd")
         if fields is None:
             return SSCANF_FAILED
-        return Outcome(OK, "V0") if 0 <= int(fields[0]) <= 69 else Outcome(CMD_ERROR)
+        return Status(OK, "V0") if 0 <= int(fields[0]) <= 69 else Status(CMD_ERROR)
 
-    def _p2241(self, p: str) -> Outcome:
+    def _p2241(self, p: str) -> Status:
         fields = scan(p, "Nd")
         if fields is None:
             return SSCANF_FAILED
         pin = int(fields[0])
         if not 0 <= pin <= 15:
-            return Outcome(CMD_ERROR)
-        return Outcome(OK, f"V{POWER_ADC if pin == 5 and self.arm.power else 0}")
+            return Status(CMD_ERROR)
+        return Status(OK, f"V{POWER_ADC if pin == 5 and self.arm.power else 0}")
 
-    def _p2242(self, p: str) -> Outcome:
+    def _p2242(self, p: str) -> Status:
         b, l, r = self.eeprom.reference or self._raw_counts(REFERENCE_POINT_B)
-        return Outcome(OK, f"B{b} L{l} R{r}")
+        return Status(OK, f"B{b} L{l} R{r}")
 
-    def _p2243(self, p: str) -> Outcome:
+    def _p2243(self, p: str) -> Status:
         b, l, r = self._raw_counts(self.arm.encoder_angles())
-        return Outcome(OK, f"B{b} L{l} R{r}")
+        return Status(OK, f"B{b} L{l} R{r}")
 
     # ---- S commands (uarm_execute_s_cmd) ----
-    def _s1000(self, p: str) -> Outcome:
+    def _s1000(self, p: str) -> Status:
         value = _flag(p, "V", 1)
         if value is None:
-            return Outcome(CMD_ERROR)
+            return Status(CMD_ERROR)
         if value == 0:
             self._feed_hold()
         else:
             self._cycle_start()
-        return Outcome(OK)
+        return Status(OK)
 
-    def _s1100(self, p: str) -> Outcome:
+    def _s1100(self, p: str) -> Status:
         """mc_reset, then main.c's re-init without update_motor_position: the motion stops, F is 0 and
         gc_state.position becomes the step counters in planner units (ALARM mid-move: not modelled)."""
         self.arm.halt()
@@ -1008,7 +1008,7 @@ class Firmware4(Interpreter):
         steps = self._step_position()
         self._gc_position = np.array([steps[1], steps[2], steps[0]])
         self._feed, self._incremental, self._motion_mode = 0.0, False, 0
-        return Outcome(OK)
+        return Status(OK)
 
     COMMANDS: dict[str, dict[int, GHandler]] = {
         "G": {
@@ -1033,7 +1033,7 @@ class Firmware4(Interpreter):
             2202: _m2202,
             2203: _m2203,
             2210: _m2210,
-            2213: lambda fw, p: Outcome(OK),  # no button reports or actions in 4.x
+            2213: lambda fw, p: Status(OK),  # no button reports or actions in 4.x
             2215: _m2215,
             2220: _m2220,
             2221: _m2221,
@@ -1041,7 +1041,7 @@ class Firmware4(Interpreter):
             2231: _m2231,
             2232: _m2232,
             2233: _m2233,
-            2234: lambda fw, p: Outcome(OK),
+            2234: lambda fw, p: Status(OK),
             2240: lambda fw, p: fw._pin_command(p, 69),
             2241: lambda fw, p: fw._pin_command(p, 69),
             2400: _m2400,
@@ -1053,26 +1053,26 @@ class Firmware4(Interpreter):
         },
         "P": {
             2200: _p2200,
-            2201: lambda fw, p: Outcome(OK, DEVICE_NAME),  # no V
-            2202: lambda fw, p: Outcome(OK, HARDWARE_VERSION),
-            2203: lambda fw, p: Outcome(OK, FIRMWARE_VERSION),
-            2204: lambda fw, p: Outcome(OK, API_VERSION),
-            2205: lambda fw, p: Outcome(OK, f"V{BLE_UUID}"),
+            2201: lambda fw, p: Status(OK, DEVICE_NAME),  # no V
+            2202: lambda fw, p: Status(OK, HARDWARE_VERSION),
+            2203: lambda fw, p: Status(OK, FIRMWARE_VERSION),
+            2204: lambda fw, p: Status(OK, API_VERSION),
+            2205: lambda fw, p: Status(OK, f"V{BLE_UUID}"),
             2206: _p2206,
             2220: _p2220,
             2221: _p2221,
             2231: _p2231,
-            2232: lambda fw, p: Outcome(OK, f"V{int(fw.state.gripper)}"),  # closed, nothing in it: 1
-            2233: lambda fw, p: Outcome(OK, f"V{int(fw.arm.tip_switch)}"),
-            2234: lambda fw, p: Outcome(OK, f"V{int(fw.arm.power)}"),
-            2235: lambda fw, p: Outcome(OK, f"V{int(fw._laser)}"),
+            2232: lambda fw, p: Status(OK, f"V{int(fw.state.gripper)}"),  # closed, nothing in it: 1
+            2233: lambda fw, p: Status(OK, f"V{int(fw.arm.tip_switch)}"),
+            2234: lambda fw, p: Status(OK, f"V{int(fw.arm.power)}"),
+            2235: lambda fw, p: Status(OK, f"V{int(fw._laser)}"),
             2236: _p2236,
             2240: _p2240,
             2241: _p2241,
             2242: _p2242,
             2243: _p2243,
-            2244: lambda fw, p: Outcome(OK, "V0"),  # all three encoders answer
-            2400: lambda fw, p: Outcome(OK, f"V{fw.eeprom.mode}"),
+            2244: lambda fw, p: Status(OK, "V0"),  # all three encoders answer
+            2400: lambda fw, p: Status(OK, f"V{fw.eeprom.mode}"),
         },
         "S": {
             1000: _s1000,

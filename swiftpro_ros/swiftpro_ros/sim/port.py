@@ -197,7 +197,7 @@ class SimulatedPort:
                 continue
             if not self._connected.is_set():
                 self._connected.set()  # a client opened the port: DTR resets the board
-                self._request_reset()
+                self.reset_board()
             if not events:
                 continue
             try:
@@ -212,7 +212,8 @@ class SimulatedPort:
                     self._rx_clock = self._pace(self._rx_clock, 1)
                 self._receive_byte(byte)
 
-    def _request_reset(self) -> None:
+    def reset_board(self) -> None:
+        """The board restarts (a port open's DTR, the reset button, a brown-out): it boots again."""
         self.stats.resets += 1
         with self._cond:
             self._booting, self._reading = True, False

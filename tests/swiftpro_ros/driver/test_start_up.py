@@ -1,9 +1,11 @@
 """The driver against a board that resets when its port opens, boots without power, is stopped
 mid-move and has buttons: it starts every time, restores its settings and never moves wrongly."""
+import contextlib
 import threading
 
 import numpy as np
 import pytest
+from helpers.clock import FakeClock
 from helpers.waiting import wait_for
 
 from swiftpro_ros.driver.core import SwiftproDriver
@@ -18,48 +20,43 @@ from swiftpro_ros.sim.port import SimulatedPort
 TARGET = (220.0, 40.0, 110.0)
 
 
-def start(arm: SimulatedArm, tmp_path, **port_options):
-    port = SimulatedPort(arm, tmp_path / "tty", **port_options)
-    port.start()
-    link = SerialLink(str(port.link_path), retry_period_s=0.1)
-    driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=50.0)
-    link.open(wait_s=3.0)
-    return port, link, driver
+@contextlib.contextmanager
+def running(arm: SimulatedArm, tmp_path):
+    """The arm on its port and a driver connecting to it; both stopped afterwards, failed or not."""
+    with SimulatedPort(arm, tmp_path / "tty") as port:
+        link = SerialLink(str(port.link_path), retry_period_s=0.1)
+        driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=50.0)
+        link.open(wait_s=3.0)
+        try:
+            yield port, link, driver
+        finally:
+            link.close()
 
 
 def test_the_driver_waits_for_a_freshly_reset_board_and_restores_its_settings(tmp_path):
     arm = SimulatedArm(time_scale=1.0)  # real boot time: 0.5 s of bootloader, 1.2 s of swift_init
-    port, link, driver = start(arm, tmp_path)
-    try:
+    with running(arm, tmp_path) as (port, link, driver):
         driver.wait_ready(10.0)
         assert port.stats.resets == 1 and port.stats.bytes_lost_at_boot > 0  # its first query was lost
         assert driver.firmware_version == "3.2.0"
         state = port.firmware.state
         assert state.report_interval_s == 0.02 and state.buttons_reported and state.mode == Mode.NORMAL
         wait_for(lambda: driver.state.valid, 3.0, "position reports")
-    finally:
-        link.close()
-        port.stop()
 
 
 def test_a_board_that_restarts_on_its_own_gets_its_settings_back(tmp_path):
     arm = SimulatedArm(time_scale=5.0)
-    port, link, driver = start(arm, tmp_path)
-    try:
+    with running(arm, tmp_path) as (port, link, driver):
         driver.wait_ready(10.0)
-        port._request_reset()  # a brown-out: the board boots again with the port still open
+        port.reset_board()  # a brown-out: the board boots again with the port still open
         wait_for(lambda: link.stats.board_resets == 1, 5.0, "the start banner")
         wait_for(lambda: port.firmware.state.report_interval_s == 0.02 and driver.ready, 10.0, "the settings again")
-    finally:
-        link.close()
-        port.stop()
 
 
 def test_without_power_moves_are_refused_and_after_it_returns_they_land_where_sent(tmp_path):
     arm = SimulatedArm(time_scale=10.0)
     arm.power = False  # the board boots on USB power alone: it never reads its encoders
-    port, link, driver = start(arm, tmp_path)
-    try:
+    with running(arm, tmp_path) as (port, link, driver):
         driver.wait_ready(10.0)
         assert not driver.state.power
         with pytest.raises(CommandError, match="no 12 V"):
@@ -68,15 +65,11 @@ def test_without_power_moves_are_refused_and_after_it_returns_they_land_where_se
         wait_for(lambda: driver.state.power, 5.0, "the power report")
         driver.move_to(*TARGET, wait=True)
         assert arm.true_tool_point() == pytest.approx(TARGET, abs=0.3)
-    finally:
-        link.close()
-        port.stop()
 
 
 def test_after_a_quick_stop_the_next_move_lands_where_sent(tmp_path):
     arm = SimulatedArm(time_scale=2.0)
-    port, link, driver = start(arm, tmp_path)
-    try:
+    with running(arm, tmp_path) as (port, link, driver):
         driver.wait_ready(10.0)
         driver.move_to(200.0, -60.0, 120.0, wait=True)
         driver.move_to(200.0, 60.0, 120.0, speed_mm_min=1200.0)  # 6 s
@@ -84,18 +77,14 @@ def test_after_a_quick_stop_the_next_move_lands_where_sent(tmp_path):
         driver.stop().wait(5)
         driver.move_to(*TARGET, wait=True)  # within the firmware's half second of thrown-away moves
         assert arm.true_tool_point() == pytest.approx(TARGET, abs=0.3)
-    finally:
-        link.close()
-        port.stop()
 
 
 def test_base_buttons_are_reported_to_the_driver_and_do_not_detach_the_arm(tmp_path):
     arm = SimulatedArm(time_scale=5.0)
-    port, link, driver = start(arm, tmp_path)
-    events: list[tuple[int, int]] = []
-    done = threading.Event()
-    driver.on_button(lambda button, action: (events.append((button, action)), done.set()))
-    try:
+    with running(arm, tmp_path) as (port, link, driver):
+        events: list[tuple[int, int]] = []
+        done = threading.Event()
+        driver.on_button(lambda button, action: (events.append((button, action)), done.set()))
         driver.wait_ready(10.0)
         arm.press(Button.MENU)
         assert done.wait(3.0)
@@ -103,25 +92,17 @@ def test_base_buttons_are_reported_to_the_driver_and_do_not_detach_the_arm(tmp_p
         wait_for(lambda: len(events) == 2, 3.0, "the second button event")
         assert events == [(0, 1), (1, 2)]
         assert all(arm.motors_on)  # the firmware's learning mode was not started
-    finally:
-        link.close()
-        port.stop()
 
 
 def test_the_speed_asked_for_is_the_tool_speed_on_the_arm():
-    class Clock:
-        t = 0.0
-
-        def __call__(self) -> float:
-            return self.t
-
-    arm = SimulatedArm(clock=Clock())
+    clock = FakeClock()
+    arm = SimulatedArm(clock=clock)
     fw = Firmware3(arm)
     start_xyz, target = np.array([150.0, -100.0, 80.0]), np.array([250.0, 50.0, 140.0])
     speed = 1200.0  # mm/min: 20 mm/s
     fw.execute(firmware_move(start_xyz, 6000.0))
     arm.settle()
-    Clock.t += 30
+    clock.t += 30
     feed = firmware.joint_feed(start_xyz, target, speed)
     end = fw.execute(firmware_move(target, feed)).send_at
     distance = float(np.linalg.norm(target - start_xyz))

@@ -1,6 +1,7 @@
 """Firmware 3.2.0 as simulated, over the simulated body, driven through its command API."""
 import numpy as np
 import pytest
+from helpers.clock import FakeClock
 
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
@@ -9,14 +10,6 @@ from swiftpro_ros.protocol.messages import parse_command, parse_reply_line
 from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import PLANNER_LOOKAHEAD_S, Firmware3
 from swiftpro_ros.sim.truth import perturbed_geometry
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 1000.0
-
-    def __call__(self) -> float:
-        return self.t
 
 
 @pytest.fixture

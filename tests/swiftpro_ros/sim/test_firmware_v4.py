@@ -3,6 +3,7 @@ import re
 
 import numpy as np
 import pytest
+from helpers.clock import FakeClock
 
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics import firmware_v4 as v4
@@ -14,14 +15,6 @@ from swiftpro_ros.sim.firmware_v4 import (BEEP_S, POWER_CHECK_S, REFERENCE_POINT
                                           filter_line)
 
 FOUR_DECIMALS = re.compile(r"^-?\d+\.\d{4}$")
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 1000.0
-
-    def __call__(self) -> float:
-        return self.t
 
 
 @pytest.fixture
