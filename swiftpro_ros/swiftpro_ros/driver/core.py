@@ -179,12 +179,26 @@ class SwiftproDriver:
         """After every (re)connection and board reset: wait until the firmware answers (opening the
         port resets the board, and what is sent while it boots is lost), then restore the settings."""
         self._ready.clear()
-        self.firmware_version = self.link.wait_for_firmware(timeout_s=None)
-        dialect = dialect_for(self.firmware_version)
-        self.link.set_dialect(dialect)
-        self._kinematics = firmware_v4 if dialect is GRBL_4 else firmware
-        self._model.kinematics = self._kinematics
-        self._restore_settings()
+        pause = 0.1
+        while True:
+            restarts = self.link.stats.board_resets
+            try:
+                self.firmware_version = self.link.wait_for_firmware(timeout_s=None)
+                dialect = dialect_for(self.firmware_version)
+                self.link.set_dialect(dialect)
+                self._kinematics = firmware_v4 if dialect is GRBL_4 else firmware
+                self._model.kinematics = self._kinematics
+                self._restore_settings()
+            except CommandError as error:
+                if not self.link.connected:
+                    raise
+                log.warning("restoring the settings failed (%s): trying again in %.1f s", error.reason, pause)
+                time.sleep(pause)
+                pause = min(pause * 2, 5.0)
+                continue
+            if self.link.stats.board_resets == restarts:
+                break
+            log.warning("the board restarted while its settings were restored: restoring them again")
         self._ready.set()
 
     def _restore_settings(self) -> None:
@@ -194,7 +208,12 @@ class SwiftproDriver:
         # The base's buttons: reported as @4 instead of the firmware's own actions (a menu click
         # would otherwise turn the motors off under a running program).
         if "M2213" not in self.link.dialect.unsupported:  # 4.x has no button reports
-            self.link.request("M2213", V=0)
+            try:
+                self.link.request("M2213", V=0)
+            except CommandError as error:  # not worth failing the start-up for
+                if error.outcome is not Outcome.REJECTED and "does not know" not in error.reason:
+                    raise
+                log.warning("the base's buttons stay with the firmware: %s", error.reason)
         power = self.link.request("P2234").text_value() != "0"
         pump = self.link.request("P2231").text_value()
         gripper = self.link.request("P2232").text_value()
@@ -208,8 +227,9 @@ class SwiftproDriver:
                  self.model.mode, self.report_rate_hz)
 
     def _on_power(self, on: bool) -> None:
-        was = self.state.power
-        self._update(power=on)
+        with self._lock:
+            was = self._state.power
+            self._state = replace(self._state, power=on)
         if on and not was:
             log.info("12 V power is back: the position is read again before the next move")
             self._resync_before_move = True
@@ -230,12 +250,12 @@ class SwiftproDriver:
         """Send the tool to (x, y, z) mm; raises ``UnreachableError`` before sending a refused target.
 
         A straight path through the minimum radius (which the firmware refuses with E26) is replaced
-        by an arc around the base. With ``wait`` it returns once the motion has finished (``G2203``
-        answered), not merely acknowledged.
+        by an arc around the base (3.x). With ``wait`` it returns once the motion has finished
+        (3.x: ``G2203`` answered; 4.x: the move's own ok), not merely acknowledged.
         """
+        self.wait_ready()  # the firmware's kinematics are known from then on
         sent = self.model.firmware_target(x, y, z)
         timeout = timeout_s or self.move_timeout_s
-        self.wait_ready()
         if not self.state.power:
             # 3.2.0 answers a move without 12 V with ok and nothing turns: refuse it here.
             raise CommandError("G0", Outcome.REJECTED, "the arm has no 12 V power (P2234/@5 say so): plug it in")
@@ -312,9 +332,16 @@ class SwiftproDriver:
         command that re-reads the encoders without other effects (3.2.0 plans a G0 from the position
         it believes in, which a hand move, a stop's thrown-away moves or a boot without 12 V made
         wrong); its one-second delay also outlasts the stop's half second of thrown-away moves."""
-        if self._resync_before_move:
-            self.link.request("M17", 5.0)
-            self._resync_before_move = False
+        with self._lock:
+            needed, self._resync_before_move = self._resync_before_move, False
+        if needed:
+            try:
+                self.link.request("M17", 5.0)
+            except CommandError:
+                self._resync_before_move = True  # still needed next time
+                raise
+            if self._resync_before_move:  # a stop came meanwhile: this move is called off
+                raise CommandError("G0", Outcome.FAILED, "a stop came while the position was read again")
 
     def set_pump(self, on: bool) -> PendingCommand:
         self.wait_ready()
@@ -341,7 +368,7 @@ class SwiftproDriver:
         if "M2000" in self.link.dialect.unsupported:
             # 4.x: the reset byte stops at once and re-reads the encoders; a query answered at once
             # says the board took it (the moves in flight are answered as it turns idle).
-            self.link.send_realtime(b"\x18")
+            self.link.send_realtime(b"\x18", undoes=("motion",))
             return self.link.send("P2203")
         return self.link.send("M2000")
 

@@ -10,7 +10,8 @@ once, the link says so, and it reopens the port every ``retry_period_s`` until i
 
 A bad line never ends a command silently or twice. Replies are validated against what their
 command must return (``commands.py``); a reply that is lost or garbled is noticed as soon as a
-later one arrives (the firmware answers in order), or by a probe query when nothing follows it,
+later one arrives (the firmware answers in order, 4.x within each order class), or by a probe
+query when nothing follows it,
 and the command is sent again with a new id where that is safe (queries always; absolute moves
 and settings while nothing of their kind followed them) and fails with the reason where it is not.
 Late replies to an old id still end their command, once. A report the firmware printed into the
@@ -185,10 +186,12 @@ class SerialLink:
     def on_connect(self, hook: Callable[[], None]) -> None:
         """Run after every (re)connection and board restart, e.g. to restore report settings; at
         once (in its own thread) when the port is open already."""
-        self._connect_hooks.append(hook)
-        if self.connected:
-            with self._lock:
+        with self._lock:
+            self._connect_hooks.append(hook)
+            now = self.connected
+            if now:
                 self._hooks_running += 1
+        if now:
             threading.Thread(target=self._run_hook, args=(hook,), daemon=True).start()
 
     @property
@@ -225,17 +228,20 @@ class SerialLink:
             return False
         with self._lock:
             self._serial = port
+            self._hooks_running += len(self._connect_hooks)  # before anything can see the port open
             self._connected.set()
         first = self.stats.reconnects == 0 and self.stats.disconnects == 0
         if not first:
             self.stats.reconnects += 1
         self._notify(True, f"serial port {self.port} {'open' if first else 'reconnected'}")
-        self._start_hooks()
+        self._start_hooks(counted=True)
         return True
 
-    def _start_hooks(self) -> None:
-        with self._lock:
-            self._hooks_running += len(self._connect_hooks)
+    def _start_hooks(self, counted: bool = False) -> None:
+        """Run every connect hook in its own thread (``counted``: ``_hooks_running`` already holds them)."""
+        if not counted:
+            with self._lock:
+                self._hooks_running += len(self._connect_hooks)
         for hook in self._connect_hooks:
             threading.Thread(target=self._run_hook, args=(hook,), daemon=True).start()
 
@@ -252,14 +258,27 @@ class SerialLink:
     def _board_restarted(self) -> None:
         """The start-up banner: every command in flight is gone with the board's RAM, and the
         settings must be made again (unless the hooks are already at it: a port open resets)."""
-        self.stats.board_resets += 1
         log.warning("the arm's board restarted")
         with self._lock:
+            self.stats.board_resets += 1
+            # Queries are asked again; anything else would reach a board without its settings
+            # (a move in the boot's default mode): it fails, saying it may have run.
             for command in list(self._in_flight.values()):
-                self._lost(command, "the board restarted")
+                if command.spec.resend is Resend.ALWAYS:
+                    self._lost(command, "the board restarted")
+                else:
+                    self._forget(command)
+                    command.maybe_ran = True
+                    self._finish(command, Outcome.FAILED, "the board restarted while it ran; not sent again")
+            for command in [c for c in self._queue if c.spec.resend is not Resend.ALWAYS]:
+                self._forget(command)
+                self._finish(command, Outcome.FAILED, "the board restarted before it was sent")
+            self._slot.notify_all()
             running = self._hooks_running > 0
+            if not running:
+                self._hooks_running += len(self._connect_hooks)
         if not running:
-            self._start_hooks()
+            self._start_hooks(counted=True)
 
     def _drop_port(self, reason: str, notify: bool = True) -> None:
         with self._lock:
@@ -335,7 +354,7 @@ class SerialLink:
                 return self.request("P2203", 3.0).text_value()
             except CommandError as error:
                 now = time.monotonic()
-                if not self.connected or (timeout_s is not None and now - start > timeout_s):
+                if self._stop.is_set() or not self.connected or (timeout_s is not None and now - start > timeout_s):
                     raise
                 if now > warn_at:
                     warn_at = now + START_TIMEOUT_S
@@ -381,9 +400,11 @@ class SerialLink:
         for kind in (command.spec.kind, *command.spec.undoes):
             self._last_of_kind[kind] = command.seq
         now = time.monotonic()
-        # The firmware answers in order: this command's clock starts, at the latest, when the one
-        # ahead of it is answered or times out.
-        ahead = max((c.deadline for c in self._in_flight.values()), default=now)
+        # The firmware answers in order (within the order class): this command's clock starts, at
+        # the latest, when the one ahead of it is answered or times out.
+        order = self.dialect.order_class(command.code)
+        ahead = max((c.deadline for c in self._in_flight.values() if self.dialect.order_class(c.code) == order),
+                    default=now)
         command.sent_at = now
         command.deadline = max(now, ahead) + command.timeout_s
         self._in_flight[command.id] = command
@@ -431,6 +452,9 @@ class SerialLink:
     def handle_line(self, line: str) -> None:
         """One line as it came from the arm (the reader thread calls this for each)."""
         if not line:
+            if self._splice_head:  # the report cut in just before the line's end: the head is whole
+                line, self._splice_head = self._splice_head, ""
+                self.handle_line(line)
             return
         if self._splice_head:
             # The line before ended where a report cut into it: this is its rest.
@@ -441,7 +465,7 @@ class SerialLink:
                 self.stats.bad_lines += 1
                 log.warning("text before a reply from the arm: %r", line[:inside.start()])
                 line = line[inside.start():]
-        empty = _EMPTY_REPLY.match(line)
+        empty = _EMPTY_REPLY.match(line) if self.dialect.split_classes else None
         if empty:
             self._handle_empty_reply(int(empty.group(1)))
             return
@@ -545,9 +569,13 @@ class SerialLink:
         with self._lock:
             self.dialect = dialect
 
-    def send_realtime(self, byte: bytes) -> None:
-        """Write one realtime byte (4.x acts on it anywhere in the input: 0x18 stops at once)."""
+    def send_realtime(self, byte: bytes, undoes: tuple[str, ...] = ()) -> None:
+        """Write one realtime byte (4.x acts on it anywhere in the input: 0x18 stops at once);
+        ``undoes``: the kinds of command it makes unsafe to resend (a stop: motion)."""
         with self._lock:
+            self._seq += 1
+            for kind in undoes:
+                self._last_of_kind[kind] = self._seq
             if self._serial is None:
                 raise CommandError(repr(byte), Outcome.FAILED, f"serial port {self.port} is not connected")
             try:

@@ -27,7 +27,8 @@ ACCELERATION_DEG_S2 = {Mode.NORMAL: 200.0, Mode.LASER: 25.0, Mode.PRINT_3D: 25.0
 PLANNER_LOOKAHEAD_S = 0.16  # 11 usable blocks of ~10 ms and the deceleration: a G0's ok comes this early
 STOP_DISCARD_S = 0.5  # after M2000 the stepper ISR throws new blocks away (cleaning_buffer_counter 5000 x 100 us)
 CALIBRATION_KEY = "22765"  # M2401 V22765 stores the encoder reference
-M17_DELAY_S = 1.0  # gcode_M17: delay(1000) before update_current_pos, reading nothing meanwhile
+M17_DELAY_S = 1.0  # gcode_M17: delay(1000), reading nothing meanwhile, then update_current_pos
+# (the simulator reads the encoders at the start: with the motors on nothing moves them meanwhile)
 BOOTLOADER_S = 0.5  # after the DTR reset, bytes go to the bootloader and are lost (an estimate)
 INIT_S = 1.2  # setup() to the command loop: swift_init's delay(1000) and the rest
 POWER_REPORT_S = 1.0  # the first @5 after the command loop starts (the service's power check)

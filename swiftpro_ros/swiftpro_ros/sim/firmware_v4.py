@@ -198,6 +198,7 @@ class Firmware4(Interpreter):
     QUEUE_SLOTS = SYNC_SLOTS
     LINE_END = "\n"  # uArm replies end in LF alone; lines that end in CR LF carry their CR
     KEEPS_BYTES_DURING_INIT = False  # main.c: serial_reset_read_buffer before the command loop
+    MAX_LINE = 10_000  # receive_line deals with long lines itself (error: E23 at 80 characters)
     INPUT_FLUSH_BYTES = frozenset({0x18})  # after this realtime byte the re-init flushes the receive buffer
 
     def __init__(self, arm: SimulatedArm) -> None:

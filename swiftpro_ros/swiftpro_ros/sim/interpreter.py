@@ -53,6 +53,7 @@ class Interpreter:
     LINE_END = "\r\n"
     KEEPS_BYTES_DURING_INIT = True  # bytes that arrive after the bootloader wait for the command loop
     INPUT_FLUSH_BYTES: frozenset[int] = frozenset()  # realtime bytes after which the input is flushed
+    MAX_LINE = 95  # characters of a line the firmware keeps (Marlin: MAX_CMD_SIZE 96); the rest is lost
 
     def __init__(self, arm: SimulatedArm) -> None:
         self.arm = arm

@@ -3,9 +3,9 @@
 Opening the port resets the board (the Arduino's DTR line): the firmware boots again, prints its
 start lines, and bytes that arrive meanwhile are lost or wait, as its generation does. Input side:
 bytes enter the firmware's receive buffer (``RX_BYTES``); whole lines move from it into the command
-queue (``QUEUE_SLOTS``) while the command loop reads; a command that holds the loop may keep reading
-(3.2.0's ``idle`` while a move waits) or not (3.2.0's ``M17`` delay); bytes that arrive while the
-receive buffer is full are lost. With ``line_timing`` every byte takes its 115200-baud time (10 bits)
+queue (``QUEUE_SLOTS``) while the command loop reads; while a command holds the loop nothing is read
+(3.2.0: a G0 waiting for planner space, ``G2203``, ``G2004``, ``M17``'s delay; 4.x: a linear move
+waiting for planner space); bytes that arrive while the receive buffer is full are lost. With ``line_timing`` every byte takes its 115200-baud time (10 bits)
 in both directions, and a report printed from an interrupt can land inside another line.
 """
 from __future__ import annotations
@@ -82,6 +82,7 @@ class SimulatedPort:
         self.stats = PortStats()
         self._random = random.Random(self.faults.seed)
         self._rx = bytearray()
+        self._partial = bytearray()  # the start of a line longer than the buffer, already taken from it
         self._commands_queued: collections.deque[str] = collections.deque()
         self._cond = threading.Condition()
         self._holding = False  # the command loop is held by a command that reads nothing meanwhile
@@ -218,6 +219,7 @@ class SimulatedPort:
         with self._cond:
             self._booting, self._reading = True, False
             self._rx.clear()
+            self._partial.clear()
             self._commands_queued.clear()
             self._replies.clear()
             self._idle_replies.clear()
@@ -252,6 +254,12 @@ class SimulatedPort:
                 return
             # A firmware that is reading keeps up with the line; only one that is held, or whose
             # command queue is full, lets bytes pile up in the receive buffer.
+            if len(self._rx) >= self.firmware.RX_BYTES and self._reading and b"\n" not in self._rx:
+                # A line longer than the buffer: the firmware's reader takes its characters as they
+                # come (up to its command size, the rest is dropped).
+                room = max(0, self.firmware.MAX_LINE - len(self._partial))
+                self._partial += self._rx[:room]
+                self._rx.clear()
             while len(self._rx) >= self.firmware.RX_BYTES and self._reading and not self._queue_full() \
                     and not self._stop.is_set():
                 self._cond.wait(0.01)
@@ -273,7 +281,8 @@ class SimulatedPort:
         """Move whole lines from the receive buffer into the command queue (with ``_cond`` held)."""
         while self._reading and b"\n" in self._rx and not self._queue_full():
             end = self._rx.index(b"\n")
-            raw = bytes(self._rx[:end])
+            raw = bytes(self._partial + self._rx[:end])[: self.firmware.MAX_LINE]
+            self._partial.clear()
             del self._rx[: end + 1]
             line = raw.decode("ascii", errors="replace").strip()
             if line:

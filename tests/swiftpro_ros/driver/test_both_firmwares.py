@@ -28,8 +28,12 @@ class Rig:
         self.port.start()
         self.link = SerialLink(str(self.port.link_path), retry_period_s=0.1, **link_options)
         self.driver = SwiftproDriver(self.link, model or ArmModel(Mode.NORMAL), report_rate_hz=50.0)
-        self.link.open(wait_s=3.0)
-        self.driver.wait_ready(15.0)
+        try:
+            self.link.open(wait_s=3.0)
+            self.driver.wait_ready(15.0)
+        except BaseException:
+            self.close()  # a link left open would retry the pty's path, which a later test reuses
+            raise
 
     def close(self) -> None:
         self.link.close()
@@ -75,7 +79,11 @@ def test_after_a_quick_stop_the_next_move_lands_where_sent(rig):
     rig.driver.move_to(200.0, 60.0, 120.0, speed_mm_min=600.0)
     wait_for(rig.arm.is_moving, 3.0, "the motion")
     rig.driver.stop().wait(5)
-    wait_for(lambda: not rig.arm.is_moving(), 3.0, "the stop")
+    wait_for(lambda: not rig.arm.is_moving(), 15.0, "the stop")
+    if rig.link.dialect is GRBL_4:
+        assert rig.driver.reached_point()[1] < 50.0  # the reset byte acts at once
+    # 3.2.0 reads M2000 only once the running G0 has queued its last segment (the G0 holds the
+    # command loop): a single long move is stopped at its very end (docs/firmware.md).
     rig.driver.move_to(*TARGETS[0], wait=True)
     assert rig.driver.reached_point() == pytest.approx(TARGETS[0], abs=0.3)
 

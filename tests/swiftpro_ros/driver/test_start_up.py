@@ -116,3 +116,46 @@ def firmware_move(target, feed: float):
     from swiftpro_ros.protocol.messages import parse_command
 
     return parse_command(f"#1 G0 X{target[0]:.3f} Y{target[1]:.3f} Z{target[2]:.3f} F{feed:.1f}")
+
+
+def test_a_restart_during_the_settings_restore_restores_them_again():
+    from helpers.scripted_port import ScriptedPort
+
+    port = ScriptedPort()
+    link = SerialLink(port.path, probe_after_s=60.0)
+    driver = SwiftproDriver(link, ArmModel(Mode.PEN), report_rate_hz=50.0)
+    answers = {"P2203": "ok V3.2.0", "P2234": "ok V1", "P2231": "ok V0", "P2232": "ok V0", "M2203": "ok V1"}
+    seen: list[str] = []
+    try:
+        link.open(wait_s=3.0)
+        while seen.count("M2203") < 1 or "start" not in seen:  # M2203 N0 is the restore's last query
+            line = port.read_line(5.0)
+            number, code = line.split()[0][1:], line.split()[1]
+            seen.append(code)
+            if code == "M2400" and "start" not in seen:
+                seen.append("start")
+                port.write("start\r\n")  # the board restarts under the restore: this M2400 is gone
+                continue
+            port.write(f"${number} {answers.get(code, 'ok')}\r\n")
+        driver.wait_ready(5.0)
+        seen.remove("start")
+        assert seen.count("M2400") == 2 and seen.count("P2203") == 2
+        assert seen[-1] == "M2203" and link.stats.board_resets == 1
+    finally:
+        link.close()
+        port.close()
+
+
+def test_a_move_in_flight_when_the_board_restarts_fails_and_is_not_sent_to_the_fresh_board(tmp_path):
+    arm = SimulatedArm(time_scale=2.0)
+    with running(arm, tmp_path) as (port, link, driver):
+        driver.wait_ready(10.0)
+        move = driver.move_to(200.0, 60.0, 120.0, speed_mm_min=600.0)
+        wait_for(arm.is_moving, 3.0, "the motion")
+        port.reset_board()
+        with pytest.raises(CommandError, match="restarted"):
+            move.wait(10)
+        driver.wait_ready(10.0)
+        assert port.commands_run > 0 and not arm.is_moving()  # the move did not run again after the boot
+        driver.move_to(*TARGET, wait=True)
+        assert driver.reached_point() == pytest.approx(TARGET, abs=0.3)

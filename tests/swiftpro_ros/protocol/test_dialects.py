@@ -133,3 +133,24 @@ def test_a_realtime_byte_goes_out_at_once_and_its_bare_ok_is_no_bad_line(port):
     query.wait(3)
     assert link.stats.bad_lines == 0
     link.close()
+
+
+def test_a_report_cut_in_just_before_a_line_end_leaves_both_replies_whole(port):
+    link = SerialLink(port.path, probe_after_s=60.0)
+    port.links.append(link)
+    assert link.open(wait_s=3.0)
+    first, second = link.send("P2203"), link.send("P2231")
+    port.read_line(), port.read_line()
+    port.write("$1 ok V3.2.0@9 V0\r\n\r\n$2 ok V1\r\n")  # the interrupt printed just before the CR
+    assert first.wait(3).text_value() == "3.2.0" and second.wait(3).text_value() == "1"
+    assert link.stats.spliced == 1 and link.stats.resent == 0
+
+
+def test_the_4x_stop_byte_makes_earlier_moves_unsafe_to_resend(port):
+    link = open_4x(port)
+    move = link.send("G0", 30.0, X=200, Y=0, Z=100, F=30)
+    port.read_line()
+    link.send_realtime(b"\x18", undoes=("motion",))
+    port.write("$1 o%\n")  # the move's reply garbled
+    with pytest.raises(CommandError, match="a later command undoing motion"):
+        move.wait(3)
