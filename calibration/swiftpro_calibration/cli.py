@@ -12,7 +12,7 @@ from swiftpro_calibration.identifiability import MAX_STD, analyze
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.recording import load_poses
-from swiftpro_calibration.report import report_lines, write_calibration
+from swiftpro_calibration.report import check_plausible, report_lines, write_calibration
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_calibration.validation import cross_validate
 from swiftpro_ros.errors import SwiftproError
@@ -34,6 +34,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
             progress(f"validating: {args.folds}-fold cross-validation")
         validation = cross_validate(data, options, args.folds, free=result.free)
     print("\n".join(report_lines(result, validation)))
+    check_plausible(result, Mode(args.mode))  # before the plots: nothing is written for a fit no arm can be
     plots = []
     if args.plots:
         from swiftpro_calibration.plots import parameter_plot, residual_plot

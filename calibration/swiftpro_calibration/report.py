@@ -6,10 +6,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import rotation_to_vector
 from swiftpro_calibration.solver import FitResult
 from swiftpro_calibration.validation import Validation
 from swiftpro_ros.files import write_atomic
+from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.firmware import Mode
 
 
@@ -41,9 +43,21 @@ def report_lines(result: FitResult, validation: Validation | None = None) -> lis
     return lines
 
 
+def check_plausible(result: FitResult, mode: Mode = Mode.NORMAL) -> None:
+    """``CalibrationError`` when the fitted geometry cannot be this arm (out of its tolerances, or its
+    loops unable to close where the firmware lets it go): the driver could not use it."""
+    found = plausibility.problems(result.estimate.geometry, mode)
+    if found:
+        raise CalibrationError(f"the fit cannot be this arm, nothing written: {found[0]}"
+                               + (f" (and {len(found) - 1} more)" if len(found) > 1 else "")
+                               + "; are the data's units right (degrees, mm)?")
+
+
 def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NORMAL,
                       validation: Validation | None = None, source: str = "") -> Path:
-    """The calibrated geometry in the driver's geometry format, with the fit's statistics beside it."""
+    """The calibrated geometry in the driver's geometry format, with the fit's statistics beside it;
+    refused (``CalibrationError``, nothing written) when it cannot be this arm."""
+    check_plausible(result, mode)
     document = {
         "mode": int(mode),
         "geometry": result.estimate.geometry.as_dict(),

@@ -102,3 +102,16 @@ def test_a_pose_the_model_cannot_close_is_named(tmp_path):
     result = run("predict", path, "--params", params)
     assert result.returncode == 2
     assert "loop 'crank-rod-lever' cannot close" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_radians_in_degree_columns_are_refused_with_exit_2_and_nothing_written(tmp_path, poses):
+    from swiftpro_calibration.data import PoseData
+
+    path, out = tmp_path / "radians.csv", tmp_path / "cal.yaml"
+    wrong = PoseData(np.radians(poses.angles_deg[:200]), poses.points_mm[:200])  # `_deg` columns, radian values
+    path.write_text(wrong.to_csv())
+    result = run("fit", path, "--out", out, "--quiet")
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "cannot be this arm" in result.stderr and "units" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()

@@ -85,8 +85,12 @@ def test_bad_arguments_exit_2_with_a_clear_message(args, message):
 
 def test_sim_exits_cleanly_on_sigterm(tmp_path):
     sim = start_sim("--link", str(tmp_path / "tty"))
-    with SdkClient(str(tmp_path / "tty")) as sdk:  # serving: it answers
-        assert sdk.send("P2201") == ["ok", "VSwiftPro"]
+    try:
+        with SdkClient(str(tmp_path / "tty")) as sdk:  # serving: it answers
+            assert sdk.send("P2201") == ["ok", "VSwiftPro"]
+    except BaseException:
+        sim.kill()  # never leave a simulator behind a failed test
+        raise
     sim.terminate()
     try:
         code = sim.wait(timeout=30)

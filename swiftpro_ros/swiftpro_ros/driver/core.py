@@ -181,9 +181,9 @@ class SwiftproDriver:
         self._ready.clear()
         pause = 0.1
         while True:
-            restarts = self.link.stats.board_resets
             try:
                 self.firmware_version = self.link.wait_for_firmware(timeout_s=None)
+                restarts = self.link.stats.board_resets  # the boot is over: a banner from now on is a new one
                 dialect = dialect_for(self.firmware_version)
                 self.link.set_dialect(dialect)
                 self._kinematics = firmware_v4 if dialect is GRBL_4 else firmware
@@ -193,7 +193,8 @@ class SwiftproDriver:
                 if not self.link.connected:
                     raise
                 log.warning("restoring the settings failed (%s): trying again in %.1f s", error.reason, pause)
-                time.sleep(pause)
+                if self.link.wait_closed(pause):
+                    return
                 pause = min(pause * 2, 5.0)
                 continue
             if self.link.stats.board_resets == restarts:

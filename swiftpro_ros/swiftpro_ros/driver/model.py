@@ -6,8 +6,8 @@ from types import ModuleType
 
 import numpy as np
 
-from swiftpro_ros.errors import UnreachableError
-from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.errors import GeometryFileError, UnreachableError
+from swiftpro_ros.kinematics import firmware, plausibility, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 
@@ -31,9 +31,17 @@ class ArmModel:
 
     @classmethod
     def from_file(cls, mode: Mode, calibration_file: str | Path | None) -> ArmModel:
+        """The firmware model (no file), or the calibration in the file; ``GeometryFileError`` for a
+        file that cannot be this arm (out of its tolerances, or unable to close its loops where the
+        firmware lets the arm go): no move could use it."""
         if not calibration_file:
             return cls(mode)
-        return cls(mode, Geometry.load(calibration_file), str(calibration_file))
+        geometry = Geometry.load(calibration_file)
+        found = plausibility.problems(geometry, mode)
+        if found:
+            more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+            raise GeometryFileError(f"{calibration_file} cannot be this arm's calibration: {found[0]}{more}")
+        return cls(mode, geometry, str(calibration_file))
 
     @property
     def calibrated(self) -> bool:

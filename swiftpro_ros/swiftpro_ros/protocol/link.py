@@ -172,6 +172,7 @@ class SerialLink:
         self._connection_callbacks: list[Callable[[bool, str], None]] = []
         self._connect_hooks: list[Callable[[], None]] = []
         self._hooks_running = 0
+        self._hook_threads: list[threading.Thread] = []
         self.dialect: Dialect = MARLIN_3  # until the firmware says otherwise (set_dialect)
         self.stats = LinkStats()
 
@@ -192,7 +193,7 @@ class SerialLink:
             if now:
                 self._hooks_running += 1
         if now:
-            threading.Thread(target=self._run_hook, args=(hook,), daemon=True).start()
+            self._spawn_hook(hook)
 
     @property
     def connected(self) -> bool:
@@ -216,6 +217,10 @@ class SerialLink:
             thread.join(timeout=2.0)
         self._drop_port("link closed", notify=False)
         with self._lock:
+            hooks = list(self._hook_threads)
+        for thread in hooks:  # they end once their requests fail: nothing is left running at exit
+            thread.join(timeout=2.0)
+        with self._lock:
             for command in list(self._queue):
                 self._finish(command, Outcome.FAILED, "link closed before it was sent")
             self._queue.clear()
@@ -237,13 +242,23 @@ class SerialLink:
         self._start_hooks(counted=True)
         return True
 
+    def wait_closed(self, timeout_s: float) -> bool:
+        """Sleep up to ``timeout_s``; True at once when the link is closed (or closing)."""
+        return self._stop.wait(timeout_s)
+
     def _start_hooks(self, counted: bool = False) -> None:
         """Run every connect hook in its own thread (``counted``: ``_hooks_running`` already holds them)."""
         if not counted:
             with self._lock:
                 self._hooks_running += len(self._connect_hooks)
         for hook in self._connect_hooks:
-            threading.Thread(target=self._run_hook, args=(hook,), daemon=True).start()
+            self._spawn_hook(hook)
+
+    def _spawn_hook(self, hook: Callable[[], None]) -> None:
+        thread = threading.Thread(target=self._run_hook, args=(hook,), name="link-hook", daemon=True)
+        with self._lock:
+            self._hook_threads = [t for t in self._hook_threads if t.is_alive()] + [thread]
+        thread.start()
 
     def _run_hook(self, hook: Callable[[], None]) -> None:
         try:
