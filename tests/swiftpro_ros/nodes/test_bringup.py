@@ -7,6 +7,7 @@ import pytest
 from helpers.ros import Inbox, ros_node, spin_until, wait_future
 
 from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.kinematics.joints import JOINT_NAMES
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
@@ -271,6 +272,12 @@ def test_calibration_file_parameter_switches_to_the_calibrated_model(rig):
         type=ParameterType.PARAMETER_STRING, string_value=str(tmp / "missing.yaml")))])
     result = call(rig, SetParameters, "swiftpro_driver/set_parameters", bad).results[0]
     assert not result.successful and "cannot read geometry file" in result.reason
+    runaway = Geometry.nominal().with_values(connecting_rod_mm=Geometry.nominal()["connecting_rod_mm"] - 7.0)
+    runaway_file = runaway.save(tmp / "runaway.yaml")  # its loops cannot close over the workspace
+    implausible = SetParameters.Request(parameters=[Parameter(name="calibration_file", value=ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value=str(runaway_file)))])
+    result = call(rig, SetParameters, "swiftpro_driver/set_parameters", implausible).results[0]
+    assert not result.successful and "cannot be this arm's calibration" in result.reason
     good = SetParameters.Request(parameters=[Parameter(name="calibration_file", value=ParameterValue(
         type=ParameterType.PARAMETER_STRING, string_value=str(truth_file)))])
     assert call(rig, SetParameters, "swiftpro_driver/set_parameters", good).results[0].successful
@@ -314,3 +321,12 @@ def test_reload_calibration_reads_the_calibration_file_again(rig):
     reply = call(rig, Trigger, "swiftpro_driver/reload_calibration", Trigger.Request())
     assert not reply.success and "cannot read geometry file" in reply.message
     assert tool_error_after_moving_to(rig, [250.0, -60.0, 90.0]) < 0.05  # the model it had is kept
+
+
+def test_the_driver_refuses_at_start_up_a_calibration_no_arm_can_be(tmp_path):
+    runaway = Geometry.nominal().with_values(left_offset_deg=28.6)  # radians taken for degrees
+    path = runaway.save(tmp_path / "runaway.yaml")
+    result = subprocess.run([*BRINGUP, "--ros-args", "-p", f"port:={tmp_path / 'none'}", "-p",
+                             f"calibration_file:={path}"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "cannot be this arm's calibration: left_offset_deg = 28.600" in result.stderr
