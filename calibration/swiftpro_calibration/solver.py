@@ -273,7 +273,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         if point is None:
             run.converged = True  # no step lowers the cost: at the minimum (to rounding)
             return
-        damped = lam > 0.0 or fraction < 1.0  # a shortened step: it cannot say "converged"
+        damped = lam > 0.0 or fraction < 1.0  # a shortened step: its size says nothing of convergence
         decrease = (run.cost - point.cost) / max(run.cost, 1e-300)
         # How far the step moved each parameter, in its standard deviations.
         sigma2 = _sigma2(point.cost, m, len(columns))
@@ -290,7 +290,10 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
             + (f", damping {lam:.1e}" if lam > 0.0 else f", {fraction:g} of the step" if damped else ""))
         lam = lam / 10 if lam > 1e-9 else 0.0
         chi2_decrease = 2.0 * (run.costs[-2] - run.cost) / max(sigma2, 1e-300)
-        small = not damped and (step_in_sigmas < STEP_IN_SIGMAS or chi2_decrease < CHI2_DECREASE)
+        # Converged: the cost stopped falling (a chi-square gain below CHI2_DECREASE is nothing the
+        # data can tell, damped or not: damping cycles after convergence only crept along before),
+        # or a full step moved nothing by a noticeable share of its uncertainty.
+        small = chi2_decrease < CHI2_DECREASE or (not damped and step_in_sigmas < STEP_IN_SIGMAS)
         if decrease < options.tolerance or small:
             run.converged = True
             return
@@ -363,12 +366,16 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
     sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
     normal = (run.jac.normal() if options.robust else run.normal)[np.ix_(columns, columns)]
     try:
-        covariance = sigma2 * np.linalg.inv(normal)
+        inverse = np.linalg.inv(normal)
     except np.linalg.LinAlgError:
         raise CalibrationError("the normal matrix is singular at the solution: the poses do not excite "
                                "the free parameters; plan more varied poses") from None
+    covariance = sigma2 * inverse
     std = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-    correlation = covariance / np.outer(std, std)
+    # The correlation does not depend on sigma^2 (zero for noise-free data): from the inverse itself.
+    scale = np.sqrt(np.maximum(np.diag(inverse), 0.0))
+    outer = np.outer(scale, scale)
+    correlation = np.divide(inverse, outer, out=np.zeros_like(inverse), where=outer > 0)
     pairs = [(free[a], free[b], float(correlation[a, b])) for a in range(n) for b in range(a + 1, n)
              if abs(correlation[a, b]) > 0.9]
     values = estimate.vector(options.identify_tracker)

@@ -189,3 +189,15 @@ def test_what_the_noise_leaves_unknown_is_held_fixed_not_left_to_wander():
         return np.sqrt(np.mean(np.sum((predicted - test.points_mm) ** 2, axis=1)))
 
     assert held_out_rms(bounded) <= held_out_rms(unbounded)
+
+
+def test_noise_free_data_fit_without_a_numpy_warning_and_report_correlations(truth):
+    import warnings
+
+    angles = candidate_poses(120, seed=3)
+    data = PoseData(angles, measured_points(truth, angles, noise_mm=0.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a divide by zero (a zero std) would raise here
+        result = fit(data)
+    assert result.rms_after_mm < 1e-4  # the noise floor is zero: rounding alone
+    assert all(np.isfinite(rho) and abs(rho) <= 1.0 + 1e-9 for _, _, rho in result.correlations)
