@@ -3,18 +3,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_STD, analyze
+from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.recording import load_poses
-from swiftpro_calibration.report import check_plausible, report_lines, write_calibration
-from swiftpro_calibration.solver import FitOptions, fit
-from swiftpro_calibration.validation import cross_validate
+from swiftpro_calibration.report import report_lines
+from swiftpro_calibration.solver import FitOptions
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import vector_loop
@@ -27,22 +26,9 @@ def cmd_fit(args: argparse.Namespace) -> int:
     options = FitOptions(identify_tracker=args.tracker_frame, robust=args.robust, fixed=tuple(args.fix),
                          max_std=args.max_std or None)
     progress = (lambda line: print(line, file=sys.stderr, flush=True)) if not args.quiet else None
-    result = fit(data, options, progress=progress)
-    validation = None
-    if args.folds and len(data) >= 2 * args.folds:
-        if progress:
-            progress(f"validating: {args.folds}-fold cross-validation")
-        validation = cross_validate(data, options, args.folds, free=result.free)
-    print("\n".join(report_lines(result, validation)))
-    check_plausible(result, Mode(args.mode))  # before the plots: nothing is written for a fit no arm can be
-    plots = []
-    if args.plots:
-        from swiftpro_calibration.plots import parameter_plot, residual_plot
-
-        folder = Path(args.plots)
-        plots = [residual_plot(result, folder / "residuals.png"), parameter_plot(result, folder / "parameters.png")]
-    path = write_calibration(args.out, result, Mode(args.mode), validation, source=str(args.data))
-    print(f"wrote {path}" + "".join(f", {p}" for p in plots))
+    done = calibrate(data, options, args.out, Mode(args.mode), args.folds, args.plots, str(args.data), progress)
+    print("\n".join(report_lines(done.result, done.validation)))
+    print(f"wrote {done.path}" + "".join(f", {p}" for p in done.plots))
     return 0
 
 

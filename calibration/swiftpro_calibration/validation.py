@@ -9,6 +9,7 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
+from swiftpro_ros.kinematics.geometry import Geometry
 
 
 @dataclass(frozen=True)
@@ -18,11 +19,16 @@ class Validation:
     max_before_mm: float
     rms_after_mm: float  # held-out error of the calibrated model
     max_after_mm: float
+    unconverged_folds: int = 0  # folds whose refit did not reach its minimum
 
     def line(self) -> str:
-        return (f"held-out ({self.folds}-fold) position error: before RMS {self.rms_before_mm:.3f} mm, "
+        text = (f"held-out ({self.folds}-fold) position error: before RMS {self.rms_before_mm:.3f} mm, "
                 f"max {self.max_before_mm:.3f} mm; after RMS {self.rms_after_mm:.3f} mm, "
                 f"max {self.max_after_mm:.3f} mm ({self.rms_before_mm / self.rms_after_mm:.0f}x lower)")
+        if self.unconverged_folds:
+            text += (f"; {self.unconverged_folds} of {self.folds} folds did not converge: the figure is "
+                     f"not to be trusted")
+        return text
 
 
 def held_out_errors(result: FitResult, train: PoseData, test: PoseData, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
@@ -37,8 +43,9 @@ def held_out_errors(result: FitResult, train: PoseData, test: PoseData, options:
 
 
 def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: int = 0,
-                   free: list[str] | None = None) -> Validation:
-    """k-fold: every pose is predicted once by a fit that did not see it."""
+                   free: list[str] | None = None, start: Geometry | None = None) -> Validation:
+    """k-fold: every pose is predicted once by a fit that did not see it. Each fold is a full refit
+    to its own minimum; ``start`` (the whole data's solution) only saves its iterations from nominal."""
     if folds < 2:
         raise CalibrationError("cross-validation needs at least 2 folds")
     if len(data) < 2 * folds:
@@ -46,11 +53,13 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: in
     order = np.random.default_rng(seed).permutation(len(data))
     before, after = np.empty(len(data)), np.empty(len(data))
     fold_options = options if free is None else replace(options, free=tuple(free))
+    unconverged = 0
     for k in range(folds):
         test_index = order[k::folds]
         train_index = np.setdiff1d(order, test_index)
         train, test = data.subset(train_index), data.subset(test_index)
-        result = fit(train, fold_options)
+        result = fit(train, fold_options, start=start)
+        unconverged += not result.converged
         before[test_index], after[test_index] = held_out_errors(result, train, test, options)
     return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()),
-                      float(np.sqrt(np.mean(after ** 2))), float(after.max()))
+                      float(np.sqrt(np.mean(after ** 2))), float(after.max()), unconverged)

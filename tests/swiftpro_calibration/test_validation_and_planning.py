@@ -55,3 +55,30 @@ def test_plan_csv_gives_targets_the_driver_can_run_and_reads_back():
     assert np.allclose(read_plan(text).angles_deg, angles, atol=1e-4)
     x, y, z = (float(v) for v in text.splitlines()[1].split(",")[:3])
     assert np.array(firmware.ik(x, y, z)).ravel() == pytest.approx(angles[0], abs=1e-3)
+
+
+@pytest.mark.parametrize("seed, count, scale", [(1, 40, 1.0), (2, 40, 3.0), (4, 300, 3.0)])
+def test_the_k_fold_figure_agrees_with_the_error_on_poses_the_fit_never_saw(seed, count, scale):
+    from swiftpro_calibration.data import PoseData
+    from swiftpro_calibration.solver import fit
+    from swiftpro_ros.sim.dataset import measured_points
+    from swiftpro_ros.sim.truth import perturbed_geometry
+
+    truth = perturbed_geometry(seed, scale=scale)  # up to three times as far off as a usual arm
+    angles = candidate_poses(count, seed=seed)
+    data = PoseData(angles, measured_points(truth, angles, seed=seed))
+    result = fit(data)
+    validation = cross_validate(data, FitOptions(), 5, free=result.free, start=result.estimate.geometry)
+    new = candidate_poses(2000, seed=seed + 99)
+    measured = measured_points(truth, new, seed=seed + 7)
+    error = vector_loop.tool_point(result.estimate.geometry, *new.T) - measured
+    true_rms = float(np.sqrt(np.mean(np.sum(error ** 2, axis=1))))
+    assert validation.unconverged_folds == 0
+    assert abs(validation.rms_after_mm / true_rms - 1.0) < 0.25
+
+
+def test_a_fold_that_did_not_converge_makes_the_figure_untrusted():
+    from swiftpro_calibration.validation import Validation
+
+    assert "not to be trusted" in Validation(5, 1.0, 2.0, 0.1, 0.2, unconverged_folds=1).line()
+    assert "not to be trusted" not in Validation(5, 1.0, 2.0, 0.1, 0.2).line()

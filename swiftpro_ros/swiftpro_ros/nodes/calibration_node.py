@@ -12,13 +12,14 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.plots import parameter_plot, residual_plot
+from swiftpro_calibration.identifiability import MAX_STD
+from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.recording import load_poses
-from swiftpro_calibration.report import report_lines, write_calibration
-from swiftpro_calibration.solver import FitOptions, fit
-from swiftpro_calibration.validation import cross_validate
+from swiftpro_calibration.report import report_lines
+from swiftpro_calibration.solver import FitOptions
 from swiftpro_msgs.srv import Calibrate
 from swiftpro_ros.errors import SwiftproError
+from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.nodes.edge import answered
 from swiftpro_ros.nodes.params import declare
 from swiftpro_ros.nodes.runner import run_node
@@ -32,6 +33,10 @@ class CalibrationNode(Node):
         self.driver = declare(self, "driver_node", "/swiftpro_driver", "driver node whose calibration_file is set")
         self.folds = declare(self, "folds", 5, "k of the k-fold held-out validation (0 = none)", 0, 20)
         self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
+        self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
+        self.fixed = declare(self, "fixed", "", "parameters held at nominal, comma-separated (empty = none)")
+        self.max_std = declare(self, "max_std", MAX_STD, "hold fixed what the data knows only to worse than "
+                               "this, one sigma, mm or deg (0 = only the calibrability bound)", 0.0, 100.0)
         group = ReentrantCallbackGroup()
         self.set_parameters = self.create_client(SetParameters, f"{self.driver}/set_parameters", callback_group=group)
         self.create_service(Calibrate, "~/calibrate", answered(self.get_logger(), "calibrate", self._calibrate),
@@ -59,16 +64,14 @@ class CalibrationNode(Node):
     def _calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Calibrate.Response:
         dataset = request.dataset or self.default_dataset
         output = Path(request.output or self.default_output).resolve()
-        options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust)
+        fixed = tuple(name.strip() for name in self.fixed.split(",") if name.strip())
+        options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust, fixed=fixed,
+                             max_std=self.max_std or None)
         try:
             data = load_poses(dataset)
-            result = fit(data, options, progress=lambda line: self.get_logger().info(line))
-            validation = cross_validate(data, options, self.folds, free=result.free) \
-                if self.folds and len(data) >= 2 * self.folds else None
-            path = write_calibration(output, result, validation=validation, source=dataset)
-            if self.plots_dir:
-                residual_plot(result, Path(self.plots_dir) / "residuals.png")
-                parameter_plot(result, Path(self.plots_dir) / "parameters.png")
+            done = calibrate(data, options, output, Mode(self.mode), self.folds, self.plots_dir or None, dataset,
+                             progress=lambda line: self.get_logger().info(line))
+            result, validation, path = done.result, done.validation, done.path
         except (CalibrationError, SwiftproError) as error:
             response.success, response.message = False, str(error)
             self.get_logger().error(response.message)
