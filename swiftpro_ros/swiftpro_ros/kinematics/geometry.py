@@ -70,6 +70,18 @@ PARAMETERS: tuple[Parameter, ...] = (
 )
 NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)
 INDEX: dict[str, int] = {name: i for i, name in enumerate(NAMES)}
+
+
+def kind_of(name: str) -> str:
+    """What a parameter is, for how far a real arm's may stray: ``angle`` (deg), ``tool`` (the
+    effector's tool offsets, mm), ``axis`` (where a motor axis or pivot sits, mm) or ``length`` (mm)."""
+    if name.endswith("_deg"):
+        return "angle"
+    if name.startswith("tool_"):
+        return "tool"
+    if name.startswith(("right_axis", "ground_link", "shoulder")):
+        return "axis"
+    return "length"
 Array = NDArray[np.float64]
 
 

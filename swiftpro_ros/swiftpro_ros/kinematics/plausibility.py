@@ -8,7 +8,7 @@ import numpy as np
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of
 
 # How far from nominal a real Swift Pro's parameter can be: ten times and more the manufacturing
 # deviations the simulator draws (a few tenths of a mm, a quarter degree), and room for the user's
@@ -18,13 +18,13 @@ ANGLE_TOLERANCE_DEG = 10.0
 TOOL_TOLERANCE_MM = 60.0
 
 
+_TOLERANCE_OF_KIND = {"angle": ANGLE_TOLERANCE_DEG, "tool": TOOL_TOLERANCE_MM, "axis": LENGTH_TOLERANCE_MM,
+                      "length": LENGTH_TOLERANCE_MM}
+
+
 def tolerance(name: str) -> float:
     """The largest plausible deviation from nominal, in the units of the name."""
-    if name.endswith("_deg"):
-        return ANGLE_TOLERANCE_DEG
-    if name.startswith("tool_"):
-        return TOOL_TOLERANCE_MM
-    return LENGTH_TOLERANCE_MM
+    return _TOLERANCE_OF_KIND[kind_of(name)]
 
 
 def workspace_poses(step_deg: float = 6.0) -> np.ndarray:

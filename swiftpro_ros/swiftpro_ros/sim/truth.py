@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of
 
 # One standard deviation of the manufacturing deviation per kind of parameter: a few tenths of a mm
 # on lengths, fractions of a degree on angles (clipped at 3 sigma).
@@ -14,17 +14,9 @@ ANGLE_SIGMA_DEG = 0.25
 TOOL_SIGMA_MM = 0.25
 
 
-def _sigma(name: str) -> float:
-    if name.endswith("_deg"):
-        return ANGLE_SIGMA_DEG
-    if name.startswith("tool_"):
-        return TOOL_SIGMA_MM
-    if name.startswith(("right_axis", "ground_link", "shoulder")):
-        return AXIS_OFFSET_SIGMA_MM
-    return LENGTH_SIGMA_MM
-
-
-SIGMAS = np.array([_sigma(name) for name in NAMES])
+_SIGMA_OF_KIND = {"angle": ANGLE_SIGMA_DEG, "tool": TOOL_SIGMA_MM, "axis": AXIS_OFFSET_SIGMA_MM,
+                  "length": LENGTH_SIGMA_MM}
+SIGMAS = np.array([_SIGMA_OF_KIND[kind_of(name)] for name in NAMES])
 
 
 def perturbed_geometry(seed: int, mode: Mode = Mode.NORMAL, scale: float = 1.0) -> Geometry:
