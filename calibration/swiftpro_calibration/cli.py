@@ -27,7 +27,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
                          max_std=args.max_std or None)
     progress = (lambda line: print(line, file=sys.stderr, flush=True)) if not args.quiet else None
     done = calibrate(data, options, args.out, Mode(args.mode), args.folds, args.plots, str(args.data), progress)
-    print("\n".join(report_lines(done.result, done.validation)))
+    print("\n".join(report_lines(done.result, done.validation, done.accuracy)))
     print(f"wrote {done.path}" + "".join(f", {p}" for p in done.plots))
     return 0
 

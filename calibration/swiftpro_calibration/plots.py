@@ -11,7 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from swiftpro_calibration.accuracy import Accuracy  # noqa: E402
 from swiftpro_calibration.solver import FitResult  # noqa: E402
+from swiftpro_ros.kinematics import firmware  # noqa: E402
 from swiftpro_ros.files import write_atomic  # noqa: E402
 
 
@@ -64,4 +66,28 @@ def error_comparison_plot(before_mm: np.ndarray, after_mm: np.ndarray, path: Pat
     ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3, axis="y")
+    return _save(fig, path)
+
+
+def accuracy_plot(accuracy: Accuracy, recorded_deg: np.ndarray, path: Path) -> Path:
+    """The predicted tool-position uncertainty over the reachable workspace, in the arm's plane
+    (reach from the base axis, height), with the recorded poses and the extrapolated region."""
+    def plane(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y, z = firmware.fk(*angles.T)
+        return np.hypot(x, y), z
+
+    fig, ax = plt.subplots(figsize=(8, 6))
+    reach, height = plane(accuracy.workspace_poses)
+    shown = ax.scatter(reach, height, c=accuracy.workspace_mm, s=18, cmap="viridis")
+    fig.colorbar(shown, ax=ax, label="predicted 1-sigma tool-position uncertainty (mm)")
+    outside = accuracy.outside
+    ax.scatter(reach[outside], height[outside], s=40, facecolors="none", edgecolors="tab:red", linewidths=0.6,
+               label="extrapolated (far from every recorded pose)")
+    r_reach, r_height = plane(recorded_deg)
+    ax.plot(r_reach, r_height, "k+", ms=5, label="recorded poses")
+    ax.set_xlabel("reach from the base axis (mm)")
+    ax.set_ylabel("height (mm)")
+    ax.set_title("Where to trust the calibration: predicted accuracy over the reachable workspace")
+    ax.legend(loc="lower left", fontsize=8)
+    ax.grid(alpha=0.3)
     return _save(fig, path)

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from swiftpro_calibration.accuracy import Accuracy
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import rotation_to_vector
 from swiftpro_calibration.solver import FitResult
@@ -15,13 +16,16 @@ from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.firmware import Mode
 
 
-def report_lines(result: FitResult, validation: Validation | None = None) -> list[str]:
+def report_lines(result: FitResult, validation: Validation | None = None,
+                 accuracy: Accuracy | None = None) -> list[str]:
     lines = [f"calibration of {len(result.residual_norms_after)} poses: {result.iterations} iterations, "
              f"{'converged' if result.converged else 'NOT converged'}, {result.seconds:.2f} s",
              f"RMS position residual: {result.rms_before_mm:.4f} mm before, {result.rms_after_mm:.4f} mm after; "
              f"sigma per coordinate {result.sigma_mm:.4f} mm"]
     if validation is not None:
         lines.append(validation.line())
+    if accuracy is not None:
+        lines += accuracy.lines()
     lines.append("")
     lines.append(f"{'parameter':26s} {'value':>12s} {'std dev':>10s}")
     for name in result.free:
@@ -43,6 +47,10 @@ def report_lines(result: FitResult, validation: Validation | None = None) -> lis
     return lines
 
 
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(values ** 2)))
+
+
 def check_plausible(result: FitResult, mode: Mode = Mode.NORMAL) -> None:
     """``CalibrationError`` when the fitted geometry cannot be this arm (out of its tolerances, or its
     loops unable to close where the firmware lets it go): the driver could not use it."""
@@ -54,7 +62,7 @@ def check_plausible(result: FitResult, mode: Mode = Mode.NORMAL) -> None:
 
 
 def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NORMAL,
-                      validation: Validation | None = None, source: str = "") -> Path:
+                      validation: Validation | None = None, source: str = "", accuracy: Accuracy | None = None) -> Path:
     """The calibrated geometry in the driver's geometry format, with the fit's statistics beside it;
     refused (``CalibrationError``, nothing written) when it cannot be this arm."""
     check_plausible(result, mode)
@@ -74,6 +82,11 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
     }
     if validation is not None:
         document["calibration"]["validation"] = dict(validation.__dict__)
+    if accuracy is not None:
+        document["calibration"]["predicted_accuracy_mm"] = {
+            "recorded_poses_rms": _rms(accuracy.recorded_mm), "workspace_rms": _rms(accuracy.workspace_mm),
+            "workspace_max": float(accuracy.workspace_mm.max()),
+            "workspace_share_extrapolated": float(np.mean(accuracy.outside))}
     if "tracker_x_mm" in result.names:
         document["tracker_frame"] = {
             "translation_mm": [float(v) for v in result.estimate.tracker_translation_mm],

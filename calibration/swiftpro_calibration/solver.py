@@ -60,6 +60,7 @@ class FitResult:
     outliers: list[int] = field(default_factory=list)
     weights: np.ndarray | None = None
     seconds: float = 0.0
+    covariance: np.ndarray | None = None  # of the free parameters, in the order of ``free`` (units of the names)
 
 
 def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
@@ -392,4 +393,4 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
         residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
         converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
         final=_final_analysis(run, free, columns, normal, options), outliers=outliers,
-        weights=run.weights, seconds=time.perf_counter() - began)
+        weights=run.weights, seconds=time.perf_counter() - began, covariance=covariance)

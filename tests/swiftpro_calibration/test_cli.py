@@ -44,6 +44,10 @@ def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_c
         scaled_calibrability(calibrated, poses.angles_deg[:200], free), rel=1e-6)
     assert (tmp_path / "plots" / "residuals.png").stat().st_size > 1000
     assert (tmp_path / "plots" / "parameters.png").stat().st_size > 1000
+    assert (tmp_path / "plots" / "accuracy.png").stat().st_size > 1000
+    assert "predicted tool-position uncertainty" in result.stdout
+    predicted = calibration["predicted_accuracy_mm"]
+    assert 0 < predicted["recorded_poses_rms"] < predicted["workspace_max"] < 1.0
 
 
 def test_predict_without_params_equals_the_firmware_fk(tmp_path):

@@ -72,13 +72,14 @@ class CalibrationNode(Node):
             done = calibrate(data, options, output, Mode(self.mode), self.folds, self.plots_dir or None, dataset,
                              progress=lambda line: self.get_logger().info(line))
             result, validation, path = done.result, done.validation, done.path
+            accuracy = done.accuracy
         except (CalibrationError, SwiftproError) as error:
             response.success, response.message = False, str(error)
             self.get_logger().error(response.message)
             return response
         told = self._tell_driver(path)
         response.success = True
-        response.message = "\n".join(report_lines(result, validation) + [f"wrote {path}; {told}"])
+        response.message = "\n".join(report_lines(result, validation, accuracy) + [f"wrote {path}; {told}"])
         response.parameter_names = list(result.free)
         response.values = [result.values[n] for n in result.free]
         response.standard_deviations = [result.std[n] for n in result.free]

@@ -1,0 +1,80 @@
+"""What accuracy to expect from a calibration, and where: the tool position's uncertainty predicted
+from the parameters' covariance (first order), over the poses the data had and over everything the
+firmware lets the arm reach; and where the calibration extrapolates (far from every recorded pose).
+
+It is the part of the error the noise leaves in the parameters; what the model does not hold (a
+real arm's unmodelled errors) comes on top and shows in the held-out figure instead."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.problem import Estimate, Problem
+from swiftpro_calibration.solver import FitResult
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.geometry import NAMES
+
+# A pose whose arm angles (L, R) are farther than this from every recorded pose's is outside the
+# sampled region. The base angle does not count: it turns the arm's plane as a whole, and the
+# mechanism's errors turn with it.
+EXTRAPOLATION_DEG = 15.0
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    recorded_mm: np.ndarray  # 1-sigma tool-position uncertainty at each recorded pose
+    workspace_poses: np.ndarray  # (N, 3) drive angles over the reachable workspace
+    workspace_mm: np.ndarray  # 1-sigma uncertainty at each of them
+    outside: np.ndarray  # (N,) bool: farther than EXTRAPOLATION_DEG from every recorded pose
+
+    def lines(self) -> list[str]:
+        inside = self.workspace_mm[~self.outside]
+        worst = self.workspace_poses[int(np.argmax(self.workspace_mm))]
+        text = [f"predicted tool-position uncertainty (1 sigma, from the parameters' covariance): "
+                f"at the recorded poses RMS {_rms(self.recorded_mm):.4f} mm, max {self.recorded_mm.max():.4f} mm; "
+                f"over the reachable workspace RMS {_rms(self.workspace_mm):.4f} mm, max "
+                f"{self.workspace_mm.max():.4f} mm (at B {worst[0]:.0f} L {worst[1]:.0f} R {worst[2]:.0f} deg)"]
+        share = float(np.mean(self.outside))
+        if share > 0:
+            text.append(f"  {100 * share:.0f} % of the reachable workspace is farther than {EXTRAPOLATION_DEG:g} deg "
+                        f"(arm angles L, R) from every recorded pose: there the calibration extrapolates (RMS "
+                        f"{_rms(self.workspace_mm[self.outside]):.4f} mm predicted there, "
+                        f"{_rms(inside) if inside.size else float('nan'):.4f} mm inside); record poses there to trust it")
+        return text
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(values ** 2))) if values.size else float("nan")
+
+
+def reachable_poses(step_deg: float = 10.0) -> np.ndarray:
+    """Drive angles on a grid over what the firmware lets the arm reach (base, left, right)."""
+    b, l, r = np.meshgrid(np.arange(0.0, 180.0 + 1e-9, 2 * step_deg), np.arange(0.0, 136.0, step_deg),
+                          np.arange(0.0, 120.0, step_deg), indexing="ij")
+    poses = np.stack([b.ravel(), l.ravel(), r.ravel()], axis=1)
+    return poses[firmware.joint_reach(*poses.T) == firmware.Reach.OK]
+
+
+def uncertainty_mm(result: FitResult, poses: np.ndarray) -> np.ndarray:
+    """1-sigma tool-position uncertainty at each pose: sqrt(trace(J C J^T)), J the tool point's
+    derivatives by the free geometry parameters, C their covariance."""
+    free = [name for name in result.free if name in NAMES]
+    if result.covariance is None or not free:
+        return np.zeros(len(poses))
+    index = [result.free.index(name) for name in free]
+    covariance = result.covariance[np.ix_(index, index)]
+    problem = Problem(PoseData(poses, np.zeros((len(poses), 3))))
+    _, jac = problem.predict(Estimate(result.estimate.geometry), derivatives=True)
+    columns = [NAMES.index(name) for name in free]
+    j = jac.per_pose()[:, :, columns]  # (N, 3, n)
+    return np.sqrt(np.maximum(np.einsum("pin,nm,pim->p", j, covariance, j), 0.0))
+
+
+def predicted_accuracy(result: FitResult, recorded: np.ndarray) -> Accuracy:
+    workspace = reachable_poses()
+    sample = recorded[::max(1, len(recorded) // 2000), 1:]
+    distance = np.min(np.linalg.norm(workspace[:, None, 1:] - sample[None, :, :], axis=2), axis=1)
+    return Accuracy(uncertainty_mm(result, recorded), workspace, uncertainty_mm(result, workspace),
+                    distance > EXTRAPOLATION_DEG)

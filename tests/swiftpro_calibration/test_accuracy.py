@@ -1,0 +1,46 @@
+"""The predicted accuracy: the tool-position uncertainty the parameters' covariance implies, over
+the reachable workspace, and where the calibration extrapolates."""
+import numpy as np
+import pytest
+
+from swiftpro_calibration.accuracy import EXTRAPOLATION_DEG, predicted_accuracy
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.planning import candidate_poses
+from swiftpro_calibration.solver import fit
+from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.sim.dataset import measured_points
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+
+def calibrated(seed: int, count: int, angles=None):
+    truth = perturbed_geometry(seed)
+    angles = candidate_poses(count, seed=seed) if angles is None else angles
+    result = fit(PoseData(angles, measured_points(truth, angles, 0.02, seed=seed)))
+    return truth, angles, result
+
+
+@pytest.mark.parametrize("seed, count", [(3, 40), (5, 300)])
+def test_the_predicted_uncertainty_is_the_size_of_the_model_error_over_the_workspace(seed, count):
+    truth, angles, result = calibrated(seed, count)
+    accuracy = predicted_accuracy(result, angles)
+    poses = accuracy.workspace_poses
+    error = vector_loop.tool_point(result.estimate.geometry, *poses.T) - vector_loop.tool_point(truth, *poses.T)
+    true_rms = np.sqrt(np.mean(np.sum(error ** 2, axis=1)))
+    predicted_rms = np.sqrt(np.mean(accuracy.workspace_mm ** 2))
+    assert 0.5 < predicted_rms / true_rms < 2.0
+
+
+def test_more_poses_predict_a_smaller_uncertainty():
+    few = predicted_accuracy(calibrated(3, 40)[2], candidate_poses(40, seed=3))
+    many = predicted_accuracy(calibrated(3, 400)[2], candidate_poses(400, seed=3))
+    assert np.median(many.workspace_mm) < np.median(few.workspace_mm) / 2
+
+
+def test_poses_from_one_corner_leave_the_rest_of_the_workspace_extrapolated():
+    angles = candidate_poses(800, seed=4)
+    corner = angles[(angles[:, 0] < 80) & (angles[:, 1] > 60)][:120]
+    _, _, result = calibrated(4, 0, corner)
+    accuracy = predicted_accuracy(result, corner)
+    assert accuracy.outside.mean() > 0.4
+    assert np.median(accuracy.workspace_mm[accuracy.outside]) > np.median(accuracy.workspace_mm[~accuracy.outside])
+    assert f"farther than {EXTRAPOLATION_DEG:g} deg" in "\n".join(accuracy.lines())
