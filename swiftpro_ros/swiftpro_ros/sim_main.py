@@ -14,6 +14,7 @@ from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE, Faults, SimulatedPort, firmware_for
 from swiftpro_ros.sim.tracker import DEFAULT_NOISE_MM, LaserTracker, TrackerPose
 from swiftpro_ros.sim.truth import perturbed_geometry
+from swiftpro_ros.sim.unmodelled import NONE, drawn
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,6 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
     truth.add_argument("--geometry", type=Path, help="true geometry YAML of this arm (default: nominal)")
     truth.add_argument("--perturb", type=int, metavar="SEED",
                        help="draw realistic manufacturing deviations from this seed")
+    p.add_argument("--unmodelled", action="store_true",
+                   help="also give the arm the errors no rigid model holds (encoder eccentricity, backlash, "
+                        "sag, a tilted base; drawn from the --perturb seed, or 0)")
     p.add_argument("--write-truth", type=Path, metavar="FILE", help="write the true geometry to FILE (YAML)")
     p.add_argument("--link", type=Path, metavar="PATH", help="also make a symlink to the device, e.g. /tmp/ttySwiftPro")
     p.add_argument("--line-timing", action="store_true", help="every byte takes its 115200-baud time")
@@ -66,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.write_truth:
         geometry.save(args.write_truth, comment="True geometry of a simulated Swift Pro (swiftpro-sim).")
-    arm = SimulatedArm(geometry, time_scale=args.time_scale)
+    errors = drawn(args.perturb or 0) if args.unmodelled else NONE
+    arm = SimulatedArm(geometry, time_scale=args.time_scale, errors=errors)
     arm.power = not args.no_power
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed,
                     args.disconnect_every)

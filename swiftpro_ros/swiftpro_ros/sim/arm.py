@@ -20,6 +20,7 @@ import numpy as np
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Reach, ToolOffset
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 
 ENCODER_STEP_DEG = 360.0 / 4096.0
 STEP_DEG = 1.0 / 320.0
@@ -85,10 +86,12 @@ class SimulatedArm:
 
     def __init__(self, geometry: Geometry | None = None, time_scale: float = 1.0,
                  encoder_phase_deg: tuple[float, float, float] = (0.031, 0.017, 0.052),
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, errors: UnmodelledErrors = NONE) -> None:
         if time_scale <= 0:
             raise ValueError("time_scale must be positive")
         self.geometry = geometry or Geometry.nominal()
+        self.errors = errors  # what the rigid model does not hold (sim/unmodelled.py)
+        self._last_direction = np.ones(3)  # sign of each joint's last move (backlash)
         self.time_scale = time_scale
         self._clock = clock
         self._epoch = clock()
@@ -157,6 +160,8 @@ class SimulatedArm:
             start = max([t] + [m.end for m in self._queue])
             motion = Motion(start, duration, self.planned_angles(), np.asarray(end_angles, dtype=float),
                             start_xyz, end_xyz, tool)
+            moved = np.sign(motion.end_angles - motion.start_angles)
+            self._last_direction = np.where(moved != 0, moved, self._last_direction)
             self.motors_on[:3] = [True, True, True]
             self._queue.append(motion)
             self._last_end = motion.end
@@ -191,12 +196,17 @@ class SimulatedArm:
     def take_encoders_as_position(self) -> None:
         """What the firmware's ``update_current_pos`` does: its angles become the encoders'."""
         with self.lock:
-            # The planned motions keep running from the real angles: shift them all by the offset.
+            # The planned motions keep running from the real angles: shift them all by the offset
+            # (with unmodelled errors: to the encoders' reading, which backlash and their own error
+            # make differ from the motors' angles).
             shift = self._physical_offset
+            if self.errors.any:
+                joint = self.joint_angles()
+                shift = joint + self.errors.encoder_error_deg(joint) - self._firmware_angles(self.now())
             self._rest = self._rest + shift
             self._queue = [replace(m, start_angles=m.start_angles + shift, end_angles=m.end_angles + shift)
                            for m in self._queue]
-            self._physical_offset = np.zeros(3)
+            self._physical_offset = self._physical_offset - shift
 
     def forget_position(self, believed: np.ndarray) -> None:
         """The firmware believes it stands at ``believed`` whatever the motors' real angles (a boot
@@ -214,16 +224,26 @@ class SimulatedArm:
             angles = self._firmware_angles(self.now()) + self._physical_offset
         return np.round(angles / STEP_DEG) * STEP_DEG
 
+    def joint_angles(self) -> np.ndarray:
+        """The joints' true angles: the motors' less what the drives' backlash takes."""
+        if not self.errors.any:
+            return self.physical_angles()
+        with self.lock:
+            return self.physical_angles() + self.errors.backlash_lag_deg(self._last_direction)
+
     def encoder_angles(self) -> np.ndarray:
-        """What the firmware reads: 12-bit encoder counts (with a sub-count phase), in degrees."""
-        physical = self.physical_angles()
-        counts = np.round((physical - self._encoder_phase) / ENCODER_STEP_DEG)
+        """What the firmware reads: 12-bit encoder counts (with a sub-count phase) of the joints, and
+        the encoders' own error, in degrees."""
+        joint = self.joint_angles()
+        reading = joint + self.errors.encoder_error_deg(joint) if self.errors.any else joint
+        counts = np.round((reading - self._encoder_phase) / ENCODER_STEP_DEG)
         return counts * ENCODER_STEP_DEG + self._encoder_phase
 
     def true_tool_point(self) -> np.ndarray:
-        """Where the tool really is (mm, robot frame), by the true geometry."""
-        b, l, r = self.physical_angles()
-        return vector_loop.tool_point(self.geometry, b, l, r)[0]
+        """Where the tool really is (mm, robot frame), by the true geometry and the unmodelled errors."""
+        b, l, r = self.joint_angles()
+        point = vector_loop.tool_point(self.geometry, b, l, r)[0]
+        return self.errors.deform(point) if self.errors.any else point
 
     def move_by_hand(self, base_deg: float, left_deg: float, right_deg: float) -> None:
         """Put the detached arm in a pose by hand (the motors must be off)."""
