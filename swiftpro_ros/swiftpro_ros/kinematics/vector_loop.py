@@ -228,10 +228,13 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
     grad[I["shoulder_forward_mm"]], grad[I["shoulder_height_mm"]] = shoulder_bar.real, shoulder_bar.imag
 
     # The base rotation: tool = (stretch sin(beta), -stretch cos(beta), height).
-    # Every column but the base's was written above: those turn only the stretch.
+    # Every column but the base's was written above: those turn only the stretch. The base's are
+    # still uninitialised memory (np.empty), which may hold a NaN pattern: zero them before the
+    # products read them (they are written below).
+    turn = (I["base_offset_deg"], COL_BASE)
+    by_axis[0, turn] = 0.0
     np.multiply(by_axis[0], -cb, out=by_axis[1])
     by_axis[0] *= sb
-    turn = (I["base_offset_deg"], COL_BASE)
     by_axis[0, turn], by_axis[1, turn], by_axis[2, turn] = stretch * cb * DEG, stretch * sb * DEG, 0.0
     return LoopSolution(tool, wrist, directions, by_axis)
 
