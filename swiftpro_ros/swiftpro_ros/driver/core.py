@@ -22,6 +22,7 @@ HOME_XYZ_MM = (200.0, 0.0, 150.0)
 DEFAULT_SPEED_MM_MIN = 6000.0
 SETTLE_TIMEOUT_S = 60.0
 READY_TIMEOUT_S = 20.0  # a command waits this long for the start-up to end before it fails
+STOP_LATENCY_S = 0.4  # 3.x moves are sent in pieces this long at most, so a stop acts within about that
 MOVE_ATTEMPTS = 3  # a move whose command may or may not have run is planned again from where the arm is
 
 
@@ -56,6 +57,19 @@ def path_around_min_radius(start: np.ndarray, target: np.ndarray, mode: firmware
                 all(int(firmware.reach(*p, mode)) == firmware.Reach.OK for p in points):
             return points
     return [target]  # no arc found: let the firmware say E26
+
+
+def _in_pieces(chain: list[np.ndarray], speed_mm_min: float) -> list[np.ndarray]:
+    """The chain's legs cut into pieces of at most ``STOP_LATENCY_S`` at the speed (the end points
+    after its start). 3.2.0 reads nothing while a G0 runs until its last segment is queued, so a
+    quick stop acts only between moves: short pieces, which its planner joins without a halt, let
+    it act within about a piece."""
+    longest = max(speed_mm_min / 60.0 * STOP_LATENCY_S, 1.0)
+    pieces = []
+    for a, b in zip(chain, chain[1:]):
+        count = max(1, int(np.ceil(np.linalg.norm(b - a) / longest)))
+        pieces += [a + (b - a) * (k / count) for k in range(1, count + 1)]
+    return pieces
 
 
 @dataclass(frozen=True)
@@ -298,6 +312,11 @@ class SwiftproDriver:
         # 3.x goes straight and refuses straight paths through its minimum radius: an arc goes
         # round; 4.x's G0 is one joint-space move and has no minimum radius.
         points = [sent] if dialect is GRBL_4 else path_around_min_radius(start, sent, mode)
+        if dialect is not GRBL_4:
+            pieces = _in_pieces([start] + points, speed_mm_min)
+            # A point the firmware would refuse (E22) is left out: between its neighbours the
+            # firmware goes straight anyway, skipping what it cannot reach, as it did before.
+            points = [p for p in pieces[:-1] if int(kin.reach(*p, mode)) == firmware.Reach.OK] + pieces[-1:]
         self._last_path = [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
                            for a, p in zip([start] + points[:-1], points)]
         self._last_path_end = sent
@@ -371,7 +390,7 @@ class SwiftproDriver:
             # says the board took it (the moves in flight are answered as it turns idle).
             self.link.send_realtime(b"\x18", undoes=("motion",))
             return self.link.send("P2203")
-        return self.link.send("M2000")
+        return self.link.send("M2000", urgent=True)
 
     def home(self, wait: bool = True) -> PendingCommand:
         return self.move_to(*HOME_XYZ_MM, wait=wait)

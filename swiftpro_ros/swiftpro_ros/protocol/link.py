@@ -334,8 +334,11 @@ class SerialLink:
             log.exception("a link callback failed")
 
     # ---- sending ----
-    def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> PendingCommand:
-        """Queue a command; it is sent in order, at most ``max_in_flight`` unanswered at a time."""
+    def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, urgent: bool = False,
+             **params: float | int | str) -> PendingCommand:
+        """Queue a command; it is sent in order, at most ``max_in_flight`` unanswered at a time.
+        ``urgent`` (a stop): it goes ahead of everything queued, beyond ``max_in_flight`` (still
+        within the receive buffer), and the queued commands it undoes are called off."""
         body = make_command(code, None, **params).line()
         command = PendingCommand(code, body, timeout_s)
         with self._lock:
@@ -343,6 +346,17 @@ class SerialLink:
                 self._finish(command, Outcome.FAILED,
                              f"serial port {self.port} is not connected" + (f" ({self.stats.last_error})"
                                                                              if self.stats.last_error else ""))
+                return command
+            if urgent:
+                undone = set(command.spec.undoes) | {command.spec.kind}
+                for queued in [c for c in self._queue if c.spec.kind in undone]:
+                    self._forget(queued)
+                    self._finish(queued, Outcome.FAILED, f"called off before it was sent: {code} came first")
+                if self._serial is not None and self._fits(command):
+                    self._transmit(command)
+                else:
+                    self._queue.appendleft(command)
+                    self._slot.notify_all()
                 return command
             if not self._queue and self._busy() < self.max_in_flight and self._serial is not None \
                     and self._fits(command):

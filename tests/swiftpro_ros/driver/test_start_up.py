@@ -2,6 +2,7 @@
 mid-move and has buttons: it starts every time, restores its settings and never moves wrongly."""
 import contextlib
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -159,3 +160,18 @@ def test_a_move_in_flight_when_the_board_restarts_fails_and_is_not_sent_to_the_f
         assert port.commands_run > 0 and not arm.is_moving()  # the move did not run again after the boot
         driver.move_to(*TARGET, wait=True)
         assert driver.reached_point() == pytest.approx(TARGET, abs=0.3)
+
+
+def test_on_3_2_0_a_quick_stop_acts_within_about_half_a_second_of_a_long_move(tmp_path):
+    arm = SimulatedArm(time_scale=1.0)
+    with running(arm, tmp_path) as (port, link, driver):
+        driver.wait_ready(10.0)
+        driver.move_to(200.0, -120.0, 120.0, wait=True, speed_mm_min=20000.0)
+        move = driver.move_to(200.0, 120.0, 120.0, speed_mm_min=1800.0)  # 240 mm: 8 s at 30 mm/s
+        time.sleep(1.0)
+        driver.stop().wait(5)
+        wait_for(lambda: not arm.is_moving(), 5.0, "the stop")
+        with pytest.raises(CommandError):
+            move.wait(5)  # the rest of the move was called off
+        y = driver.reached_point()[1]
+        assert -120.0 < y < 20.0, y  # it stopped early on (a single G0 would only stop at y = 120)
