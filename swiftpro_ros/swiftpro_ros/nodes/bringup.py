@@ -25,6 +25,7 @@ def run(with_write: bool, with_state: bool) -> int:
     # rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down and wake the
     # executor (ExternalShutdownException); a handler of our own would replace them.
     nodes = []
+    threads: list[threading.Thread] = []
     try:
         driver_node = DriverNode()
         nodes.append(driver_node)
@@ -48,6 +49,10 @@ def run(with_write: bool, with_state: bool) -> int:
         finally:
             for executor in executors:
                 executor.shutdown(timeout_sec=1.0)
+            # A node must not be destroyed while its executor's thread may still be in one of its
+            # callbacks (a timer publishing): that crashed the process now and then (SIGSEGV).
+            for thread in threads:
+                thread.join(timeout=5.0)
     except SystemExit as error:
         print(error, file=sys.stderr)
         return 2
