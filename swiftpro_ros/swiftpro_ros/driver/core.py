@@ -166,7 +166,9 @@ class SwiftproDriver:
                     callback(int(values["B"]), int(values["V"]))
             return
         if report.kind == 5:
-            self._on_power(report.values().get("V") == 1)
+            value = report.values().get("V")
+            if value in (0.0, 1.0):  # a garbled report says nothing
+                self._on_power(value == 1.0)
             return
         if report.kind != 3:
             return
@@ -272,8 +274,11 @@ class SwiftproDriver:
         sent = self.model.firmware_target(x, y, z)
         timeout = timeout_s or self.move_timeout_s
         if not self.state.power:
-            # 3.2.0 answers a move without 12 V with ok and nothing turns: refuse it here.
-            raise CommandError("G0", Outcome.REJECTED, "the arm has no 12 V power (P2234/@5 say so): plug it in")
+            # 3.2.0 answers a move without 12 V with ok and nothing turns: refuse it here, once the
+            # arm itself says so again (its @5 comes only on a change, and could have been lost).
+            if self.link.request("P2234").text_value() == "0":
+                raise CommandError("G0", Outcome.REJECTED, "the arm has no 12 V power (P2234 says so): plug it in")
+            self._on_power(True)  # power is back: the resync below reads the encoders first
         self._resync()
         if not wait:
             return self._send_path(sent, speed_mm_min, timeout)[-1]

@@ -175,3 +175,15 @@ def test_on_3_2_0_a_quick_stop_acts_within_about_half_a_second_of_a_long_move(tm
             move.wait(5)  # the rest of the move was called off
         y = driver.reached_point()[1]
         assert -120.0 < y < 20.0, y  # it stopped early on (a single G0 would only stop at y = 120)
+
+
+def test_a_garbled_power_report_changes_nothing_and_a_lost_one_is_asked_for(tmp_path):
+    arm = SimulatedArm(time_scale=5.0)
+    with running(arm, tmp_path) as (port, link, driver):
+        driver.wait_ready(10.0)
+        link.handle_line("@5 V%")  # one character lost on the cable
+        assert driver.state.power
+        link.handle_line("@5 V0")  # the power went away ... and its return's @5 V1 was lost
+        driver.move_to(*TARGET, wait=True)  # the arm is asked before the move is refused
+        assert driver.state.power
+        assert driver.reached_point() == pytest.approx(TARGET, abs=0.3)
