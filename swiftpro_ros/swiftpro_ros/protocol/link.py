@@ -686,7 +686,9 @@ class SerialLink:
         query behind it: if its reply comes first, the firmware is merely busy with the command; if
         the query's reply comes alone, the command's reply was lost (and is dealt with at once).
         A probe's own reply can be lost too: a second one follows after twice the wait, no more."""
-        if self._queue or not self._in_flight or self._serial is None:
+        # With commands queued behind free slots, the next send will tell; with every slot taken
+        # (moves sent in pieces), only a probe can.
+        if (self._queue and self._busy() < self.max_in_flight) or not self._in_flight or self._serial is None:
             return
         probes = sum(c.probe for c in self._in_flight.values())
         last = next(reversed(self._in_flight.values()))
