@@ -329,20 +329,17 @@ class Firmware3(Interpreter):
         return "E25", "", None
 
     def _m2410(self, c: Command) -> Result:
-        height = c.number("S", firmware.MODE_OFFSETS[self.state.mode].height_mm)
-        if not 0.0 <= height <= 150.0:
-            return "E21", "", None
-        if self.arm.power:  # without 12 V the offset commands silently do nothing
-            self.set_tool(height=height)
-            self._update_current_pos()
-        return "ok", "", None
+        return self._set_offset(c.number("S", firmware.MODE_OFFSETS[self.state.mode].height_mm), "height")
 
     def _m2411(self, c: Command) -> Result:
-        front = c.number("S")
-        if not 0.0 <= front <= 150.0:
+        return self._set_offset(c.number("S"), "front")
+
+    def _set_offset(self, value: float, which: str) -> Result:
+        """M2410 (height) and M2411 (front): 0..150 mm; without 12 V they silently do nothing."""
+        if not 0.0 <= value <= 150.0:
             return "E21", "", None
-        if self.arm.power:  # without 12 V the offset commands silently do nothing
-            self.set_tool(front=front)
+        if self.arm.power:
+            self.set_tool(**{which: value})
             self._update_current_pos()
         return "ok", "", None
 
