@@ -40,19 +40,24 @@ def run(with_write: bool, with_state: bool) -> int:
         executors = [MultiThreadedExecutor(num_threads=3)] + [SingleThreadedExecutor() for _ in nodes[1:]]
         for executor, node in zip(executors, nodes):
             executor.add_node(node)
-        threads = [threading.Thread(target=edge.spin, args=(e, n.get_logger()), daemon=True)
+        stop = threading.Event()
+        threads = [threading.Thread(target=edge.spin, args=(e, n.get_logger(), stop), daemon=True)
                    for e, n in zip(executors[1:], nodes[1:])]
         for thread in threads:
             thread.start()
         try:
             edge.spin(executors[0], driver_node.get_logger())
         finally:
-            for executor in executors:
-                executor.shutdown(timeout_sec=1.0)
-            # A node must not be destroyed while its executor's thread may still be in one of its
-            # callbacks (a timer publishing): that crashed the process now and then (SIGSEGV).
+            # Nothing may be shut down or destroyed while another thread is still inside one of
+            # the executors (waiting on a wait set that holds its guard condition, or in a timer
+            # callback): that crashed the process now and then (SIGSEGV at Ctrl-C). So: the spin
+            # threads end first, then the port's own threads, then the executors, then the nodes.
+            stop.set()
             for thread in threads:
                 thread.join(timeout=5.0)
+            driver_node.link.close()
+            for executor in executors:
+                executor.shutdown(timeout_sec=1.0)
     except SystemExit as error:
         print(error, file=sys.stderr)
         return 2

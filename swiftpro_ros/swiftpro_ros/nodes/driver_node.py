@@ -43,6 +43,7 @@ class DriverNode(Node):
         self.link = SerialLink(port, baud, max_in_flight=in_flight, retry_period_s=retry)
         self.driver = SwiftproDriver(self.link, model, rate, self.move_timeout)
         self._model_callbacks: list = []
+        self._diagnostics_threads: list[threading.Thread] = []
         group = ReentrantCallbackGroup()
         self.diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.buttons = self.create_publisher(ButtonEvent, "~/buttons", 10)
@@ -64,7 +65,10 @@ class DriverNode(Node):
         self._model_callbacks.append(callback)
 
     def destroy_node(self) -> None:
+        # The port's threads and the diagnostics they started end before the publishers go.
         self.link.close()
+        for thread in list(self._diagnostics_threads):
+            thread.join(timeout=2.0)
         super().destroy_node()
 
     def _on_button(self, button: int, action: int) -> None:
@@ -80,7 +84,9 @@ class DriverNode(Node):
             self.get_logger().info(message)
         else:
             self.get_logger().error(message)
-        threading.Thread(target=self._diagnostics_tick, daemon=True).start()
+        thread = threading.Thread(target=self._diagnostics_tick, daemon=True)
+        self._diagnostics_threads = [t for t in self._diagnostics_threads if t.is_alive()] + [thread]
+        thread.start()
 
     def _diagnostics_tick(self) -> None:
         quietly(self.get_logger(), "publishing /diagnostics", self.publish_diagnostics, self.context.ok)

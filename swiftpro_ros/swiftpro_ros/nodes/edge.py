@@ -6,15 +6,18 @@ reason, so a client is never left waiting and the process lives on.
 """
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any
 
 from rclpy.executors import Executor
 
 
-def spin(executor: Executor, logger: Any) -> None:
-    """``executor.spin()``, except that a callback that raises is logged and spinning goes on."""
-    while executor.context.ok() and not getattr(executor, "_is_shutdown", False):
+def spin(executor: Executor, logger: Any, stop: threading.Event | None = None) -> None:
+    """``executor.spin()``, except that a callback that raises is logged and spinning goes on; it
+    ends with the context, or when ``stop`` is set (within half a second)."""
+    while (executor.context.ok() and not getattr(executor, "_is_shutdown", False)
+           and not (stop is not None and stop.is_set())):
         try:
             executor.spin_once(timeout_sec=0.5)
         except Exception as error:  # the node's edge: anything else has been answered already
