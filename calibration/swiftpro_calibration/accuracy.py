@@ -14,7 +14,6 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.solver import FitResult
 from swiftpro_ros.kinematics import firmware
-from swiftpro_ros.kinematics.geometry import NAMES
 
 # A pose whose arm angles (L, R) are farther than this from every recorded pose's is outside the
 # sampled region. The base angle does not count: it turns the arm's plane as a whole, and the
@@ -59,22 +58,27 @@ def reachable_poses(step_deg: float = 10.0) -> np.ndarray:
 
 def uncertainty_mm(result: FitResult, poses: np.ndarray) -> np.ndarray:
     """1-sigma tool-position uncertainty at each pose: sqrt(trace(J C J^T)), J the tool point's
-    derivatives by the free geometry parameters, C their covariance."""
-    free = [name for name in result.free if name in NAMES]
+    derivatives by the free parameters of the arm's model (geometry and terms; not the tracker's
+    frame, which is not the arm's), C their covariance."""
+    problem = Problem(PoseData(poses, np.zeros((len(poses), 3))), terms=result.terms)
+    free = [name for name in result.free if name in problem.names]
     if result.covariance is None or not free:
         return np.zeros(len(poses))
     index = [result.free.index(name) for name in free]
     covariance = result.covariance[np.ix_(index, index)]
-    problem = Problem(PoseData(poses, np.zeros((len(poses), 3))))
-    _, jac = problem.predict(Estimate(result.estimate.geometry), derivatives=True)
-    columns = [NAMES.index(name) for name in free]
+    estimate = Estimate(result.estimate.geometry, corrections=result.estimate.corrections)
+    _, jac = problem.predict(estimate, derivatives=True)
+    columns = [problem.names.index(name) for name in free]
     j = jac.per_pose()[:, :, columns]  # (N, 3, n)
-    return np.sqrt(np.maximum(np.einsum("pin,nm,pim->p", j, covariance, j), 0.0))
+    return np.sqrt(np.maximum(np.einsum("pin,pin->p", j @ covariance, j), 0.0))
 
 
 def predicted_accuracy(result: FitResult, recorded: np.ndarray) -> Accuracy:
     workspace = reachable_poses()
-    sample = recorded[::max(1, len(recorded) // 2000), 1:]
-    distance = np.min(np.linalg.norm(workspace[:, None, 1:] - sample[None, :, :], axis=2), axis=1)
+    # The base angle does not count, so only the grid's few (L, R) pairs need a distance.
+    arms, which = np.unique(workspace[:, 1:], axis=0, return_inverse=True)
+    sample = recorded[::max(1, len(recorded) // 5000), 1:]
+    nearest = np.array([np.sqrt(np.min(np.sum((sample - arm) ** 2, axis=1))) for arm in arms])
+    distance = nearest[np.ravel(which)]
     return Accuracy(uncertainty_mm(result, recorded), workspace, uncertainty_mm(result, workspace),
                     distance > EXTRAPOLATION_DEG)

@@ -12,11 +12,12 @@ from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.recording import load_poses
-from swiftpro_calibration.report import report_lines
+from swiftpro_calibration.terms import parse_terms
 from swiftpro_calibration.solver import FitOptions
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 
@@ -26,8 +27,9 @@ def cmd_fit(args: argparse.Namespace) -> int:
     options = FitOptions(identify_tracker=args.tracker_frame, robust=args.robust, fixed=tuple(args.fix),
                          max_std=args.max_std or None)
     progress = (lambda line: print(line, file=sys.stderr, flush=True)) if not args.quiet else None
-    done = calibrate(data, options, args.out, Mode(args.mode), args.folds, args.plots, str(args.data), progress)
-    print("\n".join(report_lines(done.result, done.validation, done.accuracy)))
+    done = calibrate(data, options, args.out, Mode(args.mode), args.folds, args.plots, str(args.data), progress,
+                     terms=parse_terms(args.terms))
+    print("\n".join(done.report()))
     print(f"wrote {done.path}" + "".join(f", {p}" for p in done.plots))
     return 0
 
@@ -80,6 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--max-std", type=float, default=MAX_STD, metavar="S",
                    help=f"hold fixed what the data would know only to worse than S (mm or deg, one sigma; "
                         f"default {MAX_STD:g}; 0 = no such bound, only the calibrability bound)")
+    f.add_argument("--terms", default="auto", metavar="TERMS",
+                   help="non-geometric terms: auto (chosen by held-out error, the default), none (the geometry "
+                        "alone), or a comma-separated list of: " + ", ".join(TERMS))
     f.add_argument("--folds", type=int, default=5, help="k-fold validation (0 = none)")
     f.add_argument("--mode", type=int, default=0, choices=range(4), help="end-effector mode of the data")
     f.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -3,14 +3,16 @@ calibration node both run ``calibrate``, so a file means the same whichever wrot
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from swiftpro_calibration.accuracy import Accuracy, predicted_accuracy
 from swiftpro_calibration.data import PoseData
-from swiftpro_calibration.report import check_plausible, write_calibration
+from swiftpro_calibration.report import check_plausible, report_lines, write_calibration
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
+from swiftpro_calibration.terms import TermChoice, select_terms, start_of
 from swiftpro_calibration.validation import Validation, cross_validate
+from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
 
 Progress = Callable[[str], None]
@@ -23,20 +25,44 @@ class Calibration:
     accuracy: Accuracy  # predicted from the parameters' covariance, over the workspace
     path: Path  # the calibration file written
     plots: list[Path]
+    terms: TermChoice | None = None  # how the non-geometric terms were chosen (None: as asked)
+
+    def report(self) -> list[str]:
+        return report_lines(self.result, self.validation, self.accuracy, self.terms)
 
 
 def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode = Mode.NORMAL, folds: int = 5,
-              plots_dir: str | Path | None = None, source: str = "", progress: Progress | None = None) -> Calibration:
-    """Fit, refuse a geometry no arm can be (``CalibrationError``, nothing written), validate on
-    ``folds`` held-out folds (0: none; skipped when there are too few poses), predict the accuracy
-    over the workspace, draw the figures, write the file atomically."""
+              plots_dir: str | Path | None = None, source: str = "", progress: Progress | None = None,
+              terms: tuple[str, ...] | None = None) -> Calibration:
+    """Choose the non-geometric terms by held-out error (``terms`` None; else exactly those), fit,
+    refuse a geometry no arm can be (``CalibrationError``, nothing written), validate on ``folds``
+    held-out folds (0: none; skipped when there are too few poses), predict the accuracy over the
+    workspace, draw the figures, write the file atomically."""
     say = progress or (lambda _line: None)
-    result = fit(data, options, progress=progress)
+    choice = None
+    if terms is None:
+        choice, full = select_terms(data, options, progress=progress)
+        say(choice.lines()[0])
+        options = replace(options, terms=choice.chosen)
+        if set(choice.chosen) == set(full.terms) and all(n in full.free for t in full.terms for n in TERMS[t]):
+            result = full  # every term kept, and identified: the full fit is the fit
+        else:
+            result = fit(data, options, start=full.estimate.geometry,
+                         start_corrections=start_of(full, choice.chosen), progress=progress)
+            # One fit in two runs: "before" is the nominal model's, the cost both runs'.
+            result = replace(result, rms_before_mm=full.rms_before_mm,
+                             residual_norms_before=full.residual_norms_before,
+                             iterations=full.iterations + result.iterations, seconds=full.seconds + result.seconds,
+                             start=full.start)
+    else:
+        options = replace(options, terms=tuple(terms))
+        result = fit(data, options, progress=progress)
     check_plausible(result, mode)  # before anything else: nothing to validate or write
     validation = None
     if folds and len(data) >= 2 * folds:
         say(f"validating: {folds}-fold cross-validation")
-        validation = cross_validate(data, options, folds, free=result.free, start=result.estimate.geometry)
+        validation = cross_validate(data, options, folds, free=result.free, start=result.estimate.geometry,
+                                    start_corrections=result.estimate.corrections)
     accuracy = predicted_accuracy(result, data.angles_deg)
     plots: list[Path] = []
     if plots_dir:
@@ -45,5 +71,5 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
         folder = Path(plots_dir)
         plots = [residual_plot(result, folder / "residuals.png"), parameter_plot(result, folder / "parameters.png"),
                  accuracy_plot(accuracy, data.angles_deg, folder / "accuracy.png")]
-    path = write_calibration(out, result, mode, validation, source=source, accuracy=accuracy)
-    return Calibration(result, validation, accuracy, path, plots)
+    path = write_calibration(out, result, mode, validation, source=source, accuracy=accuracy, terms=choice)
+    return Calibration(result, validation, accuracy, path, plots, choice)

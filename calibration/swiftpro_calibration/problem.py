@@ -1,8 +1,10 @@
 """The identification problem: predicted tracker points from drive angles, and their Jacobian.
 
-Unknowns: the 24 vector-loop parameters, and optionally the tracker's 6-DOF frame. A measured
-point is p_tracker = R^T (p_robot - t); the rotation is updated multiplicatively (R <- R exp(dw)),
-so its three unknowns are small rotations in degrees about the tracker's axes.
+Unknowns: the 24 vector-loop parameters, the non-geometric terms asked for (encoder harmonics,
+sag, tilt: ``kinematics/corrections.py``), and optionally the tracker's 6-DOF frame. A measured
+point is p_tracker = R^T (deform(rigid(joints(readings))) - t); the rotation is updated
+multiplicatively (R <- R exp(dw)), so its three unknowns are small rotations in degrees about the
+tracker's axes.
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics.corrections import BODY_NAMES, NONE, TERMS, Corrections
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
@@ -83,14 +86,7 @@ class Estimate:
     geometry: Geometry
     tracker_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     tracker_translation_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
-
-    def vector(self, with_tracker: bool) -> np.ndarray:
-        """Values in the units of the names: the tracker rotation as a rotation vector in degrees."""
-        values = self.geometry.values
-        if not with_tracker:
-            return values.copy()
-        return np.concatenate([values, self.tracker_translation_mm,
-                               np.degrees(rotation_to_vector(self.tracker_rotation))])
+    corrections: Corrections = NONE
 
 
 class Jacobian:
@@ -143,16 +139,40 @@ class Jacobian:
         """(N, 3, n_unknowns)."""
         return np.concatenate([b.transpose(2, 0, 1) for b in self.blocks])
 
+    def per_pose_of(self, poses: np.ndarray) -> np.ndarray:
+        """(len(poses), 3, n_unknowns) for some poses only (a sample of a large data set)."""
+        poses = np.asarray(poses)
+        out = np.empty((len(poses), 3, self.n_unknowns))
+        for block, start, end in zip(self.blocks, self.bounds[:-1], self.bounds[1:]):
+            inside = (poses >= start) & (poses < end)
+            out[inside] = block[:, :, poses[inside] - start].transpose(2, 0, 1)
+        return out
+
 
 class Problem:
     """Residuals (predicted - measured, mm) and their Jacobian by every unknown, for a data set."""
 
-    def __init__(self, data: PoseData, identify_tracker: bool = False) -> None:
+    def __init__(self, data: PoseData, identify_tracker: bool = False, terms: tuple[str, ...] = ()) -> None:
         if data.points_mm is None:
             raise CalibrationError("calibration needs measured points (x_mm,y_mm,z_mm)")
+        unknown = [t for t in terms if t not in TERMS]
+        if unknown:
+            raise CalibrationError(f"unknown term(s): {', '.join(unknown)} (known: {', '.join(TERMS)})")
+        if identify_tracker and "tilt" in terms:
+            raise CalibrationError("the base tilt and the tracker frame are the same rotation: identify one of them")
         self.data = data
         self.identify_tracker = identify_tracker
-        self.names: tuple[str, ...] = NAMES + (TRACKER_NAMES if identify_tracker else ())
+        self.terms = tuple(t for t in TERMS if t in terms)
+        self.correction_names: tuple[str, ...] = tuple(n for t in self.terms for n in TERMS[t])
+        self.names: tuple[str, ...] = NAMES + self.correction_names + (TRACKER_NAMES if identify_tracker else ())
+
+    def vector(self, estimate: Estimate) -> np.ndarray:
+        """Every unknown's value in the units of its name (the tracker rotation as a rotation
+        vector in degrees), in the order of ``names``."""
+        parts = [estimate.geometry.values, np.array([estimate.corrections[n] for n in self.correction_names])]
+        if self.identify_tracker:
+            parts += [estimate.tracker_translation_mm, np.degrees(rotation_to_vector(estimate.tracker_rotation))]
+        return np.concatenate(parts)
 
     def predict(self, estimate: Estimate, data: PoseData | None = None,
                 derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
@@ -163,25 +183,50 @@ class Problem:
         rt = estimate.tracker_rotation.T
         n_params = len(NAMES)
 
+        corrections = estimate.corrections
+        body = [(k, name) for k, name in enumerate(self.correction_names) if name in BODY_NAMES]
+        joint_terms = [(k, name) for k, name in enumerate(self.correction_names) if name not in BODY_NAMES]
+        tilt = corrections.tilt_rotation()
+        n_corr = len(self.correction_names)
+
         def solve(start: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
             """One block's points and, with derivatives, its Jacobian block and that block's J^T J."""
-            b, l, r = angles[start:start + size].T
+            readings = angles[start:start + size]
+            joints = corrections.joints(readings) if corrections.any else readings
             try:
-                solution = vector_loop.solve(estimate.geometry, b, l, r, derivatives=derivatives)
+                solution = vector_loop.solve(estimate.geometry, *joints.T, derivatives=derivatives)
             except LoopClosureError as error:
                 pose = start + error.poses[0]
                 raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): {error}") from None
-            points = (solution.tool - estimate.tracker_translation_mm) @ rt.T
+            robot = solution.tool @ tilt.T if corrections.tilted else solution.tool
+            points = (robot - estimate.tracker_translation_mm) @ rt.T
             if not derivatives:
                 return points, None, None
-            d_tool = solution.d_tool_by_axis[:, :n_params]
-            if not self.identify_tracker:
-                block = np.tensordot(rt, d_tool, axes=(1, 0)) if np.any(rt != np.eye(3)) else d_tool
+            d_rigid = solution.d_tool_by_axis
+            if n_corr:
+                block = np.empty((3, n_params + n_corr, len(points)))
+                block[:, :n_params] = d_rigid[:, :n_params]
+                columns = corrections.joint_columns(readings)
+                for k, name in joint_terms:  # d tool / d joint (mm/deg) times d joint / d value
+                    joint, slope = columns[name]
+                    block[:, n_params + k] = d_rigid[:, n_params + joint] * slope
             else:
+                block = d_rigid[:, :n_params]
+            if corrections.tilted:
+                block = np.tensordot(tilt, block, axes=(1, 0))
+            if body:
+                by_name = corrections.body_columns(solution.tool)
+                for k, name in body:
+                    block[:, n_params + k] = by_name[name].T
+            n_model = n_params + n_corr
+            if not self.identify_tracker:
+                block = np.tensordot(rt, block, axes=(1, 0)) if np.any(rt != np.eye(3)) else block
+            else:
+                model_block = block
                 block = np.empty((3, len(self.names), len(points)))
-                block[:, :n_params] = np.tensordot(rt, d_tool, axes=(1, 0))
-                block[:, n_params:n_params + 3] = -rt[:, :, None]
-                block[:, n_params + 3:] = skew(points).transpose(1, 2, 0) * DEG
+                block[:, :n_model] = np.tensordot(rt, model_block, axes=(1, 0))
+                block[:, n_model:n_model + 3] = -rt[:, :, None]
+                block[:, n_model + 3:] = skew(points).transpose(1, 2, 0) * DEG
             # The block's J^T J while it is in cache, on this block's thread.
             return points, block, Jacobian.block_normal(block)
 
@@ -197,18 +242,24 @@ class Problem:
 
     def step(self, estimate: Estimate, delta: np.ndarray) -> Estimate:
         """Apply an update given in the units of the names."""
-        n = len(NAMES)
+        n, c = len(NAMES), len(self.correction_names)
         geometry = Geometry(estimate.geometry.values + delta[:n])
+        corrections = estimate.corrections
+        if c:
+            corrections = corrections.with_values(**{name: corrections[name] + float(d)
+                                                     for name, d in zip(self.correction_names, delta[n:n + c])})
         if not self.identify_tracker:
-            return replace(estimate, geometry=geometry)
-        rotation = estimate.tracker_rotation @ rotation_from_vector(delta[n + 3:n + 6] * DEG)
-        return Estimate(geometry, rotation, estimate.tracker_translation_mm + delta[n:n + 3])
+            return replace(estimate, geometry=geometry, corrections=corrections)
+        t = n + c
+        rotation = estimate.tracker_rotation @ rotation_from_vector(delta[t + 3:t + 6] * DEG)
+        return Estimate(geometry, rotation, estimate.tracker_translation_mm + delta[t:t + 3], corrections)
 
-    def initial_estimate(self, geometry: Geometry | None = None) -> Estimate:
-        """Nominal geometry; with tracker identification, the frame that best aligns the nominal model."""
+    def initial_estimate(self, geometry: Geometry | None = None, corrections: Corrections = NONE) -> Estimate:
+        """Nominal geometry (no corrections); with tracker identification, the frame that best
+        aligns that model."""
         geometry = geometry or Geometry.nominal()
         if not self.identify_tracker:
-            return Estimate(geometry)
-        robot_points, _ = self.predict(Estimate(geometry))
+            return Estimate(geometry, corrections=corrections)
+        robot_points, _ = self.predict(Estimate(geometry, corrections=corrections))
         rotation, translation = kabsch(self.data.points_mm, robot_points)
-        return Estimate(geometry, rotation, translation)
+        return Estimate(geometry, rotation, translation, corrections)

@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.errors import CalibrationError
@@ -30,6 +28,9 @@ uint8 gripper
 
 
 def typestore():
+    # rosbags is imported where a recording is read or written: a CSV fit does without its 50 ms.
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register(get_types_from_msg(STATE_DEFINITION, STATE_TYPE))
     return store
@@ -40,6 +41,8 @@ class RecordingWriter:
 
     def __init__(self, path: str | Path) -> None:
         self.store = typestore()
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
         self.writer = Writer(Path(path), version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.state = self.writer.add_connection(STATE_TOPIC, STATE_TYPE, typestore=self.store)
@@ -68,6 +71,8 @@ def read_samples(path: str | Path) -> Samples:
     store = typestore()
     angles, points = [], []
     try:
+        from rosbags.rosbag2 import Reader
+
         with Reader(path) as reader:
             wanted = [c for c in reader.connections if c.topic in (STATE_TOPIC, TRACKER_TOPIC)]
             if not wanted:

@@ -10,18 +10,24 @@ from swiftpro_calibration.accuracy import Accuracy
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import rotation_to_vector
 from swiftpro_calibration.solver import FitResult
+from swiftpro_calibration.terms import TermChoice
 from swiftpro_calibration.validation import Validation
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import plausibility
+from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
 
 
 def report_lines(result: FitResult, validation: Validation | None = None,
-                 accuracy: Accuracy | None = None) -> list[str]:
+                 accuracy: Accuracy | None = None, terms: TermChoice | None = None) -> list[str]:
     lines = [f"calibration of {len(result.residual_norms_after)} poses: {result.iterations} iterations, "
              f"{'converged' if result.converged else 'NOT converged'}, {result.seconds:.2f} s",
              f"RMS position residual: {result.rms_before_mm:.4f} mm before, {result.rms_after_mm:.4f} mm after; "
              f"sigma per coordinate {result.sigma_mm:.4f} mm"]
+    if terms is not None:
+        lines += terms.lines()
+    elif result.terms:
+        lines.append(f"non-geometric terms (as asked): {', '.join(result.terms)}")
     if validation is not None:
         lines.append(validation.line())
     if accuracy is not None:
@@ -62,13 +68,16 @@ def check_plausible(result: FitResult, mode: Mode = Mode.NORMAL) -> None:
 
 
 def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NORMAL,
-                      validation: Validation | None = None, source: str = "", accuracy: Accuracy | None = None) -> Path:
+                      validation: Validation | None = None, source: str = "", accuracy: Accuracy | None = None,
+                      terms: TermChoice | None = None) -> Path:
     """The calibrated geometry in the driver's geometry format, with the fit's statistics beside it;
     refused (``CalibrationError``, nothing written) when it cannot be this arm."""
     check_plausible(result, mode)
     document = {
         "mode": int(mode),
         "geometry": result.estimate.geometry.as_dict(),
+        # The non-geometric terms the model has (kinematics/corrections.py); the driver applies them.
+        "corrections": {name: float(result.estimate.corrections[name]) for t in result.terms for name in TERMS[t]},
         "calibration": {
             "source": source,
             "poses": int(len(result.residual_norms_after)),
@@ -82,6 +91,10 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
     }
     if validation is not None:
         document["calibration"]["validation"] = dict(validation.__dict__)
+    if terms is not None:
+        document["calibration"]["terms"] = {
+            v.term: {"kept": v.kept, "held_out_rms_with_mm": v.with_mm, "held_out_rms_without_mm": v.without_mm,
+                     "standard_errors": v.standard_errors} for v in terms.verdicts}
     if accuracy is not None:
         document["calibration"]["predicted_accuracy_mm"] = {
             "recorded_poses_rms": _rms(accuracy.recorded_mm), "workspace_rms": _rms(accuracy.workspace_mm),

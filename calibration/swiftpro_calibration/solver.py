@@ -17,6 +17,7 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, MAX_STD, Identifiability, analyze, choose_free
 from swiftpro_calibration.problem import Estimate, Jacobian, Problem, blocks_in_parallel
+from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 
 Progress = Callable[[str], None]
@@ -35,6 +36,12 @@ class FitOptions:
     # In stage 2, also hold fixed what the noise would leave known to worse than this, one sigma, in
     # the units of the names (mm or deg); None: only the calibrability bound.
     max_std: float | None = MAX_STD
+    # Non-geometric terms to identify besides the geometry (``kinematics.corrections.TERMS``); the
+    # pipeline chooses them by held-out error (``terms.select_terms``).
+    terms: tuple[str, ...] = ()
+    # The identifiability analyses at the start and at the solution (a QR of the Jacobian each);
+    # a refit whose free set is given already (a validation fold) has no use for them.
+    analyse: bool = True
 
 
 @dataclass
@@ -55,12 +62,13 @@ class FitResult:
     converged: bool
     history: list[np.ndarray]  # every unknown's value per iteration (start included), order of names
     cost_history: list[float]
-    start: Identifiability  # analysis at the starting point, over every unknown
-    final: Identifiability  # analysis at the solution, over the free parameters
+    start: Identifiability | None  # analysis at the starting point, over every unknown (None: not asked)
+    final: Identifiability | None  # analysis at the solution, over the free parameters (None: not asked)
     outliers: list[int] = field(default_factory=list)
     weights: np.ndarray | None = None
     seconds: float = 0.0
     covariance: np.ndarray | None = None  # of the free parameters, in the order of ``free`` (units of the names)
+    terms: tuple[str, ...] = ()  # the non-geometric terms of the model (their values: estimate.corrections)
 
 
 def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
@@ -88,15 +96,15 @@ class _Run:
     converged: bool = False
 
     @classmethod
-    def start(cls, point: _Point, jac: Jacobian, with_tracker: bool) -> _Run:
+    def start(cls, point: _Point, jac: Jacobian, problem: Problem) -> _Run:
         return cls(point.estimate, point.residual, jac, jac.normal(point.weights), point.weights, point.cost,
-                   [point.estimate.vector(with_tracker)], [point.cost])
+                   [problem.vector(point.estimate)], [point.cost])
 
-    def move_to(self, point: _Point, jac: Jacobian, with_tracker: bool) -> None:
+    def move_to(self, point: _Point, jac: Jacobian, problem: Problem) -> None:
         """Take ``point`` (its Jacobian ``jac``) as the estimate, and record it."""
         self.estimate, self.residual, self.weights, self.cost = point.estimate, point.residual, point.weights, point.cost
         self.jac, self.normal = jac, jac.normal(point.weights)
-        self.history.append(point.estimate.vector(with_tracker))
+        self.history.append(problem.vector(point.estimate))
         self.costs.append(point.cost)
 
 
@@ -163,7 +171,7 @@ def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict
     if set(bounded) == set(free):
         return free, fixed, np.array([problem.names.index(n) for n in free])
     residual, jac = problem.residuals(restart, derivatives=True)  # it closed in stage 1
-    run.move_to(_Point.of(restart, residual, options), jac, options.identify_tracker)  # the restart is recorded
+    run.move_to(_Point.of(restart, residual, options), jac, problem)  # the restart is recorded
     released = [n for n in free if n not in bounded]
     say(f"stage 3: identifying {len(bounded)} parameters, from stage 1's solution; held fixed as the data know "
         f"them only to worse than {options.max_std:g}: {', '.join(released) or 'none'}")
@@ -278,13 +286,13 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         decrease = (run.cost - point.cost) / max(run.cost, 1e-300)
         # How far the step moved each parameter, in its standard deviations.
         sigma2 = _sigma2(point.cost, m, len(columns))
-        moved = point.estimate.vector(options.identify_tracker) - run.estimate.vector(options.identify_tracker)
+        moved = problem.vector(point.estimate) - problem.vector(run.estimate)
         try:
             std = np.sqrt(np.maximum(sigma2 * np.diag(np.linalg.inv(a)), 1e-300))
             step_in_sigmas = float(np.max(np.abs(moved[columns]) / std))
         except np.linalg.LinAlgError:
             step_in_sigmas = float("inf")
-        run.move_to(point, problem.residuals(point.estimate, derivatives=True)[1], options.identify_tracker)
+        run.move_to(point, problem.residuals(point.estimate, derivatives=True)[1], problem)
         run.iterations += 1
         rms = float(np.sqrt(np.mean(np.sum(run.residual ** 2, axis=1))))
         say(f"iteration {run.iterations}: RMS {rms:.4f} mm, largest step {step_in_sigmas:.2g} sigma"
@@ -303,7 +311,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
 
 
 def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | None = None,
-        progress: Progress | None = None) -> FitResult:
+        progress: Progress | None = None, start_corrections: Corrections = NONE) -> FitResult:
     """Identify the geometry (and optionally the tracker frame) from poses and measured points.
 
     Stage 1 identifies what is visible at the start (near ideal parallelograms many directions are
@@ -313,13 +321,14 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
     holds them at stage 1's values and iterates on the rest from stage 1's solution.
     """
     with blocks_in_parallel():
-        return _fit(data, options, start, progress or (lambda _line: None))
+        return _fit(data, options, start, start_corrections, progress or (lambda _line: None))
 
 
-def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progress) -> FitResult:
+def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corrections: Corrections,
+         say: Progress) -> FitResult:
     began = time.perf_counter()
-    problem = Problem(data, options.identify_tracker)
-    estimate = problem.initial_estimate(start)
+    problem = Problem(data, options.identify_tracker, options.terms)
+    estimate = problem.initial_estimate(start, start_corrections)
     residual, jac = problem.residuals(estimate, derivatives=True)
     unknown = [n for n in problem.names if n not in options.fixed]
     if len(data) * 3 <= len(unknown):
@@ -331,8 +340,8 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
         if bad:
             raise CalibrationError(f"unknown parameter(s) to identify: {', '.join(bad)}")
     before = np.linalg.norm(residual, axis=1)
-    run = _Run.start(_Point.of(estimate, residual, options), jac, options.identify_tracker)
-    start_analysis = _analysis(run, problem.names, None, options.max_calibrability)
+    run = _Run.start(_Point.of(estimate, residual, options), jac, problem)
+    start_analysis = _analysis(run, problem.names, None, options.max_calibrability) if options.analyse else None
     free: list[str] = []
     fixed: dict[str, str] = {}
     columns = np.zeros(0, dtype=int)
@@ -379,7 +388,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
     correlation = np.divide(inverse, outer, out=np.zeros_like(inverse), where=outer > 0)
     pairs = [(free[a], free[b], float(correlation[a, b])) for a in range(n) for b in range(a + 1, n)
              if abs(correlation[a, b]) > 0.9]
-    values = estimate.vector(options.identify_tracker)
+    values = problem.vector(estimate)
     outliers: list[int] = []
     if options.robust:
         median = np.median(after)
@@ -392,5 +401,5 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, say: Progr
         rms_before_mm=float(np.sqrt(np.mean(before ** 2))), rms_after_mm=float(np.sqrt(np.mean(after ** 2))),
         residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
         converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
-        final=_final_analysis(run, free, columns, normal, options), outliers=outliers,
-        weights=run.weights, seconds=time.perf_counter() - began, covariance=covariance)
+        final=_final_analysis(run, free, columns, normal, options) if options.analyse else None, outliers=outliers,
+        weights=run.weights, seconds=time.perf_counter() - began, covariance=covariance, terms=problem.terms)

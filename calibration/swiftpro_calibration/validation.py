@@ -9,6 +9,7 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
+from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 
 
@@ -43,7 +44,8 @@ def held_out_errors(result: FitResult, train: PoseData, test: PoseData, options:
 
 
 def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: int = 0,
-                   free: list[str] | None = None, start: Geometry | None = None) -> Validation:
+                   free: list[str] | None = None, start: Geometry | None = None,
+                   start_corrections: Corrections = NONE) -> Validation:
     """k-fold: every pose is predicted once by a fit that did not see it. Each fold is a full refit
     to its own minimum; ``start`` (the whole data's solution) only saves its iterations from nominal."""
     if folds < 2:
@@ -52,13 +54,13 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: in
         raise CalibrationError(f"{len(data)} poses are too few for {folds}-fold validation")
     order = np.random.default_rng(seed).permutation(len(data))
     before, after = np.empty(len(data)), np.empty(len(data))
-    fold_options = options if free is None else replace(options, free=tuple(free))
+    fold_options = replace(options, analyse=False) if free is None else replace(options, free=tuple(free), analyse=False)
     unconverged = 0
     for k in range(folds):
         test_index = order[k::folds]
         train_index = np.setdiff1d(order, test_index)
         train, test = data.subset(train_index), data.subset(test_index)
-        result = fit(train, fold_options, start=start)
+        result = fit(train, fold_options, start=start, start_corrections=start_corrections)
         unconverged += not result.converged
         before[test_index], after[test_index] = held_out_errors(result, train, test, options)
     return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()),

@@ -15,7 +15,7 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_STD
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.recording import load_poses
-from swiftpro_calibration.report import report_lines
+from swiftpro_calibration.terms import parse_terms
 from swiftpro_calibration.solver import FitOptions
 from swiftpro_msgs.srv import Calibrate
 from swiftpro_ros.errors import SwiftproError
@@ -35,6 +35,8 @@ class CalibrationNode(Node):
         self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
         self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
         self.fixed = declare(self, "fixed", "", "parameters held at nominal, comma-separated (empty = none)")
+        self.terms = declare(self, "terms", "auto", "non-geometric terms: auto (chosen by held-out error), none, "
+                             "or comma-separated names (encoder_left, compliance, tilt, ...)")
         self.max_std = declare(self, "max_std", MAX_STD, "hold fixed what the data knows only to worse than "
                                "this, one sigma, mm or deg (0 = only the calibrability bound)", 0.0, 100.0)
         group = ReentrantCallbackGroup()
@@ -70,16 +72,15 @@ class CalibrationNode(Node):
         try:
             data = load_poses(dataset)
             done = calibrate(data, options, output, Mode(self.mode), self.folds, self.plots_dir or None, dataset,
-                             progress=lambda line: self.get_logger().info(line))
+                             progress=lambda line: self.get_logger().info(line), terms=parse_terms(self.terms))
             result, validation, path = done.result, done.validation, done.path
-            accuracy = done.accuracy
         except (CalibrationError, SwiftproError) as error:
             response.success, response.message = False, str(error)
             self.get_logger().error(response.message)
             return response
         told = self._tell_driver(path)
         response.success = True
-        response.message = "\n".join(report_lines(result, validation, accuracy) + [f"wrote {path}; {told}"])
+        response.message = "\n".join(done.report() + [f"wrote {path}; {told}"])
         response.parameter_names = list(result.free)
         response.values = [result.values[n] for n in result.free]
         response.standard_deviations = [result.std[n] for n in result.free]

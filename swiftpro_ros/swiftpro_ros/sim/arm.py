@@ -241,9 +241,10 @@ class SimulatedArm:
 
     def true_tool_point(self) -> np.ndarray:
         """Where the tool really is (mm, robot frame), by the true geometry and the unmodelled errors."""
-        b, l, r = self.joint_angles()
-        point = vector_loop.tool_point(self.geometry, b, l, r)[0]
-        return self.errors.deform(point) if self.errors.any else point
+        joints = self.joint_angles()
+        if self.errors.any:
+            return self.errors.tool_points(self.geometry, joints)[0]
+        return vector_loop.tool_point(self.geometry, *joints)[0]
 
     def move_by_hand(self, base_deg: float, left_deg: float, right_deg: float) -> None:
         """Put the detached arm in a pose by hand (the motors must be off)."""

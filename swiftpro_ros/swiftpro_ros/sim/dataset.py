@@ -18,9 +18,10 @@ def measured_points(truth: Geometry, angles_deg: np.ndarray, noise_mm: float = D
                     errors: UnmodelledErrors = NONE) -> np.ndarray:
     """(N, 3) tracker measurements (mm, tracker frame) of the true tool point at each pose;
     ``angles_deg`` are what the encoders read (with ``errors``, not quite the joints' angles)."""
-    joints = errors.joint_from_reading(np.asarray(angles_deg, dtype=float)) if errors.any else np.asarray(angles_deg)
-    points = vector_loop.tool_point(truth, *joints.T)
-    if errors.any:
-        points = errors.deform(points)
+    readings = np.asarray(angles_deg, dtype=float)
+    if errors.any:  # the encoders sit on the joints: backlash shows in their readings already
+        points = errors.tool_points(truth, errors.joint_from_reading(readings))
+    else:
+        points = vector_loop.tool_point(truth, *readings.T)
     points = (tracker or TrackerPose()).to_tracker(points)
     return points + np.random.default_rng(seed).normal(0.0, noise_mm, points.shape)

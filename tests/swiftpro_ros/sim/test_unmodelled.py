@@ -1,5 +1,7 @@
 """The simulated arm's errors outside the rigid model: each does what a real arm's does, and
 together they keep a rigid-model calibration off the noise floor."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from helpers.clock import FakeClock
@@ -7,12 +9,14 @@ from helpers.clock import FakeClock
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.solver import fit
+from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.protocol.messages import parse_command
 from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, SimulatedArm
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.firmware_v3 import Firmware3
 from swiftpro_ros.sim.truth import perturbed_geometry
-from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors, drawn
+from swiftpro_ros.sim.unmodelled import KINDS, NONE, UnmodelledErrors, drawn
 
 
 def test_an_eccentric_encoder_reads_the_joint_off_by_a_once_per_revolution_sinusoid():
@@ -43,13 +47,42 @@ def test_backlash_makes_the_tool_depend_on_the_direction_it_came_from():
     assert np.abs(readings[0] - readings[1]).max() > 0.3  # the encoders, on the joints, see it
 
 
-def test_sag_grows_with_the_reach_squared_and_tilt_turns_the_arm():
-    sag = UnmodelledErrors(sag_mm=0.4)
-    near, far = sag.deform(np.array([[175.0, 0.0, 100.0], [350.0, 0.0, 100.0]]))
-    assert 100.0 - far[2] == pytest.approx(0.4) and 100.0 - near[2] == pytest.approx(0.1)
+def test_the_encoders_second_harmonic_adds_a_twice_per_revolution_term():
+    errors = UnmodelledErrors(encoder_amplitude2_deg=(0.0, 0.0, 0.1), encoder_phase2_deg=(0.0, 0.0, 90.0))
+    joints = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 90.0], [0.0, 0.0, 45.0]])
+    assert errors.encoder_error_deg(joints)[:, 2] == pytest.approx([0.1, -0.1, 0.0], abs=1e-12)
+
+
+def test_the_weights_bend_the_arm_down_more_at_full_reach_and_the_encoders_do_not_see_it():
+    errors = UnmodelledErrors(shoulder_compliance_deg_per_nm=0.07, elbow_compliance_deg_per_nm=0.2)
+    geometry = Geometry.nominal()
+    near, far = (np.array(firmware.ik(*xyz)).ravel()[:3] for xyz in ((150.0, 0.0, 50.0), (330.0, 0.0, 20.0)))
+    drop = [vector_loop.tool_point(geometry, *a)[0][2] - errors.tool_points(geometry, a)[0][2] for a in (near, far)]
+    assert 0.0 < drop[0] < drop[1]  # the moments grow with the reach
+    assert 0.15 < drop[1] < 0.6  # about 0.3 mm at full reach, as documented
+    heavier = replace(errors, payload_kg=0.2)
+    assert vector_loop.tool_point(geometry, *far)[0][2] - heavier.tool_points(geometry, far)[0][2] > drop[1] * 1.5
+    arm = SimulatedArm(geometry, clock=FakeClock(), errors=errors)
+    rigid = SimulatedArm(geometry, clock=FakeClock())
+    assert np.array_equal(arm.encoder_angles(), rigid.encoder_angles())  # past the encoders
+    assert arm.true_tool_point()[2] < rigid.true_tool_point()[2]
+
+
+def test_a_tilted_base_turns_the_whole_arm():
     tilt = UnmodelledErrors(base_tilt_deg=(0.0, 0.1))
-    moved = tilt.deform(np.array([300.0, 0.0, 0.0]))
-    assert moved[2] == pytest.approx(-300.0 * np.sin(np.radians(0.1)), rel=1e-6)
+    angles = np.array([[90.0, 40.0, 40.0]])
+    level = vector_loop.tool_point(Geometry.nominal(), *angles.T)[0]
+    moved = tilt.tool_points(Geometry.nominal(), angles)[0]
+    assert moved[2] - level[2] == pytest.approx(-level[0] * np.sin(np.radians(0.1)), abs=1e-3)
+
+
+def test_each_error_can_be_left_out_and_an_unknown_one_is_refused():
+    errors = drawn(4)
+    assert errors.without("encoder").encoder_amplitude_deg == (0.0, 0.0, 0.0)
+    assert errors.without("encoder").backlash_deg == errors.backlash_deg
+    assert errors.without(*KINDS) == NONE
+    with pytest.raises(ValueError, match="unknown"):
+        errors.without("sag")
 
 
 def test_no_errors_leave_the_rigid_world_as_it_was():

@@ -1,0 +1,169 @@
+"""Which non-geometric terms a calibration keeps: the ones the held-out error says help.
+
+The data are fitted once with every candidate term (``kinematics.corrections.TERMS``). Each term
+is then judged by the leave-one-pose-out error of the model without it, from that fit's
+linearisation (the PRESS statistic: the residual a pose would have had, had the fit not seen it,
+is (I - H_ii)^-1 r_i with H_ii its 3x3 block of the hat matrix; the terms' values are small, so one
+Gauss-Newton step from the full fit is the refit without a term, to rounding). Terms are left out
+one at a time, the least useful first, while leaving one out does not make the held-out error
+worse by more than twice the standard error of that comparison (paired over the same poses). The
+final model is then fitted properly, and ``validation.cross_validate`` checks it with real refits.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.problem import Problem
+from swiftpro_calibration.solver import FitOptions, FitResult, Progress, fit
+from swiftpro_ros.kinematics.corrections import TERMS, Corrections
+
+MAX_SAMPLE_POSES = 5_000  # poses whose held-out residual is computed (a sample of larger data sets)
+SIGNIFICANCE = 2.0  # a term stays when leaving it out costs more than this many standard errors
+
+
+@dataclass(frozen=True)
+class TermVerdict:
+    term: str
+    kept: bool
+    with_mm: float  # leave-one-pose-out RMS error of the model with the term, at the step it was judged
+    without_mm: float  # ... and without it
+    standard_errors: float  # what leaving it out costs (mean squared error), in standard errors of
+    # that paired difference; nan: the data could not identify the term at all
+
+    def line(self) -> str:
+        if not np.isfinite(self.standard_errors):
+            return f"  {self.term}: left out (the data cannot identify it)"
+        verb = "kept" if self.kept else "left out"
+        return (f"  {self.term}: {verb} (held-out RMS {self.with_mm:.4f} mm with it, {self.without_mm:.4f} mm "
+                f"without: {self.standard_errors:+.1f} standard errors)")
+
+
+@dataclass(frozen=True)
+class TermChoice:
+    candidates: tuple[str, ...]
+    chosen: tuple[str, ...]
+    verdicts: tuple[TermVerdict, ...]
+    rigid_mm: float  # leave-one-pose-out RMS of the geometry alone
+    chosen_mm: float  # ... of the geometry with the chosen terms
+
+    def lines(self) -> list[str]:
+        if not np.isfinite(self.rigid_mm):
+            return ["non-geometric terms: none (too few poses to judge them: the geometry alone)"]
+        head = (f"non-geometric terms chosen by held-out error: {', '.join(self.chosen) or 'none'} "
+                f"(leave-one-pose-out RMS {self.rigid_mm:.4f} mm with the geometry alone, "
+                f"{self.chosen_mm:.4f} mm with them)")
+        return [head] + [v.line() for v in self.verdicts]
+
+
+def parse_terms(text: str) -> tuple[str, ...] | None:
+    """``auto`` (None: chosen by held-out error), ``none`` (the geometry alone) or a comma-separated
+    list of term names; ``CalibrationError`` for a name that is no term."""
+    text = text.strip()
+    if text in ("", "auto"):
+        return None
+    if text == "none":
+        return ()
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    unknown = [t for t in names if t not in TERMS]
+    if unknown:
+        raise CalibrationError(f"unknown term(s): {', '.join(unknown)} (known: {', '.join(TERMS)}; or auto, none)")
+    return names
+
+
+def candidate_terms(options: FitOptions) -> tuple[str, ...]:
+    """Every term, but the base tilt when the tracker frame is identified (the same rotation)."""
+    return tuple(t for t in TERMS if not (options.identify_tracker and t == "tilt"))
+
+
+class _Linearisation:
+    """The full fit's Jacobian and residuals, and the held-out errors of its submodels."""
+
+    def __init__(self, problem: Problem, result: FitResult) -> None:
+        residual, jac = problem.residuals(result.estimate, derivatives=True)
+        self.names = problem.names
+        self.normal = jac.normal()
+        self.gradient = jac.gradient(None, residual)
+        self.values = problem.vector(result.estimate)
+        n = len(residual)
+        sample = np.arange(n) if n <= MAX_SAMPLE_POSES else \
+            np.random.default_rng(0).choice(n, MAX_SAMPLE_POSES, replace=False)
+        self.rows = jac.per_pose_of(sample)  # (S, 3, n_unknowns)
+        self.residual = residual[sample]
+        self.free = list(result.free)
+
+    def held_out(self, removed: list[str]) -> np.ndarray:
+        """Per sampled pose: the squared norm of its leave-one-out residual, for the model without
+        the ``removed`` names (their values moved to zero, the other free names refitted)."""
+        keep = [self.names.index(n) for n in self.free if n not in removed]
+        out = [self.names.index(n) for n in removed]
+        shift = np.zeros(len(self.names))
+        shift[out] = -self.values[out]
+        a = self.normal[np.ix_(keep, keep)]
+        inverse = np.linalg.inv(a)
+        step = -inverse @ (self.gradient[keep] + self.normal[np.ix_(keep, out)] @ shift[out])
+        shift[keep] = step
+        residual = self.residual + self.rows @ shift
+        j = self.rows[:, :, keep]
+        hat = (j @ inverse) @ j.transpose(0, 2, 1)  # batched matmul: einsum here was 30x slower
+        left_out = np.linalg.solve(np.eye(3)[None] - hat, residual[:, :, None])[:, :, 0]
+        return np.sum(left_out ** 2, axis=1)
+
+
+def _rms(squares: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(squares)))
+
+
+def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...] | None = None,
+                 progress: Progress | None = None) -> tuple[TermChoice, FitResult]:
+    """Choose the terms (see the module); returns the choice and the full fit it was judged from."""
+    say = progress or (lambda _line: None)
+    candidates = candidate_terms(options) if candidates is None else candidates
+    unknowns = len(Problem(data, options.identify_tracker, candidates).names) - len(options.fixed)
+    if 3 * len(data) < 2 * unknowns:  # judging terms needs room beyond fitting them
+        rigid = fit(data, replace(options, terms=()), progress=progress)
+        say(f"terms: {len(data)} poses are too few to judge non-geometric terms (at least {-(-2 * unknowns // 3)}): "
+            "the geometry alone")
+        return TermChoice(candidates, (), tuple(TermVerdict(t, False, float("nan"), float("nan"), float("nan"))
+                                                for t in candidates), float("nan"), float("nan")), rigid
+    say(f"terms: fitting the geometry with every candidate term ({', '.join(candidates)})")
+    full = fit(data, replace(options, terms=candidates), progress=progress)
+    problem = Problem(data, options.identify_tracker, candidates)
+    model = _Linearisation(problem, full)
+    names_of = {t: [n for n in TERMS[t] if n in full.free] for t in candidates}
+    current = [t for t in candidates if names_of[t]]
+    removed = [n for t in candidates if t not in current for n in TERMS[t]]
+    removed = [n for n in removed if n in full.free]
+    verdicts = [TermVerdict(t, False, float("nan"), float("nan"), float("nan")) for t in candidates if t not in current]
+    now = model.held_out(removed)
+    while current:
+        trials = {t: model.held_out(removed + names_of[t]) for t in current}
+
+        def cost(t: str) -> float:
+            """What leaving ``t`` out costs, in standard errors of the paired difference."""
+            difference = trials[t] - now
+            return float(np.mean(difference) / max(np.std(difference) / np.sqrt(len(difference)), 1e-300))
+
+        term = min(current, key=cost)
+        if cost(term) > SIGNIFICANCE:  # every remaining term is worth its place
+            verdicts += [TermVerdict(t, True, _rms(now), _rms(trials[t]), cost(t)) for t in current]
+            break
+        verdicts.append(TermVerdict(term, False, _rms(now), _rms(trials[term]), cost(term)))
+        current.remove(term)
+        removed += names_of[term]
+        now = trials[term]
+    rigid_mm = _rms(model.held_out([n for t in candidates for n in names_of[t]]))
+    chosen = tuple(t for t in candidates if t in current)
+    order = {t: k for k, t in enumerate(candidates)}
+    verdicts.sort(key=lambda v: order[v.term])
+    choice = TermChoice(candidates, chosen, tuple(verdicts), rigid_mm, _rms(now))
+    return choice, full
+
+
+def start_of(full: FitResult, chosen: tuple[str, ...]) -> Corrections:
+    """The full fit's values of the chosen terms: where the final fit starts."""
+    names = [n for t in chosen for n in TERMS[t]]
+    return Corrections({n: full.estimate.corrections[n] for n in names})
