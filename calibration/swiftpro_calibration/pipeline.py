@@ -47,8 +47,9 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
         if set(choice.chosen) == set(full.terms) and all(n in full.free for t in full.terms for n in TERMS[t]):
             result = full  # every term kept, and identified: the full fit is the fit
         else:
-            result = fit(data, options, start=full.estimate.geometry,
-                         start_corrections=start_of(full, choice.chosen), progress=progress)
+            # From nominal again (the terms from the full fit): what the full fit made of the
+            # parameters, with terms it had and this fit has not, is no start for this one.
+            result = fit(data, options, start_corrections=start_of(full, choice.chosen), progress=progress)
             # One fit in two runs: "before" is the nominal model's, the cost both runs'.
             result = replace(result, rms_before_mm=full.rms_before_mm,
                              residual_norms_before=full.residual_norms_before,

@@ -60,7 +60,7 @@ def _rms(values: np.ndarray) -> float:
 def check_plausible(result: FitResult, mode: Mode = Mode.NORMAL) -> None:
     """``CalibrationError`` when the fitted geometry cannot be this arm (out of its tolerances, or its
     loops unable to close where the firmware lets it go): the driver could not use it."""
-    found = plausibility.problems(result.estimate.geometry, mode)
+    found = plausibility.problems(result.estimate.geometry, mode, result.estimate.corrections)
     if found:
         raise CalibrationError(f"the fit cannot be this arm, nothing written: {found[0]}"
                                + (f" (and {len(found) - 1} more)" if len(found) > 1 else "")

@@ -156,7 +156,7 @@ def _choose(run: _Run, problem: Problem, unknown: list[str], options: FitOptions
 
 
 def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict[str, str], unknown: list[str],
-                       restart: Estimate, options: FitOptions,
+                       restart: Estimate, start_values: np.ndarray, options: FitOptions,
                        say: Progress) -> tuple[list[str], dict[str, str], np.ndarray]:
     """Stage 3: with sigma^2 from the converged fit, hold fixed what it knows only to worse than
     ``max_std``, and iterate again from ``restart`` (stage 1's solution, where those parameters
@@ -170,9 +170,22 @@ def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict
     bounded, reasons = _choose(run, problem, unknown, options, sigma2)
     if set(bounded) == set(free):
         return free, fixed, np.array([problem.names.index(n) for n in free])
+    released = [n for n in free if n not in bounded]
+    # Those stage 1 identified too go back to where the fit started: held at stage 1's values they
+    # would keep what the noise (or the model's misfit) made of them.
+    reset = np.zeros(len(problem.names))
+    for name in released:
+        k = problem.names.index(name)
+        reset[k] = start_values[k] - problem.vector(restart)[k]
+    if np.any(reset):
+        candidate = problem.step(restart, reset)
+        try:
+            problem.residuals(candidate)
+            restart = candidate
+        except CalibrationError:  # cannot close there: stage 1's values, as before
+            pass
     residual, jac = problem.residuals(restart, derivatives=True)  # it closed in stage 1
     run.move_to(_Point.of(restart, residual, options), jac, problem)  # the restart is recorded
-    released = [n for n in free if n not in bounded]
     say(f"stage 3: identifying {len(bounded)} parameters, from stage 1's solution; held fixed as the data know "
         f"them only to worse than {options.max_std:g}: {', '.join(released) or 'none'}")
     columns = np.array([problem.names.index(n) for n in bounded])
@@ -368,7 +381,8 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
         if options.free is not None:
             break
     if options.free is None and options.max_std is not None:
-        free, fixed, columns = _bound_uncertainty(problem, run, free, fixed, unknown, after_stage_1, options, say)
+        free, fixed, columns = _bound_uncertainty(problem, run, free, fixed, unknown, after_stage_1,
+                                                  run.history[0], options, say)
     estimate, residual = run.estimate, run.residual
     columns = np.array([problem.names.index(n) for n in free])
     after = np.linalg.norm(residual, axis=1)

@@ -184,6 +184,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-scale", type=float, default=5.0, help="simulated time runs this much faster")
     parser.add_argument("--firmware", default=DEFAULT_FIRMWARE, metavar="VERSION",
                         help=f"firmware the simulated arm runs: 3.2.0 or 4.10.0 (default {DEFAULT_FIRMWARE})")
+    parser.add_argument("--unmodelled", default="all", metavar="KINDS",
+                        help="the simulated arm's errors outside any rigid model: all (default), none, or a "
+                             "comma-separated list of encoder, backlash, compliance, tilt")
     parser.add_argument("--output", type=Path, default=Path("demo-output"), help="folder for everything (replaced)")
     args = parser.parse_args(argv)
 
@@ -199,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.monotonic()
     with ChildProcesses() as children:
         print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}) and laser tracker", flush=True)
-        sim = children.start([executable("swiftpro-sim"), "--perturb", str(args.seed), "--link", str(link), "--tracker",
+        sim = children.start([executable("swiftpro-sim"), "--perturb", str(args.seed), "--unmodelled", args.unmodelled, "--link", str(link), "--tracker",
                               "--time-scale", str(args.time_scale), "--write-truth", str(out / "true_geometry.yaml"),
                               "--seed", str(args.seed), "--firmware", args.firmware],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)

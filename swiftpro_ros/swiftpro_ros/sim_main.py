@@ -14,7 +14,7 @@ from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE, Faults, SimulatedPort, firmware_for
 from swiftpro_ros.sim.tracker import DEFAULT_NOISE_MM, LaserTracker, TrackerPose
 from swiftpro_ros.sim.truth import perturbed_geometry
-from swiftpro_ros.sim.unmodelled import NONE, drawn
+from swiftpro_ros.sim.unmodelled import KINDS, NONE, UnmodelledErrors, drawn
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -23,9 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
     truth.add_argument("--geometry", type=Path, help="true geometry YAML of this arm (default: nominal)")
     truth.add_argument("--perturb", type=int, metavar="SEED",
                        help="draw realistic manufacturing deviations from this seed")
-    p.add_argument("--unmodelled", action="store_true",
-                   help="also give the arm the errors no rigid model holds (encoder eccentricity, backlash, "
-                        "sag, a tilted base; drawn from the --perturb seed, or 0)")
+    p.add_argument("--unmodelled", metavar="KINDS",
+                   help="the errors no rigid model holds, drawn from the --perturb seed (or 0): a comma-separated "
+                        f"list of {', '.join(KINDS)}, or all, or none; default all with --perturb, none without")
     p.add_argument("--write-truth", type=Path, metavar="FILE", help="write the true geometry to FILE (YAML)")
     p.add_argument("--link", type=Path, metavar="PATH", help="also make a symlink to the device, e.g. /tmp/ttySwiftPro")
     p.add_argument("--line-timing", action="store_true", help="every byte takes its 115200-baud time")
@@ -62,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.time_scale <= 0:
             raise ValueError("--time-scale must be positive")
         firmware_for(args.firmware)
+        errors = unmodelled_errors(args.unmodelled, args.perturb)
         for name in ("garble", "drop"):
             if not 0.0 <= getattr(args, name) <= 1.0:
                 raise ValueError(f"--{name} is a probability between 0 and 1")
@@ -70,7 +71,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.write_truth:
         geometry.save(args.write_truth, comment="True geometry of a simulated Swift Pro (swiftpro-sim).")
-    errors = drawn(args.perturb or 0) if args.unmodelled else NONE
     arm = SimulatedArm(geometry, time_scale=args.time_scale, errors=errors)
     arm.power = not args.no_power
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed,
@@ -83,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"swiftpro-sim: serving a simulated Swift Pro (firmware {args.firmware}) on {where}", flush=True)
         if args.perturb is not None:
             print(f"swiftpro-sim: true geometry drawn from seed {args.perturb}", flush=True)
+        if errors.any:
+            print(f"swiftpro-sim: unmodelled errors ({args.unmodelled or 'all'}): {errors.describe()}", flush=True)
         if args.tracker:
             return _run_with_tracker(arm, args, ros_args)
         while True:
@@ -95,6 +97,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"swiftpro-sim: stopped; {st.lines_received} lines received, {st.bytes_dropped} bytes dropped "
               f"(receive buffer full), {st.lines_sent} lines sent", flush=True)
     return 0
+
+
+def unmodelled_errors(kinds: str | None, seed: int | None) -> UnmodelledErrors:
+    """The arm's unmodelled errors from ``--unmodelled`` (``ValueError`` for a kind that is none)."""
+    text = ("all" if seed is not None else "none") if kinds is None else kinds.strip()
+    if text == "none":
+        return NONE
+    chosen = KINDS if text == "all" else tuple(k.strip() for k in text.split(",") if k.strip())
+    unknown = sorted(set(chosen) - set(KINDS))
+    if unknown:
+        raise ValueError(f"--unmodelled: unknown error(s) {', '.join(unknown)} (known: {', '.join(KINDS)}, all, none)")
+    return drawn(seed or 0).without(*(k for k in KINDS if k not in chosen))
 
 
 def _stop_like_ctrl_c(signum: int, frame: object) -> None:

@@ -11,6 +11,7 @@ from helpers.sdk_client import SdkClient
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.truth import perturbed_geometry
+from swiftpro_ros.sim.unmodelled import drawn
 
 SIM = [sys.executable, "-m", "swiftpro_ros.sim_main"]
 
@@ -51,7 +52,12 @@ def test_perturb_7_serves_a_believable_arm_and_its_tracker_sees_the_true_tool(tm
         measured_mm = np.array([points[-1].point.x, points[-1].point.y, points[-1].point.z]) * 1000.0
         assert points[-1].header.frame_id == "tracker"
         # P2200 has 2 decimals of 12-bit encoder angles: the model from them is within a few tenths.
-        assert measured_mm == pytest.approx(vector_loop.tool_point(perturbed_geometry(7), *angles)[0], abs=0.3)
+        # --perturb gives the arm its unmodelled errors too (encoders, compliance, tilt): the
+        # tracker sees the tool where they put it, a millimetre from the rigid geometry's point.
+        errors = drawn(7)
+        truly = errors.tool_points(perturbed_geometry(7), errors.joint_from_reading(np.array(angles)))[0]
+        assert measured_mm == pytest.approx(truly, abs=0.3)
+        assert np.linalg.norm(measured_mm - vector_loop.tool_point(perturbed_geometry(7), *angles)[0]) > 0.3
         assert np.linalg.norm(measured_mm - [280, 100, 150]) > 0.7  # not where the firmware thinks
     finally:
         code = stop_sim(sim)

@@ -8,6 +8,7 @@ import numpy as np
 
 from swiftpro_ros.errors import GeometryFileError, UnreachableError
 from swiftpro_ros.kinematics import firmware, plausibility, vector_loop
+from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 
@@ -17,13 +18,20 @@ class ArmModel:
 
     Without calibration it is the firmware's model (sent = target). With a calibrated geometry it
     solves that geometry for the drive angles that truly reach the target, and sends the firmware
-    the point whose firmware IK gives exactly those angles.
+    the point whose firmware IK gives exactly those angles. The calibration's non-geometric
+    corrections act on both ways: reported angles are encoder readings (the true joints are the
+    readings corrected), and a target's joints are sent as the readings they would give (the
+    firmware positions its motors in the encoders' terms: it takes their reading at every start
+    and M17; between those, what it steps is relative, so the encoders' error at that reading
+    stays in: ``docs/calibration.md`` says how much).
     """
 
     def __init__(self, mode: Mode = Mode.NORMAL, calibration: Geometry | None = None,
-                 calibration_file: str | None = None, kinematics: ModuleType = firmware) -> None:
+                 calibration_file: str | None = None, kinematics: ModuleType = firmware,
+                 corrections: Corrections = NONE) -> None:
         self.mode = Mode(mode)
         self.calibration = calibration
+        self.corrections = corrections
         self.calibration_file = calibration_file
         # The firmware generation's own kinematics (kinematics.firmware: 3.x; firmware_v4: 4.x):
         # what its reports mean and where its targets go. The driver sets it from P2203.
@@ -37,11 +45,12 @@ class ArmModel:
         if not calibration_file:
             return cls(mode)
         geometry = Geometry.load(calibration_file)
-        found = plausibility.problems(geometry, mode)
+        corrections = Corrections.load(calibration_file)
+        found = plausibility.problems(geometry, mode, corrections)
         if found:
             more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
             raise GeometryFileError(f"{calibration_file} cannot be this arm's calibration: {found[0]}{more}")
-        return cls(mode, geometry, str(calibration_file))
+        return cls(mode, geometry, str(calibration_file), corrections=corrections)
 
     @property
     def calibrated(self) -> bool:
@@ -52,10 +61,15 @@ class ArmModel:
         """The geometry for joint states and the URDF."""
         return self.calibration if self.calibration is not None else Geometry.nominal(self.mode)
 
+    def joint_angles(self, base_deg: float, left_deg: float, right_deg: float) -> np.ndarray:
+        """The true drive joints (B, L, R), degrees, for reported (encoder) angles."""
+        return self.corrections.joints(np.array([base_deg, left_deg, right_deg], dtype=float))
+
     def tool_point(self, base_deg: float, left_deg: float, right_deg: float) -> np.ndarray:
         if self.calibration is None:
             return np.array(self.kinematics.fk(base_deg, left_deg, right_deg, self.mode), dtype=float).ravel()
-        return vector_loop.tool_point(self.calibration, base_deg, left_deg, right_deg)[0]
+        joints = self.joint_angles(base_deg, left_deg, right_deg)
+        return self.corrections.deform(vector_loop.tool_point(self.calibration, *joints))[0]
 
     def firmware_target(self, x: float, y: float, z: float) -> np.ndarray:
         """The point to send in G0 so that the tool lands at (x, y, z); raises for unreachable targets."""
@@ -65,7 +79,9 @@ class ArmModel:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm is unreachable: {kin.describe(code)}")
         if self.calibration is None:
             return np.array([x, y, z], dtype=float)
-        angles = vector_loop.drive_angles_for(self.calibration, [[x, y, z]], mode=self.mode)[0]
+        rigid = self.corrections.undeform(np.array([[x, y, z]], dtype=float))
+        joints = vector_loop.drive_angles_for(self.calibration, rigid, mode=self.mode)[0]
+        angles = self.corrections.readings(joints)
         rule = int(kin.joint_reach(*angles))
         if rule != firmware.Reach.OK:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "

@@ -19,8 +19,10 @@ Units are in the names (deg). All zero (``NONE``) is the rigid model.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from swiftpro_ros.errors import GeometryFileError
@@ -141,6 +143,19 @@ class Corrections:
     # ---- files ----
     def as_dict(self) -> dict[str, float]:
         return {name: self.values[name] for name in CORRECTION_NAMES if self.values.get(name, 0.0) != 0.0}
+
+    @classmethod
+    def load(cls, path: str | Path) -> Corrections:
+        """The ``corrections:`` mapping of a calibration YAML (none: ``NONE``); the file was read
+        as a geometry already, so only its own mistakes are reported here."""
+        try:
+            document = yaml.safe_load(Path(path).read_text())
+        except (OSError, yaml.YAMLError) as error:
+            raise GeometryFileError(f"cannot read corrections from {path}: {error}") from None
+        try:
+            return cls.from_dict(document.get("corrections") if isinstance(document, dict) else None)
+        except GeometryFileError as error:
+            raise GeometryFileError(f"{path}: {error}") from None
 
     @classmethod
     def from_dict(cls, values: object) -> Corrections:

@@ -157,6 +157,11 @@ def joint_path_deg(start: ArrayLike, target: ArrayLike, mode: Tool = Mode.NORMAL
     u = np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(b - a) / step_mm) + 2))[:, None]
     points = a + u * (b - a)
     path = np.stack(ik(points[:, 0], points[:, 1], points[:, 2], mode), axis=1)
+    # Points the arm cannot reach (a line past the base's minimum radius) have no angles: the
+    # firmware skips them and goes on from the last reachable one, so their neighbours are joined.
+    path = path[np.all(np.isfinite(path), axis=1)]
+    if len(path) < 2:
+        return float("nan")
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
@@ -164,9 +169,10 @@ def joint_feed(start: ArrayLike, target: ArrayLike, speed_mm_min: float, mode: T
     """The F (degrees/min of the joint-space vector, what the planner's F means) that moves the tool
     from ``start`` to ``target`` at ``speed_mm_min`` on average."""
     distance = float(np.linalg.norm(np.asarray(target, dtype=float) - np.asarray(start, dtype=float)))
-    if distance < 1e-6:
+    path = joint_path_deg(start, target, mode) if distance >= 1e-6 else float("nan")
+    if not np.isfinite(path) or path <= 0.0:  # no move, or none the firmware can plan
         return speed_mm_min
-    return speed_mm_min * joint_path_deg(start, target, mode) / distance
+    return speed_mm_min * path / distance
 
 
 def min_radius_mm(z: ArrayLike) -> Array:

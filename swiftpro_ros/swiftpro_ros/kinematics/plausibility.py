@@ -7,6 +7,7 @@ import numpy as np
 
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of
 
@@ -16,6 +17,9 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of
 LENGTH_TOLERANCE_MM = 8.0
 ANGLE_TOLERANCE_DEG = 10.0
 TOOL_TOLERANCE_MM = 60.0
+# A non-geometric correction (encoder harmonic, compliance, tilt) of a real arm is a few tenths of
+# a degree; ten times that is a fit gone wrong.
+CORRECTION_TOLERANCE_DEG = 3.0
 
 
 _TOLERANCE_OF_KIND = {"angle": ANGLE_TOLERANCE_DEG, "tool": TOOL_TOLERANCE_MM, "axis": LENGTH_TOLERANCE_MM,
@@ -37,10 +41,11 @@ def workspace_poses(step_deg: float = 6.0) -> np.ndarray:
     return poses[firmware.joint_reach(*poses.T) == firmware.Reach.OK]
 
 
-def problems(geometry: Geometry, mode: Mode = Mode.NORMAL) -> list[str]:
-    """Why ``geometry`` cannot be this arm (empty: it can)."""
+def problems(geometry: Geometry, mode: Mode = Mode.NORMAL, corrections: Corrections = NONE) -> list[str]:
+    """Why ``geometry`` with ``corrections`` cannot be this arm (empty: it can)."""
     nominal = Geometry.nominal(mode)
-    found = []
+    found = [f"{name} = {value:.3f} deg is beyond the {CORRECTION_TOLERANCE_DEG:g} deg a real arm's correction is "
+             f"within" for name, value in corrections.values.items() if abs(value) > CORRECTION_TOLERANCE_DEG]
     for name, value, reference in zip(NAMES, geometry.values, nominal.values):
         if abs(value - reference) > tolerance(name):
             found.append(f"{name} = {value:.3f} is {value - reference:+.3f} from nominal {reference:.3f} "
@@ -49,7 +54,7 @@ def problems(geometry: Geometry, mode: Mode = Mode.NORMAL) -> list[str]:
         return found
     poses = workspace_poses()
     try:
-        vector_loop.tool_point(geometry, *poses.T)
+        vector_loop.tool_point(geometry, *corrections.joints(poses).T)
     except LoopClosureError as error:
         first = poses[error.poses[0]] if error.poses else poses[0]
         found.append(f"its loops cannot close at {len(error.poses)} of {len(poses)} reachable poses "

@@ -48,15 +48,16 @@ class StateNode(Node):
         if not state.valid:
             return
         self.state_pub.publish(state_message(state))
-        geometry = self.driver.model.geometry
+        model = self.driver.model
+        geometry = model.geometry
+        b, l, r = model.joint_angles(state.base_deg, state.left_deg, state.right_deg)
         try:
-            solution = vector_loop.solve(geometry, state.base_deg, state.left_deg, state.right_deg)
+            solution = vector_loop.solve(geometry, b, l, r)
         except LoopClosureError as error:
             self.get_logger().warning(f"no joint states for this pose: {error}", throttle_duration_sec=5.0)
             return
         joints = JointState(name=list(JOINT_NAMES))
         joints.header.stamp = self.get_clock().now().to_msg()
-        joints.position = [float(q) for q in joint_positions(geometry, solution, state.base_deg, state.left_deg,
-                                                             state.right_deg)[0]]
+        joints.position = [float(q) for q in joint_positions(geometry, solution, b, l, r)[0]]
         if all(math.isfinite(q) for q in joints.position):
             self.joint_pub.publish(joints)

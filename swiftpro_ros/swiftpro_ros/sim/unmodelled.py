@@ -126,6 +126,15 @@ class UnmodelledErrors:
     def any(self) -> bool:
         return self != NONE
 
+    def describe(self) -> str:
+        def three(values: tuple[float, ...]) -> str:
+            return "/".join(f"{v:.2f}" for v in values)
+
+        return (f"encoders {three(self.encoder_amplitude_deg)} deg once and {three(self.encoder_amplitude2_deg)} "
+                f"deg twice per revolution (B/L/R), backlash {three(self.backlash_deg)} deg, compliance "
+                f"{self.shoulder_compliance_deg_per_nm:.3f} (shoulder) {self.elbow_compliance_deg_per_nm:.3f} "
+                f"(elbow) deg/N m, payload {self.payload_kg:g} kg, base tilt {three(self.base_tilt_deg)} deg (x/y)")
+
 
 NONE = UnmodelledErrors()
 
@@ -133,13 +142,16 @@ NONE = UnmodelledErrors()
 def drawn(seed: int, scale: float = 1.0) -> UnmodelledErrors:
     """A realistic arm's unmodelled errors (see the module's magnitudes), from a seed."""
     rng = np.random.default_rng(10_000 + seed)
+    def floats(values: np.ndarray) -> tuple[float, ...]:
+        return tuple(float(v) for v in values)
+
     return UnmodelledErrors(
-        encoder_amplitude_deg=tuple(np.abs(rng.normal(0.2, 0.07, 3)) * scale),
-        encoder_phase_deg=tuple(rng.uniform(0.0, 360.0, 3)),
-        encoder_amplitude2_deg=tuple(np.abs(rng.normal(0.05, 0.02, 3)) * scale),
-        encoder_phase2_deg=tuple(rng.uniform(0.0, 360.0, 3)),
-        backlash_deg=tuple(np.abs(rng.normal(0.15, 0.05, 3)) * scale),
+        encoder_amplitude_deg=floats(np.abs(rng.normal(0.2, 0.07, 3)) * scale),
+        encoder_phase_deg=floats(rng.uniform(0.0, 360.0, 3)),
+        encoder_amplitude2_deg=floats(np.abs(rng.normal(0.05, 0.02, 3)) * scale),
+        encoder_phase2_deg=floats(rng.uniform(0.0, 360.0, 3)),
+        backlash_deg=floats(np.abs(rng.normal(0.15, 0.05, 3)) * scale),
         shoulder_compliance_deg_per_nm=float(abs(rng.normal(0.07, 0.025)) * scale),
         elbow_compliance_deg_per_nm=float(abs(rng.normal(0.2, 0.07)) * scale),
-        base_tilt_deg=tuple(rng.normal(0.0, 0.1, 2) * scale),
+        base_tilt_deg=floats(rng.normal(0.0, 0.1, 2) * scale),
     )

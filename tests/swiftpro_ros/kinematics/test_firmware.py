@@ -76,3 +76,14 @@ def test_reach_names_the_joint_rule_that_fails():
 def test_reach_is_vectorised_and_keeps_the_shape():
     codes = firmware.reach(np.array([200.0, 100.0, 500.0]), np.zeros(3), np.array([100.0, 20.0, 100.0]))
     assert codes.tolist() == [Reach.OK, Reach.MIN_RADIUS, Reach.OUT_OF_REACH]
+
+
+def test_joint_feed_stays_finite_when_part_of_the_straight_line_has_no_angles():
+    # Both ends reachable; low near the base the line dips where the IK has no solution.
+    start, target = [76.14, -82.87, 50.92], [65.7, 243.8, -49.1]
+    assert firmware.reach(*start) == Reach.OK and firmware.reach(*target) == Reach.OK
+    u = np.linspace(0.0, 1.0, 50)[:, None]
+    line = np.add(start, u * np.subtract(target, start))
+    assert not np.all(np.isfinite(np.stack(firmware.ik(*line.T), axis=1)))
+    feed = firmware.joint_feed(start, target, 3000.0)
+    assert np.isfinite(feed) and feed > 0.0
