@@ -17,7 +17,7 @@ from swiftpro_calibration.solver import FitOptions
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import vector_loop
-from swiftpro_ros.kinematics.corrections import TERMS
+from swiftpro_ros.kinematics.corrections import NONE, TERMS, Corrections
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 
@@ -37,8 +37,10 @@ def cmd_fit(args: argparse.Namespace) -> int:
 def cmd_predict(args: argparse.Namespace) -> int:
     data = load_poses(args.angles, need_points=False)
     geometry = Geometry.load(args.params) if args.params else Geometry.nominal(Mode(args.mode))
+    corrections = Corrections.load(args.params) if args.params else NONE
     try:
-        points = vector_loop.tool_point(geometry, *data.angles_deg.T)
+        joints = corrections.joints(data.angles_deg)
+        points = corrections.deform(vector_loop.tool_point(geometry, *joints.T))
     except SwiftproError as error:
         raise CalibrationError(str(error)) from None
     points = np.round(points, 6) + 0.0  # + 0.0: no "-0.000000" for what rounds to zero

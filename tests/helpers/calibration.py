@@ -4,9 +4,10 @@ from __future__ import annotations
 import numpy as np
 
 from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
-from swiftpro_ros.kinematics import vector_loop
-from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.kinematics.corrections import NONE, TERMS, Corrections
+from swiftpro_ros.kinematics.geometry import Geometry
 
 
 def refit_from_off_the_truth(data: PoseData, truth: Geometry, result: FitResult,
@@ -27,10 +28,15 @@ def refit_from_off_the_truth(data: PoseData, truth: Geometry, result: FitResult,
             {name: (refit.values[name] - truth[name]) / refit.std[name] for name in free})
 
 
-def scaled_calibrability(geometry: Geometry, angles_deg: np.ndarray, free: list[str]) -> float:
-    """cond(J^T J) of the Jacobian of the tool points by the ``free`` parameters at ``geometry``,
-    its columns scaled to unit norm: (largest / smallest singular value)^2."""
-    solution = vector_loop.solve(geometry, *np.asarray(angles_deg).T, derivatives=True)
-    jac = solution.d_tool_d_params[:, :, [NAMES.index(name) for name in free]].reshape(-1, len(free))
+def scaled_calibrability(geometry: Geometry, angles_deg: np.ndarray, free: list[str],
+                         corrections: Corrections = NONE) -> float:
+    """cond(J^T J) of the Jacobian of the tool points by the ``free`` parameters (geometry and
+    non-geometric terms) at ``geometry`` with ``corrections``, its columns scaled to unit norm:
+    (largest / smallest singular value)^2."""
+    angles = np.asarray(angles_deg)
+    terms = tuple(t for t, names in TERMS.items() if any(n in free for n in names))
+    problem = Problem(PoseData(angles, np.zeros((len(angles), 3))), terms=terms)
+    _, jacobian = problem.predict(Estimate(geometry, corrections=corrections), derivatives=True)
+    jac = jacobian.per_pose()[:, :, [problem.names.index(name) for name in free]].reshape(-1, len(free))
     s = np.linalg.svd(jac / np.linalg.norm(jac, axis=0), compute_uv=False)
     return float((s[0] / s[-1]) ** 2)

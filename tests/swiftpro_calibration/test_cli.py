@@ -7,25 +7,26 @@ import pytest
 import yaml
 from helpers.calibration import scaled_calibrability
 
+from swiftpro_calibration.data import PoseData
+
 from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.corrections import Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 
 CLI = [sys.executable, "-m", "swiftpro_calibration.cli"]
-OUTSIDE_EVERY_NULL_DIRECTION = ("lower_arm_mm", "left_offset_deg", "connecting_rod_mm", "base_offset_deg")
-
-
 def run(*args, cwd=None):
     return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=300, cwd=cwd)
 
 
 @pytest.fixture
-def data_csv(tmp_path, poses):
+def data_csv(tmp_path, realistic_poses):
     path = tmp_path / "poses.csv"
-    path.write_text(poses.subset(np.arange(200)).to_csv())
+    path.write_text(realistic_poses.subset(np.arange(200)).to_csv())
     return path
 
 
-def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_csv, poses, truth):
+def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_csv, realistic_poses):
+    poses = realistic_poses
     out = tmp_path / "cal.yaml"
     result = run("fit", data_csv, "--out", out, "--plots", tmp_path / "plots")
     assert result.returncode == 0, result.stderr
@@ -34,20 +35,28 @@ def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_c
     assert "calibrability C = cond(J^T J)" in result.stdout and "near-null direction" in result.stdout
     calibration = yaml.safe_load(out.read_text())["calibration"]
     assert set(calibration["held_fixed"])
-    calibrated, nominal = Geometry.load(out), Geometry.nominal()
-    for name in OUTSIDE_EVERY_NULL_DIRECTION:
-        std = calibration["identified"][name]["std"]
-        assert abs(calibrated[name] - truth[name]) < 3 * std, name
-        assert abs(nominal[name] - truth[name]) > 3 * std, name  # the fit had to move it
+    calibrated = Geometry.load(out)
+    # The poses it did not see (rows 200-399), predicted from the file: at the noise floor
+    # (0.02 mm per axis: 0.035 mm RMS), where the firmware model is a millimetre and more off.
+    held_out = poses.subset(np.arange(200, 400))
+    angles_csv = tmp_path / "angles.csv"
+    angles_csv.write_text(PoseData(held_out.angles_deg, None).to_csv())
+    predicted = run("predict", angles_csv, "--params", out)
+    assert predicted.returncode == 0, predicted.stderr
+    points = np.loadtxt(predicted.stdout.splitlines()[1:], delimiter=",")
+    assert np.sqrt(np.mean(np.sum((points - held_out.points_mm) ** 2, axis=1))) < 0.05
     free = list(calibration["identified"])
     assert calibration["calibrability_scaled"] == pytest.approx(
-        scaled_calibrability(calibrated, poses.angles_deg[:200], free), rel=1e-6)
+        scaled_calibrability(calibrated, poses.angles_deg[:200], free, Corrections.load(out)), rel=1e-6)
+    # The simulated arm's encoders and tilt are outside the geometry: the fit chose terms for them.
+    assert {"encoder_base", "tilt"} <= {t for t, v in calibration["terms"].items() if v["kept"]}
+    assert "non-geometric terms chosen by held-out error" in result.stdout
     assert (tmp_path / "plots" / "residuals.png").stat().st_size > 1000
     assert (tmp_path / "plots" / "parameters.png").stat().st_size > 1000
     assert (tmp_path / "plots" / "accuracy.png").stat().st_size > 1000
     assert "predicted tool-position uncertainty" in result.stdout
-    predicted = calibration["predicted_accuracy_mm"]
-    assert 0 < predicted["recorded_poses_rms"] < predicted["workspace_max"] < 1.0
+    accuracy = calibration["predicted_accuracy_mm"]
+    assert 0 < accuracy["recorded_poses_rms"] < accuracy["workspace_max"] < 1.0
 
 
 def test_predict_without_params_equals_the_firmware_fk(tmp_path):
