@@ -1,57 +1,165 @@
-"""Calibration accuracy and speed on data from the simulated arm (perturbed geometry, sigma 0.02 mm).
+"""Calibration accuracy, its verdict and its speed, on data from the simulated arm with its
+unmodelled errors (encoders, compliance, tilt: sim/unmodelled.py) and tracker noise 0.02 mm per axis.
 
-Accuracy (issue 6): held-out RMS error within 1.2x of a fit with the true model structure started
-at the true parameters (the oracle), and at least 20x lower than the uncalibrated (firmware) error.
-Speed: 1e4 poses < 1 s, 1e6 < 60 s, linear between; >= 20x faster than scipy.optimize.least_squares
-with finite differences on the same problem, timed side by side (see ``versus_scipy`` for the two
-ways scipy is given it).
+- accuracy: held-out RMS within 1.2x of a fit that knows the true structure (the simulator's own
+  error model with its true values, the geometry started at the truth: the oracle), and at least
+  20x lower than the uncalibrated (firmware) error;
+- verdict: the k-fold figure the report prints within 25 % of the true error on new poses, on
+  every data set: several seeds, 40 to 1e4 poses, arms near nominal and up to 10 mm off, the
+  deviations drawn two ways (--perturb's normal deviations, and a shape of our own: uniform, larger,
+  on half the parameters);
+- speed: the whole ``swiftpro-calibrate fit`` process (start-up, reading, term choice, fit, 5-fold
+  validation, writing) on 1e4 poses under 1 s, on 1e6 under 60 s; and the solver against
+  scipy.optimize.least_squares with finite differences on the same (rigid) problem.
 """
 from __future__ import annotations
 
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.solver import FitOptions, fit
-from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 from swiftpro_ros.sim.dataset import measured_points
-from swiftpro_ros.sim.truth import perturbed_geometry
+from swiftpro_ros.sim.truth import SIGMAS, perturbed_geometry
+from swiftpro_ros.sim.unmodelled import UnmodelledErrors, _rotation, drawn
 
 NOISE = 0.02
+CLI = Path(sys.executable).parent / "swiftpro-calibrate"
 
 
-def held_out_rms(problem_geometry: Geometry, test: PoseData) -> float:
-    predicted, _ = Problem(test).predict(Estimate(problem_geometry))
-    return float(np.sqrt(np.mean(np.sum((predicted - test.points_mm) ** 2, axis=1))))
+def shaped_geometry(seed: int, scale: float) -> Geometry:
+    """Deviations of another shape than --perturb's: uniform, on a random half of the parameters,
+    up to ``scale`` times three of --perturb's sigmas."""
+    rng = np.random.default_rng(50_000 + seed)
+    chosen = rng.permutation(len(NAMES))[: len(NAMES) // 2]
+    deviation = np.zeros(len(NAMES))
+    deviation[chosen] = rng.uniform(-3.0, 3.0, len(chosen)) * SIGMAS[chosen] * scale
+    return Geometry(Geometry.nominal().values + deviation)
+
+
+def arm(kind: str, seed: int, scale: float) -> Geometry:
+    return perturbed_geometry(seed, scale=scale) if kind == "normal" else shaped_geometry(seed, scale)
+
+
+def rms(points: np.ndarray, measured: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((points - measured) ** 2, axis=1))))
+
+
+def held_out_rms(estimate: Estimate, test: PoseData) -> float:
+    return rms(Problem(test).predict(estimate)[0], test.points_mm)
+
+
+def true_structure(data: PoseData, truth: Geometry, errors: UnmodelledErrors) -> PoseData:
+    """The data as the simulator's own error model undoes it: true joint angles (the encoders' error
+    and the bending taken out) and points on a level base. A rigid fit of these is a fit that
+    knows the true structure and the true values of its errors."""
+    joints = errors.joint_from_reading(data.angles_deg)
+    joints = joints + errors.deflection_deg(truth, joints)
+    return PoseData(joints, data.points_mm @ _rotation(errors.base_tilt_deg))
+
+
+def data_set(truth: Geometry, errors: UnmodelledErrors, poses: int, seed: int) -> tuple[PoseData, PoseData]:
+    angles = candidate_poses(poses + 2000, seed=100 + seed)
+    points = measured_points(truth, angles, NOISE, seed=200 + seed, errors=errors)
+    data = PoseData(angles, points)
+    return data.subset(np.arange(poses)), data.subset(np.arange(poses, poses + 2000))
+
+
+def ours(train: PoseData, folds: int = 5):
+    """What ``swiftpro-calibrate fit`` does (the one pipeline), in this process."""
+    with tempfile.TemporaryDirectory() as folder:
+        return calibrate(train, FitOptions(), Path(folder) / "calibration.yaml", folds=folds)
 
 
 def accuracy(seeds=(3, 7, 42), poses: int = 300) -> None:
-    print(f"accuracy: {poses} training poses, 2000 held-out poses, noise {NOISE} mm per axis")
-    for seed in seeds:
-        truth = perturbed_geometry(seed)
-        angles = candidate_poses(poses + 2000, seed=100 + seed)
-        points = measured_points(truth, angles, NOISE, seed=200 + seed)
-        train = PoseData(angles[:poses], points[:poses])
-        test = PoseData(angles[poses:], points[poses:])
-        ours = fit(train)
-        oracle = fit(train, FitOptions(free=tuple(ours.free)), start=truth)
-        before = held_out_rms(Geometry.nominal(), test)
-        after = held_out_rms(ours.estimate.geometry, test)
-        best = held_out_rms(oracle.estimate.geometry, test)
-        print(f"  seed {seed:3d}: uncalibrated {before:.3f} mm, calibrated {after:.4f} mm, oracle {best:.4f} mm "
-              f"-> {after / best:.3f}x the oracle, {before / after:.0f}x lower than uncalibrated")
+    print(f"accuracy: {poses} training poses, 2000 held-out poses, noise {NOISE} mm per axis, unmodelled errors on")
+    worst_ratio, worst_gain = 0.0, float("inf")
+    for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
+        for seed in seeds:
+            truth, errors = arm(kind, seed, scale), drawn(seed)
+            train, test = data_set(truth, errors, poses, seed)
+            done = ours(train, folds=0)
+            free = tuple(n for n in done.result.free if n in NAMES)
+            oracle = fit(true_structure(train, truth, errors), FitOptions(free=free), start=truth)
+            before = held_out_rms(Estimate(Geometry.nominal()), test)
+            after = held_out_rms(done.result.estimate, test)
+            best = held_out_rms(oracle.estimate, true_structure(test, truth, errors))
+            rigid = held_out_rms(fit(train).estimate, test)
+            worst_ratio, worst_gain = max(worst_ratio, after / best), min(worst_gain, before / after)
+            print(f"  {kind} x{scale:g} seed {seed:3d}: uncalibrated {before:.3f} mm, geometry alone {rigid:.3f} mm, "
+                  f"calibrated {after:.4f} mm ({', '.join(done.terms.chosen) or 'no terms'}), oracle {best:.4f} mm "
+                  f"-> {after / best:.3f}x the oracle, {before / after:.0f}x lower than uncalibrated")
+            sys.stdout.flush()
+    print(f"  worst: {worst_ratio:.3f}x the oracle (target <= 1.2), {worst_gain:.0f}x lower than uncalibrated "
+          f"(target >= 20)")
+
+
+def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
+    print("verdict: the 5-fold held-out RMS the report prints vs the true RMS on 2000 new poses")
+    worst = 0.0
+    for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
+        for n in sizes:
+            line = f"  {kind} x{scale:g}, {n:>6} poses:"
+            for seed in seeds:
+                truth, errors = arm(kind, seed, scale), drawn(seed)
+                train, test = data_set(truth, errors, n, seed + n)
+                done = ours(train)
+                true = held_out_rms(done.result.estimate, test)
+                figure = done.validation.rms_after_mm
+                worst = max(worst, abs(figure / true - 1.0))
+                line += (f"  seed {seed}: {figure:.4f} vs {true:.4f} mm ({100 * (figure / true - 1):+.0f} %, "
+                         f"{done.result.iterations} it{'' if done.result.converged else ' NOT converged'})")
+            print(line)
+            sys.stdout.flush()
+    print(f"  worst: {100 * worst:.0f} % off the true held-out error (target <= 25 %)")
+
+
+def write_csv(path: Path, n: int, seed: int = 9, scale: float = 4.0) -> None:
+    truth = perturbed_geometry(seed, scale=scale)
+    angles = candidate_poses(min(n, 20_000), seed=seed)
+    angles = angles[np.arange(n) % len(angles)] + np.random.default_rng(n).normal(0, 0.01, (n, 3))
+    points = measured_points(truth, angles, NOISE, seed=n, errors=drawn(seed))
+    np.savetxt(path, np.hstack([angles, points]), delimiter=",", fmt="%.6f",
+               header="base_deg,left_deg,right_deg,x_mm,y_mm,z_mm", comments="")
+
+
+def process(sizes=((10_000, 3), (1_000_000, 1))) -> None:
+    print("the whole `swiftpro-calibrate fit` process (start-up, reading, terms, fit, 5-fold validation, "
+          "writing), on an arm ~7 mm off nominal with its unmodelled errors:")
+    with tempfile.TemporaryDirectory() as folder:
+        for n, repeats in sizes:
+            data, out = Path(folder) / f"poses-{n}.csv", Path(folder) / f"calibration-{n}.yaml"
+            write_csv(data, n)
+            times = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                done = subprocess.run([str(CLI), "fit", str(data), "--out", str(out), "--quiet"], capture_output=True,
+                                      text=True, timeout=600)
+                times.append(time.perf_counter() - start)
+                if done.returncode != 0:
+                    raise SystemExit(f"swiftpro-calibrate failed: {done.stderr}")
+            held_out = next(line for line in done.stdout.splitlines() if line.startswith("held-out"))
+            print(f"  {n:>9,} poses: {np.median(times):6.2f} s (median of {repeats}; target "
+                  f"{'1' if n <= 10_000 else '60'} s); {held_out}")
+            sys.stdout.flush()
 
 
 def speed(sizes=(1_000, 10_000, 100_000, 1_000_000)) -> None:
     truth = perturbed_geometry(7)
     base = candidate_poses(20_000, seed=1)
-    print("speed (fit to convergence from the nominal geometry, both stages, no validation):")
+    print("speed of the fit alone (the geometry alone, rigid data, to convergence from the nominal geometry, all "
+          "stages, no validation):")
     for n in sizes:
         angles = base[np.arange(n) % len(base)] + np.random.default_rng(n).normal(0, 0.01, (n, 3))
         data = PoseData(angles, measured_points(truth, angles, NOISE, seed=n))
@@ -139,5 +247,7 @@ def versus_scipy(sizes=(2000, 10000), data_seeds=(2, 5, 8)) -> None:
 
 if __name__ == "__main__":
     accuracy()
+    verdict()
+    process()
     versus_scipy()
     speed()

@@ -21,8 +21,10 @@ from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.solver import FitOptions, FitResult, Progress, fit
 from swiftpro_ros.kinematics.corrections import TERMS, Corrections
 
-MAX_SAMPLE_POSES = 5_000  # poses whose held-out residual is computed (a sample of larger data sets)
-SIGNIFICANCE = 2.0  # a term stays when leaving it out costs more than this many standard errors
+MAX_SAMPLE_POSES = 3_000  # poses whose held-out residual is computed (a sample of larger data sets)
+SIGNIFICANCE = 2.0
+PREFIT_ITERATIONS = 8
+PREFIT_POSES = 1000  # a term stays when leaving it out costs more than this many standard errors
 
 
 @dataclass(frozen=True)
@@ -129,8 +131,21 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
             "the geometry alone")
         return TermChoice(candidates, (), tuple(TermVerdict(t, False, float("nan"), float("nan"), float("nan"))
                                                 for t in candidates), float("nan"), float("nan")), rigid
+    # The geometry first, briefly: far from nominal (mm off) the terms' columns trade with the
+    # geometry's along curved valleys, and a fit of both from nominal crept for dozens of
+    # iterations or ran away (16 deg of encoder harmonic on an arm 7 mm off). From the geometry's
+    # basin, both together converge in a few.
+    # A sample of the poses finds that basin as well as all of them would.
+    sample = data if len(data) <= PREFIT_POSES else data.subset(np.linspace(0, len(data) - 1, PREFIT_POSES).astype(int))
+    say(f"terms: the geometry alone first ({len(sample)} poses, a few iterations), to start from")
+    # (with the uncertainty bound: what the data barely know stays nominal, and is where the full
+    # fit puts back what it holds fixed)
+    rough = fit(sample, replace(options, terms=(), max_iterations=PREFIT_ITERATIONS, analyse=False))
     say(f"terms: fitting the geometry with every candidate term ({', '.join(candidates)})")
-    full = fit(data, replace(options, terms=candidates), progress=progress)
+    full = fit(data, replace(options, terms=candidates), start=rough.estimate.geometry, progress=progress)
+    nominal = Problem(data, options.identify_tracker)
+    before = np.linalg.norm(nominal.residuals(nominal.initial_estimate())[0], axis=1)
+    full = replace(full, rms_before_mm=float(np.sqrt(np.mean(before ** 2))), residual_norms_before=before)
     problem = Problem(data, options.identify_tracker, candidates)
     model = _Linearisation(problem, full)
     names_of = {t: [n for n in TERMS[t] if n in full.free] for t in candidates}
