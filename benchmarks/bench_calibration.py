@@ -29,6 +29,7 @@ from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.truth import SIGMAS, perturbed_geometry
@@ -42,10 +43,13 @@ def shaped_geometry(seed: int, scale: float) -> Geometry:
     """Deviations of another shape than --perturb's: uniform, on a random half of the parameters,
     up to ``scale`` times three of --perturb's sigmas."""
     rng = np.random.default_rng(50_000 + seed)
-    chosen = rng.permutation(len(NAMES))[: len(NAMES) // 2]
-    deviation = np.zeros(len(NAMES))
-    deviation[chosen] = rng.uniform(-3.0, 3.0, len(chosen)) * SIGMAS[chosen] * scale
-    return Geometry(Geometry.nominal().values + deviation)
+    while True:  # an arm whose mechanism would jam somewhere in its workspace is no arm: draw again
+        chosen = rng.permutation(len(NAMES))[: len(NAMES) // 2]
+        deviation = np.zeros(len(NAMES))
+        deviation[chosen] = rng.uniform(-3.0, 3.0, len(chosen)) * SIGMAS[chosen] * scale
+        geometry = Geometry(Geometry.nominal().values + deviation)
+        if not plausibility.problems(geometry):
+            return geometry
 
 
 def arm(kind: str, seed: int, scale: float) -> Geometry:
@@ -107,22 +111,30 @@ def accuracy(seeds=(3, 7, 42), poses: int = 300) -> None:
 
 def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
     print("verdict: the 5-fold held-out RMS the report prints vs the true RMS on 2000 new poses")
-    worst = 0.0
+    worst, worst_from_300, refused = 0.0, 0.0, 0
     for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
         for n in sizes:
             line = f"  {kind} x{scale:g}, {n:>6} poses:"
             for seed in seeds:
                 truth, errors = arm(kind, seed, scale), drawn(seed)
                 train, test = data_set(truth, errors, n, seed + n)
-                done = ours(train)
+                try:
+                    done = ours(train)
+                except CalibrationError as error:  # refused, as the command would: said, not hidden
+                    refused += 1
+                    line += f"  seed {seed}: refused ({str(error)[:90]}...)"
+                    continue
                 true = held_out_rms(done.result.estimate, test)
                 figure = done.validation.rms_after_mm
                 worst = max(worst, abs(figure / true - 1.0))
+                if n >= 300:
+                    worst_from_300 = max(worst_from_300, abs(figure / true - 1.0))
                 line += (f"  seed {seed}: {figure:.4f} vs {true:.4f} mm ({100 * (figure / true - 1):+.0f} %, "
                          f"{done.result.iterations} it{'' if done.result.converged else ' NOT converged'})")
             print(line)
             sys.stdout.flush()
-    print(f"  worst: {100 * worst:.0f} % off the true held-out error (target <= 25 %)")
+    print(f"  worst: {100 * worst:.0f} % off the true held-out error (target <= 25 %); from 300 poses up "
+          f"{100 * worst_from_300:.0f} %; {refused} data sets refused as no arm")
 
 
 def write_csv(path: Path, n: int, seed: int = 9, scale: float = 4.0) -> None:

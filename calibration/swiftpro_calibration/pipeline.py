@@ -18,6 +18,24 @@ from swiftpro_ros.kinematics.firmware import Mode
 Progress = Callable[[str], None]
 
 
+def fit_choosing_terms(data: PoseData, options: FitOptions, terms: tuple[str, ...] | None,
+                       progress: Progress | None = None) -> tuple[FitResult, TermChoice | None]:
+    """The fit, with the terms chosen by held-out error (``terms`` None) or exactly ``terms``."""
+    if terms is not None:
+        return fit(data, replace(options, terms=tuple(terms)), progress=progress), None
+    choice, full = select_terms(data, options, progress=progress)
+    options = replace(options, terms=choice.chosen)
+    if set(choice.chosen) == set(full.terms) and all(n in full.free for t in full.terms for n in TERMS[t]):
+        return full, choice  # every term kept, and identified: the full fit is the fit
+    # From nominal again (the terms from the full fit): what the full fit made of the parameters,
+    # with terms it had and this fit has not, is no start for this one.
+    result = fit(data, options, start_corrections=start_of(full, choice.chosen), progress=progress)
+    # One fit in runs: "before" is the nominal model's, the cost all runs'.
+    return replace(result, rms_before_mm=full.rms_before_mm, residual_norms_before=full.residual_norms_before,
+                   iterations=full.iterations + result.iterations, seconds=full.seconds + result.seconds,
+                   start=full.start), choice
+
+
 @dataclass(frozen=True)
 class Calibration:
     result: FitResult
@@ -39,29 +57,17 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
     held-out folds (0: none; skipped when there are too few poses), predict the accuracy over the
     workspace, draw the figures, write the file atomically."""
     say = progress or (lambda _line: None)
-    choice = None
-    if terms is None:
-        choice, full = select_terms(data, options, progress=progress)
+    result, choice = fit_choosing_terms(data, options, terms, progress)
+    if choice is not None:
         say(choice.lines()[0])
-        options = replace(options, terms=choice.chosen)
-        if set(choice.chosen) == set(full.terms) and all(n in full.free for t in full.terms for n in TERMS[t]):
-            result = full  # every term kept, and identified: the full fit is the fit
-        else:
-            # From nominal again (the terms from the full fit): what the full fit made of the
-            # parameters, with terms it had and this fit has not, is no start for this one.
-            result = fit(data, options, start_corrections=start_of(full, choice.chosen), progress=progress)
-            # One fit in two runs: "before" is the nominal model's, the cost both runs'.
-            result = replace(result, rms_before_mm=full.rms_before_mm,
-                             residual_norms_before=full.residual_norms_before,
-                             iterations=full.iterations + result.iterations, seconds=full.seconds + result.seconds,
-                             start=full.start)
-    else:
-        options = replace(options, terms=tuple(terms))
-        result = fit(data, options, progress=progress)
+    options = replace(options, terms=result.terms)
     check_plausible(result, mode)  # before anything else: nothing to validate or write
     validation = None
     if folds and len(data) >= 2 * folds:
         say(f"validating: {folds}-fold cross-validation")
+        # Each fold refits the chosen model (terms, free set) from the whole data's solution, to
+        # its own minimum. Making the choices again per fold was tried: on 40 poses the folds'
+        # 32-pose choices were worse than the whole data's, and the figure 2-5x too high.
         validation = cross_validate(data, options, folds, free=result.free, start=result.estimate.geometry,
                                     start_corrections=result.estimate.corrections)
     accuracy = predicted_accuracy(result, data.angles_deg)
