@@ -137,7 +137,7 @@ def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
           f"{100 * worst_from_300:.0f} %; {refused} data sets refused as no arm")
 
 
-def write_csv(path: Path, n: int, seed: int = 9, scale: float = 4.0) -> None:
+def write_csv(path: Path, n: int, seed: int = 42, scale: float = 4.0) -> None:
     truth = perturbed_geometry(seed, scale=scale)
     angles = candidate_poses(min(n, 20_000), seed=seed)
     angles = angles[np.arange(n) % len(angles)] + np.random.default_rng(n).normal(0, 0.01, (n, 3))

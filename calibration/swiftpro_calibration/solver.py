@@ -78,6 +78,7 @@ def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
 STEP_IN_SIGMAS = 0.01  # stop once no parameter moves by more than this share of its uncertainty
 CHI2_DECREASE = 0.1  # ... or once the step lowers chi-square (SSR / sigma^2) by less than this
 MAX_CORRECTIONS = 8  # chord corrections per Jacobian
+RESET_RMS_RISE = 2.0  # stage 3 puts released parameters back only if the RMS rises less than this
 
 
 @dataclass
@@ -180,9 +181,14 @@ def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict
     if np.any(reset):
         candidate = problem.step(restart, reset)
         try:
-            problem.residuals(candidate)
-            restart = candidate
-        except CalibrationError:  # cannot close there: stage 1's values, as before
+            moved, _ = problem.residuals(candidate)
+            # Only where that costs the fit little: what the data barely know moves the residuals
+            # little. A large rise means the others had adapted to those values, and iterating from
+            # far off crept (6 mm RMS, 50 damped iterations): then stage 1's values, as they were.
+            if np.sqrt(np.mean(np.sum(moved ** 2, axis=1))) <= RESET_RMS_RISE * np.sqrt(np.mean(
+                    np.sum(problem.residuals(restart)[0] ** 2, axis=1))):
+                restart = candidate
+        except CalibrationError:  # cannot close there: stage 1's values, as they were
             pass
     residual, jac = problem.residuals(restart, derivatives=True)  # it closed in stage 1
     run.move_to(_Point.of(restart, residual, options), jac, problem)  # the restart is recorded

@@ -23,6 +23,7 @@ DEFAULT_SPEED_MM_MIN = 6000.0
 SETTLE_TIMEOUT_S = 60.0
 READY_TIMEOUT_S = 20.0  # a command waits this long for the start-up to end before it fails
 STOP_LATENCY_S = 0.4  # 3.x moves are sent in pieces this long at most, so a stop acts within about that
+APPROACH_DEG = 0.5  # more than half the largest backlash of hobby-grade drives (0.1-0.5 deg dead band)
 MOVE_ATTEMPTS = 3  # a move whose command may or may not have run is planned again from where the arm is
 
 
@@ -98,7 +99,7 @@ class SwiftproDriver:
     """Wraps a ``SerialLink``: restores report settings on (re)connect, tracks state from ``@3``."""
 
     def __init__(self, link: SerialLink, model: ArmModel, report_rate_hz: float = 20.0,
-                 move_timeout_s: float = SETTLE_TIMEOUT_S) -> None:
+                 move_timeout_s: float = SETTLE_TIMEOUT_S, approach_deg: float = APPROACH_DEG) -> None:
         if report_rate_hz <= 0:
             raise ValueError("report rate must be positive")
         self.link = link
@@ -114,6 +115,14 @@ class SwiftproDriver:
         self._ready = threading.Event()  # the board has started and has its settings back
         self._last_path: list[PendingCommand] = []  # the moves of the last move_to
         self._last_path_end = np.zeros(3)
+        # With a calibration: where the firmware believes the joints are after the last finished
+        # move (None: where the encoders read, as after a start or M17), and how far that is from
+        # the true joints (measured at rest before a waited move; None: not measured yet).
+        self._firmware_angles: np.ndarray | None = None
+        self._offset_deg: np.ndarray | None = None
+        # Every joint ends a calibrated move coming up by this much, so the drives' backlash is the
+        # same each time and the measured offset holds it (0: straight in).
+        self.approach_deg = approach_deg
         self.firmware_version = ""
         link.on_report(self._on_report)
         link.on_connect(self._start_up)
@@ -240,6 +249,7 @@ class SwiftproDriver:
             # A board that booted without 12 V never read its encoders: its position is not the arm's.
             self._resync_before_move = True
             log.warning("the arm reports no 12 V power: moves fail (E24) until it is plugged in")
+        self._firmware_angles = None  # the boot took the encoders' reading as the position
         log.info("settings restored (firmware %s, mode %d, @3 at %g Hz)", self.firmware_version,
                  self.model.mode, self.report_rate_hz)
 
@@ -271,7 +281,7 @@ class SwiftproDriver:
         (3.x: ``G2203`` answered; 4.x: the move's own ok), not merely acknowledged.
         """
         self.wait_ready()  # the firmware's kinematics are known from then on
-        sent = self.model.firmware_target(x, y, z)
+        self.model.firmware_target(x, y, z)  # refused before anything is sent or asked
         timeout = timeout_s or self.move_timeout_s
         if not self.state.power:
             # 3.2.0 answers a move without 12 V with ok and nothing turns: refuse it here, once the
@@ -281,13 +291,16 @@ class SwiftproDriver:
             self._on_power(True)  # power is back: the resync below reads the encoders first
         self._resync()
         if not wait:
-            return self._send_path(sent, speed_mm_min, timeout)[-1]
+            return self._send_path(self._target(x, y, z, measure=False), speed_mm_min, timeout)[-1]
         for attempt in range(1, MOVE_ATTEMPTS + 1):
+            sent = self._target(x, y, z, measure=True)
             moves = self._send_path(sent, speed_mm_min, timeout)
             try:
                 for command in moves:
                     command.wait(timeout + 5.0)
                 self._wait_motion_end(timeout)
+                if self.model.calibrated:  # the firmware's planner stands at the point it was sent
+                    self._firmware_angles = np.ravel(self.model.kinematics.ik(*sent, self.model.mode))
                 return moves[-1]
             except CommandError as error:
                 # Only a command whose reply was lost is uncertain (it may have run); a refusal, a
@@ -299,6 +312,22 @@ class SwiftproDriver:
                 self._wait_motion_end(timeout)  # whatever did run ends first
                 self.read_angles()
         raise AssertionError("unreachable")  # the loop returns or raises
+
+    def _target(self, x: float, y: float, z: float, measure: bool) -> np.ndarray:
+        """The point to send for (x, y, z). With a calibration and the arm at rest (``measure``),
+        the encoders are read first: the firmware's angles minus the true joints they give is the
+        offset the firmware's open-loop stepping carries (the encoders' error at its last reading,
+        the backlash of the last approach), and the target's joints are sent with it."""
+        model = self.model
+        # Only with corrections: without them the model knows no encoder error to take out, and a
+        # reading's 12-bit step (0.088 deg, ~0.2 mm at the tool) would only add its own.
+        if not model.calibrated or not model.corrections.any:
+            return model.firmware_target(x, y, z)
+        if measure and not any(not m.done() for m in self._last_path):
+            readings = np.array(self.read_angles())
+            believed = readings if self._firmware_angles is None else self._firmware_angles
+            self._offset_deg = believed - model.joint_angles(*readings)
+        return model.firmware_target(x, y, z, self._offset_deg)
 
     def _wait_motion_end(self, timeout: float) -> None:
         """3.x acknowledges a move before it ends: G2203 answers when it has; 4.x's ok already means it."""
@@ -314,18 +343,34 @@ class SwiftproDriver:
         else:
             start = sent
         dialect = self.link.dialect
+        before = self._approach_point(sent)
+        end = sent if before is None else before
         # 3.x goes straight and refuses straight paths through its minimum radius: an arc goes
         # round; 4.x's G0 is one joint-space move and has no minimum radius.
-        points = [sent] if dialect is GRBL_4 else path_around_min_radius(start, sent, mode)
+        points = [end] if dialect is GRBL_4 else path_around_min_radius(start, end, mode)
         if dialect is not GRBL_4:
             pieces = _in_pieces([start] + points, speed_mm_min)
             # A point the firmware would refuse (E22) is left out: between its neighbours the
             # firmware goes straight anyway, skipping what it cannot reach, as it did before.
             points = [p for p in pieces[:-1] if int(kin.reach(*p, mode)) == firmware.Reach.OK] + pieces[-1:]
+        if before is not None:
+            points.append(sent)
         self._last_path = [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
                            for a, p in zip([start] + points[:-1], points)]
         self._last_path_end = sent
         return self._last_path
+
+    def _approach_point(self, sent: np.ndarray) -> np.ndarray | None:
+        """Where a move with a corrected model goes first so that every joint ends it coming up by
+        ``approach_deg`` (None: no approach, or its point is out of the firmware's reach)."""
+        if not self.model.calibrated or not self.model.corrections.any or self.approach_deg <= 0.0:
+            return None
+        kin, mode = self.model.kinematics, self.model.mode
+        angles = np.ravel(kin.ik(*sent, mode)) - self.approach_deg
+        if int(kin.joint_reach(*angles)) != firmware.Reach.OK:
+            return None
+        point = np.ravel(kin.fk(*angles, mode))
+        return point if int(kin.reach(*point, mode)) == firmware.Reach.OK else None
 
     def _feed(self, start: np.ndarray, target: np.ndarray, speed_mm_min: float) -> float:
         """The F that makes the tool's average speed ``speed_mm_min``: F is a joint-space rate on both
@@ -365,6 +410,7 @@ class SwiftproDriver:
             except CommandError:
                 self._resync_before_move = True  # still needed next time
                 raise
+            self._firmware_angles = None  # M17 took the encoders' reading as the position
             if self._resync_before_move:  # a stop came meanwhile: this move is called off
                 raise CommandError("G0", Outcome.FAILED, "a stop came while the position was read again")
 

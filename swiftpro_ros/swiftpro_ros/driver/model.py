@@ -71,8 +71,12 @@ class ArmModel:
         joints = self.joint_angles(base_deg, left_deg, right_deg)
         return self.corrections.deform(vector_loop.tool_point(self.calibration, *joints))[0]
 
-    def firmware_target(self, x: float, y: float, z: float) -> np.ndarray:
-        """The point to send in G0 so that the tool lands at (x, y, z); raises for unreachable targets."""
+    def firmware_target(self, x: float, y: float, z: float, offset_deg: np.ndarray | None = None) -> np.ndarray:
+        """The point to send in G0 so that the tool lands at (x, y, z); raises for unreachable targets.
+
+        ``offset_deg``: the firmware's angles minus the true joints, as measured at rest (the
+        encoders' error where the firmware last took their reading, and the backlash of the last
+        approach); None: the firmware's angles are taken as the encoders' readings."""
         kin = self.kinematics
         code = int(kin.reach(x, y, z, self.mode))
         if code != firmware.Reach.OK:
@@ -81,7 +85,7 @@ class ArmModel:
             return np.array([x, y, z], dtype=float)
         rigid = self.corrections.undeform(np.array([[x, y, z]], dtype=float))
         joints = vector_loop.drive_angles_for(self.calibration, rigid, mode=self.mode)[0]
-        angles = self.corrections.readings(joints)
+        angles = self.corrections.readings(joints) if offset_deg is None else joints + offset_deg
         rule = int(kin.joint_reach(*angles))
         if rule != firmware.Reach.OK:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "

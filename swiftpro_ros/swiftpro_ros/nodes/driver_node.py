@@ -11,7 +11,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from swiftpro_msgs.msg import ButtonEvent
 from swiftpro_msgs.srv import MoveTo
-from swiftpro_ros.driver.core import DEFAULT_SPEED_MM_MIN, SwiftproDriver
+from swiftpro_ros.driver.core import APPROACH_DEG, DEFAULT_SPEED_MM_MIN, SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.kinematics.firmware import Mode
@@ -36,12 +36,15 @@ class DriverNode(Node):
                              "default average speed of the tool along a move, mm/min (sent as the "
                              "firmware's joint-space F)", 1.0, 20000.0)
         self.move_timeout = declare(self, "move_timeout", 60.0, "seconds a move may take before it fails", 1.0, 600.0)
+        approach = declare(self, "approach_deg", APPROACH_DEG,
+                           "with a calibration, every joint ends a move coming up by this much (deg), so the drives' "
+                           "backlash is the same each time; 0 = straight in", 0.0, 5.0)
         try:
             model = ArmModel.from_file(Mode(mode), calibration or None)
         except SwiftproError as error:
             raise SystemExit(f"{name}: {error}") from None
         self.link = SerialLink(port, baud, max_in_flight=in_flight, retry_period_s=retry)
-        self.driver = SwiftproDriver(self.link, model, rate, self.move_timeout)
+        self.driver = SwiftproDriver(self.link, model, rate, self.move_timeout, approach)
         self._model_callbacks: list = []
         self._diagnostics_threads: list[threading.Thread] = []
         group = ReentrantCallbackGroup()

@@ -15,6 +15,7 @@ from swiftpro_ros.protocol.link import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry
+from swiftpro_ros.sim.unmodelled import UnmodelledErrors
 
 FIRMWARES = ["3.2.0", "4.10.0"]
 TARGETS = [(220.0, 40.0, 110.0), (180.0, -90.0, 60.0), (260.0, 20.0, 150.0)]
@@ -125,3 +126,36 @@ def test_a_calibrated_model_puts_the_tool_on_target_on_both(tmp_path, version):
             assert np.linalg.norm(made.arm.true_tool_point() - target) < 0.05
     finally:
         made.close()
+
+
+@pytest.mark.parametrize("version", FIRMWARES)
+def test_with_corrections_the_driver_takes_out_the_encoder_error_at_sync_and_the_backlash(tmp_path, version):
+    """The firmware steps open loop from where it last read the encoders; their error there and the
+    drives' backlash ride along. The driver measures that offset at rest and approaches every
+    target from the same side: the tool lands where the corrected model says."""
+    truth = perturbed_geometry(7)
+    amplitude, phase = np.array([0.25, 0.25, 0.25]), np.array([30.0, 200.0, 100.0])
+    errors = UnmodelledErrors(encoder_amplitude_deg=tuple(amplitude), encoder_phase_deg=tuple(phase),
+                              backlash_deg=(0.3, 0.3, 0.3))
+    # joint = reading - a sin(reading + phase), to first order: the model's harmonics.
+    cos_deg, sin_deg = -amplitude * np.sin(np.radians(phase)), -amplitude * np.cos(np.radians(phase))
+    corrections = {f"{joint}_encoder_{kind}_deg": float(values[k])
+                   for k, joint in enumerate(("base", "left", "right"))
+                   for kind, values in (("cos", cos_deg), ("sin", sin_deg))}
+    path = truth.save(tmp_path / "cal.yaml", extra={"corrections": corrections})
+    targets = [(220.0, 40.0, 110.0), (150.0, -120.0, 60.0), (260.0, 20.0, 150.0), (200.0, 90.0, 30.0)]
+    off = {}
+    for name, model in (("corrected", ArmModel.from_file(Mode.NORMAL, path)),
+                        ("geometry only", ArmModel.from_file(Mode.NORMAL, truth.save(tmp_path / "rigid.yaml")))):
+        folder = tmp_path / name.replace(" ", "_")
+        folder.mkdir()
+        made = Rig(folder, version, SimulatedArm(truth, time_scale=10.0, errors=errors), model)
+        try:
+            off[name] = []
+            for target in targets:
+                made.driver.move_to(*target, wait=True)
+                off[name].append(float(np.linalg.norm(made.arm.true_tool_point() - target)))
+        finally:
+            made.close()
+    assert max(off["corrected"]) < 0.25  # the 12-bit readings' step (~0.2 mm at the tool) is the floor
+    assert np.mean(off["geometry only"]) > 2 * np.mean(off["corrected"])
