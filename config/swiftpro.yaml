@@ -10,4 +10,5 @@
     max_in_flight: 2          # commands sent before their replies arrive
     speed: 6000.0             # default feed rate of moves, mm/min
     move_timeout: 60.0        # s a move may take
+    approach_deg: 0.5         # with a corrected calibration: every joint ends a move coming up by this, deg
     rate: 20.0                # SwiftproState_topic and /joint_states publishing rate, Hz

@@ -20,6 +20,7 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.solver import FitOptions, FitResult, Progress, fit
 from swiftpro_ros.kinematics.corrections import TERMS, Corrections
+from swiftpro_ros.kinematics.geometry import Geometry
 
 MAX_SAMPLE_POSES = 3_000  # poses whose held-out residual is computed (a sample of larger data sets)
 SIGNIFICANCE = 2.0
@@ -51,6 +52,7 @@ class TermChoice:
     verdicts: tuple[TermVerdict, ...]
     rigid_mm: float  # leave-one-pose-out RMS of the geometry alone
     chosen_mm: float  # ... of the geometry with the chosen terms
+    start: Geometry | None = None  # the brief geometry-alone fit's: where fits with terms start
 
     def lines(self) -> list[str]:
         if not np.isfinite(self.rigid_mm):
@@ -174,7 +176,7 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
     chosen = tuple(t for t in candidates if t in current)
     order = {t: k for k, t in enumerate(candidates)}
     verdicts.sort(key=lambda v: order[v.term])
-    choice = TermChoice(candidates, chosen, tuple(verdicts), rigid_mm, _rms(now))
+    choice = TermChoice(candidates, chosen, tuple(verdicts), rigid_mm, _rms(now), rough.estimate.geometry)
     return choice, full
 
 
