@@ -8,7 +8,10 @@ import pytest
 import yaml
 
 from swiftpro_ros import demo
+from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.unmodelled import drawn
 
 
 def report_rms(report: str) -> tuple[float, float]:
@@ -22,7 +25,7 @@ def report_rms(report: str) -> tuple[float, float]:
 @pytest.mark.parametrize("firmware", ["3.2.0", "4.10.0"])
 def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
     out = tmp_path / "demo-output"
-    result = subprocess.run([sys.executable, "-m", "swiftpro_ros.demo", "--poses", "26", "--targets", "3",
+    result = subprocess.run([sys.executable, "-m", "swiftpro_ros.demo", "--poses", "40", "--targets", "3",
                              "--time-scale", "8", "--output", str(out), "--firmware", firmware],
                             capture_output=True, text=True, timeout=400)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
@@ -37,16 +40,20 @@ def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
     rms_before, rms_after = report_rms(report)
     assert rms_after < rms_before / 3
     assert "The tool error at the test targets dropped" in report and "did NOT drop" not in report
-    calibrated = Geometry.load(out / "calibration.yaml")
     truth = Geometry.load(out / "true_geometry.yaml")
     document = yaml.safe_load((out / "calibration.yaml").read_text())["calibration"]
     assert document["poses"] >= 20
-    # Parameters outside every null direction: within 3 of their standard deviations of the truth,
-    # where the uncalibrated (nominal) value is not.
-    for name in ("connecting_rod_mm", "base_offset_deg"):
-        std = document["identified"][name]["std"]
-        assert abs(calibrated[name] - truth[name]) < 3 * std, name
-        assert abs(Geometry.nominal()[name] - truth[name]) > 3 * std, name
+    # The calibrated model (geometry and corrections) against where the simulated arm's tool truly
+    # was at the recorded angles (its truth has errors no rigid geometry holds, drawn from seed 7):
+    # the parameters absorb those, so it is the model's prediction that must be right, not each value.
+    angles = np.loadtxt(out / "recording" / "poses.csv", delimiter=",", skiprows=1)[:, :3]
+    errors = drawn(7)
+    true = errors.tool_points(truth, errors.joint_from_reading(angles))
+    calibrated = ArmModel.from_file(Mode.NORMAL, out / "calibration.yaml")
+    predicted = np.array([calibrated.tool_point(*a) for a in angles])
+    nominal = np.array([ArmModel(Mode.NORMAL).tool_point(*a) for a in angles])
+    rms = lambda points: float(np.sqrt(np.mean(np.sum((points - true) ** 2, axis=1))))  # noqa: E731
+    assert rms(predicted) < 0.3 and rms(predicted) < rms(nominal) / 5
     assert not (out / "ttySwiftPro").exists()  # every process it started has stopped
 
 

@@ -120,6 +120,8 @@ class SwiftproDriver:
         # the true joints (measured at rest before a waited move; None: not measured yet).
         self._firmware_angles: np.ndarray | None = None
         self._offset_deg: np.ndarray | None = None
+        self._offsets: list[np.ndarray] = []  # measured since the firmware last read the encoders
+        self._last_approached = False  # whether the last move ended with the approach
         # Every joint ends a calibrated move coming up by this much, so the drives' backlash is the
         # same each time and the measured offset holds it (0: straight in).
         self.approach_deg = approach_deg
@@ -250,6 +252,7 @@ class SwiftproDriver:
             self._resync_before_move = True
             log.warning("the arm reports no 12 V power: moves fail (E24) until it is plugged in")
         self._firmware_angles = None  # the boot took the encoders' reading as the position
+        self._offsets, self._offset_deg = [], None
         log.info("settings restored (firmware %s, mode %d, @3 at %g Hz)", self.firmware_version,
                  self.model.mode, self.report_rate_hz)
 
@@ -299,8 +302,6 @@ class SwiftproDriver:
                 for command in moves:
                     command.wait(timeout + 5.0)
                 self._wait_motion_end(timeout)
-                if self.model.calibrated:  # the firmware's planner stands at the point it was sent
-                    self._firmware_angles = np.ravel(self.model.kinematics.ik(*sent, self.model.mode))
                 return moves[-1]
             except CommandError as error:
                 # Only a command whose reply was lost is uncertain (it may have run); a refusal, a
@@ -325,8 +326,16 @@ class SwiftproDriver:
             return model.firmware_target(x, y, z)
         if measure and not any(not m.done() for m in self._last_path):
             readings = np.array(self.read_angles())
-            believed = readings if self._firmware_angles is None else self._firmware_angles
-            self._offset_deg = believed - model.joint_angles(*readings)
+            offset = (readings if self._firmware_angles is None else self._firmware_angles) - model.joint_angles(*readings)
+            if self._firmware_angles is not None and self._last_approached:
+                # One constant until the firmware reads the encoders again (with the backlash of an
+                # approach like this move's); each measurement also holds the model's own error at
+                # its pose, which the mean averages out.
+                self._offsets.append(offset)
+            if self._offsets:
+                self._offset_deg = np.mean(self._offsets, axis=0)
+            elif self._firmware_angles is None:  # just after a reading of the encoders: theirs
+                self._offset_deg = offset
         return model.firmware_target(x, y, z, self._offset_deg)
 
     def _wait_motion_end(self, timeout: float) -> None:
@@ -358,6 +367,11 @@ class SwiftproDriver:
         self._last_path = [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
                            for a, p in zip([start] + points[:-1], points)]
         self._last_path_end = sent
+        # Where the firmware's planner will stand, whichever model sent it (a stop or a restart
+        # makes it read the encoders again: None). Not the encoders' reading: those differ by their
+        # error where it last read them and the backlash.
+        self._firmware_angles = np.ravel(kin.ik(*sent, mode))
+        self._last_approached = before is not None
         return self._last_path
 
     def _approach_point(self, sent: np.ndarray) -> np.ndarray | None:
@@ -411,6 +425,7 @@ class SwiftproDriver:
                 self._resync_before_move = True  # still needed next time
                 raise
             self._firmware_angles = None  # M17 took the encoders' reading as the position
+            self._offsets, self._offset_deg = [], None
             if self._resync_before_move:  # a stop came meanwhile: this move is called off
                 raise CommandError("G0", Outcome.FAILED, "a stop came while the position was read again")
 
