@@ -179,7 +179,7 @@ tracker (0.02 mm noise), calibrated from {poses} planned poses.
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="swiftpro_demo", description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=7, help="seed of the simulated arm's deviations")
-    parser.add_argument("--poses", type=int, default=40, help="calibration poses to plan and record")
+    parser.add_argument("--poses", type=int, default=80, help="calibration poses to plan and record")
     parser.add_argument("--targets", type=int, default=8, help="test targets measured before and after")
     parser.add_argument("--time-scale", type=float, default=5.0, help="simulated time runs this much faster")
     parser.add_argument("--firmware", default=DEFAULT_FIRMWARE, metavar="VERSION",

@@ -11,6 +11,7 @@ from types import ModuleType
 import numpy as np
 
 from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.driver.stepping import SteppingRelation
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.kinematics import firmware, firmware_v4
 from swiftpro_ros.protocol.dialects import GRBL_4, dialect_for
@@ -115,12 +116,10 @@ class SwiftproDriver:
         self._ready = threading.Event()  # the board has started and has its settings back
         self._last_path: list[PendingCommand] = []  # the moves of the last move_to
         self._last_path_end = np.zeros(3)
-        # With a calibration: where the firmware believes the joints are after the last finished
-        # move (None: where the encoders read, as after a start or M17), and how far that is from
-        # the true joints (measured at rest before a waited move; None: not measured yet).
+        # Where the firmware's planner stands after the last move sent (None: where the encoders
+        # read, as after a start or M17), and what its stepping does to their reading.
         self._firmware_angles: np.ndarray | None = None
-        self._offset_deg: np.ndarray | None = None
-        self._offsets: list[np.ndarray] = []  # measured since the firmware last read the encoders
+        self._stepping = SteppingRelation()
         self._last_approached = False  # whether the last move ended with the approach
         # Every joint ends a calibrated move coming up by this much, so the drives' backlash is the
         # same each time and the measured offset holds it (0: straight in).
@@ -252,7 +251,7 @@ class SwiftproDriver:
             self._resync_before_move = True
             log.warning("the arm reports no 12 V power: moves fail (E24) until it is plugged in")
         self._firmware_angles = None  # the boot took the encoders' reading as the position
-        self._offsets, self._offset_deg = [], None
+        self._stepping.clear()
         log.info("settings restored (firmware %s, mode %d, @3 at %g Hz)", self.firmware_version,
                  self.model.mode, self.report_rate_hz)
 
@@ -315,28 +314,19 @@ class SwiftproDriver:
         raise AssertionError("unreachable")  # the loop returns or raises
 
     def _target(self, x: float, y: float, z: float, measure: bool) -> np.ndarray:
-        """The point to send for (x, y, z). With a calibration and the arm at rest (``measure``),
-        the encoders are read first: the firmware's angles minus the true joints they give is the
-        offset the firmware's open-loop stepping carries (the encoders' error at its last reading,
-        the backlash of the last approach), and the target's joints are sent with it."""
+        """The point to send for (x, y, z). With a corrected calibration and the arm at rest after
+        an approached move (``measure``), the encoders are read first: with the angles the
+        firmware was sent, a pair for the stepping relation (``driver/stepping.py``), which then
+        says what to command for the readings the calibration wants."""
         model = self.model
         # Only with corrections: without them the model knows no encoder error to take out, and a
         # reading's 12-bit step (0.088 deg, ~0.2 mm at the tool) would only add its own.
         if not model.calibrated or not model.corrections.any:
             return model.firmware_target(x, y, z)
-        if measure and not any(not m.done() for m in self._last_path):
-            readings = np.array(self.read_angles())
-            offset = (readings if self._firmware_angles is None else self._firmware_angles) - model.joint_angles(*readings)
-            if self._firmware_angles is not None and self._last_approached:
-                # One constant until the firmware reads the encoders again (with the backlash of an
-                # approach like this move's); each measurement also holds the model's own error at
-                # its pose, which the mean averages out.
-                self._offsets.append(offset)
-            if self._offsets:
-                self._offset_deg = np.mean(self._offsets, axis=0)
-            elif self._firmware_angles is None:  # just after a reading of the encoders: theirs
-                self._offset_deg = offset
-        return model.firmware_target(x, y, z, self._offset_deg)
+        if (measure and self._firmware_angles is not None and self._last_approached
+                and not any(not m.done() for m in self._last_path)):
+            self._stepping.add(self._firmware_angles, np.array(self.read_angles()))
+        return model.firmware_target(x, y, z, self._stepping.command_for)
 
     def _wait_motion_end(self, timeout: float) -> None:
         """3.x acknowledges a move before it ends: G2203 answers when it has; 4.x's ok already means it."""
@@ -425,7 +415,7 @@ class SwiftproDriver:
                 self._resync_before_move = True  # still needed next time
                 raise
             self._firmware_angles = None  # M17 took the encoders' reading as the position
-            self._offsets, self._offset_deg = [], None
+            self._stepping.clear()
             if self._resync_before_move:  # a stop came meanwhile: this move is called off
                 raise CommandError("G0", Outcome.FAILED, "a stop came while the position was read again")
 

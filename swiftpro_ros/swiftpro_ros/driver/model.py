@@ -1,6 +1,7 @@
 """The model the driver trusts: the firmware's nominal kinematics, or a calibrated geometry."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -20,10 +21,8 @@ class ArmModel:
     solves that geometry for the drive angles that truly reach the target, and sends the firmware
     the point whose firmware IK gives exactly those angles. The calibration's non-geometric
     corrections act on both ways: reported angles are encoder readings (the true joints are the
-    readings corrected), and a target's joints are sent as the readings they would give (the
-    firmware positions its motors in the encoders' terms: it takes their reading at every start
-    and M17; between those, what it steps is relative, so the encoders' error at that reading
-    stays in: ``docs/calibration.md`` says how much).
+    readings corrected), and a target's joints become the readings they would give; which command
+    gives those readings is the driver's to learn (``driver/stepping.py``).
     """
 
     def __init__(self, mode: Mode = Mode.NORMAL, calibration: Geometry | None = None,
@@ -71,12 +70,13 @@ class ArmModel:
         joints = self.joint_angles(base_deg, left_deg, right_deg)
         return self.corrections.deform(vector_loop.tool_point(self.calibration, *joints))[0]
 
-    def firmware_target(self, x: float, y: float, z: float, offset_deg: np.ndarray | None = None) -> np.ndarray:
+    def firmware_target(self, x: float, y: float, z: float,
+                        command_for: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
         """The point to send in G0 so that the tool lands at (x, y, z); raises for unreachable targets.
 
-        ``offset_deg``: the firmware's angles minus the true joints, as measured at rest (the
-        encoders' error where the firmware last took their reading, and the backlash of the last
-        approach); None: the firmware's angles are taken as the encoders' readings."""
+        With a calibration: the readings that put the tool there by the calibrated model, and
+        ``command_for`` (a ``SteppingRelation``'s) the command that gives those readings; None: the
+        readings themselves (the firmware's position is the encoders' reading after it reads them)."""
         kin = self.kinematics
         code = int(kin.reach(x, y, z, self.mode))
         if code != firmware.Reach.OK:
@@ -85,7 +85,8 @@ class ArmModel:
             return np.array([x, y, z], dtype=float)
         rigid = self.corrections.undeform(np.array([[x, y, z]], dtype=float))
         joints = vector_loop.drive_angles_for(self.calibration, rigid, mode=self.mode)[0]
-        angles = self.corrections.readings(joints) if offset_deg is None else joints + offset_deg
+        readings = self.corrections.readings(joints)
+        angles = readings if command_for is None else command_for(readings)
         rule = int(kin.joint_reach(*angles))
         if rule != firmware.Reach.OK:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "

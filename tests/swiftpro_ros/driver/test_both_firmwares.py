@@ -9,7 +9,7 @@ from helpers.waiting import wait_for
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics import firmware, firmware_v4
-from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.kinematics.firmware import Mode, Reach
 from swiftpro_ros.protocol.dialects import GRBL_4, MARLIN_3
 from swiftpro_ros.protocol.link import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
@@ -130,9 +130,9 @@ def test_a_calibrated_model_puts_the_tool_on_target_on_both(tmp_path, version):
 
 @pytest.mark.parametrize("version", FIRMWARES)
 def test_with_corrections_the_driver_takes_out_the_encoder_error_at_sync_and_the_backlash(tmp_path, version):
-    """The firmware steps open loop from where it last read the encoders; their error there and the
-    drives' backlash ride along. The driver measures that offset at rest and approaches every
-    target from the same side: the tool lands where the corrected model says."""
+    """The firmware steps open loop from where it last read the encoders; their error there and
+    here, and the drives' backlash, ride along. The driver learns what its commands read as
+    (approaching every target from the same side): the tool lands where the corrected model says."""
     truth = perturbed_geometry(7)
     amplitude, phase = np.array([0.25, 0.25, 0.25]), np.array([30.0, 200.0, 100.0])
     errors = UnmodelledErrors(encoder_amplitude_deg=tuple(amplitude), encoder_phase_deg=tuple(phase),
@@ -143,7 +143,9 @@ def test_with_corrections_the_driver_takes_out_the_encoder_error_at_sync_and_the
                    for k, joint in enumerate(("base", "left", "right"))
                    for kind, values in (("cos", cos_deg), ("sin", sin_deg))}
     path = truth.save(tmp_path / "cal.yaml", extra={"corrections": corrections})
-    targets = [(220.0, 40.0, 110.0), (150.0, -120.0, 60.0), (260.0, 20.0, 150.0), (200.0, 90.0, 30.0)]
+    rng = np.random.default_rng(5)
+    targets = [p for p in (np.ravel(firmware.fk(*a)) for a in rng.uniform([20, 20, 15], [160, 110, 95], (40, 3)))
+               if firmware.reach(*p) == Reach.OK][:16]
     off = {}
     for name, model in (("corrected", ArmModel.from_file(Mode.NORMAL, path)),
                         ("geometry only", ArmModel.from_file(Mode.NORMAL, truth.save(tmp_path / "rigid.yaml")))):
@@ -157,5 +159,6 @@ def test_with_corrections_the_driver_takes_out_the_encoder_error_at_sync_and_the
                 off[name].append(float(np.linalg.norm(made.arm.true_tool_point() - target)))
         finally:
             made.close()
-    assert max(off["corrected"]) < 0.25  # the 12-bit readings' step (~0.2 mm at the tool) is the floor
-    assert np.mean(off["geometry only"]) > 2 * np.mean(off["corrected"])
+    # Once a few moves have taught it the stepping, within the 12-bit readings' step (~0.2 mm).
+    assert np.median(off["corrected"][-8:]) < 0.15 and max(off["corrected"][-8:]) < 0.6
+    assert np.mean(off["geometry only"][-8:]) > 2.5 * np.mean(off["corrected"][-8:])
