@@ -21,6 +21,7 @@ from swiftpro_ros.processes import ChildProcesses
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE
 
 STEP = "\n=== "
+WARM_UP_MOVES = 10  # calibrated moves before the test targets: the driver learns its stepping (driver/stepping.py)
 REQUIRED_DROP = 3.0  # the demo succeeds when calibration cuts the RMS error at the test targets this much
 
 
@@ -249,7 +250,13 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"demo: calibration failed: {result.message}")
             print("\n".join("  " + line for line in result.message.splitlines()))
 
-            print(f"{STEP}6. the same targets with the calibrated driver", flush=True)
+            # The firmware steps open loop from where it last read its encoders; with the
+            # calibration the driver learns, move by move, what its commands read as on this arm.
+            warm_up = chosen[:: max(1, len(chosen) // WARM_UP_MOVES)][:WARM_UP_MOVES]
+            print(f"{STEP}6. {len(warm_up)} moves for the driver to learn its stepping, then the same targets "
+                  "with the calibrated driver", flush=True)
+            for angles in warm_up:
+                session.move_to(np.array(firmware.fk(*angles)).ravel())
             after = test_errors(session, targets, "after calibration")
         finally:
             session.close()
