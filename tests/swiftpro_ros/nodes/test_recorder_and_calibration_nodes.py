@@ -10,11 +10,13 @@ from rclpy.parameter import Parameter
 
 from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.planning import candidate_poses
+from swiftpro_ros.kinematics.corrections import CORRECTION_NAMES, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.nodes.calibration_node import CalibrationNode
 from swiftpro_ros.nodes.recorder_node import RecorderNode
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.truth import perturbed_geometry
+from swiftpro_ros.sim.unmodelled import drawn
 
 
 def test_recorder_keeps_only_still_poses_and_writes_csv_and_mcap(tmp_path):
@@ -54,16 +56,16 @@ def test_recorder_keeps_only_still_poses_and_writes_csv_and_mcap(tmp_path):
     assert (tmp_path / "recording" / "recording.mcap").stat().st_size > 1000
 
 
-def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
+def call_calibrate(tmp_path, data: PoseData, terms: str):
+    """The node's ~/calibrate on ``data``, then on a file that is not there: both replies."""
     from swiftpro_msgs.srv import Calibrate
 
-    truth = perturbed_geometry(3)
-    angles = candidate_poses(120, seed=8)
-    (tmp_path / "poses.csv").write_text(PoseData(angles, measured_points(truth, angles, 0.02, seed=1)).to_csv())
+    (tmp_path / "poses.csv").write_text(data.to_csv())
     with ros_node("calibrate_tester") as (node, _):
         executor = MultiThreadedExecutor(num_threads=3, context=node.context)
         executor.add_node(node)
-        with hosted(executor, CalibrationNode(context=node.context)):
+        calibration = CalibrationNode(context=node.context, parameter_overrides=[Parameter("terms", value=terms)])
+        with hosted(executor, calibration):
             client = node.create_client(Calibrate, "swiftpro_calibration_node/calibrate")
             spin_until(executor, client.service_is_ready, 10.0, "~/calibrate")
             request = Calibrate.Request(dataset=str(tmp_path / "poses.csv"), output=str(tmp_path / "cal.yaml"))
@@ -72,6 +74,13 @@ def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
                                                                               output=str(tmp_path / "no.yaml"))),
                               30.0, "the reply to a bad request")
         executor.shutdown()
+    return response, bad
+
+
+def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
+    truth = perturbed_geometry(3)
+    angles = candidate_poses(120, seed=8)
+    response, bad = call_calibrate(tmp_path, PoseData(angles, measured_points(truth, angles, 0.02, seed=1)), "none")
     assert response.success, response.message
     assert "the driver /swiftpro_driver is not running" in response.message
     assert (tmp_path / "cal.yaml").is_file()
@@ -89,3 +98,17 @@ def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
         scaled_calibrability(calibrated, angles, list(response.parameter_names)), rel=1e-6)
     assert not bad.success and "cannot read" in bad.message
     assert not (tmp_path / "no.yaml").exists()
+
+
+def test_calibrate_service_chooses_terms_for_a_realistic_arm_by_default(tmp_path):
+    truth = perturbed_geometry(3)
+    angles = candidate_poses(200, seed=8)
+    data = PoseData(angles, measured_points(truth, angles, 0.02, seed=1, errors=drawn(3)))
+    response, _ = call_calibrate(tmp_path, data, "auto")
+    assert response.success, response.message
+    assert "non-geometric terms chosen by held-out error" in response.message
+    assert response.rms_after_mm < 0.05 < 1.0 < response.rms_before_mm  # the held-out figure
+    corrections = Corrections.load(tmp_path / "cal.yaml")
+    assert corrections.any and {n for n in response.parameter_names if n in CORRECTION_NAMES} == set(corrections.values)
+    assert response.calibrability == pytest.approx(scaled_calibrability(
+        Geometry.load(tmp_path / "cal.yaml"), angles, list(response.parameter_names), corrections), rel=1e-6)
