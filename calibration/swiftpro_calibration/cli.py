@@ -16,7 +16,7 @@ from swiftpro_calibration.terms import parse_terms
 from swiftpro_calibration.solver import FitOptions
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.files import write_atomic
-from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.corrections import NONE, TERMS, Corrections
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
@@ -38,6 +38,13 @@ def cmd_predict(args: argparse.Namespace) -> int:
     data = load_poses(args.angles, need_points=False)
     geometry = Geometry.load(args.params) if args.params else Geometry.nominal(Mode(args.mode))
     corrections = Corrections.load(args.params) if args.params else NONE
+    codes = firmware.joint_reach(*data.angles_deg.T)
+    bad = np.flatnonzero(codes != firmware.Reach.OK)
+    if bad.size:  # no arm stands there: a point for it would be made up
+        b, l, r = data.angles_deg[bad[0]]
+        raise CalibrationError(f"{args.angles} row {bad[0] + 2}: B {b:g} L {l:g} R {r:g} deg is no pose the arm can "
+                               f"take ({firmware.describe(int(codes[bad[0]]))})" +
+                               (f"; and {bad.size - 1} more rows" if bad.size > 1 else ""))
     try:
         joints = corrections.joints(data.angles_deg)
         points = corrections.deform(vector_loop.tool_point(geometry, *joints.T))
@@ -71,6 +78,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def positive_int(text: str) -> int:
+    """argparse type: a whole number of at least 1 (argparse says which option, in one line)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swiftpro-calibrate", description="Kinematic calibration of the uArm Swift Pro.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -97,8 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", type=int, default=0, choices=range(4))
     p.set_defaults(run=cmd_predict)
     pl = sub.add_parser("plan", help="choose the most informative calibration poses")
-    pl.add_argument("--count", type=int, default=40, help="poses to choose")
-    pl.add_argument("--candidates", type=int, default=2000, help="random reachable candidates to choose from")
+    pl.add_argument("--count", type=positive_int, default=40, help="poses to choose")
+    pl.add_argument("--candidates", type=positive_int, default=2000, help="random reachable candidates to choose from")
     pl.add_argument("--seed", type=int, default=0)
     pl.add_argument("--geometry", help="geometry to plan for (default nominal)")
     pl.add_argument("--out", help="plan CSV to write (default stdout)")

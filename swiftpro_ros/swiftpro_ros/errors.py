@@ -20,3 +20,7 @@ class LoopClosureError(SwiftproError, ValueError):
 
 class GeometryFileError(SwiftproError, ValueError):
     """A geometry or calibration file is missing, malformed or names unknown parameters."""
+
+
+class SimulatorError(SwiftproError):
+    """The simulated arm cannot be served as asked (its link's place is taken or missing)."""

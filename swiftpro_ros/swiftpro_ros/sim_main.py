@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from swiftpro_ros.errors import GeometryFileError
+from swiftpro_ros.errors import GeometryFileError, SimulatorError
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE, Faults, SimulatedPort, firmware_for
@@ -51,7 +51,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args, ros_args = build_parser().parse_known_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # Only what follows --ros-args is ROS's: anything else unknown is a typo, and an error.
+    split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    args, ros_args = build_parser().parse_args(argv[:split]), argv[split:]
     try:
         if args.geometry:
             geometry = Geometry.load(args.geometry)
@@ -79,6 +82,10 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _stop_like_ctrl_c)
     try:
         device = link.start()
+    except SimulatorError as error:
+        print(f"swiftpro-sim: {error}", file=sys.stderr)
+        return 2
+    try:
         where = f"{device} (link {args.link})" if args.link else device
         print(f"swiftpro-sim: serving a simulated Swift Pro (firmware {args.firmware}) on {where}", flush=True)
         if args.perturb is not None:

@@ -128,3 +128,19 @@ def test_radians_in_degree_columns_are_refused_with_exit_2_and_nothing_written(t
     assert "cannot be this arm" in result.stderr and "units" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("args", [("--candidates", "-3"), ("--candidates", "0"), ("--count", "0"), ("--count", "x")])
+def test_plan_refuses_counts_below_one_in_one_line(args):
+    result = run("plan", *args)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert args[0] in result.stderr
+
+
+def test_predict_refuses_angles_no_arm_can_take(tmp_path):
+    path = tmp_path / "angles.csv"
+    path.write_text("base_deg,left_deg,right_deg\n90,40,30\n90,170,170\n")
+    result = run("predict", path)
+    assert result.returncode == 2 and result.stdout == ""
+    assert "row 3" in result.stderr and "no pose the arm can take" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1

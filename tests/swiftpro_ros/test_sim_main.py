@@ -81,6 +81,9 @@ def test_firmware_4_is_served_when_asked_for(tmp_path):
     (["--garble", "2"], "--garble is a probability"),
     (["--geometry", "/nonexistent.yaml"], "cannot read geometry file"),
     (["--time-scale", "0"], "--time-scale must be positive"),
+    (["--perturbb", "7"], "unrecognized arguments: --perturbb"),  # a typo is no ROS argument
+    (["--link", "/missing/dir/tty"], "no folder /missing/dir"),
+    (["--unmodelled", "sag"], "unknown error(s) sag"),
 ])
 def test_bad_arguments_exit_2_with_a_clear_message(args, message):
     result = subprocess.run([*SIM, *args], capture_output=True, text=True, timeout=30)

@@ -78,6 +78,8 @@ class ArmModel:
         ``command_for`` (a ``SteppingRelation``'s) the command that gives those readings; None: the
         readings themselves (the firmware's position is the encoders' reading after it reads them)."""
         kin = self.kinematics
+        if not np.all(np.isfinite([x, y, z])):
+            raise UnreachableError(f"target ({x}, {y}, {z}) mm is not a number: give finite coordinates")
         code = int(kin.reach(x, y, z, self.mode))
         if code != firmware.Reach.OK:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm is unreachable: {kin.describe(code)}")

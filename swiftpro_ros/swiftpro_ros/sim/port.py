@@ -22,6 +22,7 @@ import tty
 from dataclasses import dataclass
 from pathlib import Path
 
+from swiftpro_ros.errors import SimulatorError
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.firmware_v3 import Firmware3
 from swiftpro_ros.sim.firmware_v4 import Firmware4
@@ -107,6 +108,17 @@ class SimulatedPort:
 
     # ---- life cycle ----
     def start(self) -> str:
+        """Open the pty (and make the link); ``SimulatorError`` when the link cannot be ours: its
+        folder is missing, or it is another live simulator's link or a file of some other kind."""
+        if self.link_path:
+            if not self.link_path.parent.is_dir():
+                raise SimulatorError(f"no folder {self.link_path.parent} for the link {self.link_path}")
+            if self.link_path.is_symlink() and self.link_path.exists():
+                raise SimulatorError(f"{self.link_path} is the link of a port that is open "
+                                     f"({os.readlink(self.link_path)}): another simulator? Choose another --link (or "
+                                     "remove it if none runs)")
+            if self.link_path.exists() and not self.link_path.is_symlink():
+                raise SimulatorError(f"{self.link_path} exists and is no link: not replaced")
         self._open_port()
         for target, name in ((self._read_loop, "sim-rx"), (self._firmware_loop, "sim-firmware"),
                              (self._report_loop, "sim-reports")):
@@ -122,7 +134,11 @@ class SimulatedPort:
         for thread in self._threads:
             thread.join(timeout=2.0)
         self._close_port()
-        if self.link_path and self.link_path.is_symlink():
+        self._remove_link()
+
+    def _remove_link(self) -> None:
+        """Our link only: another simulator may have taken the name since."""
+        if self.link_path and self.link_path.is_symlink() and os.readlink(self.link_path) == self.device_path:
             self.link_path.unlink()
 
     def wait_started(self, timeout_s: float) -> None:
@@ -163,8 +179,7 @@ class SimulatedPort:
         self.stats.disconnects += 1
         with self._write_lock, self._wire_lock:
             self._close_port()
-            if self.link_path and self.link_path.is_symlink():
-                self.link_path.unlink()
+            self._remove_link()
 
         def plug_back() -> None:
             if not self._stop.wait(for_seconds):

@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from swiftpro_ros.driver.model import ArmModel
-from swiftpro_ros.errors import GeometryFileError
+from swiftpro_ros.errors import GeometryFileError, UnreachableError
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.sim.truth import perturbed_geometry
@@ -36,3 +36,9 @@ def test_a_calibration_whose_corrections_no_arm_has_is_refused(tmp_path):
         ArmModel.from_file(Mode.NORMAL, calibration_file(tmp_path, {"left_encoder_cos_deg": 25.0}))
     with pytest.raises(GeometryFileError, match="unknown correction"):
         ArmModel.from_file(Mode.NORMAL, calibration_file(tmp_path, {"elbow_wobble_deg": 0.1}))
+
+
+def test_a_target_that_is_not_a_number_is_refused_as_such(tmp_path):
+    for model in (ArmModel(Mode.NORMAL), ArmModel.from_file(Mode.NORMAL, calibration_file(tmp_path, CORRECTIONS))):
+        with pytest.raises(UnreachableError, match="not a number"):
+            model.firmware_target(float("nan"), 0.0, 100.0)

@@ -9,6 +9,7 @@ from helpers.waiting import wait_for
 import serial
 from helpers.sdk_client import SdkClient
 
+from swiftpro_ros.errors import SimulatorError
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.protocol.link import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
@@ -222,3 +223,18 @@ def test_the_link_reads_every_line_right_while_interrupt_reports_cut_into_others
             assert link.stats.failed == 0 and link.stats.malformed == 0 and link.stats.bad_lines == 0
         finally:
             link.close()
+
+
+def test_a_second_simulator_does_not_take_over_a_live_link_and_a_missing_folder_is_said(tmp_path):
+    link = tmp_path / "ttySwiftPro"
+    with SimulatedPort(SimulatedArm(), link) as first:
+        with pytest.raises(SimulatorError, match="another simulator"):
+            SimulatedPort(SimulatedArm(), link).start()
+        assert os.readlink(link) == first.device_path  # untouched
+    assert not link.exists()  # the first removed its own link on stop
+    with pytest.raises(SimulatorError, match="no folder"):
+        SimulatedPort(SimulatedArm(), tmp_path / "missing" / "tty").start()
+    stale = tmp_path / "stale"
+    stale.symlink_to(tmp_path / "gone")  # a crashed simulator's link: taken over
+    with SimulatedPort(SimulatedArm(), stale) as port:
+        assert os.readlink(stale) == port.device_path
