@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from swiftpro_ros.arguments import split_ros_args
 from swiftpro_ros.errors import GeometryFileError, SimulatorError
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.arm import SimulatedArm
@@ -51,10 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    # Only what follows --ros-args is ROS's: anything else unknown is a typo, and an error.
-    split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
-    args, ros_args = build_parser().parse_args(argv[:split]), argv[split:]
+    ours, ros_args = split_ros_args(argv)
+    args = build_parser().parse_args(ours)
     try:
         if args.geometry:
             geometry = Geometry.load(args.geometry)

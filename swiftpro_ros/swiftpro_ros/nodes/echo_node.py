@@ -7,6 +7,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from swiftpro_msgs.msg import SwiftproState
+from swiftpro_ros.arguments import split_ros_args
 
 
 def format_state(msg: SwiftproState) -> str:
@@ -18,11 +19,12 @@ def format_state(msg: SwiftproState) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Print swiftpro_msgs/SwiftproState messages.")
+    parser = argparse.ArgumentParser(prog="swiftpro_echo", description="Print swiftpro_msgs/SwiftproState messages.")
     parser.add_argument("--topic", default="SwiftproState_topic")
     parser.add_argument("--count", type=int, default=0, help="exit after this many (0 = run until Ctrl-C)")
     parser.add_argument("--timeout", type=float, default=0.0, help="give up after this many seconds (0 = never)")
-    args, ros_args = parser.parse_known_args(argv)
+    ours, ros_args = split_ros_args(argv)
+    args = parser.parse_args(ours)
     rclpy.init(args=[sys.argv[0], *ros_args])
     node = Node("swiftpro_echo")
     received = 0
