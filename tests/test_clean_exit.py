@@ -65,3 +65,45 @@ def test_every_executable_ends_cleanly_on_a_signal(tmp_path, sig):
             results[module] = (child.returncode, err)
     failures = {m: (code, err[-800:]) for m, (code, err) in results.items() if code != 0 or "Traceback" in err}
     assert failures == {}
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_a_driver_whose_port_does_not_exist_ends_cleanly_too(tmp_path, sig):
+    with ChildProcesses() as children:
+        child = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={tmp_path / 'absent'}"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        time.sleep(3.0)  # up, and retrying the port
+        child.send_signal(sig)
+        out, err = child.communicate(timeout=20)
+    assert child.returncode == 0, err[-800:]
+    assert "Traceback" not in err and "Exception" not in err and "cannot open" in err
+
+
+@pytest.mark.parametrize("override, message", [("max_in_flight:=9", "max_in_flight"), ("speed:=abc", "not a number"),
+                                               ("speed:=1e9", "out of range")])
+def test_a_parameter_override_out_of_range_or_type_is_one_line_and_exit_2(tmp_path, override, message):
+    result = subprocess.run([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={tmp_path / 'absent'}",
+                             "-p", override], capture_output=True, text=True, timeout=30)
+    assert result.returncode == 2 and message in result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_a_whole_number_for_a_float_parameter_is_taken(tmp_path):
+    with ExitStack() as stack:
+        children = stack.enter_context(ChildProcesses())
+        node, executor = stack.enter_context(ros_node("float_param_watcher"))
+        child = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={tmp_path / 'absent'}",
+                                "-p", "speed:=3000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        from rcl_interfaces.srv import GetParameters
+        client = node.create_client(GetParameters, "swiftpro_driver/get_parameters")
+        deadline = time.monotonic() + 30
+        while not client.service_is_ready():
+            assert time.monotonic() < deadline and child.poll() is None, "the driver did not come up"
+            executor.spin_once(timeout_sec=0.1)
+        future = client.call_async(GetParameters.Request(names=["speed"]))
+        while not future.done():
+            assert time.monotonic() < deadline, "no reply"
+            executor.spin_once(timeout_sec=0.1)
+        child.send_signal(signal.SIGINT)
+        child.communicate(timeout=20)
+    assert future.result().values[0].double_value == 3000.0

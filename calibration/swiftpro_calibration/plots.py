@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 
 from swiftpro_calibration.accuracy import Accuracy  # noqa: E402
@@ -38,29 +39,44 @@ def residual_plot(result: FitResult, path: Path) -> Path:
     return _save(fig, path)
 
 
-def parameter_plot(result: FitResult, path: Path) -> Path:
+def line_styles(count: int) -> list[dict]:
+    """``count`` distinct (colour, line style, marker) combinations: ten colours alone repeat."""
+    colours = plt.get_cmap("tab20").colors
+    dashes = ["-", "--", ":", "-."]
+    markers = [".", "x", "+", "^"]
+    return [{"color": colours[k % len(colours)], "linestyle": dashes[(k // len(colours)) % len(dashes)],
+             "marker": markers[(k // (len(colours) * len(dashes))) % len(markers)]} for k in range(count)]
+
+
+def parameter_figure(result: FitResult):
     history = np.array(result.history)
     columns = [result.names.index(n) for n in result.free]
     change = history[:, columns] - history[0, columns]
     fig, ax = plt.subplots(figsize=(9, 6))
-    for k, name in enumerate(result.free):
-        ax.plot(np.arange(len(history)), change[:, k], marker=".", label=name)
+    for k, (name, style) in enumerate(zip(result.free, line_styles(len(result.free)))):
+        ax.plot(np.arange(len(history)), change[:, k], label=name, **style)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # iterations are whole
     ax.set_xlabel("iteration")
     ax.set_ylabel("change from the start (mm or deg)")
     ax.set_title("Identified parameters per iteration")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    return _save(fig, path)
+    return fig
+
+
+def parameter_plot(result: FitResult, path: Path) -> Path:
+    return _save(parameter_figure(result), path)
 
 
 def error_comparison_plot(before_mm: np.ndarray, after_mm: np.ndarray, path: Path,
                           title: str = "Tool position error at test targets") -> Path:
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    index = np.arange(len(before_mm))
+    index = np.arange(1, len(before_mm) + 1)  # numbered as the report numbers them
     ax.bar(index - 0.2, before_mm, 0.4, label=f"before (RMS {np.sqrt(np.mean(before_mm ** 2)):.2f} mm)",
            color="tab:red")
     ax.bar(index + 0.2, after_mm, 0.4, label=f"after (RMS {np.sqrt(np.mean(after_mm ** 2)):.3f} mm)",
            color="tab:green")
+    ax.set_xticks(index)
     ax.set_xlabel("test target")
     ax.set_ylabel("|tool - target| (mm)")
     ax.set_title(title)

@@ -202,7 +202,8 @@ def main(argv: list[str] | None = None) -> int:
     link = out / "ttySwiftPro"
     started = time.monotonic()
     with ChildProcesses() as children:
-        print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}) and laser tracker", flush=True)
+        print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}; unmodelled errors: {args.unmodelled}; "
+              f"its time runs {args.time_scale:g}x faster, --time-scale) and laser tracker", flush=True)
         sim = children.start([executable("swiftpro-sim"), "--perturb", str(args.seed), "--unmodelled", args.unmodelled, "--link", str(link), "--tracker",
                               "--time-scale", str(args.time_scale), "--write-truth", str(out / "true_geometry.yaml"),
                               "--seed", str(args.seed), "--firmware", args.firmware],

@@ -10,7 +10,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from rclpy.executors import Executor
+from rclpy.executors import Executor, ExternalShutdownException
 
 
 def spin(executor: Executor, logger: Any, stop: threading.Event | None = None) -> None:
@@ -20,6 +20,8 @@ def spin(executor: Executor, logger: Any, stop: threading.Event | None = None) -
            and not (stop is not None and stop.is_set())):
         try:
             executor.spin_once(timeout_sec=0.5)
+        except ExternalShutdownException:  # Ctrl-C or SIGTERM shut the context down: the end
+            return
         except Exception as error:  # the node's edge: anything else has been answered already
             logger.error(f"a callback failed, the node carries on: {type(error).__name__}: {error}")
 
