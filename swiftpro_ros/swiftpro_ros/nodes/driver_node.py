@@ -129,6 +129,11 @@ class DriverNode(Node):
 
     def _on_parameters(self, parameters) -> SetParametersResult:
         for parameter in parameters:
+            if parameter.name in ("speed", "move_timeout"):  # used from the next move on
+                value = parameter.value
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                    return SetParametersResult(successful=False, reason=f"{parameter.name} must be a positive number")
+                setattr(self, parameter.name, float(value))
             if parameter.name == "calibration_file":
                 try:
                     message = self.load_calibration(parameter.value)

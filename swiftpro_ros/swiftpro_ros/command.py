@@ -1,0 +1,315 @@
+"""`swiftpro`: what a user does with a running arm, from the command line, over ROS 2.
+
+Every subcommand speaks to the running driver (and the recorder and calibration nodes) through
+their topics and services; ``--ns`` picks the arm's namespace. Exit code 0 on success, 2 with one
+line on stderr on any failure.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+from swiftpro_ros.arguments import split_ros_args
+
+SERVICE_WAIT_S = 10.0
+DRIVER = "swiftpro_driver"
+
+
+class CommandFailed(Exception):
+    """One line for stderr, exit code 2."""
+
+
+def _name(ns: str, name: str) -> str:
+    """``name`` in the namespace ``ns`` ("" or "/" for none)."""
+    ns = ns.strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+class Session:
+    """One rclpy node for the command's life; every wait has a timeout."""
+
+    def __init__(self, ros_args: list[str]) -> None:
+        import rclpy
+        from rclpy.node import Node
+
+        self.rclpy = rclpy
+        rclpy.init(args=["swiftpro", *ros_args])
+        self.node = Node("swiftpro_command")
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+    def spin_until(self, done: Callable[[], bool], timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            if time.monotonic() > deadline:
+                raise CommandFailed(f"no {what} within {timeout_s:g} s")
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def call(self, kind: Any, name: str, request: Any, timeout_s: float) -> Any:
+        client = self.node.create_client(kind, name)
+        try:
+            self.spin_until(client.service_is_ready, min(SERVICE_WAIT_S, timeout_s),
+                            f"service {name} (is the driver running?)")
+            future = client.call_async(request)
+            self.spin_until(future.done, timeout_s, f"reply from {name}")
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+
+def _answered(response: Any, what: str) -> str:
+    if not response.success:
+        raise CommandFailed(f"{what}: {response.message}")
+    return response.message
+
+
+# ---- subcommands ----
+def cmd_state(session: Session, args: argparse.Namespace) -> None:
+    from swiftpro_msgs.msg import SwiftproState
+
+    from swiftpro_ros.nodes.echo_node import format_state
+
+    seen: list[SwiftproState] = []
+    session.node.create_subscription(SwiftproState, _name(args.ns, "SwiftproState_topic"), seen.append, 10)
+    printed = 0
+    while printed < args.count:
+        session.spin_until(lambda: len(seen) > printed, args.timeout, "SwiftproState_topic message")
+        msg = seen[printed]
+        if args.json:
+            print(json.dumps({"base_deg": msg.motor_angle1, "left_deg": msg.motor_angle2, "right_deg": msg.motor_angle3,
+                              "wrist_deg": msg.motor_angle4, "x_mm": msg.x, "y_mm": msg.y, "z_mm": msg.z,
+                              "pump": bool(msg.pump), "attached": bool(msg.swiftpro_status),
+                              "gripper": bool(msg.gripper)}), flush=True)
+        else:
+            print(format_state(msg), flush=True)
+        printed += 1
+
+
+def cmd_move(session: Session, args: argparse.Namespace) -> None:
+    from swiftpro_msgs.srv import MoveTo
+
+    request = MoveTo.Request(x=args.x, y=args.y, z=args.z, speed_mm_per_min=args.speed or 0.0,
+                             timeout_s=args.timeout)
+    response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"), request, args.timeout + 10.0)
+    _answered(response, f"move to ({args.x:g}, {args.y:g}, {args.z:g})")
+    print(f"reached x={response.x:.2f} y={response.y:.2f} z={response.z:.2f} mm")
+
+
+def _trigger(service: str, what: str) -> Callable[[Session, argparse.Namespace], None]:
+    def run(session: Session, args: argparse.Namespace) -> None:
+        from std_srvs.srv import Trigger
+
+        response = session.call(Trigger, _name(args.ns, f"{DRIVER}/{service}"), Trigger.Request(), args.timeout)
+        print(_answered(response, what))
+    return run
+
+
+def _switch(service: str, value: bool | None, what: str) -> Callable[[Session, argparse.Namespace], None]:
+    """A ``SetBool`` service; ``value`` None: from the ``state`` argument (on/off, close/open)."""
+    def run(session: Session, args: argparse.Namespace) -> None:
+        from std_srvs.srv import SetBool
+
+        data = value if value is not None else args.state in ("on", "close")
+        response = session.call(SetBool, _name(args.ns, f"{DRIVER}/{service}"), SetBool.Request(data=data),
+                                args.timeout)
+        print(_answered(response, what))
+    return run
+
+
+def cmd_wrist(session: Session, args: argparse.Namespace) -> None:
+    from swiftpro_msgs.msg import Angle4th
+
+    if not 0.0 <= args.degrees <= 180.0:
+        raise CommandFailed(f"wrist angle {args.degrees:g} deg is outside 0..180")
+    publisher = session.node.create_publisher(Angle4th, _name(args.ns, "angle4th_topic"), 10)
+    session.spin_until(lambda: publisher.get_subscription_count() > 0, SERVICE_WAIT_S,
+                       "subscriber of angle4th_topic (is the driver running?)")
+    publisher.publish(Angle4th(angle4th=args.degrees))
+    from rclpy.duration import Duration
+
+    if not publisher.wait_for_all_acked(Duration(seconds=5)):  # reliable: the driver has it
+        raise CommandFailed("the driver did not take the wrist angle within 5 s")
+    print(f"wrist set to {args.degrees:g} deg")
+
+
+# ---- parameters ----
+def _parameter_value(value: Any) -> Any:
+    from rcl_interfaces.msg import ParameterType
+
+    kinds = {ParameterType.PARAMETER_BOOL: "bool_value", ParameterType.PARAMETER_INTEGER: "integer_value",
+             ParameterType.PARAMETER_DOUBLE: "double_value", ParameterType.PARAMETER_STRING: "string_value",
+             ParameterType.PARAMETER_BYTE_ARRAY: "byte_array_value", ParameterType.PARAMETER_BOOL_ARRAY: "bool_array_value",
+             ParameterType.PARAMETER_INTEGER_ARRAY: "integer_array_value",
+             ParameterType.PARAMETER_DOUBLE_ARRAY: "double_array_value",
+             ParameterType.PARAMETER_STRING_ARRAY: "string_array_value"}
+    if value.type not in kinds:
+        return None
+    got = getattr(value, kinds[value.type])
+    return list(got) if not isinstance(got, (bool, int, float, str)) else got
+
+
+def _typed(text: str, current: Any) -> Any:
+    """The command line's text as the parameter's type (a float takes a whole number: 3000)."""
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+
+    value = ParameterValue()
+    try:
+        if current.type == ParameterType.PARAMETER_DOUBLE:
+            value.type, value.double_value = ParameterType.PARAMETER_DOUBLE, float(text)
+        elif current.type == ParameterType.PARAMETER_INTEGER:
+            value.type, value.integer_value = ParameterType.PARAMETER_INTEGER, int(text)
+        elif current.type == ParameterType.PARAMETER_BOOL:
+            if text.lower() not in ("true", "false", "1", "0"):
+                raise ValueError(text)
+            value.type, value.bool_value = ParameterType.PARAMETER_BOOL, text.lower() in ("true", "1")
+        else:
+            value.type, value.string_value = ParameterType.PARAMETER_STRING, text
+    except ValueError:
+        raise CommandFailed(f"{text!r} is not a value of the parameter's type") from None
+    return value
+
+
+def cmd_param(session: Session, args: argparse.Namespace) -> None:
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
+
+    node = _name(args.ns, args.node.strip("/")) if not args.node.startswith("/") else args.node
+    if args.action == "list":
+        response = session.call(ListParameters, f"{node}/list_parameters", ListParameters.Request(), args.timeout)
+        print("\n".join(sorted(response.result.names)))
+        return
+    if not args.name:
+        raise CommandFailed(f"param {args.action} needs a parameter name")
+    got = session.call(GetParameters, f"{node}/get_parameters", GetParameters.Request(names=[args.name]), args.timeout)
+    from rcl_interfaces.msg import ParameterType
+
+    if not got.values or got.values[0].type == ParameterType.PARAMETER_NOT_SET:
+        raise CommandFailed(f"{node} has no parameter {args.name}")
+    if args.action == "get":
+        print(_parameter_value(got.values[0]))
+    elif args.action == "describe":
+        described = session.call(DescribeParameters, f"{node}/describe_parameters",
+                                 DescribeParameters.Request(names=[args.name]), args.timeout)
+        d = described.descriptors[0]
+        ranges = [f"{r.from_value:g}..{r.to_value:g}" for r in (*d.floating_point_range, *d.integer_range)]
+        print(f"{args.name}: {d.description}" + (f" (range {', '.join(ranges)})" if ranges else "")
+              + (" (read only)" if d.read_only else ""))
+    else:
+        if args.value is None:
+            raise CommandFailed("param set needs a value")
+        request = SetParameters.Request(parameters=[Parameter(name=args.name, value=_typed(args.value, got.values[0]))])
+        result = session.call(SetParameters, f"{node}/set_parameters", request, args.timeout).results[0]
+        if not result.successful:
+            raise CommandFailed(f"{node} refused {args.name} = {args.value}: {result.reason}")
+        print(f"{args.name} = {args.value}")
+
+
+def cmd_calibrate(session: Session, args: argparse.Namespace) -> None:
+    from swiftpro_msgs.srv import Calibrate
+
+    request = Calibrate.Request(dataset=args.dataset or "", output=args.out or "",
+                                identify_tracker_frame=args.tracker_frame, robust=args.robust)
+    response = session.call(Calibrate, _name(args.ns, "swiftpro_calibration_node/calibrate"), request, args.timeout)
+    print(_answered(response, "calibration"))
+
+
+def cmd_graph(session: Session, args: argparse.Namespace) -> None:
+    # Discovery takes a moment: until some other node shows (at most --wait), then a second more
+    # for the rest of the graph.
+    deadline = time.monotonic() + args.wait
+    others = lambda: [n for n in session.node.get_node_names() if n != "swiftpro_command"]  # noqa: E731
+    while time.monotonic() < deadline and not others():
+        session.rclpy.spin_once(session.node, timeout_sec=0.1)
+    settle = time.monotonic() + 1.0
+    while time.monotonic() < settle:
+        session.rclpy.spin_once(session.node, timeout_sec=0.1)
+    prefix = _name(args.ns, "").rstrip("/")
+    nodes = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in session.node.get_node_names_and_namespaces()
+                   if n != "swiftpro_command" and (f"{ns.rstrip('/')}/{n}".startswith(prefix + "/") or not prefix))
+    topics = sorted((n, t) for n, t in session.node.get_topic_names_and_types() if n.startswith(prefix + "/") or not prefix)
+    services = sorted(n for n, _ in session.node.get_service_names_and_types()
+                      if (n.startswith(prefix + "/") or not prefix) and "/swiftpro_command/" not in n
+                      and not n.rsplit("/", 1)[-1].endswith(("_parameters", "_parameter_types", "_type_description",
+                                                              "_parameters_atomically")))
+    print("nodes:\n" + "".join(f"  {n}\n" for n in nodes) + "topics:\n"
+          + "".join(f"  {n} [{', '.join(t)}]\n" for n, t in topics) + "services:\n"
+          + "".join(f"  {n}\n" for n in services), end="")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swiftpro", description=__doc__.splitlines()[0])
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--ns", default="", help="the arm's namespace (e.g. /arm2); default none")
+    common.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the answer")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("state", parents=[common], help="the arm's state (SwiftproState_topic), once or several times")
+    s.add_argument("--count", type=int, default=1, help="messages to print")
+    s.add_argument("--json", action="store_true", help="one JSON object per line (deg, mm)")
+    s.set_defaults(run=cmd_state)
+    m = sub.add_parser("move", parents=[common], help="move the tool to X Y Z mm; returns when the motion has finished")
+    for axis in ("x", "y", "z"):
+        m.add_argument(axis, type=float, help=f"{axis} of the target, mm (firmware frame)")
+    m.add_argument("--speed", type=float, help="average speed of the tool, mm/min (default the driver's)")
+    m.set_defaults(run=cmd_move)
+    for name, service, what in (("home", "home", "home"), ("stop", "stop", "stop")):
+        sub.add_parser(name, parents=[common], help=f"{what} (swiftpro_driver/{service})").set_defaults(
+            run=_trigger(service, what))
+    sub.add_parser("attach", parents=[common], help="motors on").set_defaults(run=_switch("attach", True, "attach"))
+    sub.add_parser("detach", parents=[common], help="motors off (move the arm by hand)").set_defaults(
+        run=_switch("attach", False, "detach"))
+    pump = sub.add_parser("pump", parents=[common], help="suction pump on or off")
+    pump.add_argument("state", choices=("on", "off"))
+    pump.set_defaults(run=_switch("pump", None, "pump"))
+    gripper = sub.add_parser("gripper", parents=[common], help="gripper close or open")
+    gripper.add_argument("state", choices=("close", "open"))
+    gripper.set_defaults(run=_switch("gripper", None, "gripper"))
+    w = sub.add_parser("wrist", parents=[common], help="the wrist servo's angle, degrees 0..180")
+    w.add_argument("degrees", type=float)
+    w.set_defaults(run=cmd_wrist)
+    pa = sub.add_parser("param", parents=[common], help="list, get, set or describe a node's parameters")
+    pa.add_argument("action", choices=("list", "get", "set", "describe"))
+    pa.add_argument("node", help="node name, e.g. swiftpro_driver (in --ns)")
+    pa.add_argument("name", nargs="?")
+    pa.add_argument("value", nargs="?")
+    pa.set_defaults(run=cmd_param)
+    c = sub.add_parser("calibrate", parents=[common], help="call the calibration node; print its report")
+    c.add_argument("dataset", nargs="?", help="pose data (CSV or recording); default the node's")
+    c.add_argument("--out", help="calibration file to write; default the node's")
+    c.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's frame")
+    c.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
+    c.set_defaults(run=cmd_calibrate)
+    g = sub.add_parser("graph", parents=[common], help="the nodes, topics and services on the graph (in --ns)")
+    g.add_argument("--wait", type=float, default=10.0, help="seconds to wait for discovery at most")
+    g.set_defaults(run=cmd_graph)
+    for parser in sub.choices.values():  # calibrations take their time
+        if parser.prog.endswith("calibrate"):
+            parser.set_defaults(timeout=300.0)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    ours, ros_args = split_ros_args(argv)
+    args = build_parser().parse_args(ours)
+    session = None
+    try:
+        session = Session(ros_args)
+        args.run(session, args)
+        return 0
+    except CommandFailed as error:
+        print(f"swiftpro {args.command}: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        if session is not None:
+            session.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
