@@ -210,6 +210,8 @@ class Problem:
                 for k, name in joint_terms:  # d tool / d joint (mm/deg) times d joint / d value
                     joint, slope = columns[name]
                     block[:, n_params + k] = d_rigid[:, n_params + joint] * slope
+                for k, _ in body:  # written below; np.empty's leftovers must not reach the products
+                    block[:, n_params + k] = 0.0
             else:
                 block = d_rigid[:, :n_params]
             if corrections.tilted:

@@ -220,15 +220,19 @@ def cmd_calibrate(session: Session, args: argparse.Namespace) -> None:
 
 
 def cmd_graph(session: Session, args: argparse.Namespace) -> None:
-    # Discovery takes a moment: until some other node shows (at most --wait), then a second more
-    # for the rest of the graph.
+    # Discovery takes a moment: until some other node shows, then until a second brings nothing new
+    # (at most --wait in all).
     deadline = time.monotonic() + args.wait
     others = lambda: [n for n in session.node.get_node_names() if n != "swiftpro_command"]  # noqa: E731
     while time.monotonic() < deadline and not others():
         session.rclpy.spin_once(session.node, timeout_sec=0.1)
-    settle = time.monotonic() + 1.0
-    while time.monotonic() < settle:
+    seen, quiet_since = None, time.monotonic()
+    while time.monotonic() < deadline and time.monotonic() - quiet_since < 1.0:  # until a second of no news
         session.rclpy.spin_once(session.node, timeout_sec=0.1)
+        now = (len(session.node.get_node_names()), len(session.node.get_service_names_and_types()),
+               len(session.node.get_topic_names_and_types()))
+        if now != seen:
+            seen, quiet_since = now, time.monotonic()
     prefix = _name(args.ns, "").rstrip("/")
     nodes = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in session.node.get_node_names_and_namespaces()
                    if n != "swiftpro_command" and (f"{ns.rstrip('/')}/{n}".startswith(prefix + "/") or not prefix))
