@@ -283,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("value", nargs="?")
     pa.set_defaults(run=cmd_param)
     c = sub.add_parser("calibrate", parents=[common], help="call the calibration node; print its report")
-    c.add_argument("dataset", nargs="?", help="pose data (CSV or recording); default the node's")
+    c.add_argument("dataset", nargs="?", help="pose data (CSV or recording); default the recorder's last recording")
     c.add_argument("--out", help="calibration file to write; default the node's")
     c.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's frame")
     c.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")

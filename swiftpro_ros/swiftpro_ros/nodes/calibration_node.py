@@ -6,7 +6,7 @@ import threading
 from pathlib import Path
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
@@ -31,6 +31,8 @@ class CalibrationNode(Node):
         self.default_dataset = declare(self, "dataset", "recording/poses.csv", "pose data used when a request names none")
         self.default_output = declare(self, "output", "calibration.yaml", "calibration file written when a request names none")
         self.driver = declare(self, "driver_node", "/swiftpro_driver", "driver node whose calibration_file is set")
+        self.recorder = declare(self, "recorder_node", "/swiftpro_recorder",
+                                "recorder whose last recording (output_dir/poses.csv) a request without a dataset uses")
         self.folds = declare(self, "folds", 5, "k of the k-fold held-out validation (0 = none)", 0, 20)
         self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
         self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
@@ -41,6 +43,7 @@ class CalibrationNode(Node):
                                "this, one sigma, mm or deg (0 = only the calibrability bound)", 0.0, 100.0)
         group = ReentrantCallbackGroup()
         self.set_parameters = self.create_client(SetParameters, f"{self.driver}/set_parameters", callback_group=group)
+        self.get_recorder = self.create_client(GetParameters, f"{self.recorder}/get_parameters", callback_group=group)
         self.create_service(Calibrate, "~/calibrate", answered(self.get_logger(), "calibrate", self._calibrate),
                             callback_group=group)
 
@@ -63,8 +66,21 @@ class CalibrationNode(Node):
         result = future.result().results[0]
         return "the driver now uses it" if result.successful else f"the driver refused it: {result.reason}"
 
+    def _last_recording(self) -> str:
+        """The recorder's poses.csv when it runs (its output_dir is absolute); else the ``dataset``
+        parameter."""
+        if not self.get_recorder.wait_for_service(timeout_sec=2.0):
+            return self.default_dataset
+        done = threading.Event()
+        future = self.get_recorder.call_async(GetParameters.Request(names=["output_dir"]))
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(5.0) or not future.result().values or not future.result().values[0].string_value:
+            self.get_recorder.remove_pending_request(future)
+            return self.default_dataset
+        return str(Path(future.result().values[0].string_value) / "poses.csv")
+
     def _calibrate(self, request: Calibrate.Request, response: Calibrate.Response) -> Calibrate.Response:
-        dataset = request.dataset or self.default_dataset
+        dataset = request.dataset or self._last_recording()
         output = Path(request.output or self.default_output).resolve()
         fixed = tuple(name.strip() for name in self.fixed.split(",") if name.strip())
         options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust, fixed=fixed,

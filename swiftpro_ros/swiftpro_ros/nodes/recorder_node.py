@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RclpyParameter
 from std_srvs.srv import Trigger
 
 from swiftpro_calibration.errors import CalibrationError
@@ -26,7 +27,10 @@ class RecorderNode(Node):
 
     def __init__(self, **node_options) -> None:
         super().__init__("swiftpro_recorder", **node_options)
-        self.output_dir = Path(declare(self, "output_dir", "recording", "folder for the MCAP recording and poses.csv"))
+        # Absolute, and said so in the parameter: the calibration node reads it to find the last recording.
+        self.output_dir = Path(declare(self, "output_dir", "recording",
+                                       "folder for the MCAP recording and poses.csv")).resolve()
+        self.set_parameters([RclpyParameter("output_dir", RclpyParameter.Type.STRING, str(self.output_dir))])
         self.tolerance = declare(self, "still_tolerance", STILL_TOLERANCE_DEG,
                                  "angles within this of a pose's first reading count as still, deg", 0.0, 5.0)
         self.min_still = declare(self, "min_still", MIN_STILL_S, "seconds a pose must hold to be kept, s", 0.05, 60.0)

@@ -3,6 +3,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 from helpers.calibration import scaled_calibrability
 from helpers.ros import hosted, ros_node, spin_until, wait_future
 from rclpy.executors import MultiThreadedExecutor
@@ -112,3 +113,27 @@ def test_calibrate_service_chooses_terms_for_a_realistic_arm_by_default(tmp_path
     assert corrections.any and {n for n in response.parameter_names if n in CORRECTION_NAMES} == set(corrections.values)
     assert response.calibrability == pytest.approx(scaled_calibrability(
         Geometry.load(tmp_path / "cal.yaml"), angles, list(response.parameter_names), corrections), rel=1e-6)
+
+
+def test_a_request_without_a_dataset_calibrates_the_recorders_last_recording(tmp_path, monkeypatch):
+    from swiftpro_msgs.srv import Calibrate
+
+    monkeypatch.chdir(tmp_path)  # the recorder's relative output_dir is resolved against its own folder
+    truth = perturbed_geometry(3)
+    angles = candidate_poses(60, seed=8)
+    with ros_node("last_recording_tester") as (node, _):
+        executor = MultiThreadedExecutor(num_threads=3, context=node.context)
+        executor.add_node(node)
+        recorder = RecorderNode(context=node.context, parameter_overrides=[Parameter("output_dir", value="rec")])
+        # What the recorder's ~/finish writes, without the motion: the calibration only reads it.
+        (tmp_path / "rec" / "poses.csv").write_text(PoseData(angles, measured_points(truth, angles, 0.02)).to_csv())
+        calibration = CalibrationNode(context=node.context, parameter_overrides=[Parameter("terms", value="none")])
+        with hosted(executor, recorder), hosted(executor, calibration):
+            client = node.create_client(Calibrate, "swiftpro_calibration_node/calibrate")
+            spin_until(executor, client.service_is_ready, 10.0, "~/calibrate")
+            request = Calibrate.Request(dataset="", output=str(tmp_path / "cal.yaml"))
+            response = wait_future(executor, client.call_async(request), 120.0, "the calibrate reply")
+        executor.shutdown()
+    assert response.success, response.message
+    source = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["source"]
+    assert source == str(tmp_path / "rec" / "poses.csv")
