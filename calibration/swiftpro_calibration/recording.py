@@ -93,8 +93,11 @@ def read_samples(path: str | Path) -> Samples:
 
 
 def load_poses(path: str | Path, need_points: bool = True) -> PoseData:
-    """CSV pose data, or a rosbag2 recording (folder or .mcap) of the recorder."""
+    """CSV pose data, a folder holding one as ``poses.csv`` (the recorder's output_dir, a ``swiftpro
+    collect`` folder), or a rosbag2 recording (folder or .mcap) of the recorder."""
     p = Path(path)
+    if p.is_dir() and (p / "poses.csv").is_file():
+        return read_csv(p / "poses.csv", need_points=need_points)
     if p.is_dir() or p.suffix == ".mcap":
         if not p.exists():
             raise CalibrationError(f"no recording at {p}")

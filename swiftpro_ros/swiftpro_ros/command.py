@@ -8,12 +8,22 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from collections.abc import Callable
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from swiftpro_calibration.collecting import Settling
 from swiftpro_ros.arguments import split_ros_args
+from swiftpro_ros.processes import stop_like_ctrl_c
+
+if TYPE_CHECKING:
+    from swiftpro_calibration.collecting import CollectionFolder
+    from swiftpro_calibration.data import PoseData
 
 SERVICE_WAIT_S = 10.0
 DRIVER = "swiftpro_driver"
@@ -37,7 +47,11 @@ class Session:
         from rclpy.node import Node
 
         self.rclpy = rclpy
-        rclpy.init(args=["swiftpro", *ros_args])
+        from rclpy.signals import SignalHandlerOptions
+
+        # Without rclpy's handlers Ctrl-C is a KeyboardInterrupt where the command is (rclpy's
+        # would shut the context down under a running collection instead).
+        rclpy.init(args=["swiftpro", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node("swiftpro_command")
 
     def close(self) -> None:
@@ -219,6 +233,109 @@ def cmd_calibrate(session: Session, args: argparse.Namespace) -> None:
     print(_answered(response, "calibration"))
 
 
+def cmd_collect(session: Session, args: argparse.Namespace) -> None:
+    from swiftpro_calibration.collecting import CollectionFolder
+    from swiftpro_calibration.errors import CalibrationError
+    from swiftpro_calibration.planning import read_plan
+
+    try:
+        plan = read_plan(args.plan)
+        folder = CollectionFolder(args.out, Path(args.plan).read_text())
+    except CalibrationError as error:
+        raise CommandFailed(str(error)) from None
+    with folder:
+        _collect(session, args, plan, folder)
+
+
+def _collect(session: Session, args: argparse.Namespace, plan: PoseData, folder: CollectionFolder) -> None:
+    from geometry_msgs.msg import PointStamped
+    from swiftpro_msgs.msg import SwiftproState
+    from swiftpro_msgs.srv import MoveTo
+
+    from swiftpro_calibration.collecting import Settling, progress_line, settled_reading
+    from swiftpro_calibration.recording import RecordingWriter
+
+    total, todo = len(plan), [row for row in range(len(plan)) if row not in folder.done]
+    if not todo:
+        print(f"all {total} poses of {args.plan} are recorded in {args.out}/poses.csv already")
+        return
+    if folder.done:
+        print(f"resuming: {len(folder.done)} of {total} poses recorded in {args.out} already")
+    tracker_topic = _name(args.ns, args.tracker_topic.strip("/")) if not args.tracker_topic.startswith("/") \
+        else args.tracker_topic
+    settling = Settling(window_s=args.window, drift_mm=args.drift)
+    node, clock = session.node, session.node.get_clock()
+    angles: list[tuple[float, float, float, float]] = []
+    points: list[tuple[float, float, float, float]] = []
+    session.spin_until(lambda: node.count_publishers(tracker_topic) > 0, min(SERVICE_WAIT_S, args.timeout),
+                       f"publisher of {tracker_topic} (is the tracker running?)")
+    bag = folder.new_bag()
+    writer = RecordingWriter(bag)
+
+    def on_state(msg: SwiftproState) -> None:
+        stamp = clock.now().nanoseconds  # the maker's message has no header: stamped on arrival
+        writer.write_state(stamp, (msg.motor_angle1, msg.motor_angle2, msg.motor_angle3, msg.motor_angle4),
+                           (msg.x, msg.y, msg.z))
+        angles.append((stamp * 1e-9, msg.motor_angle1, msg.motor_angle2, msg.motor_angle3))
+
+    def on_point(msg: PointStamped) -> None:
+        writer.write_point(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec,
+                           (msg.point.x, msg.point.y, msg.point.z), msg.header.frame_id)
+        points.append((clock.now().nanoseconds * 1e-9, msg.point.x * 1e3, msg.point.y * 1e3, msg.point.z * 1e3))
+
+    failed: list[tuple[int, str]] = []
+    started, recorded = time.monotonic(), 0
+
+    def show(line: str, last: bool = False) -> None:
+        """On a terminal one line redrawn; else one line per pose (a log)."""
+        if sys.stdout.isatty():
+            print("\r" + line, end="\n" if last else "", flush=True)
+        else:
+            print(line, flush=True)
+    try:
+        node.create_subscription(SwiftproState, _name(args.ns, "SwiftproState_topic"), on_state, 50)
+        node.create_subscription(PointStamped, tracker_topic, on_point, 200)
+        for row in todo:
+            show(progress_line(total - len(todo) + recorded, total, time.monotonic() - started, recorded))
+            x, y, z = plan.points_mm[row]
+            response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"),
+                                    MoveTo.Request(x=x, y=y, z=z, speed_mm_per_min=args.speed or 0.0), args.timeout)
+            if not response.success:
+                failed.append((row, response.message))
+                continue
+            since = clock.now().nanoseconds * 1e-9
+            angles.clear()
+            points.clear()
+            reading = None
+
+            def settled() -> bool:
+                nonlocal reading
+                reading = settled_reading(np.array(angles).reshape(-1, 4), np.array(points).reshape(-1, 4), since,
+                                          clock.now().nanoseconds * 1e-9, settling)
+                return reading is not None
+            try:
+                session.spin_until(settled, args.settle_timeout, "still arm and settled measurement")
+            except CommandFailed as error:
+                failed.append((row, str(error)))
+                continue
+            folder.record(row, reading)
+            recorded += 1
+    except KeyboardInterrupt:
+        if sys.stdout.isatty():
+            print()
+        print(f"swiftpro collect: stopped; {len(folder.done)} of {total} poses are recorded in {args.out}/poses.csv "
+              "(complete); the same command resumes", file=sys.stderr)
+        raise
+    finally:
+        writer.close()
+    show(progress_line(len(folder.done), total, time.monotonic() - started, recorded), last=True)
+    if failed:
+        rows = ", ".join(str(row + 1) for row, _ in failed[:5]) + (", ..." if len(failed) > 5 else "")
+        raise CommandFailed(f"{len(failed)} of {len(todo)} poses failed (plan rows {rows}: {failed[0][1]}); "
+                            f"{len(folder.done)} recorded; the same command retries the rest")
+    print(f"recorded {len(folder.done)} poses: {Path(args.out) / 'poses.csv'} (recording {bag})")
+
+
 def cmd_graph(session: Session, args: argparse.Namespace) -> None:
     # Discovery takes a moment: until some other node shows, then until a second brings nothing new
     # (at most --wait in all).
@@ -288,6 +405,20 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's frame")
     c.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
     c.set_defaults(run=cmd_calibrate)
+    co = sub.add_parser("collect", parents=[common],
+                        help="drive the arm through a plan (swiftpro-calibrate plan) and record each still pose "
+                             "with the tracker's point; Ctrl-C keeps what is recorded, running it again resumes")
+    co.add_argument("plan", help="the plan CSV (x_mm,y_mm,z_mm,base_deg,left_deg,right_deg)")
+    co.add_argument("--out", required=True, help="folder for poses.csv and the recordings (MCAP)")
+    co.add_argument("--speed", type=float, help="average speed of the tool between poses, mm/min (default the driver's)")
+    co.add_argument("--tracker-topic", default="tracker/point",
+                    help="the measuring device's geometry_msgs/PointStamped topic, metres (in --ns unless absolute)")
+    co.add_argument("--window", type=float, default=Settling().window_s,
+                    help="seconds the arm must be still and the measurement steady before a pose is taken")
+    co.add_argument("--drift", type=float, default=Settling().drift_mm,
+                    help="how much the measurement may still drift across the window beyond its noise, mm")
+    co.add_argument("--settle-timeout", type=float, default=10.0, help="seconds to wait for a pose to settle")
+    co.set_defaults(run=cmd_collect)
     g = sub.add_parser("graph", parents=[common], help="the nodes, topics and services on the graph (in --ns)")
     g.add_argument("--wait", type=float, default=10.0, help="seconds to wait for discovery at most")
     g.set_defaults(run=cmd_graph)
@@ -300,6 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     ours, ros_args = split_ros_args(argv)
     args = build_parser().parse_args(ours)
+    signal.signal(signal.SIGTERM, stop_like_ctrl_c)
     session = None
     try:
         session = Session(ros_args)

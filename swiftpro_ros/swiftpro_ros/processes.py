@@ -1,4 +1,4 @@
-"""Child processes that are always stopped: on normal exit, on failure and on Ctrl-C."""
+"""Child processes that are always stopped: on normal exit, on failure and on Ctrl-C; SIGTERM taken as Ctrl-C."""
 from __future__ import annotations
 
 import os
@@ -7,6 +7,13 @@ import subprocess
 import sys
 from collections.abc import Sequence
 from types import TracebackType
+
+
+def stop_like_ctrl_c(signum: int, frame: object) -> None:
+    """A SIGTERM handler: the process ends as on Ctrl-C, through its ``except KeyboardInterrupt``."""
+    # Raise, do not set an Event: Event.set() takes a lock that the interrupted main thread may
+    # hold (inside Event.wait), and then never returns; that hung a SIGTERM'd simulator now and then.
+    raise KeyboardInterrupt
 
 
 class ChildProcesses:

@@ -11,6 +11,7 @@ from pathlib import Path
 from swiftpro_ros.arguments import split_ros_args
 from swiftpro_ros.errors import GeometryFileError, SimulatorError
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.processes import stop_like_ctrl_c
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE, Faults, SimulatedPort, firmware_for
 from swiftpro_ros.sim.tracker import DEFAULT_NOISE_MM, LaserTracker, TrackerPose
@@ -78,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed,
                     args.disconnect_every)
     link = SimulatedPort(arm, args.link, line_timing=args.line_timing, faults=faults, firmware=args.firmware)
-    signal.signal(signal.SIGTERM, _stop_like_ctrl_c)
+    signal.signal(signal.SIGTERM, stop_like_ctrl_c)
     try:
         device = link.start()
     except SimulatorError as error:
@@ -115,12 +116,6 @@ def unmodelled_errors(kinds: str | None, seed: int | None) -> UnmodelledErrors:
     if unknown:
         raise ValueError(f"--unmodelled: unknown error(s) {', '.join(unknown)} (known: {', '.join(KINDS)}, all, none)")
     return drawn(seed or 0).without(*(k for k in KINDS if k not in chosen))
-
-
-def _stop_like_ctrl_c(signum: int, frame: object) -> None:
-    # Raise, do not set an Event: Event.set() takes a lock that the interrupted main thread may
-    # hold (inside Event.wait), and then never returns; that hung a SIGTERM'd simulator now and then.
-    raise KeyboardInterrupt
 
 
 def _run_with_tracker(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str]) -> int:

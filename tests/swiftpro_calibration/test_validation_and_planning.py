@@ -48,12 +48,15 @@ def test_planned_poses_are_more_informative_than_random_ones():
     assert logdet(chosen) > max(logdet(r) for r in random_sets)
 
 
-def test_plan_csv_gives_targets_the_driver_can_run_and_reads_back():
+def test_plan_csv_gives_targets_the_driver_can_run_and_reads_back(tmp_path):
     angles = candidate_poses(5, seed=5)
     text = plan_csv(angles)
     assert text.splitlines()[0] == "x_mm,y_mm,z_mm,base_deg,left_deg,right_deg"
-    assert np.allclose(read_plan(text).angles_deg, angles, atol=1e-4)
+    (tmp_path / "plan.csv").write_text(text)
+    plan = read_plan(tmp_path / "plan.csv")
+    assert np.allclose(plan.angles_deg, angles, atol=1e-4)
     x, y, z = (float(v) for v in text.splitlines()[1].split(",")[:3])
+    assert plan.points_mm[0] == pytest.approx([x, y, z])
     assert np.array(firmware.ik(x, y, z)).ravel() == pytest.approx(angles[0], abs=1e-3)
 
 

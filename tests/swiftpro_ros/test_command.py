@@ -109,6 +109,16 @@ def test_calibrate_calls_the_node_prints_the_report_and_the_driver_takes_the_fil
     one_line_failure(swiftpro("calibrate", str(folder / "absent.csv")), "cannot read")
 
 
+def test_collect_without_a_tracker_or_with_a_broken_plan_says_so_in_one_line(arm, tmp_path):
+    plan = tmp_path / "plan.csv"
+    plan.write_text("x_mm,y_mm,z_mm,base_deg,left_deg,right_deg\n200,0,100,90,60,40\n")
+    one_line_failure(swiftpro("collect", str(plan), "--out", str(tmp_path / "d"), "--timeout", "2"),
+                     "is the tracker running?")
+    assert not (tmp_path / "d" / "poses.csv").exists() and not (tmp_path / "d" / "recording").exists()
+    plan.write_text("x_mm,y_mm,z_mm,base_deg,left_deg,right_deg\n200,0,100,90,sixty,40\n")
+    one_line_failure(swiftpro("collect", str(plan), "--out", str(tmp_path / "e")), "row 2: a value is not a number")
+
+
 def test_without_a_driver_every_call_fails_in_one_line_within_its_timeout():
     one_line_failure(swiftpro("move", "200", "0", "100", "--ns", "/nobody", "--timeout", "2"),
                      "is the driver running?")

@@ -1,0 +1,163 @@
+"""Collecting a calibration data set from a pose plan: when a pose counts as still and settled, the
+collection folder (complete after every pose, resumable), and the progress line.
+
+No ROS here: ``swiftpro collect`` feeds it what the topics bring.
+"""
+from __future__ import annotations
+
+import csv
+import fcntl
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.pairing import STILL_TOLERANCE_DEG
+from swiftpro_ros.files import write_atomic
+
+POSES = "poses.csv"
+PLAN = "plan.csv"
+BAG = "recording"
+LOCK = ".collect.lock"
+COLUMNS = ("plan_row", "base_deg", "left_deg", "right_deg", "x_mm", "y_mm", "z_mm")
+
+
+@dataclass(frozen=True)
+class Settling:
+    """When a pose is taken: over the last ``window_s`` the angles stood still and the measured
+    point no longer drifted."""
+
+    window_s: float = 0.5  # s
+    still_deg: float = STILL_TOLERANCE_DEG  # every reading within this of the others, deg
+    min_points: int = 6  # measurements in the window at least
+    drift_mm: float = 0.005  # the window's halves may differ by this beyond their noise, mm
+
+
+@dataclass(frozen=True)
+class Reading:
+    angles_deg: np.ndarray  # (3,) mean B, L, R over the window
+    point_mm: np.ndarray  # (3,) mean measured point over the window
+
+
+def settled_reading(angles: np.ndarray, points: np.ndarray, since_s: float, now_s: float,
+                    settling: Settling = Settling()) -> Reading | None:
+    """The pose's reading once it has settled, else None.
+
+    ``angles`` rows (t, B, L, R) and ``points`` rows (t, x, y, z mm), both received since ``since_s``
+    (the end of the move). The halves of the window are compared with a margin of three standard
+    errors, so a noisy tracker that has settled passes and one still drifting does not.
+    """
+    start = now_s - settling.window_s
+    if start < since_s:
+        return None
+    a = angles[angles[:, 0] >= start, 1:] if len(angles) else np.empty((0, 3))
+    p = points[points[:, 0] >= start] if len(points) else np.empty((0, 4))
+    if len(a) < 2 or len(p) < settling.min_points:
+        return None
+    if np.ptp(a, axis=0).max() > settling.still_deg:
+        return None
+    middle = start + settling.window_s / 2
+    first, second = p[p[:, 0] < middle, 1:], p[p[:, 0] >= middle, 1:]
+    if len(first) < 2 or len(second) < 2:
+        return None
+    error = np.sqrt(first.var(axis=0, ddof=1) / len(first) + second.var(axis=0, ddof=1) / len(second))
+    if np.any(np.abs(first.mean(axis=0) - second.mean(axis=0)) > settling.drift_mm + 3.0 * error):
+        return None
+    return Reading(a.mean(axis=0), p[:, 1:].mean(axis=0))
+
+
+class CollectionFolder:
+    """``DIR/poses.csv`` (one row per recorded pose, with its plan row), ``DIR/plan.csv`` (the plan it
+    was collected from) and one rosbag2 recording per session (``recording``, ``recording-2``, ...)."""
+
+    def __init__(self, folder: str | Path, plan_text: str) -> None:
+        self.folder = Path(folder)
+        if self.folder.exists() and not self.folder.is_dir():
+            raise CalibrationError(f"{self.folder} is not a folder")
+        self.folder.mkdir(parents=True, exist_ok=True)
+        # Held while the folder is open: two collections into one folder would overwrite each other's rows.
+        self._lock = (self.folder / LOCK).open("w")
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.close()
+            raise CalibrationError(f"another collection is writing to {self.folder}") from None
+        try:
+            self._open(plan_text)
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        self._lock.close()
+
+    def __enter__(self) -> CollectionFolder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _open(self, plan_text: str) -> None:
+        plan = self.folder / PLAN
+        if plan.exists() and plan.read_text() != plan_text:
+            raise CalibrationError(f"{self.folder} was collected from another plan ({plan}); choose another --out")
+        self.rows: list[tuple[int, np.ndarray, np.ndarray]] = self._read() if (self.folder / POSES).exists() else []
+        if not plan.exists():
+            write_atomic(plan, plan_text)
+
+    @property
+    def done(self) -> set[int]:
+        return {row for row, _, _ in self.rows}
+
+    def _read(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        path = self.folder / POSES
+        lines = [row for row in csv.reader(io.StringIO(path.read_text())) if row]
+        if not lines or tuple(lines[0]) != COLUMNS:
+            raise CalibrationError(f"{path} is not a collection's poses.csv (expected the columns {','.join(COLUMNS)})")
+        rows = []
+        for number, row in enumerate(lines[1:], start=2):
+            try:
+                values = np.array(row[1:], dtype=float)
+                if len(row) != len(COLUMNS) or not np.isfinite(values).all():
+                    raise ValueError(row)
+                rows.append((int(row[0]), values[:3], values[3:]))
+            except ValueError:
+                raise CalibrationError(f"{path} row {number} is damaged; move the file away to start again") from None
+        return rows
+
+    def record(self, plan_row: int, reading: Reading) -> Path:
+        """Add a pose; the file on disk is complete after every call (atomic rewrite)."""
+        if plan_row in self.done:
+            raise CalibrationError(f"plan row {plan_row} is recorded already")
+        self.rows.append((plan_row, reading.angles_deg, reading.point_mm))
+        out = io.StringIO()
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(COLUMNS)
+        for row, angles, point in self.rows:
+            writer.writerow([row, *(f"{v:.6f}" for v in (*angles, *point))])
+        return write_atomic(self.folder / POSES, out.getvalue())
+
+    def new_bag(self) -> Path:
+        """A recording folder no earlier session used."""
+        path, k = self.folder / BAG, 1
+        while path.exists():
+            k += 1
+            path = self.folder / f"{BAG}-{k}"
+        return path
+
+
+def duration(seconds: float) -> str:
+    seconds = int(round(max(seconds, 0.0)))
+    hours, rest = divmod(seconds, 3600)
+    return f"{hours}:{rest // 60:02d}:{rest % 60:02d}" if hours else f"{rest // 60}:{rest % 60:02d}"
+
+
+def progress_line(done: int, total: int, elapsed_s: float, done_this_session: int, width: int = 24) -> str:
+    """``[#####-----] 12/80 poses, 0:41 elapsed, about 2:20 left`` (the estimate from this session's pace)."""
+    filled = int(width * done / total) if total else width
+    line = f"[{'#' * filled}{'-' * (width - filled)}] {done}/{total} poses, {duration(elapsed_s)} elapsed"
+    if done_this_session:
+        line += f", about {duration(elapsed_s / done_this_session * (total - done))} left"
+    return line

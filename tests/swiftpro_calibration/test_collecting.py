@@ -1,0 +1,102 @@
+"""When a pose is taken, the collection folder, the progress line."""
+import numpy as np
+import pytest
+
+from swiftpro_calibration.collecting import (COLUMNS, CollectionFolder, Reading, Settling, progress_line,
+                                             settled_reading)
+from swiftpro_calibration.data import read_csv
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.recording import load_poses
+
+RNG = np.random.default_rng(3)
+ANGLES = np.array([90.0, 60.0, 40.0])
+POINT = np.array([200.0, 10.0, 50.0])
+
+
+def stream(seconds: float, rate_hz: float, value: np.ndarray, noise: float = 0.0, drift_per_s: float = 0.0,
+           t0: float = 0.0) -> np.ndarray:
+    t = t0 + np.arange(0.0, seconds, 1.0 / rate_hz)
+    values = value + noise * RNG.standard_normal((len(t), 3)) + drift_per_s * (t - t0)[:, None]
+    return np.column_stack([t, values])
+
+
+def test_a_still_arm_and_a_noisy_but_settled_tracker_give_the_window_means():
+    angles, points = stream(1.0, 20, ANGLES), stream(1.0, 50, POINT, noise=0.02)
+    reading = settled_reading(angles, points, since_s=0.0, now_s=1.0)
+    assert reading is not None
+    assert reading.angles_deg == pytest.approx(ANGLES)
+    assert reading.point_mm == pytest.approx(POINT, abs=0.02)
+
+
+def test_no_reading_before_the_window_has_passed_since_the_move_ended():
+    angles, points = stream(0.4, 20, ANGLES), stream(0.4, 50, POINT)
+    assert settled_reading(angles, points, since_s=0.0, now_s=0.4) is None
+
+
+def test_an_arm_still_moving_gives_no_reading():
+    angles = stream(1.0, 20, ANGLES, drift_per_s=0.1)  # 0.05 deg across the window
+    assert settled_reading(angles, stream(1.0, 50, POINT), 0.0, 1.0) is None
+
+
+def test_a_tracker_still_drifting_gives_no_reading_even_with_noise():
+    points = stream(1.0, 50, POINT, noise=0.02, drift_per_s=0.2)  # 0.05 mm between the halves' middles
+    assert settled_reading(stream(1.0, 20, ANGLES), points, 0.0, 1.0) is None
+
+
+def test_too_few_tracker_points_give_no_reading():
+    points = stream(1.0, 4, POINT)
+    assert settled_reading(stream(1.0, 20, ANGLES), points, 0.0, 1.0, Settling(min_points=6)) is None
+
+
+def reading(k: int) -> Reading:
+    return Reading(ANGLES + k, POINT + k)
+
+
+def test_the_folder_is_complete_after_every_pose_and_reopens_where_it_stopped(tmp_path):
+    with CollectionFolder(tmp_path / "set", "plan text\n") as folder:
+        folder.record(2, reading(2))
+        folder.record(0, reading(0))
+        assert (tmp_path / "set" / "poses.csv").read_text().splitlines()[0] == ",".join(COLUMNS)
+    data = read_csv(tmp_path / "set" / "poses.csv")  # the calibration reads it as it is
+    assert data.angles_deg[0] == pytest.approx(ANGLES + 2) and data.points_mm[1] == pytest.approx(POINT)
+    assert len(load_poses(tmp_path / "set")) == 2  # the folder stands for its poses.csv
+    with CollectionFolder(tmp_path / "set", "plan text\n") as again:
+        assert again.done == {0, 2}
+        with pytest.raises(CalibrationError, match="recorded already"):
+            again.record(2, reading(2))
+
+
+def test_a_folder_of_another_plan_is_refused(tmp_path):
+    CollectionFolder(tmp_path, "plan A\n").close()
+    with pytest.raises(CalibrationError, match="another plan"):
+        CollectionFolder(tmp_path, "plan B\n")
+
+
+def test_two_collections_into_one_folder_are_refused(tmp_path):
+    with CollectionFolder(tmp_path, "plan\n"):
+        with pytest.raises(CalibrationError, match="another collection is writing"):
+            CollectionFolder(tmp_path, "plan\n")
+    CollectionFolder(tmp_path, "plan\n").close()  # free again once closed
+
+
+def test_a_damaged_poses_file_is_refused_with_its_name(tmp_path):
+    (tmp_path / "poses.csv").write_text(",".join(COLUMNS) + "\n1,2,3\n")
+    with pytest.raises(CalibrationError, match="row 2 is damaged"):
+        CollectionFolder(tmp_path, "plan\n")
+    (tmp_path / "poses.csv").write_text("base_deg,left_deg\n")
+    with pytest.raises(CalibrationError, match="not a collection"):
+        CollectionFolder(tmp_path, "plan\n")
+
+
+def test_every_session_gets_a_recording_of_its_own(tmp_path):
+    with CollectionFolder(tmp_path, "plan\n") as folder:
+        assert folder.new_bag().name == "recording"
+        (tmp_path / "recording").mkdir()
+        assert folder.new_bag().name == "recording-2"
+
+
+def test_progress_shows_the_bar_the_count_and_the_time_left_from_this_sessions_pace():
+    assert progress_line(0, 80, 3.0, 0, width=10) == "[----------] 0/80 poses, 0:03 elapsed"
+    line = progress_line(20, 80, 40.0, 10, width=10)  # 4 s a pose, 60 to go
+    assert line == "[##--------] 20/80 poses, 0:40 elapsed, about 4:00 left"
+    assert "about 1:06:40 left" in progress_line(1, 1001, 4.0, 1)  # 1000 to go

@@ -1,0 +1,108 @@
+"""`swiftpro collect` as a user runs it: a plan, a simulated arm with its tracker in its own process,
+the driver and the calibration node over DDS; stopped with Ctrl-C, resumed, calibrated."""
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers.waiting import wait_for
+
+from swiftpro_calibration.data import read_csv
+from swiftpro_calibration.planning import read_plan
+from swiftpro_calibration.recording import read_samples
+from swiftpro_ros.processes import ChildProcesses
+from swiftpro_ros.sim.truth import perturbed_geometry
+from swiftpro_ros.sim.unmodelled import drawn
+
+BIN = Path(sys.executable).parent
+PLAN_POSES = 24
+
+
+def run(*argv: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / argv[0]), *argv[1:]], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def tracked_arm(tmp_path_factory):
+    """``swiftpro-sim --perturb 7 --tracker``, bringup and the calibration node, each its own process."""
+    folder = tmp_path_factory.mktemp("collect")
+    with ChildProcesses() as children:
+        logs = [(folder / f"{name}.log").open("w") for name in ("sim", "bringup", "calibration")]
+        children.start([str(BIN / "swiftpro-sim"), "--perturb", "7", "--tracker", "--time-scale", "10",
+                        "--link", str(folder / "tty")], stdout=logs[0], stderr=logs[0])
+        wait_for(lambda: (folder / "tty").exists(), 30.0, "the simulator's link")
+        bringup = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={folder / 'tty'}"],
+                                 stdout=logs[1], stderr=logs[1])
+        children.start([str(BIN / "swiftpro_calibration_node"), "--ros-args", "-p", f"output:={folder / 'cal.yaml'}"],
+                       stdout=logs[2], stderr=logs[2])
+        ready = run("swiftpro", "state", "--timeout", "30")
+        assert ready.returncode == 0, ready.stderr + (folder / "bringup.log").read_text()[-2000:]
+        yield folder
+        assert bringup.poll() is None, (folder / "bringup.log").read_text()[-2000:]
+        children.stop_all()
+        for log in logs:
+            log.close()
+
+
+def recorded_rows(path: Path) -> int:
+    return max(len(path.read_text().splitlines()) - 1, 0) if path.exists() else 0
+
+
+def test_collect_stops_on_ctrl_c_with_what_it_has_resumes_and_the_calibration_takes_the_folder(tracked_arm):
+    folder = tracked_arm
+    plan, out = folder / "plan.csv", folder / "data"
+    planned = run("swiftpro-calibrate", "plan", "--count", str(PLAN_POSES), "--seed", "3", "--out", str(plan))
+    assert planned.returncode == 0, planned.stderr
+    collect = [str(BIN / "swiftpro"), "collect", str(plan), "--out", str(out), "--window", "0.3"]
+
+    first = subprocess.Popen(collect, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: recorded_rows(out / "poses.csv") >= 3 or first.poll() is not None, 90.0, "three poses")
+        first.send_signal(signal.SIGINT)
+        stdout, stderr = first.communicate(timeout=30)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert first.returncode == 130, stdout + stderr
+    assert len(stderr.strip().splitlines()) == 1 and "the same command resumes" in stderr
+    assert "Traceback" not in stderr
+    kept = read_csv(out / "poses.csv")  # complete: every row whole
+    assert 3 <= len(kept) < PLAN_POSES
+    recording = read_samples(out / "recording")  # the session's recording was closed and reads back
+    assert len(recording.angles) > 10 and len(recording.points) > 10
+
+    second = run("swiftpro", "collect", str(plan), "--out", str(out), "--window", "0.3", timeout=180)
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert f"resuming: {len(kept)} of {PLAN_POSES} poses" in second.stdout
+    assert f"{PLAN_POSES}/{PLAN_POSES} poses" in second.stdout and "about" in second.stdout
+    rows = [line.split(",") for line in (out / "poses.csv").read_text().splitlines()[1:]]
+    assert sorted(int(row[0]) for row in rows) == list(range(PLAN_POSES))  # each pose once
+    assert (out / "recording-2").is_dir()
+
+    # The poses are the plan's, and the points the tracker's view of the true tool at them.
+    data, targets = read_csv(out / "poses.csv"), read_plan(plan)
+    order = [int(row[0]) for row in rows]
+    assert np.abs(data.angles_deg - targets.angles_deg[order]).max() < 1.0  # the encoders of an imperfect arm
+    errors = drawn(7)
+    truly = errors.tool_points(perturbed_geometry(7), errors.joint_from_reading(data.angles_deg))
+    assert np.linalg.norm(data.points_mm - truly, axis=1).max() < 0.6  # backlash and noise only
+
+    again = run("swiftpro", "collect", str(plan), "--out", str(out))
+    assert again.returncode == 0 and "recorded in" in again.stdout and "already" in again.stdout
+
+    calibrated = run("swiftpro", "calibrate", str(out), "--out", str(folder / "mine.yaml"), timeout=300)
+    assert calibrated.returncode == 0, calibrated.stderr
+    assert f"{PLAN_POSES} poses" in calibrated.stdout and "the driver now uses it" in calibrated.stdout
+
+
+@pytest.mark.usefixtures("tracked_arm")
+def test_collect_refuses_another_plan_into_a_used_folder_in_one_line(tmp_path):
+    (tmp_path / "a.csv").write_text("x_mm,y_mm,z_mm,base_deg,left_deg,right_deg\n200,0,100,90,60,40\n")
+    (tmp_path / "b.csv").write_text("x_mm,y_mm,z_mm,base_deg,left_deg,right_deg\n210,0,100,90,61,40\n")
+    assert run("swiftpro", "collect", str(tmp_path / "a.csv"), "--out", str(tmp_path / "d"),
+               "--window", "0.3").returncode == 0
+    result = run("swiftpro", "collect", str(tmp_path / "b.csv"), "--out", str(tmp_path / "d"))
+    assert result.returncode == 2 and "another plan" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
