@@ -12,3 +12,4 @@
     move_timeout: 60.0        # s a move may take
     approach_deg: 0.5         # with a corrected calibration: every joint ends a move coming up by this, deg
     rate: 20.0                # SwiftproState_topic and /joint_states publishing rate, Hz
+    frame_prefix: ""          # before every URDF link/joint name and joint_states name (several arms: arm1_)

@@ -8,6 +8,9 @@
      approximate the parts (the maker's meshes are not ours to ship). -->
 <robot name="swiftpro" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:arg name="geometry" default="$(find swiftpro_ros)/config/nominal_geometry.yaml"/>
+  <!-- Put before every link and joint name, so several arms' models coexist (e.g. arm1_). -->
+  <xacro:arg name="prefix" default=""/>
+  <xacro:property name="prefix" value="$(arg prefix)"/>
   <xacro:property name="g" value="${xacro.load_yaml('$(arg geometry)')['geometry']}"/>
   <xacro:property name="mm" value="0.001"/>
   <xacro:property name="deg" value="${pi / 180.0}"/>
@@ -18,7 +21,7 @@
 
   <!-- A bar along the link's +x from its joint, length in mm. -->
   <xacro:macro name="bar" params="name length radius material">
-    <link name="${name}">
+    <link name="${prefix}${name}">
       <visual>
         <origin xyz="${length * mm / 2} 0 0" rpy="0 ${pi / 2} 0"/>
         <geometry><cylinder length="${length * mm}" radius="${radius}"/></geometry>
@@ -33,16 +36,16 @@
   </xacro:macro>
 
   <xacro:macro name="plane_joint" params="name parent child x z">
-    <joint name="${name}" type="revolute">
-      <parent link="${parent}"/>
-      <child link="${child}"/>
+    <joint name="${prefix}${name}" type="revolute">
+      <parent link="${prefix}${parent}"/>
+      <child link="${prefix}${child}"/>
       <origin xyz="${x * mm} 0 ${z * mm}" rpy="0 0 0"/>
       <axis xyz="0 -1 0"/>
       <limit lower="${-2 * pi}" upper="${2 * pi}" effort="10" velocity="3"/>
     </joint>
   </xacro:macro>
 
-  <link name="Base">
+  <link name="${prefix}Base">
     <visual>
       <origin xyz="0 0 0.03"/>
       <geometry><cylinder length="0.06" radius="0.07"/></geometry>
@@ -50,16 +53,16 @@
     </visual>
   </link>
 
-  <link name="Link1">
+  <link name="${prefix}Link1">
     <visual>
       <origin xyz="0 0 ${g['shoulder_height_mm'] * mm / 2}"/>
       <geometry><box size="0.09 0.08 ${g['shoulder_height_mm'] * mm}"/></geometry>
       <material name="white"/>
     </visual>
   </link>
-  <joint name="Joint1" type="revolute">
-    <parent link="Base"/>
-    <child link="Link1"/>
+  <joint name="${prefix}Joint1" type="revolute">
+    <parent link="${prefix}Base"/>
+    <child link="${prefix}Link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="${-pi / 2 - 0.2}" upper="${pi / 2 + 0.2}" effort="10" velocity="3"/>
@@ -73,7 +76,7 @@
   <xacro:plane_joint name="Joint3" parent="Link2" child="Link3" x="${g['lower_arm_mm']}" z="0"/>
 
   <!-- Effector: its frame stays level when the parallelograms are ideal. -->
-  <link name="Link4">
+  <link name="${prefix}Link4">
     <visual>
       <origin xyz="${g['tool_forward_mm'] * mm / 2} 0 ${-g['tool_down_mm'] * mm / 2}"/>
       <geometry><box size="${g['tool_forward_mm'] * mm} 0.04 ${g['tool_down_mm'] * mm}"/></geometry>
@@ -105,17 +108,17 @@
 
   <!-- Tool points. tool_point: this geometry's tool (its mode); tool_<mode>: the firmware's
        offsets of each mode, for reference. -->
-  <link name="tool_point"/>
-  <joint name="tool_point_joint" type="fixed">
-    <parent link="Link4"/>
-    <child link="tool_point"/>
+  <link name="${prefix}tool_point"/>
+  <joint name="${prefix}tool_point_joint" type="fixed">
+    <parent link="${prefix}Link4"/>
+    <child link="${prefix}tool_point"/>
     <origin xyz="${g['tool_forward_mm'] * mm} 0 ${-g['tool_down_mm'] * mm}"/>
   </joint>
   <xacro:macro name="mode_tool" params="mode front down">
-    <link name="tool_${mode}"/>
-    <joint name="tool_${mode}_joint" type="fixed">
-      <parent link="Link4"/>
-      <child link="tool_${mode}"/>
+    <link name="${prefix}tool_${mode}"/>
+    <joint name="${prefix}tool_${mode}_joint" type="fixed">
+      <parent link="${prefix}Link4"/>
+      <child link="${prefix}tool_${mode}"/>
       <origin xyz="${front * mm} 0 ${-down * mm}"/>
     </joint>
   </xacro:macro>

@@ -30,9 +30,12 @@ class CalibrationNode(Node):
         super().__init__("swiftpro_calibration_node", **node_options)
         self.default_dataset = declare(self, "dataset", "recording/poses.csv", "pose data used when a request names none")
         self.default_output = declare(self, "output", "calibration.yaml", "calibration file written when a request names none")
-        self.driver = declare(self, "driver_node", "/swiftpro_driver", "driver node whose calibration_file is set")
-        self.recorder = declare(self, "recorder_node", "/swiftpro_recorder",
-                                "recorder whose last recording (output_dir/poses.csv) a request without a dataset uses")
+        # Relative names: in this node's namespace, the arm's own driver and recorder (several arms).
+        self.driver = declare(self, "driver_node", "swiftpro_driver",
+                              "driver node whose calibration_file is set (in this node's namespace unless absolute)")
+        self.recorder = declare(self, "recorder_node", "swiftpro_recorder",
+                                "recorder whose last recording (output_dir/poses.csv) a request without a dataset uses "
+                                "(in this node's namespace unless absolute)")
         self.folds = declare(self, "folds", 5, "k of the k-fold held-out validation (0 = none)", 0, 20)
         self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
         self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)

@@ -96,7 +96,9 @@ class DriverNode(Node):
 
     def publish_diagnostics(self) -> None:
         s = self.link.stats
-        status = DiagnosticStatus(name="swiftpro_driver: serial link", hardware_id=self.link.port)
+        # The node's full name (arm1/swiftpro_driver) tells several arms apart on the one /diagnostics.
+        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name().lstrip('/')}: serial link",
+                                  hardware_id=self.link.port)
         if not self.link.connected:
             status.level, status.message = DiagnosticStatus.ERROR, f"disconnected: {s.last_error}"
         elif s.failed or s.rejected or s.bad_lines:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -18,6 +19,7 @@ from swiftpro_ros.kinematics.urdf import expand_urdf
 from swiftpro_ros.nodes.params import declare
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+FRAME_PREFIX = re.compile(r"[A-Za-z0-9_/]*")
 
 
 def state_message(state: ArmState) -> SwiftproState:
@@ -34,6 +36,12 @@ class StateNode(Node):
         super().__init__("swiftpro_state_node")
         self.driver = driver
         rate = declare(self, "rate", 20.0, "publishing rate of SwiftproState_topic and /joint_states, Hz", 0.5, 200.0)
+        self.prefix = declare(self, "frame_prefix", "", "put before every link and joint name of robot_description "
+                              "and joint_states, so several arms' models coexist (e.g. arm1_); empty = none")
+        if not FRAME_PREFIX.fullmatch(self.prefix):
+            raise SystemExit(f"swiftpro_state_node: parameter frame_prefix: {self.prefix!r} may hold only letters, "
+                             "digits, _ and /")
+        self.joint_names = [self.prefix + name for name in JOINT_NAMES]
         self.state_pub = self.create_publisher(SwiftproState, "SwiftproState_topic", 10)
         self.joint_pub = self.create_publisher(JointState, "joint_states", 10)
         self.description_pub = self.create_publisher(String, "robot_description", LATCHED)
@@ -41,7 +49,7 @@ class StateNode(Node):
         self.create_timer(1.0 / rate, self._publish)
 
     def publish_description(self, model: ArmModel) -> None:
-        self.description_pub.publish(String(data=expand_urdf(model.geometry)))
+        self.description_pub.publish(String(data=expand_urdf(model.geometry, prefix=self.prefix)))
 
     def _publish(self) -> None:
         state = self.driver.state
@@ -56,7 +64,7 @@ class StateNode(Node):
         except LoopClosureError as error:
             self.get_logger().warning(f"no joint states for this pose: {error}", throttle_duration_sec=5.0)
             return
-        joints = JointState(name=list(JOINT_NAMES))
+        joints = JointState(name=self.joint_names)
         joints.header.stamp = self.get_clock().now().to_msg()
         joints.position = [float(q) for q in joint_positions(geometry, solution, b, l, r)[0]]
         if all(math.isfinite(q) for q in joints.position):

@@ -10,8 +10,8 @@ from swiftpro_ros.kinematics.urdf import expand_urdf
 from swiftpro_ros.kinematics.geometry import Geometry
 
 
-def load(geometry: Geometry) -> yourdfpy.URDF:
-    return yourdfpy.URDF.load(io.StringIO(expand_urdf(geometry)), build_scene_graph=True,
+def load(geometry: Geometry, prefix: str = "") -> yourdfpy.URDF:
+    return yourdfpy.URDF.load(io.StringIO(expand_urdf(geometry, prefix=prefix)), build_scene_graph=True,
                               load_meshes=False, build_collision_scene_graph=False)
 
 
@@ -25,6 +25,16 @@ def test_urdf_has_the_makers_joint_names_and_a_tool_link_per_mode():
     assert robot.actuated_joint_names == list(JOINT_NAMES)
     for link in ("tool_point", "tool_normal", "tool_laser", "tool_print_3d", "tool_pen"):
         assert link in robot.link_map
+
+
+def test_a_prefix_goes_before_every_link_and_joint_name_and_changes_nothing_else(perturbed_geometry):
+    plain, prefixed = load(perturbed_geometry), load(perturbed_geometry, prefix="arm2_")
+    assert set(prefixed.link_map) == {f"arm2_{link}" for link in plain.link_map}
+    assert prefixed.actuated_joint_names == [f"arm2_{joint}" for joint in JOINT_NAMES]
+    joints = np.radians([10.0, 40.0, -30.0, -10.0, 20.0, 15.0, -5.0, 30.0, -20.0])
+    plain.update_cfg(dict(zip(JOINT_NAMES, joints)))
+    prefixed.update_cfg(dict(zip(prefixed.actuated_joint_names, joints)))
+    assert np.allclose(plain.get_transform("tool_point", "Base"), prefixed.get_transform("arm2_tool_point", "arm2_Base"))
 
 
 @pytest.mark.parametrize("geometry_kind", ["nominal", "perturbed"])
