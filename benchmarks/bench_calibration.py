@@ -8,7 +8,7 @@ unmodelled errors (encoders, compliance, tilt: sim/unmodelled.py) and tracker no
   every data set: several seeds, 40 to 1e4 poses, arms near nominal and up to 10 mm off, the
   deviations drawn two ways (--perturb's normal deviations, and a shape of our own: uniform, larger,
   on half the parameters);
-- speed: the whole ``swiftpro-calibrate fit`` process (start-up, reading, term choice, fit, 5-fold
+- speed: the whole ``swiftpro_calibrate fit`` process (start-up, reading, term choice, fit, 5-fold
   validation, writing) on 1e4 poses under 1 s, on 1e6 under 60 s; and the solver against
   scipy.optimize.least_squares with finite differences on the same (rigid) problem.
 """
@@ -36,7 +36,7 @@ from swiftpro_ros.sim.truth import SIGMAS, perturbed_geometry
 from swiftpro_ros.sim.unmodelled import UnmodelledErrors, _rotation, drawn
 
 NOISE = 0.02
-CLI = Path(sys.executable).parent / "swiftpro-calibrate"
+CLI = Path(sys.executable).parent / "swiftpro_calibrate"
 
 
 def shaped_geometry(seed: int, scale: float) -> Geometry:
@@ -81,7 +81,7 @@ def data_set(truth: Geometry, errors: UnmodelledErrors, poses: int, seed: int) -
 
 
 def ours(train: PoseData, folds: int = 5):
-    """What ``swiftpro-calibrate fit`` does (the one pipeline), in this process."""
+    """What ``swiftpro_calibrate fit`` does (the one pipeline), in this process."""
     with tempfile.TemporaryDirectory() as folder:
         return calibrate(train, FitOptions(), Path(folder) / "calibration.yaml", folds=folds)
 
@@ -147,7 +147,7 @@ def write_csv(path: Path, n: int, seed: int = 42, scale: float = 4.0) -> None:
 
 
 def process(sizes=((10_000, 3), (1_000_000, 1))) -> None:
-    print("the whole `swiftpro-calibrate fit` process (start-up, reading, terms, fit, 5-fold validation, "
+    print("the whole `swiftpro_calibrate fit` process (start-up, reading, terms, fit, 5-fold validation, "
           "writing), on an arm ~7 mm off nominal with its unmodelled errors:")
     with tempfile.TemporaryDirectory() as folder:
         for n, repeats in sizes:
@@ -160,7 +160,7 @@ def process(sizes=((10_000, 3), (1_000_000, 1))) -> None:
                                       text=True, timeout=600)
                 times.append(time.perf_counter() - start)
                 if done.returncode != 0:
-                    raise SystemExit(f"swiftpro-calibrate failed: {done.stderr}")
+                    raise SystemExit(f"swiftpro_calibrate failed: {done.stderr}")
             held_out = next(line for line in done.stdout.splitlines() if line.startswith("held-out"))
             print(f"  {n:>9,} poses: {np.median(times):6.2f} s (median of {repeats}; target "
                   f"{'1' if n <= 10_000 else '60'} s); {held_out}")

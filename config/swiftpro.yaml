@@ -5,7 +5,7 @@
     baud: 115200              # bit/s
     mode: 0                   # end effector: 0 normal, 1 laser, 2 3D print, 3 pen
     report_rate: 20.0         # @3 position reports requested from the arm, Hz
-    calibration_file: ""      # calibrated geometry YAML (swiftpro-calibrate fit); empty = firmware model
+    calibration_file: ""      # calibrated geometry YAML (swiftpro_calibrate fit); empty = firmware model
     reconnect_period: 1.0     # s between attempts to reopen a lost port
     max_in_flight: 2          # commands sent before their replies arrive
     speed: 6000.0             # default feed rate of moves, mm/min

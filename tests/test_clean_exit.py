@@ -24,7 +24,7 @@ EXECUTABLES = {
     "swiftpro_rviz_node": ("swiftpro_rviz_node", False),
     "swiftpro_recorder": ("swiftpro_recorder", False),
     "swiftpro_calibration_node": ("swiftpro_calibration_node", False),
-    "swiftpro-sim": ("swiftpro_tracker", False),
+    "swiftpro_sim": ("swiftpro_tracker", False),
     "swiftpro_echo": (None, False),
 }
 
@@ -40,7 +40,7 @@ def test_every_executable_ends_cleanly_on_a_signal(tmp_path, sig):
             if drives_arm:  # each its own arm: a driver opens its port exclusively
                 port = stack.enter_context(SimulatedPort(SimulatedArm(), tmp_path / f"tty-{script}"))
                 args = ["--ros-args", "-p", f"port:={port.link_path}"]
-            elif script == "swiftpro-sim":
+            elif script == "swiftpro_sim":
                 args = ["--link", str(tmp_path / "tty-sim"), "--tracker"]
             elif script == "swiftpro_recorder":
                 args = ["--ros-args", "-p", f"output_dir:={tmp_path / 'recording'}"]

@@ -1,4 +1,4 @@
-"""`swiftpro-calibrate`: fit, predict, plan and analyze from the command line."""
+"""`swiftpro_calibrate`: fit, predict, plan and analyze from the command line."""
 from __future__ import annotations
 
 import argparse
@@ -90,7 +90,7 @@ def positive_int(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="swiftpro-calibrate", description="Kinematic calibration of the uArm Swift Pro.")
+    parser = argparse.ArgumentParser(prog="swiftpro_calibrate", description="Kinematic calibration of the uArm Swift Pro.")
     sub = parser.add_subparsers(dest="command", required=True)
     f = sub.add_parser("fit", help="identify the geometry from pose data; write the calibration file")
     f.add_argument("data", help="CSV (base_deg,left_deg,right_deg,x_mm,y_mm,z_mm) or a recording (.mcap / folder)")
@@ -133,10 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.run(args)
     except (CalibrationError, SwiftproError) as error:
-        print(f"swiftpro-calibrate: {error}", file=sys.stderr)
+        print(f"swiftpro_calibrate: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("swiftpro-calibrate: interrupted; nothing written", file=sys.stderr)
+        print("swiftpro_calibrate: interrupted; nothing written", file=sys.stderr)
         return 130
 
 

@@ -105,5 +105,5 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
             "translation_mm": [float(v) for v in result.estimate.tracker_translation_mm],
             "rotation_vector_deg": [float(v) for v in np.degrees(rotation_to_vector(result.estimate.tracker_rotation))],
         }
-    header = "# Calibrated geometry of a uArm Swift Pro (swiftpro-calibrate fit); units in the names.\n"
+    header = "# Calibrated geometry of a uArm Swift Pro (swiftpro_calibrate fit); units in the names.\n"
     return write_atomic(path, header + yaml.safe_dump(document, sort_keys=False))

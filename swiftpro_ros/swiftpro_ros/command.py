@@ -406,7 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
     c.set_defaults(run=cmd_calibrate)
     co = sub.add_parser("collect", parents=[common],
-                        help="drive the arm through a plan (swiftpro-calibrate plan) and record each still pose "
+                        help="drive the arm through a plan (swiftpro_calibrate plan) and record each still pose "
                              "with the tracker's point; Ctrl-C keeps what is recorded, running it again resumes")
     co.add_argument("plan", help="the plan CSV (x_mm,y_mm,z_mm,base_deg,left_deg,right_deg)")
     co.add_argument("--out", required=True, help="folder for poses.csv and the recordings (MCAP)")

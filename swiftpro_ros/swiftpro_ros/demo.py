@@ -204,11 +204,11 @@ def main(argv: list[str] | None = None) -> int:
     with ChildProcesses() as children:
         print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}; unmodelled errors: {args.unmodelled}; "
               f"its time runs {args.time_scale:g}x faster, --time-scale) and laser tracker", flush=True)
-        sim = children.start([executable("swiftpro-sim"), "--perturb", str(args.seed), "--unmodelled", args.unmodelled, "--link", str(link), "--tracker",
+        sim = children.start([executable("swiftpro_sim"), "--perturb", str(args.seed), "--unmodelled", args.unmodelled, "--link", str(link), "--tracker",
                               "--time-scale", str(args.time_scale), "--write-truth", str(out / "true_geometry.yaml"),
                               "--seed", str(args.seed), "--firmware", args.firmware],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-        print("  " + wait_line(sim, "serving", 30, "swiftpro-sim"))
+        print("  " + wait_line(sim, "serving", 30, "swiftpro_sim"))
         print(f"{STEP}2. driver on {link}", flush=True)
         children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -1,4 +1,4 @@
-"""`swiftpro-sim`: a simulated Swift Pro (firmware 3.2.0 or 4.10.0) on a pseudo-terminal, optionally
+"""`swiftpro_sim`: a simulated Swift Pro (firmware 3.2.0 or 4.10.0) on a pseudo-terminal, optionally
 with a simulated laser tracker publishing over ROS 2."""
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from swiftpro_ros.sim.unmodelled import KINDS, NONE, UnmodelledErrors, drawn
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swiftpro-sim", description=__doc__)
+    p = argparse.ArgumentParser(prog="swiftpro_sim", description=__doc__)
     truth = p.add_mutually_exclusive_group()
     truth.add_argument("--geometry", type=Path, help="true geometry YAML of this arm (default: nominal)")
     truth.add_argument("--perturb", type=int, metavar="SEED",
@@ -70,10 +70,10 @@ def main(argv: list[str] | None = None) -> int:
             if not 0.0 <= getattr(args, name) <= 1.0:
                 raise ValueError(f"--{name} is a probability between 0 and 1")
     except (GeometryFileError, ValueError) as error:
-        print(f"swiftpro-sim: {error}", file=sys.stderr)
+        print(f"swiftpro_sim: {error}", file=sys.stderr)
         return 2
     if args.write_truth:
-        geometry.save(args.write_truth, comment="True geometry of a simulated Swift Pro (swiftpro-sim).")
+        geometry.save(args.write_truth, comment="True geometry of a simulated Swift Pro (swiftpro_sim).")
     arm = SimulatedArm(geometry, time_scale=args.time_scale, errors=errors)
     arm.power = not args.no_power
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed,
@@ -83,15 +83,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         device = link.start()
     except SimulatorError as error:
-        print(f"swiftpro-sim: {error}", file=sys.stderr)
+        print(f"swiftpro_sim: {error}", file=sys.stderr)
         return 2
     try:
         where = f"{device} (link {args.link})" if args.link else device
-        print(f"swiftpro-sim: serving a simulated Swift Pro (firmware {args.firmware}) on {where}", flush=True)
+        print(f"swiftpro_sim: serving a simulated Swift Pro (firmware {args.firmware}) on {where}", flush=True)
         if args.perturb is not None:
-            print(f"swiftpro-sim: true geometry drawn from seed {args.perturb}", flush=True)
+            print(f"swiftpro_sim: true geometry drawn from seed {args.perturb}", flush=True)
         if errors.any:
-            print(f"swiftpro-sim: unmodelled errors ({args.unmodelled or 'all'}): {errors.describe()}", flush=True)
+            print(f"swiftpro_sim: unmodelled errors ({args.unmodelled or 'all'}): {errors.describe()}", flush=True)
         if args.tracker:
             return _run_with_tracker(arm, args, ros_args)
         while True:
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         link.stop()
         st = link.stats
-        print(f"swiftpro-sim: stopped; {st.lines_received} lines received, {st.bytes_dropped} bytes dropped "
+        print(f"swiftpro_sim: stopped; {st.lines_received} lines received, {st.bytes_dropped} bytes dropped "
               f"(receive buffer full), {st.lines_sent} lines sent", flush=True)
     return 0
 
@@ -128,7 +128,7 @@ def _run_with_tracker(arm: SimulatedArm, args: argparse.Namespace, ros_args: lis
         if args.tracker_pose else TrackerPose()
     rclpy.init(args=[sys.argv[0], *ros_args])
     node = TrackerNode(LaserTracker(arm, pose, args.tracker_noise, seed=args.seed), args.tracker_rate)
-    print(f"swiftpro-sim: laser tracker publishing {TOPIC} at {args.tracker_rate} Hz, "
+    print(f"swiftpro_sim: laser tracker publishing {TOPIC} at {args.tracker_rate} Hz, "
           f"noise {args.tracker_noise} mm", flush=True)
     try:
         while rclpy.ok():  # rclpy's own SIGINT/SIGTERM handlers shut the context down

@@ -1,4 +1,4 @@
-"""`swiftpro-calibrate` as a user runs it."""
+"""`swiftpro_calibrate` as a user runs it."""
 import subprocess
 import sys
 

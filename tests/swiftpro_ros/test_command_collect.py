@@ -26,11 +26,11 @@ def run(*argv: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def tracked_arm(tmp_path_factory):
-    """``swiftpro-sim --perturb 7 --tracker``, bringup and the calibration node, each its own process."""
+    """``swiftpro_sim --perturb 7 --tracker``, bringup and the calibration node, each its own process."""
     folder = tmp_path_factory.mktemp("collect")
     with ChildProcesses() as children:
         logs = [(folder / f"{name}.log").open("w") for name in ("sim", "bringup", "calibration")]
-        children.start([str(BIN / "swiftpro-sim"), "--perturb", "7", "--tracker", "--time-scale", "10",
+        children.start([str(BIN / "swiftpro_sim"), "--perturb", "7", "--tracker", "--time-scale", "10",
                         "--link", str(folder / "tty")], stdout=logs[0], stderr=logs[0])
         wait_for(lambda: (folder / "tty").exists(), 30.0, "the simulator's link")
         bringup = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={folder / 'tty'}"],
@@ -53,7 +53,7 @@ def recorded_rows(path: Path) -> int:
 def test_collect_stops_on_ctrl_c_with_what_it_has_resumes_and_the_calibration_takes_the_folder(tracked_arm):
     folder = tracked_arm
     plan, out = folder / "plan.csv", folder / "data"
-    planned = run("swiftpro-calibrate", "plan", "--count", str(PLAN_POSES), "--seed", "3", "--out", str(plan))
+    planned = run("swiftpro_calibrate", "plan", "--count", str(PLAN_POSES), "--seed", "3", "--out", str(plan))
     assert planned.returncode == 0, planned.stderr
     collect = [str(BIN / "swiftpro"), "collect", str(plan), "--out", str(out), "--window", "0.3"]
 

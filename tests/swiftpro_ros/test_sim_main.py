@@ -1,4 +1,4 @@
-"""`swiftpro-sim` as a user runs it: a separate process, a pty behind a symlink, a tracker over DDS."""
+"""`swiftpro_sim` as a user runs it: a separate process, a pty behind a symlink, a tracker over DDS."""
 import signal
 import subprocess
 import sys
@@ -105,7 +105,7 @@ def test_sim_exits_cleanly_on_sigterm(tmp_path):
         code = sim.wait(timeout=30)
     except subprocess.TimeoutExpired:
         sim.kill()
-        raise AssertionError("swiftpro-sim did not stop within 30 s of SIGTERM: " + sim.stderr.read()) from None
+        raise AssertionError("swiftpro_sim did not stop within 30 s of SIGTERM: " + sim.stderr.read()) from None
     assert code == 0
     assert not (tmp_path / "tty").exists()
 

@@ -35,7 +35,7 @@ def two_arms(tmp_path_factory):
         processes = []
         for arm, (seed, _) in ARMS.items():
             ns = ["--ros-args", "-r", f"__ns:=/{arm}"]
-            start(children, folder, f"{arm}_sim", "swiftpro-sim", "--perturb", str(seed), "--tracker", "--time-scale",
+            start(children, folder, f"{arm}_sim", "swiftpro_sim", "--perturb", str(seed), "--tracker", "--time-scale",
                   "10", "--link", str(folder / f"{arm}.tty"), "--seed", str(seed), *ns)
             wait_for(lambda arm=arm: (folder / f"{arm}.tty").exists(), 30.0, f"{arm}'s simulator")
             processes.append(start(children, folder, f"{arm}_bringup", "swiftpro_bringup", *ns, "-p",
@@ -109,7 +109,7 @@ def test_graph_of_one_namespace_lists_only_that_arm(two_arms):
 def test_each_arm_collects_its_plan_and_calibrates_through_its_own_node(two_arms):
     folder = two_arms
     plan = folder / "plan.csv"
-    assert run("swiftpro-calibrate", "plan", "--count", "24", "--seed", "5", "--out", str(plan)).returncode == 0
+    assert run("swiftpro_calibrate", "plan", "--count", "24", "--seed", "5", "--out", str(plan)).returncode == 0
     results = both_at_once(*(["swiftpro", "collect", str(plan), "--out", str(folder / f"{arm}_data"),
                               "--window", "0.3", "--ns", f"/{arm}"] for arm in ARMS))
     for (code, _, err), arm in zip(results, ARMS):
