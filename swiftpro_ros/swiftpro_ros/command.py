@@ -227,7 +227,9 @@ def cmd_param(session: Session, args: argparse.Namespace) -> None:
 def cmd_calibrate(session: Session, args: argparse.Namespace) -> None:
     from swiftpro_msgs.srv import Calibrate
 
-    request = Calibrate.Request(dataset=args.dataset or "", output=args.out or "",
+    # Paths as the user means them, from here: the node runs in a folder of its own.
+    request = Calibrate.Request(dataset=str(Path(args.dataset).resolve()) if args.dataset else "",
+                                output=str(Path(args.out).resolve()) if args.out else "",
                                 identify_tracker_frame=args.tracker_frame, robust=args.robust)
     response = session.call(Calibrate, _name(args.ns, "swiftpro_calibration_node/calibrate"), request, args.timeout)
     print(_answered(response, "calibration"))
