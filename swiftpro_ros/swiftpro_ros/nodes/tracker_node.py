@@ -27,6 +27,10 @@ class TrackerNode(Node):
 
     def _measure(self) -> None:
         measurement = self.tracker.measure()
+        if measurement is None:
+            self.get_logger().warning("no measurement: the simulated arm is where its true linkage cannot close",
+                                      throttle_duration_sec=5.0)
+            return
         msg = PointStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id

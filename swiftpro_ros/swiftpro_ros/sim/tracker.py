@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.sim.arm import SimulatedArm
 
 DEFAULT_NOISE_MM = 0.02
@@ -53,6 +54,12 @@ class LaserTracker:
         self.noise_mm = noise_mm
         self._rng = np.random.default_rng(seed)
 
-    def measure(self) -> Measurement:
-        truth = self.pose.to_tracker(self.arm.true_tool_point())
+    def measure(self) -> Measurement | None:
+        """None while the true mechanism cannot close its loops at the joints' angles: the firmware
+        checks only a move's end, so on the way the arm can pass poses where the rigid linkage of an
+        imperfect arm would bind; the simulation has no point for the tool there."""
+        try:
+            truth = self.pose.to_tracker(self.arm.true_tool_point())
+        except LoopClosureError:
+            return None
         return Measurement(self.arm.now(), truth + self._rng.normal(0.0, self.noise_mm, 3))

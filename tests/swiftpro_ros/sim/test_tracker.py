@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.tracker import LaserTracker, TrackerPose, rotation_rpy
 from swiftpro_ros.sim.truth import perturbed_geometry
@@ -12,6 +13,19 @@ def test_tracker_sees_the_true_tool_point_with_the_configured_noise():
     samples = np.array([tracker.measure().point_mm for _ in range(4000)])
     assert samples.mean(axis=0) == pytest.approx(arm.true_tool_point(), abs=0.002)
     assert samples.std(axis=0) == pytest.approx([0.02] * 3, rel=0.06)
+
+
+def test_no_measurement_where_the_true_linkage_cannot_close_and_the_next_one_where_it_can():
+    # A straight move can pass poses the firmware would refuse as targets, where an imperfect arm's
+    # rigid linkage would bind; here a rear rod 30 mm long binds it at L = 100, R = 20.
+    binding = Geometry.nominal().with_values(rear_rod_mm=Geometry.nominal()["rear_rod_mm"] + 30.0)
+    arm = SimulatedArm(binding)
+    arm.motors_on[:3] = [False] * 3
+    tracker = LaserTracker(arm, noise_mm=0.0)
+    arm.move_by_hand(90.0, 100.0, 20.0)
+    assert tracker.measure() is None
+    arm.move_by_hand(90.0, 60.0, 40.0)
+    assert tracker.measure().point_mm == pytest.approx(arm.true_tool_point(), abs=1e-9)
 
 
 def test_tracker_frame_transforms_robot_points_into_tracker_coordinates():
