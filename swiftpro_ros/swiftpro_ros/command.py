@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from swiftpro_calibration.data import PoseData
 
 SERVICE_WAIT_S = 10.0
+GRAPH_QUIET_S = 2.5  # s without a new node, topic or service before the graph counts as discovered
 DRIVER = "swiftpro_driver"
 
 
@@ -339,14 +340,14 @@ def _collect(session: Session, args: argparse.Namespace, plan: PoseData, folder:
 
 
 def cmd_graph(session: Session, args: argparse.Namespace) -> None:
-    # Discovery takes a moment: until some other node shows, then until a second brings nothing new
-    # (at most --wait in all).
+    # Discovery takes a moment: until some other node shows, then until QUIET_S bring nothing new
+    # (at most --wait in all). Under load another process's topics can show a second after its node.
     deadline = time.monotonic() + args.wait
     others = lambda: [n for n in session.node.get_node_names() if n != "swiftpro_command"]  # noqa: E731
     while time.monotonic() < deadline and not others():
         session.rclpy.spin_once(session.node, timeout_sec=0.1)
     seen, quiet_since = None, time.monotonic()
-    while time.monotonic() < deadline and time.monotonic() - quiet_since < 1.0:  # until a second of no news
+    while time.monotonic() < deadline and time.monotonic() - quiet_since < GRAPH_QUIET_S:
         session.rclpy.spin_once(session.node, timeout_sec=0.1)
         now = (len(session.node.get_node_names()), len(session.node.get_service_names_and_types()),
                len(session.node.get_topic_names_and_types()))

@@ -114,6 +114,8 @@ def test_sigterm_handler_raises_rather_than_taking_a_lock():
     # A handler that set a threading.Event could deadlock on the lock the interrupted main thread
     # held inside Event.wait (it hung a SIGTERM'd simulator now and then); raising cannot.
     from swiftpro_ros import sim_main
+    from swiftpro_ros.processes import stop_like_ctrl_c
 
+    assert sim_main.stop_like_ctrl_c is stop_like_ctrl_c  # the one the simulator installs
     with pytest.raises(KeyboardInterrupt):
-        sim_main._stop_like_ctrl_c(signal.SIGTERM, None)
+        stop_like_ctrl_c(signal.SIGTERM, None)

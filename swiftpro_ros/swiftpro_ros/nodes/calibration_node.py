@@ -51,8 +51,9 @@ class CalibrationNode(Node):
                             callback_group=group)
 
     def _tell_driver(self, path: Path) -> str:
+        driver = self.resolve_service_name(self.driver)  # in this node's namespace unless absolute
         if not self.set_parameters.wait_for_service(timeout_sec=5.0):
-            return f"the driver {self.driver} is not running: load {path} yourself (calibration_file)"
+            return f"the driver {driver} is not running: load {path} yourself (calibration_file)"
         request = SetParameters.Request(parameters=[Parameter(name="calibration_file", value=ParameterValue(
             type=ParameterType.PARAMETER_STRING, string_value=str(path)))])
         # Twice if need be (setting a parameter again is harmless): right after discovery Fast DDS
@@ -65,7 +66,7 @@ class CalibrationNode(Node):
                 break
             self.set_parameters.remove_pending_request(future)
         else:
-            return f"the driver {self.driver} did not answer; load {path} yourself"
+            return f"the driver {driver} did not answer; load {path} yourself"
         result = future.result().results[0]
         return "the driver now uses it" if result.successful else f"the driver refused it: {result.reason}"
 
