@@ -121,7 +121,7 @@ def _largest_std(normal: np.ndarray, index: list[int], trial: list[int], norms: 
 
 def choose_free(normal: np.ndarray, names: tuple[str, ...], candidates: list[str] | None = None,
                 max_calibrability: float = MAX_CALIBRABILITY, sigma2: float | None = None,
-                max_std: float | None = None) -> tuple[list[str], dict[str, str]]:
+                max_std: float | None = None, first: tuple[str, ...] = ()) -> tuple[list[str], dict[str, str]]:
     """Pick the parameters to identify so that their calibrability stays within ``max_calibrability``;
     the rest are held fixed, each with the reason.
 
@@ -129,7 +129,8 @@ def choose_free(normal: np.ndarray, names: tuple[str, ...], candidates: list[str
     independent column first, like QR with column pivoting on J), keeping a column only if the
     chosen set stays well conditioned and, given the noise ``sigma2`` (mm^2 per coordinate), no
     chosen parameter's standard deviation exceeds ``max_std``. Works on J^T J, so it costs O(P^3)
-    whatever the data size.
+    whatever the data size. The ``first`` names are taken before all others (in pivot order among
+    themselves), so a trade between one of them and another name holds the other.
     """
     candidates = list(candidates or names)
     index = [names.index(n) for n in candidates]
@@ -138,8 +139,10 @@ def choose_free(normal: np.ndarray, names: tuple[str, ...], candidates: list[str
     remaining = [j for j in range(len(candidates)) if norms[j] > 0]
     residual = ns.copy()
     order: list[int] = []
+    preferred = {j for j in remaining if candidates[j] in first}
     while remaining:  # pivoted Cholesky: take the column with the most unexplained variance
-        j = max(remaining, key=lambda k: residual[k, k])
+        pool = [k for k in remaining if k in preferred] or remaining
+        j = max(pool, key=lambda k: residual[k, k])
         order.append(j)
         remaining.remove(j)
         pivot = residual[j, j]

@@ -18,6 +18,7 @@ from threadpoolctl import ThreadpoolController
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.setups import Setups, SetupModel
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.corrections import BODY_NAMES, NONE, TERMS, Corrections
@@ -87,6 +88,7 @@ class Estimate:
     tracker_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     tracker_translation_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
     corrections: Corrections = NONE
+    setup: dict[str, float] = field(default_factory=dict)  # the setup's unknowns (setups.py), by name
 
 
 class Jacobian:
@@ -152,9 +154,12 @@ class Jacobian:
 class Problem:
     """Residuals (predicted - measured, mm) and their Jacobian by every unknown, for a data set."""
 
-    def __init__(self, data: PoseData, identify_tracker: bool = False, terms: tuple[str, ...] = ()) -> None:
-        if data.points_mm is None:
-            raise CalibrationError("calibration needs measured points (x_mm,y_mm,z_mm)")
+    def __init__(self, data: PoseData, identify_tracker: bool = False, terms: tuple[str, ...] = (),
+                 setups: Setups | None = None) -> None:
+        if data.points_mm is None and not data.has_setups:
+            raise CalibrationError("calibration needs measured points (x_mm,y_mm,z_mm), contacts or holes (surface)")
+        if identify_tracker and not data.is_point.any():
+            raise CalibrationError("the tracker frame needs measured points: these data have none")
         unknown = [t for t in terms if t not in TERMS]
         if unknown:
             raise CalibrationError(f"unknown term(s): {', '.join(unknown)} (known: {', '.join(TERMS)})")
@@ -164,7 +169,17 @@ class Problem:
         self.identify_tracker = identify_tracker
         self.terms = tuple(t for t in TERMS if t in terms)
         self.correction_names: tuple[str, ...] = tuple(n for t in self.terms for n in TERMS[t])
-        self.names: tuple[str, ...] = NAMES + self.correction_names + (TRACKER_NAMES if identify_tracker else ())
+        self.setup = SetupModel(setups or Setups(), data) if data.has_setups else None
+        self.setup_names: tuple[str, ...] = self.setup.names if self.setup else ()
+        self.names: tuple[str, ...] = (NAMES + self.correction_names + (TRACKER_NAMES if identify_tracker else ())
+                                       + self.setup_names)
+        # What each pose's prediction is compared with: its point; a contact's or hole's residual is 0.
+        self.measured = np.zeros((len(data), 3)) if data.points_mm is None else np.nan_to_num(data.points_mm)
+        self.measurements = data.measurements
+
+    def setup_rows(self) -> np.ndarray:
+        """The setup poses in the order ``SetupModel`` takes them: contacts, then holes."""
+        return np.concatenate([self.setup.contacts, self.setup.holes]) if self.setup else np.zeros(0, dtype=int)
 
     def vector(self, estimate: Estimate) -> np.ndarray:
         """Every unknown's value in the units of its name (the tracker rotation as a rotation
@@ -172,11 +187,43 @@ class Problem:
         parts = [estimate.geometry.values, np.array([estimate.corrections[n] for n in self.correction_names])]
         if self.identify_tracker:
             parts += [estimate.tracker_translation_mm, np.degrees(rotation_to_vector(estimate.tracker_rotation))]
+        parts.append(np.array([estimate.setup[n] for n in self.setup_names]))
         return np.concatenate(parts)
 
     def predict(self, estimate: Estimate, data: PoseData | None = None,
                 derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
-        data = data or self.data
+        """Each pose's prediction: its tracker point; for a contact or a hole, its residual."""
+        if self.setup is not None and data is None:
+            return self._predict_with_setups(estimate, derivatives)
+        return self._predict(estimate, data or self.data, derivatives)
+
+    def _predict_with_setups(self, estimate: Estimate, derivatives: bool) -> tuple[np.ndarray, Jacobian | None]:
+        """Setup data are hundreds of poses, not millions: one block, assembled from the model frame."""
+        robot, model_block = self._predict(estimate, self.data, derivatives, model_frame=True)
+        n_model = len(NAMES) + len(self.correction_names)
+        out = np.zeros_like(robot)
+        block = np.zeros((3, len(self.names), len(robot))) if derivatives else None
+        points = self.data.is_point
+        rt = estimate.tracker_rotation.T
+        out[points] = (robot[points] - estimate.tracker_translation_mm) @ rt.T
+        rows = self.setup_rows()
+        residual, d_tool = self.setup.residuals(robot[rows], estimate.setup)
+        out[rows] = residual
+        if not derivatives:
+            return out, None
+        block[:, :n_model, points] = np.tensordot(rt, model_block[:, :, points], axes=(1, 0))
+        if self.identify_tracker:
+            block[:, n_model:n_model + 3, points] = -rt[:, :, None]
+            block[:, n_model + 3:n_model + 6, points] = skew(out[points]).transpose(1, 2, 0) * DEG
+        block[:, :n_model, rows] = np.einsum("mij,jkm->ikm", d_tool, model_block[:, :, rows])
+        first = len(self.names) - len(self.setup_names)
+        block[:, first:, rows] = self.setup.d_unknowns(robot[rows], estimate.setup).transpose(1, 2, 0)
+        return out, Jacobian([block], [Jacobian.block_normal(block)])
+
+    def _predict(self, estimate: Estimate, data: PoseData, derivatives: bool,
+                 model_frame: bool = False) -> tuple[np.ndarray, Jacobian | np.ndarray | None]:
+        """Tracker points (and their Jacobian); ``model_frame``: the model's tool points and their
+        (3, n_model, N) derivatives by the model's unknowns, before any tracker frame."""
         angles = data.angles_deg
         size = block_size(len(angles))
         starts = range(0, len(angles), size)
@@ -199,7 +246,7 @@ class Problem:
                 pose = start + error.poses[0]
                 raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): {error}") from None
             robot = solution.tool @ tilt.T if corrections.tilted else solution.tool
-            points = (robot - estimate.tracker_translation_mm) @ rt.T
+            points = robot if model_frame else (robot - estimate.tracker_translation_mm) @ rt.T
             if not derivatives:
                 return points, None, None
             d_rigid = solution.d_tool_by_axis
@@ -221,6 +268,8 @@ class Problem:
                 for k, name in body:
                     block[:, n_params + k] = by_name[name].T
             n_model = n_params + n_corr
+            if model_frame:
+                return robot, block, None
             if not self.identify_tracker:
                 block = np.tensordot(rt, block, axes=(1, 0)) if np.any(rt != np.eye(3)) else block
             else:
@@ -235,12 +284,14 @@ class Problem:
         # numpy releases the GIL, so threads use every core; blocks keep the temporaries in cache.
         parts = list(_POOL.map(solve, starts)) if len(starts) > 1 else [solve(0)]
         points = np.concatenate([p[0] for p in parts]) if len(parts) > 1 else parts[0][0]
+        if model_frame:
+            return points, np.concatenate([p[1] for p in parts], axis=2) if derivatives else None
         return points, Jacobian([p[1] for p in parts], [p[2] for p in parts]) if derivatives else None
 
     def residuals(self, estimate: Estimate, derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         """(N, 3) residuals and, when asked, their Jacobian."""
         points, jac = self.predict(estimate, derivatives=derivatives)
-        return points - self.data.points_mm, jac
+        return points - self.measured, jac
 
     def step(self, estimate: Estimate, delta: np.ndarray) -> Estimate:
         """Apply an update given in the units of the names."""
@@ -250,18 +301,26 @@ class Problem:
         if c:
             corrections = corrections.with_values(**{name: corrections[name] + float(d)
                                                      for name, d in zip(self.correction_names, delta[n:n + c])})
+        first = len(self.names) - len(self.setup_names)
+        setup = {name: estimate.setup[name] + float(d) for name, d in zip(self.setup_names, delta[first:])}
         if not self.identify_tracker:
-            return replace(estimate, geometry=geometry, corrections=corrections)
+            return replace(estimate, geometry=geometry, corrections=corrections, setup=setup)
         t = n + c
         rotation = estimate.tracker_rotation @ rotation_from_vector(delta[t + 3:t + 6] * DEG)
-        return Estimate(geometry, rotation, estimate.tracker_translation_mm + delta[t:t + 3], corrections)
+        return Estimate(geometry, rotation, estimate.tracker_translation_mm + delta[t:t + 3], corrections, setup)
 
     def initial_estimate(self, geometry: Geometry | None = None, corrections: Corrections = NONE) -> Estimate:
         """Nominal geometry (no corrections); with tracker identification, the frame that best
         aligns that model."""
         geometry = geometry or Geometry.nominal()
+        setup: dict[str, float] = {}
+        robot = None
+        if self.setup is not None or self.identify_tracker:
+            robot, _ = self._predict(Estimate(geometry, corrections=corrections), self.data, False, model_frame=True)
+        if self.setup is not None:  # the surfaces and placements that best fit this model
+            setup = self.setup.initial_values(robot[self.setup_rows()])
         if not self.identify_tracker:
-            return Estimate(geometry, corrections=corrections)
-        robot_points, _ = self.predict(Estimate(geometry, corrections=corrections))
-        rotation, translation = kabsch(self.data.points_mm, robot_points)
-        return Estimate(geometry, rotation, translation, corrections)
+            return Estimate(geometry, corrections=corrections, setup=setup)
+        points = self.data.is_point
+        rotation, translation = kabsch(self.data.points_mm[points], robot[points])
+        return Estimate(geometry, rotation, translation, corrections, setup)

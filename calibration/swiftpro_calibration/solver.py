@@ -17,6 +17,7 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, MAX_STD, Identifiability, analyze, choose_free
 from swiftpro_calibration.problem import Estimate, Jacobian, Problem, blocks_in_parallel
+from swiftpro_calibration.setups import Setups
 from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 
@@ -42,6 +43,8 @@ class FitOptions:
     # The identifiability analyses at the start and at the solution (a QR of the Jacobian each);
     # a refit whose free set is given already (a validation fold) has no use for them.
     analyse: bool = True
+    # What a tracker-free data set's surfaces and templates are known to be (``setups.py``).
+    setups: Setups | None = None
 
 
 @dataclass
@@ -93,13 +96,14 @@ class _Run:
     cost: float
     history: list[np.ndarray]
     costs: list[float]
+    measurements: int  # measured coordinates (a contact has one, a point three)
     iterations: int = 0
     converged: bool = False
 
     @classmethod
     def start(cls, point: _Point, jac: Jacobian, problem: Problem) -> _Run:
         return cls(point.estimate, point.residual, jac, jac.normal(point.weights), point.weights, point.cost,
-                   [problem.vector(point.estimate)], [point.cost])
+                   [problem.vector(point.estimate)], [point.cost], problem.measurements)
 
     def move_to(self, point: _Point, jac: Jacobian, problem: Problem) -> None:
         """Take ``point`` (its Jacobian ``jac``) as the estimate, and record it."""
@@ -144,14 +148,17 @@ def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray | None:
 def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max_calibrability: float) -> Identifiability:
     triangle = run.jac.triangle()
     return analyze(triangle if columns is None else triangle[:, columns], names, max_calibrability,
-                   measurements=run.residual.size)
+                   measurements=run.measurements)
 
 
 def _choose(run: _Run, problem: Problem, unknown: list[str], options: FitOptions,
             sigma2: float | None = None) -> tuple[list[str], dict[str, str]]:
     """The parameters to identify at the run's estimate, and why each other one is held fixed."""
+    # The setup's unknowns first: where one trades with an arm parameter (a template's yaw with the
+    # base offset), the arm's is the one the data cannot see, and is held (and said so).
     free, fixed = choose_free(run.normal, problem.names, unknown, options.max_calibrability,
-                              sigma2=sigma2, max_std=options.max_std if sigma2 is not None else None)
+                              sigma2=sigma2, max_std=options.max_std if sigma2 is not None else None,
+                              first=problem.setup_names)
     fixed.update({n: "held fixed by request" for n in options.fixed})
     return free, fixed
 
@@ -167,7 +174,7 @@ def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict
     fit is no better on held-out poses (worse, measured), its values unphysical, and far outside
     the data it may not close its loops at all.
     """
-    sigma2 = _sigma2(run.cost, run.residual.size, len(free))
+    sigma2 = _sigma2(run.cost, run.measurements, len(free))
     bounded, reasons = _choose(run, problem, unknown, options, sigma2)
     if set(bounded) == set(free):
         return free, fixed, np.array([problem.names.index(n) for n in free])
@@ -206,7 +213,7 @@ def _final_analysis(run: _Run, free: list[str], columns: np.ndarray, normal: np.
     if options.free is None:
         try:
             return analyze(np.linalg.cholesky(normal).T, tuple(free), options.max_calibrability,
-                           measurements=run.residual.size)
+                           measurements=run.measurements)
         except np.linalg.LinAlgError:
             pass
     return _analysis(run, tuple(free), columns, options.max_calibrability)
@@ -269,7 +276,7 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
     first full (undamped) step."""
     lam = 0.0
     run.converged = False
-    m = run.residual.size
+    m = run.measurements
     for _ in range(options.max_iterations):
         a = run.normal[np.ix_(columns, columns)]
         g = run.jac.gradient(run.weights, run.residual)[columns]
@@ -346,12 +353,12 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
 def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corrections: Corrections,
          say: Progress) -> FitResult:
     began = time.perf_counter()
-    problem = Problem(data, options.identify_tracker, options.terms)
+    problem = Problem(data, options.identify_tracker, options.terms, options.setups)
     estimate = problem.initial_estimate(start, start_corrections)
     residual, jac = problem.residuals(estimate, derivatives=True)
     unknown = [n for n in problem.names if n not in options.fixed]
-    if len(data) * 3 <= len(unknown):
-        raise CalibrationError(f"{len(data)} poses give {3 * len(data)} coordinates, too few for "
+    if problem.measurements <= len(unknown):
+        raise CalibrationError(f"{len(data)} poses give {problem.measurements} coordinates, too few for "
                                f"{len(unknown)} parameters: measure at least {len(unknown) // 3 + 1} poses "
                                "(in practice several times more)")
     if options.free is not None:
@@ -392,7 +399,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
     estimate, residual = run.estimate, run.residual
     columns = np.array([problem.names.index(n) for n in free])
     after = np.linalg.norm(residual, axis=1)
-    m, n = residual.size, len(free)
+    m, n = problem.measurements, len(free)
     sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
     normal = (run.jac.normal() if options.robust else run.normal)[np.ix_(columns, columns)]
     try:

@@ -126,8 +126,8 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
     """Choose the terms (see the module); returns the choice and the full fit it was judged from."""
     say = progress or (lambda _line: None)
     candidates = candidate_terms(options) if candidates is None else candidates
-    unknowns = len(Problem(data, options.identify_tracker, candidates).names) - len(options.fixed)
-    if 3 * len(data) < 2 * unknowns:  # judging terms needs room beyond fitting them
+    unknowns = len(Problem(data, options.identify_tracker, candidates, options.setups).names) - len(options.fixed)
+    if data.measurements < 2 * unknowns:  # judging terms needs room beyond fitting them
         rigid = fit(data, replace(options, terms=()), progress=progress)
         say(f"terms: {len(data)} poses are too few to judge non-geometric terms (at least {-(-2 * unknowns // 3)}): "
             "the geometry alone")
@@ -145,10 +145,10 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
     rough = fit(sample, replace(options, terms=(), max_iterations=PREFIT_ITERATIONS, analyse=False))
     say(f"terms: fitting the geometry with every candidate term ({', '.join(candidates)})")
     full = fit(data, replace(options, terms=candidates), start=rough.estimate.geometry, progress=progress)
-    nominal = Problem(data, options.identify_tracker)
+    nominal = Problem(data, options.identify_tracker, setups=options.setups)
     before = np.linalg.norm(nominal.residuals(nominal.initial_estimate())[0], axis=1)
     full = replace(full, rms_before_mm=float(np.sqrt(np.mean(before ** 2))), residual_norms_before=before)
-    problem = Problem(data, options.identify_tracker, candidates)
+    problem = Problem(data, options.identify_tracker, candidates, options.setups)
     model = _Linearisation(problem, full)
     names_of = {t: [n for n in TERMS[t] if n in full.free] for t in candidates}
     current = [t for t in candidates if names_of[t]]

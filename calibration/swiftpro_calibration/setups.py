@@ -1,0 +1,240 @@
+"""What a tracker-free setup knows and what it leaves to the fit: surfaces the tip touched and
+templates whose holes it was seated in.
+
+A surfaces file (YAML) says what is known of each surface; a surface it does not name is an
+unknown plane of its own::
+
+    surfaces:
+      table: {}                               # an unknown plane: height and two slopes, fitted
+      block: {on: table, height_mm: 25.00}    # parallel to the table, 25 mm above it
+      box: {on: table}                        # parallel to the table, its height fitted
+    template:
+      seat_mm: 0.0                            # how high a seated tip is above the template's surface (else fitted)
+
+Unknowns, in the model's frame (the firmware frame of the calibrated model, mm and degrees): per
+surface without ``on``, ``<surface>_height_mm`` (z at x = y = 0) and ``<surface>_slope_x_deg``,
+``_slope_y_deg`` (z = h + tan(sx) x + tan(sy) y); per surface ``on`` another without a known height,
+``<surface>_height_mm`` (above it, perpendicular); per template placement ``template_<name>_x_mm``,
+``_y_mm``, ``_yaw_deg`` (its origin and its x axis's heading on its surface); and
+``template_seat_mm`` unless the file gives it.
+
+Residuals: a contact's is the height of the model's tool point above its surface (one
+coordinate, in z); a hole's is the model's tool point minus the hole (three).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
+
+DEG = np.pi / 180.0
+SEAT = "template_seat_mm"
+DIFFERENCE_STEP = 1e-6  # of a setup unknown, for its central differences (its effect is smooth and cheap)
+
+
+@dataclass(frozen=True)
+class Surface:
+    on: str | None = None  # the surface it lies on (parallel to it), None: a plane of its own
+    height_mm: float | None = None  # above ``on``, perpendicular; None: fitted
+
+
+@dataclass(frozen=True)
+class Setups:
+    surfaces: dict[str, Surface] = field(default_factory=dict)
+    seat_mm: float | None = None  # a seated tip above the template's surface; None: fitted
+
+    @classmethod
+    def load(cls, path: str | Path | None) -> Setups:
+        if path is None:
+            return cls()
+        try:
+            document = yaml.safe_load(Path(path).read_text()) or {}
+        except (OSError, yaml.YAMLError) as error:
+            raise CalibrationError(f"cannot read the surfaces file {path}: {error}") from None
+        return cls.from_dict(document, str(path))
+
+    @classmethod
+    def from_dict(cls, document: dict, source: str = "surfaces") -> Setups:
+        if not isinstance(document, dict) or set(document) - {"surfaces", "template"}:
+            raise CalibrationError(f"{source}: expected the keys surfaces and template")
+        surfaces = {}
+        for name, spec in (document.get("surfaces") or {}).items():
+            spec = spec or {}
+            if not isinstance(spec, dict) or set(spec) - {"on", "height_mm"}:
+                raise CalibrationError(f"{source}: surface {name}: expected on and height_mm")
+            height = spec.get("height_mm")
+            if height is not None and not (isinstance(height, (int, float)) and np.isfinite(height)):
+                raise CalibrationError(f"{source}: surface {name}: height_mm must be a number")
+            if height is not None and spec.get("on") is None:
+                raise CalibrationError(f"{source}: surface {name}: a height_mm needs the surface it is on (on:)")
+            surfaces[str(name)] = Surface(None if spec.get("on") is None else str(spec["on"]),
+                                          None if height is None else float(height))
+        seat = (document.get("template") or {}).get("seat_mm")
+        setups = cls(surfaces, None if seat is None else float(seat))
+        for name in surfaces:
+            setups.root(name)  # refuses cycles and unknown parents
+        return setups
+
+    def surface(self, name: str) -> Surface:
+        return self.surfaces.get(name, Surface())
+
+    def root(self, name: str) -> str:
+        seen = [name]
+        while (parent := self.surface(seen[-1]).on) is not None:
+            if parent in seen:
+                raise CalibrationError(f"surfaces: {' on '.join(seen + [parent])} is a cycle")
+            seen.append(parent)  # a parent the file does not name is an unknown plane of its own
+        return seen[-1]
+
+    def unknowns(self, data: PoseData) -> tuple[str, ...]:
+        """The setup's unknowns that ``data`` brings, in a fixed order."""
+        if not data.has_setups:
+            return ()
+        used = sorted({s for s in data.surface if s})
+        chain = []
+        for name in used:  # every surface a used one stands on
+            while name is not None and name not in chain:
+                chain.append(name)
+                name = self.surface(name).on
+        names: list[str] = []
+        for name in sorted(chain):
+            spec = self.surface(name)
+            if spec.on is None:
+                names += [f"{name}_height_mm", f"{name}_slope_x_deg", f"{name}_slope_y_deg"]
+            elif spec.height_mm is None:
+                names.append(f"{name}_height_mm")
+        templates = sorted({t for t, hole in zip(data.template or (), data.is_hole) if hole})
+        for name in templates:
+            names += [f"template_{name}_x_mm", f"template_{name}_y_mm", f"template_{name}_yaw_deg"]
+        if templates and self.seat_mm is None:
+            names.append(SEAT)
+        return tuple(names)
+
+    # ---- the geometry of the setup ----
+    def plane(self, name: str, values: dict[str, float]) -> tuple[np.ndarray, float]:
+        """(tan sx, tan sy) and the height at x = y = 0 of a surface, from the unknowns' values."""
+        spec = self.surface(name)
+        if spec.on is None:
+            slopes = np.tan(np.array([values[f"{name}_slope_x_deg"], values[f"{name}_slope_y_deg"]]) * DEG)
+            return slopes, values[f"{name}_height_mm"]
+        slopes, height = self.plane(spec.on, values)
+        above = spec.height_mm if spec.height_mm is not None else values[f"{name}_height_mm"]
+        return slopes, height + above * float(np.sqrt(1.0 + slopes @ slopes))
+
+    def hole(self, surface: str, template: str, grid_mm: np.ndarray, values: dict[str, float]) -> np.ndarray:
+        """(N, 3) the holes' points: on the surface's plane, the template turned by its yaw about
+        the plane's normal, a seated tip ``seat`` along that normal."""
+        slopes, height = self.plane(surface, values)
+        x0, y0 = values[f"template_{template}_x_mm"], values[f"template_{template}_y_mm"]
+        yaw = values[f"template_{template}_yaw_deg"] * DEG
+        normal = np.array([-slopes[0], -slopes[1], 1.0]) / np.sqrt(1.0 + slopes @ slopes)
+        heading = np.array([np.cos(yaw), np.sin(yaw), slopes[0] * np.cos(yaw) + slopes[1] * np.sin(yaw)])
+        u = heading / np.linalg.norm(heading)
+        v = np.cross(normal, u)
+        origin = np.array([x0, y0, height + slopes[0] * x0 + slopes[1] * y0])
+        seat = self.seat_mm if self.seat_mm is not None else values[SEAT]
+        return origin + grid_mm[:, :1] * u + grid_mm[:, 1:2] * v + seat * normal
+
+
+class SetupModel:
+    """The residuals of a data set's contacts and holes, and their derivatives, for the model's tool points."""
+
+    def __init__(self, setups: Setups, data: PoseData) -> None:
+        self.setups = setups
+        self.names = setups.unknowns(data)
+        self.contacts = np.flatnonzero(data.is_contact)
+        self.holes = np.flatnonzero(data.is_hole)
+        surface = data.surface or ("",) * len(data)
+        template = data.template or ("",) * len(data)
+        self.contact_groups = _groups([surface[i] for i in self.contacts])
+        self.hole_groups = _groups([(surface[i], template[i]) for i in self.holes])
+        placed: dict[str, str] = {}
+        for surface_name, template_name in self.hole_groups:
+            if placed.setdefault(template_name, surface_name) != surface_name:
+                raise CalibrationError(f"template placement {template_name} lies on {placed[template_name]} and on "
+                                       f"{surface_name}: a placement is on one surface (moved, it is a new one)")
+        self.grid = data.grid_mm[self.holes] if len(self.holes) else np.zeros((0, 2))
+
+    def residuals(self, tool: np.ndarray, values: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        """For the setup poses' tool points (contacts then holes, (M, 3), model frame): residuals (M, 3)
+        and d residual / d tool point (M, 3, 3)."""
+        n_contacts = len(self.contacts)
+        out = np.zeros((len(tool), 3))
+        d_tool = np.zeros((len(tool), 3, 3))
+        for name, rows in self.contact_groups.items():
+            slopes, height = self.setups.plane(name, values)
+            p = tool[rows]
+            out[rows, 2] = p[:, 2] - height - p[:, :2] @ slopes
+            d_tool[rows, 2] = [-slopes[0], -slopes[1], 1.0]
+        for (surface, template), rows in self.hole_groups.items():
+            out[n_contacts + rows] = tool[n_contacts + rows] - self.setups.hole(surface, template, self.grid[rows], values)
+            d_tool[n_contacts + rows] = np.eye(3)
+        return out, d_tool
+
+    def d_unknowns(self, tool: np.ndarray, values: dict[str, float]) -> np.ndarray:
+        """(M, 3, len(names)): d residual / d each setup unknown, by central differences."""
+        out = np.zeros((len(tool), 3, len(self.names)))
+        for k, name in enumerate(self.names):
+            up, down = dict(values), dict(values)
+            up[name] += DIFFERENCE_STEP
+            down[name] -= DIFFERENCE_STEP
+            out[:, :, k] = (self.residuals(tool, up)[0] - self.residuals(tool, down)[0]) / (2 * DIFFERENCE_STEP)
+        return out
+
+    def initial_values(self, tool: np.ndarray) -> dict[str, float]:
+        """The setup's unknowns that best fit the given model's tool points (least squares per surface
+        and per placement): planes through the contacts, each placement by a 2D Procrustes."""
+        values = {name: 0.0 for name in self.names}
+        contacts = tool[:len(self.contacts)]
+        holes = tool[len(self.contacts):]
+        by_root: dict[str, list[np.ndarray]] = {}
+        for name, rows in self.contact_groups.items():
+            by_root.setdefault(self.setups.root(name), []).append(contacts[rows])
+        for (surface, _), rows in self.hole_groups.items():  # holes count for a plane with no contact
+            by_root.setdefault(self.setups.root(surface), []).append(holes[rows])
+        for root, parts in by_root.items():
+            points = np.vstack(parts)
+            if f"{root}_height_mm" not in values:
+                continue
+            if len(points) >= 3:
+                design = np.column_stack([np.ones(len(points)), points[:, 0], points[:, 1]])
+                (h, a, b), *_ = np.linalg.lstsq(design, points[:, 2], rcond=None)
+            else:
+                h, a, b = float(points[:, 2].mean()), 0.0, 0.0
+            values[f"{root}_height_mm"] = float(h)
+            values[f"{root}_slope_x_deg"], values[f"{root}_slope_y_deg"] = float(np.arctan(a) / DEG), float(np.arctan(b) / DEG)
+        for name, rows in self.contact_groups.items():  # a fitted height above another: the mean gap
+            key = f"{name}_height_mm"
+            if self.setups.surface(name).on is not None and key in values:
+                values[key] = 0.0
+                slopes, height = self.setups.plane(name, values)
+                p = contacts[rows]
+                values[key] = float(np.mean(p[:, 2] - height - p[:, :2] @ slopes) / np.sqrt(1.0 + slopes @ slopes))
+        for (_, template), rows in self.hole_groups.items():
+            grid, seen = self.grid[rows], holes[rows, :2]
+            if len(rows) >= 2:
+                gc, sc = grid.mean(axis=0), seen.mean(axis=0)
+                cross = (grid - gc).T @ (seen - sc)
+                yaw = float(np.arctan2(cross[0, 1] - cross[1, 0], cross[0, 0] + cross[1, 1]))
+            else:
+                gc, sc, yaw = grid[0], seen[0], 0.0
+            turn = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+            origin = sc - turn @ gc
+            values[f"template_{template}_x_mm"], values[f"template_{template}_y_mm"] = float(origin[0]), float(origin[1])
+            values[f"template_{template}_yaw_deg"] = yaw / DEG
+        if SEAT in values and len(self.holes):
+            values[SEAT] = 0.0
+            values[SEAT] = float(np.mean(self.residuals(tool, values)[0][len(self.contacts):, 2]))
+        return values
+
+
+def _groups(keys: list) -> dict:
+    groups: dict = {}
+    for row, key in enumerate(keys):
+        groups.setdefault(key, []).append(row)
+    return {key: np.array(rows) for key, rows in groups.items()}

@@ -1,0 +1,152 @@
+"""The simulated arm's table and what lies on it, for calibration without a tracker: a table plane
+that is not quite level, gauge blocks of stated height, a template with holes at known spacing
+placed where nobody measured, and the suction cup's tip switch.
+
+Physics, not the calibration's model: the tip switch closes after the cup's spring has given
+``spring_travel_mm`` (so at the trigger the true tool point is that far below the surface), with a
+repeatability of ``trigger_noise_mm``; a tip seated in a hole by hand sits ``seat_mm`` above the
+template's surface, within ``seating_noise_mm`` of the hole's centre. The readings the arm reports
+are its encoders' (their errors and 12-bit steps), of joints where the true mechanism (with its
+unmodelled errors) puts the tool there.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.arm import ENCODER_STEP_DEG
+from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
+
+DEG = np.pi / 180.0
+
+
+@dataclass(frozen=True)
+class Plane:
+    """z = height + tan(slope_x) x + tan(slope_y) y, robot frame (mm, degrees)."""
+
+    height_mm: float
+    slope_x_deg: float = 0.0
+    slope_y_deg: float = 0.0
+
+    def z(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return self.height_mm + np.tan(self.slope_x_deg * DEG) * x + np.tan(self.slope_y_deg * DEG) * y
+
+    def normal(self) -> np.ndarray:
+        n = np.array([-np.tan(self.slope_x_deg * DEG), -np.tan(self.slope_y_deg * DEG), 1.0])
+        return n / np.linalg.norm(n)
+
+    def raised(self, height_mm: float) -> Plane:
+        """The parallel plane ``height_mm`` above (perpendicular): a block's top on this plane."""
+        return Plane(self.height_mm + height_mm / self.normal()[2], self.slope_x_deg, self.slope_y_deg)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where a template lies: its origin (mm) and its x axis's heading (deg) on a surface."""
+
+    surface: str
+    x_mm: float
+    y_mm: float
+    yaw_deg: float
+
+
+@dataclass(frozen=True)
+class Scene:
+    table: Plane = Plane(-95.0, 0.15, -0.10)
+    blocks_mm: dict[str, float] = field(default_factory=lambda: {"block": 25.0})  # gauge blocks on the table
+    pitch_mm: float = 8.0  # the template's hole spacing (a LEGO baseplate's)
+    seat_mm: float = 0.8  # a seated tip above the template's surface
+    spring_travel_mm: float = 1.2  # the cup gives this much before the tip switch closes
+    trigger_noise_mm: float = 0.01  # the switch's repeatability, 1 sigma
+    seating_noise_mm: float = 0.02  # a tip seated by hand: off the hole's centre, 1 sigma per axis
+    placements: dict[str, Placement] = field(default_factory=lambda: {
+        "on_table": Placement("table", 150.0, -90.0, 12.0),
+        "on_block": Placement("block", 170.0, 60.0, -7.0)})
+
+    def surface(self, name: str) -> Plane:
+        if name == "table":
+            return self.table
+        if name in self.blocks_mm:
+            return self.table.raised(self.blocks_mm[name])
+        raise ValueError(f"the scene has no surface {name!r} (it has table, {', '.join(self.blocks_mm)})")
+
+    def hole(self, template: str, grid_mm: np.ndarray) -> np.ndarray:
+        """(N, 3) where a seated tip's point is for the holes at ``grid_mm`` (template coordinates)."""
+        place = self.placements[template]
+        plane = self.surface(place.surface)
+        slopes = np.tan(np.array([plane.slope_x_deg, plane.slope_y_deg]) * DEG)
+        yaw = place.yaw_deg * DEG
+        normal = plane.normal()
+        heading = np.array([np.cos(yaw), np.sin(yaw), slopes[0] * np.cos(yaw) + slopes[1] * np.sin(yaw)])
+        u = heading / np.linalg.norm(heading)
+        v = np.cross(normal, u)
+        origin = np.array([place.x_mm, place.y_mm, float(plane.z(np.array(place.x_mm), np.array(place.y_mm)))])
+        grid = np.atleast_2d(grid_mm)
+        return origin + grid[:, :1] * u + grid[:, 1:2] * v + self.seat_mm * normal
+
+
+def readings_of(joints_deg: np.ndarray, errors: UnmodelledErrors, phase_deg: np.ndarray | None = None) -> np.ndarray:
+    """What the encoders report for joints (their error, 12-bit counts)."""
+    reading = joints_deg + errors.encoder_error_deg(joints_deg) if errors.any else joints_deg
+    phase = np.zeros(3) if phase_deg is None else phase_deg
+    return np.round((reading - phase) / ENCODER_STEP_DEG) * ENCODER_STEP_DEG + phase
+
+
+def true_tool(truth: Geometry, errors: UnmodelledErrors, joints_deg: np.ndarray) -> np.ndarray:
+    if errors.any:
+        return errors.tool_points(truth, joints_deg)
+    from swiftpro_ros.kinematics import vector_loop
+
+    return vector_loop.tool_point(truth, *np.atleast_2d(joints_deg).T)
+
+
+def probed_joints(truth: Geometry, scene: Scene, surface: str, targets_xy: np.ndarray,
+                  errors: UnmodelledErrors = NONE, seed: int = 0) -> np.ndarray:
+    """(N, 3) the joints where a descent over each target (firmware frame x, y) closes the tip switch.
+
+    The arm goes down the firmware's vertical line at the target; the steppers' angles are the
+    firmware's IK of the commanded point, the joints lag them by the backlash of a descent, and the
+    switch closes once the true tool point is ``spring_travel_mm`` (plus the switch's scatter) below
+    the surface under it. Bisection on the commanded height: the true height falls monotonically.
+    """
+    rng = np.random.default_rng(seed)
+    xy = np.atleast_2d(targets_xy).astype(float)
+    plane = scene.surface(surface)
+    depth = scene.spring_travel_mm + rng.normal(0.0, scene.trigger_noise_mm, len(xy))
+
+    def joints_at(z: np.ndarray) -> np.ndarray:
+        angles = np.column_stack(firmware.ik(xy[:, 0], xy[:, 1], z))
+        going = angles - np.column_stack(firmware.ik(xy[:, 0], xy[:, 1], z + 0.5))  # direction of a descent
+        return angles + errors.backlash_lag_deg(going) if errors.any else angles
+
+    def gap(z: np.ndarray) -> np.ndarray:
+        tool = true_tool(truth, errors, joints_at(z))
+        return tool[:, 2] - plane.z(tool[:, 0], tool[:, 1]) + depth
+
+    low, high = plane.z(xy[:, 0], xy[:, 1]) - 30.0, plane.z(xy[:, 0], xy[:, 1]) + 30.0
+    for _ in range(50):  # 60 mm / 2^50: far below any step
+        middle = 0.5 * (low + high)
+        above = gap(middle) > 0
+        low, high = np.where(above, low, middle), np.where(above, middle, high)
+    return joints_at(0.5 * (low + high))
+
+
+def seated_joints(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndarray,
+                  errors: UnmodelledErrors = NONE, seed: int = 0) -> np.ndarray:
+    """(N, 3) the joints with the tip seated by hand in the holes at ``grid_mm`` (motors off: no
+    backlash, the encoders read the joints): Newton on the true mechanism from the firmware's IK."""
+    rng = np.random.default_rng(seed)
+    goal = scene.hole(template, grid_mm) + rng.normal(0.0, scene.seating_noise_mm, (len(np.atleast_2d(grid_mm)), 3))
+    joints = np.column_stack(firmware.ik(*goal.T))
+    for _ in range(8):
+        tool = true_tool(truth, errors, joints)
+        jac = np.empty((len(joints), 3, 3))
+        for k in range(3):
+            step = np.zeros(3)
+            step[k] = 1e-4
+            jac[:, :, k] = (true_tool(truth, errors, joints + step) - true_tool(truth, errors, joints - step)) / 2e-4
+        joints = joints - np.linalg.solve(jac, (tool - goal)[:, :, None])[:, :, 0]
+    return joints
