@@ -12,6 +12,7 @@ from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.recording import load_poses
+from swiftpro_calibration.setups import Setups
 from swiftpro_calibration.terms import parse_terms
 from swiftpro_calibration.solver import FitOptions
 from swiftpro_ros.errors import SwiftproError
@@ -25,7 +26,7 @@ from swiftpro_ros.kinematics.geometry import Geometry
 def cmd_fit(args: argparse.Namespace) -> int:
     data = load_poses(args.data)
     options = FitOptions(identify_tracker=args.tracker_frame, robust=args.robust, fixed=tuple(args.fix),
-                         max_std=args.max_std or None)
+                         max_std=args.max_std or None, setups=Setups.load(args.surfaces))
     progress = (lambda line: print(line, file=sys.stderr, flush=True)) if not args.quiet else None
     done = calibrate(data, options, args.out, Mode(args.mode), args.folds, args.plots, str(args.data), progress,
                      terms=parse_terms(args.terms))
@@ -70,9 +71,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     data = load_poses(args.data)
-    problem = Problem(data, args.tracker_frame)
+    problem = Problem(data, args.tracker_frame, setups=Setups.load(args.surfaces))
     _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
-    report = analyze(jac.triangle(), problem.names, measurements=3 * len(data))
+    report = analyze(jac.triangle(), problem.names, measurements=problem.measurements)
     print(f"{len(data)} poses, {len(problem.names)} parameters")
     print("\n".join(report.lines()))
     return 0
@@ -105,6 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--terms", default="auto", metavar="TERMS",
                    help="non-geometric terms: auto (chosen by held-out error, the default), none (the geometry "
                         "alone), or a comma-separated list of: " + ", ".join(TERMS))
+    f.add_argument("--surfaces", metavar="FILE", help="what is known of the surfaces and templates of contact and "
+                   "hole poses (YAML: blocks' heights, the seat); default every surface an unknown plane")
     f.add_argument("--folds", type=int, default=5, help="k-fold validation (0 = none)")
     f.add_argument("--mode", type=int, default=0, choices=range(4), help="end-effector mode of the data")
     f.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -124,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     a = sub.add_parser("analyze", help="identifiability of the data only (no fit)")
     a.add_argument("data")
     a.add_argument("--tracker-frame", action="store_true")
+    a.add_argument("--surfaces", metavar="FILE", help="as for fit")
     a.set_defaults(run=cmd_analyze)
     return parser
 

@@ -22,8 +22,12 @@ from swiftpro_calibration.setups import Setups, SetupModel
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.corrections import BODY_NAMES, NONE, TERMS, Corrections
-from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of
 
+# The prior's spread per kind of parameter (a quarter of what plausibility allows: a real arm's
+# part is within a few of these), and the noise scale it is weighed against (the 12-bit readings').
+PRIOR_SIGMA = {"length": 2.0, "axis": 2.0, "angle": 2.5, "tool": 15.0}
+PRIOR_SCALE_MM = 0.1
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
 DEG = np.pi / 180.0
 MAX_BLOCK_POSES = 8192  # poses per model evaluation: the derivatives' temporaries of a block fit in cache
@@ -99,10 +103,16 @@ class Jacobian:
     copied into one dense matrix (its R factor comes from a QR per block).
     """
 
-    def __init__(self, blocks: list[np.ndarray], normals: list[np.ndarray] | None = None) -> None:
+    def __init__(self, blocks: list[np.ndarray], normals: list[np.ndarray] | None = None,
+                 prior: bool = False) -> None:
         self.blocks = blocks
         self.bounds = np.cumsum([0] + [b.shape[2] for b in blocks])
         self._normals = normals  # each block's J^T J, when computed beside it
+        self.prior = prior  # the last block is the prior's rows, not data
+
+    def with_prior(self, block: np.ndarray) -> Jacobian:
+        return Jacobian(self.blocks + [block], None if self._normals is None else self._normals + [self.block_normal(block)],
+                        prior=True)
 
     @staticmethod
     def block_normal(block: np.ndarray) -> np.ndarray:
@@ -115,11 +125,14 @@ class Jacobian:
     def _split(self, per_pose: np.ndarray) -> list[np.ndarray]:
         return [per_pose[a:b] for a, b in zip(self.bounds[:-1], self.bounds[1:])]
 
-    def normal(self, weights: np.ndarray | None = None) -> np.ndarray:
-        """J^T W J, W the per-pose weights (1 when None)."""
+    def normal(self, weights: np.ndarray | None = None, data_only: bool = False) -> np.ndarray:
+        """J^T W J, W the per-pose weights (1 when None); ``data_only``: without the prior's rows."""
+        count = len(self.blocks) - (1 if data_only and self.prior else 0)
         if weights is None:
-            return sum(self._normals or [self.block_normal(block) for block in self.blocks])
-        return sum(axis @ (w * axis).T for block, w in zip(self.blocks, self._split(weights)) for axis in block)
+            normals = self._normals or [self.block_normal(block) for block in self.blocks]
+            return sum(normals[:count])
+        return sum(axis @ (w * axis).T for block, w in list(zip(self.blocks, self._split(weights)))[:count]
+                   for axis in block)
 
     def gradient(self, weights: np.ndarray | None, residual: np.ndarray) -> np.ndarray:
         """J^T W r for residuals (N, 3), W the per-pose weights (1 when None)."""
@@ -155,7 +168,7 @@ class Problem:
     """Residuals (predicted - measured, mm) and their Jacobian by every unknown, for a data set."""
 
     def __init__(self, data: PoseData, identify_tracker: bool = False, terms: tuple[str, ...] = (),
-                 setups: Setups | None = None) -> None:
+                 setups: Setups | None = None, prior: bool | None = None) -> None:
         if data.points_mm is None and not data.has_setups:
             raise CalibrationError("calibration needs measured points (x_mm,y_mm,z_mm), contacts or holes (surface)")
         if identify_tracker and not data.is_point.any():
@@ -176,6 +189,11 @@ class Problem:
         # What each pose's prediction is compared with: its point; a contact's or hole's residual is 0.
         self.measured = np.zeros((len(data), 3)) if data.points_mm is None else np.nan_to_num(data.points_mm)
         self.measurements = data.measurements
+        self.n_poses = len(data)
+        # A prior toward nominal (None: with setup data, whose thin slab near the table leaves whole
+        # families of mechanisms fitting it): residual rows after the poses', one per geometry name.
+        self.prior = data.has_setups if prior is None else prior
+        self.prior_weights = PRIOR_SCALE_MM / np.array([PRIOR_SIGMA[kind_of(n)] for n in NAMES]) if self.prior else None
 
     def setup_rows(self) -> np.ndarray:
         """The setup poses in the order ``SetupModel`` takes them: contacts, then holes."""
@@ -291,7 +309,17 @@ class Problem:
     def residuals(self, estimate: Estimate, derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         """(N, 3) residuals and, when asked, their Jacobian."""
         points, jac = self.predict(estimate, derivatives=derivatives)
-        return points - self.measured, jac
+        residual = points - self.measured
+        if not self.prior:
+            return residual, jac
+        # (value - nominal) / sigma_prior in units of PRIOR_SCALE_MM: a Gaussian prior for data of that noise.
+        prior = np.zeros((len(NAMES), 3))
+        prior[:, 0] = (estimate.geometry.values - Geometry.nominal().values) * self.prior_weights
+        if jac is not None:
+            block = np.zeros((3, len(self.names), len(NAMES)))
+            block[0, np.arange(len(NAMES)), np.arange(len(NAMES))] = self.prior_weights
+            jac = jac.with_prior(block)
+        return np.vstack([residual, prior]), jac
 
     def step(self, estimate: Estimate, delta: np.ndarray) -> Estimate:
         """Apply an update given in the units of the names."""

@@ -9,6 +9,7 @@ import yaml
 from swiftpro_calibration.accuracy import Accuracy
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import rotation_to_vector
+from swiftpro_calibration.setups import unseen_lines
 from swiftpro_calibration.solver import FitResult
 from swiftpro_calibration.terms import TermChoice
 from swiftpro_calibration.validation import Validation
@@ -16,6 +17,7 @@ from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.kinematics.geometry import NAMES
 
 
 def report_lines(result: FitResult, validation: Validation | None = None,
@@ -40,6 +42,10 @@ def report_lines(result: FitResult, validation: Validation | None = None,
     lines.append("held fixed (the data cannot see them, or asked):")
     for name, why in result.fixed.items():
         lines.append(f"  {name}: {why}")
+    unseen = unseen_lines(result.fixed) if any(n not in result.names[:len(NAMES)] for n in result.free) else []
+    if unseen and any(name.endswith(("_height_mm", "_yaw_deg")) for name in result.names[len(NAMES):]):
+        lines.append("what these surfaces and templates cannot see (no external frame), and what would show it:")
+        lines += unseen
     lines.append("")
     lines.append("identifiability at the start (nominal geometry, every parameter):")
     lines += ["  " + line for line in result.start.lines()]
@@ -100,6 +106,8 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
             "recorded_poses_rms": _rms(accuracy.recorded_mm), "workspace_rms": _rms(accuracy.workspace_mm),
             "workspace_max": float(accuracy.workspace_mm.max()),
             "workspace_share_extrapolated": float(np.mean(accuracy.outside))}
+    if result.estimate.setup:  # the surfaces and template placements, in the model's frame
+        document["setup"] = {name: float(v) for name, v in result.estimate.setup.items()}
     if "tracker_x_mm" in result.names:
         document["tracker_frame"] = {
             "translation_mm": [float(v) for v in result.estimate.tracker_translation_mm],

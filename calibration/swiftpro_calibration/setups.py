@@ -141,6 +141,26 @@ class Setups:
         return origin + grid_mm[:, :1] * u + grid_mm[:, 1:2] * v + seat * normal
 
 
+# What setups without an external frame cannot see, and what would show it.
+UNSEEN = {
+    "base_offset_deg": "the base's zero turn: a template placed where nobody measured turns with it; seat the "
+                       "tip in holes at known angles about the base (a template fixed to the base plate), or use a tracker",
+    "shoulder_height_mm": "the model's height: surfaces fitted with the arm move with it; touch a surface of known "
+                          "height above the base's zero (the base plate's top) or use a tracker",
+    "tool_down_mm": "the tool's drop trades with the heights; as shoulder_height_mm",
+    "tool_forward_mm": "the tool's reach trades with the effector's offsets; holes spread in radius on a template "
+                       "of known spacing show it",
+    "left_offset_deg": "the left drive's zero turns the arm's plane like a tilt of every surface; contacts at many "
+                       "heights (blocks of known height) show it",
+    "right_offset_deg": "the right drive's zero; contacts at many heights and radii show it",
+}
+
+
+def unseen_lines(fixed: dict[str, str]) -> list[str]:
+    """For a tracker-free fit: which arm parameters the setups could not see, and what would show each."""
+    return [f"  {name}: {UNSEEN[name]}" for name in fixed if name in UNSEEN]
+
+
 class SetupModel:
     """The residuals of a data set's contacts and holes, and their derivatives, for the model's tool points."""
 

@@ -45,6 +45,8 @@ class FitOptions:
     analyse: bool = True
     # What a tracker-free data set's surfaces and templates are known to be (``setups.py``).
     setups: Setups | None = None
+    # A prior toward nominal (``problem.PRIOR_SIGMA``); None: with contacts or holes in the data.
+    prior: bool | None = None
 
 
 @dataclass
@@ -156,9 +158,12 @@ def _choose(run: _Run, problem: Problem, unknown: list[str], options: FitOptions
     """The parameters to identify at the run's estimate, and why each other one is held fixed."""
     # The setup's unknowns first: where one trades with an arm parameter (a template's yaw with the
     # base offset), the arm's is the one the data cannot see, and is held (and said so).
-    free, fixed = choose_free(run.normal, problem.names, unknown, options.max_calibrability,
-                              sigma2=sigma2, max_std=options.max_std if sigma2 is not None else None,
-                              first=problem.setup_names)
+    # With a prior, what the data alone can see decides (the prior would make everything look
+    # identifiable), and the prior, not the uncertainty bound, keeps the weakly seen near nominal.
+    normal = run.jac.normal(run.weights, data_only=True) if problem.prior else run.normal
+    max_std = options.max_std if sigma2 is not None and not problem.prior else None
+    free, fixed = choose_free(normal, problem.names, unknown, options.max_calibrability,
+                              sigma2=sigma2, max_std=max_std, first=problem.setup_names)
     fixed.update({n: "held fixed by request" for n in options.fixed})
     return free, fixed
 
@@ -353,7 +358,7 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
 def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corrections: Corrections,
          say: Progress) -> FitResult:
     began = time.perf_counter()
-    problem = Problem(data, options.identify_tracker, options.terms, options.setups)
+    problem = Problem(data, options.identify_tracker, options.terms, options.setups, options.prior)
     estimate = problem.initial_estimate(start, start_corrections)
     residual, jac = problem.residuals(estimate, derivatives=True)
     unknown = [n for n in problem.names if n not in options.fixed]
@@ -365,7 +370,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
         bad = [n for n in options.free if n not in problem.names]
         if bad:
             raise CalibrationError(f"unknown parameter(s) to identify: {', '.join(bad)}")
-    before = np.linalg.norm(residual, axis=1)
+    before = np.linalg.norm(residual[:problem.n_poses], axis=1)
     run = _Run.start(_Point.of(estimate, residual, options), jac, problem)
     start_analysis = _analysis(run, problem.names, None, options.max_calibrability) if options.analyse else None
     free: list[str] = []
@@ -393,14 +398,14 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
             after_stage_1 = run.estimate
         if options.free is not None:
             break
-    if options.free is None and options.max_std is not None:
+    if options.free is None and options.max_std is not None and not problem.prior:
         free, fixed, columns = _bound_uncertainty(problem, run, free, fixed, unknown, after_stage_1,
                                                   run.history[0], options, say)
     estimate, residual = run.estimate, run.residual
     columns = np.array([problem.names.index(n) for n in free])
-    after = np.linalg.norm(residual, axis=1)
+    after = np.linalg.norm(residual[:problem.n_poses], axis=1)
     m, n = problem.measurements, len(free)
-    sigma2 = float(np.sum(residual ** 2)) / max(m - n, 1)
+    sigma2 = float(np.sum(residual[:problem.n_poses] ** 2)) / max(m - n, 1)
     normal = (run.jac.normal() if options.robust else run.normal)[np.ix_(columns, columns)]
     try:
         inverse = np.linalg.inv(normal)

@@ -19,6 +19,7 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.solver import FitOptions, FitResult, Progress, fit
+from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.corrections import TERMS, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 
@@ -79,8 +80,9 @@ def parse_terms(text: str) -> tuple[str, ...] | None:
 
 
 def candidate_terms(options: FitOptions) -> tuple[str, ...]:
-    """Every term, but the base tilt when the tracker frame is identified (the same rotation)."""
-    return tuple(t for t in TERMS if not (options.identify_tracker and t == "tilt"))
+    """Every term, but the base tilt when the tracker frame is identified or surfaces are fitted
+    (the same rotation as the frame's, or as every surface's slopes)."""
+    return tuple(t for t in TERMS if not ((options.identify_tracker or options.setups is not None) and t == "tilt"))
 
 
 class _Linearisation:
@@ -92,7 +94,7 @@ class _Linearisation:
         self.normal = jac.normal()
         self.gradient = jac.gradient(None, residual)
         self.values = problem.vector(result.estimate)
-        n = len(residual)
+        n = problem.n_poses  # the prior's rows (after the poses') are no pose to leave out
         sample = np.arange(n) if n <= MAX_SAMPLE_POSES else \
             np.random.default_rng(0).choice(n, MAX_SAMPLE_POSES, replace=False)
         self.rows = jac.per_pose_of(sample)  # (S, 3, n_unknowns)
@@ -121,18 +123,25 @@ def _rms(squares: np.ndarray) -> float:
     return float(np.sqrt(np.mean(squares)))
 
 
+def _geometry_alone(data: PoseData, options: FitOptions, candidates: tuple[str, ...], progress: Progress | None,
+                    why: str) -> tuple[TermChoice, FitResult]:
+    """No term judged: the fit of the geometry alone, and why."""
+    rigid = fit(data, replace(options, terms=()), progress=progress)
+    (progress or (lambda _line: None))(f"terms: {why}: the geometry alone")
+    return TermChoice(candidates, (), tuple(TermVerdict(t, False, float("nan"), float("nan"), float("nan"))
+                                            for t in candidates), float("nan"), float("nan")), rigid
+
+
 def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...] | None = None,
                  progress: Progress | None = None) -> tuple[TermChoice, FitResult]:
     """Choose the terms (see the module); returns the choice and the full fit it was judged from."""
     say = progress or (lambda _line: None)
     candidates = candidate_terms(options) if candidates is None else candidates
-    unknowns = len(Problem(data, options.identify_tracker, candidates, options.setups).names) - len(options.fixed)
+    unknowns = len(Problem(data, options.identify_tracker, candidates, options.setups, options.prior).names) - len(options.fixed)
     if data.measurements < 2 * unknowns:  # judging terms needs room beyond fitting them
-        rigid = fit(data, replace(options, terms=()), progress=progress)
-        say(f"terms: {len(data)} poses are too few to judge non-geometric terms (at least {-(-2 * unknowns // 3)}): "
-            "the geometry alone")
-        return TermChoice(candidates, (), tuple(TermVerdict(t, False, float("nan"), float("nan"), float("nan"))
-                                                for t in candidates), float("nan"), float("nan")), rigid
+        return _geometry_alone(data, options, candidates, progress,
+                               f"{len(data)} poses are too few to judge non-geometric terms (at least "
+                               f"{-(-2 * unknowns // 3)})")
     # The geometry first, briefly: far from nominal (mm off) the terms' columns trade with the
     # geometry's along curved valleys, and a fit of both from nominal crept for dozens of
     # iterations or ran away (16 deg of encoder harmonic on an arm 7 mm off). From the geometry's
@@ -145,10 +154,15 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
     rough = fit(sample, replace(options, terms=(), max_iterations=PREFIT_ITERATIONS, analyse=False))
     say(f"terms: fitting the geometry with every candidate term ({', '.join(candidates)})")
     full = fit(data, replace(options, terms=candidates), start=rough.estimate.geometry, progress=progress)
-    nominal = Problem(data, options.identify_tracker, setups=options.setups)
-    before = np.linalg.norm(nominal.residuals(nominal.initial_estimate())[0], axis=1)
+    if plausibility.problems(full.estimate.geometry, corrections=full.estimate.corrections):
+        # The terms ran off where the data cannot hold them (contacts see one coordinate each):
+        # no term can be judged from there.
+        return _geometry_alone(data, options, candidates, progress,
+                               "with every term the fit ends where no arm can be (the data cannot hold them)")
+    nominal = Problem(data, options.identify_tracker, setups=options.setups, prior=options.prior)
+    before = np.linalg.norm(nominal.residuals(nominal.initial_estimate())[0][:len(data)], axis=1)
     full = replace(full, rms_before_mm=float(np.sqrt(np.mean(before ** 2))), residual_norms_before=before)
-    problem = Problem(data, options.identify_tracker, candidates, options.setups)
+    problem = Problem(data, options.identify_tracker, candidates, options.setups, options.prior)
     model = _Linearisation(problem, full)
     names_of = {t: [n for n in TERMS[t] if n in full.free] for t in candidates}
     current = [t for t in candidates if names_of[t]]

@@ -35,14 +35,14 @@ class Validation:
 def held_out_errors(result: FitResult, train: PoseData, test: PoseData, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
     """Per-pose error norms on ``test``: the nominal model (tracker frame, surfaces and placements fitted
     to it on ``train``) and the calibrated one. A contact's error is its height off its surface."""
-    nominal = Problem(train, options.identify_tracker, setups=options.setups).initial_estimate()
-    test_problem = Problem(test, options.identify_tracker, setups=options.setups)
+    nominal = Problem(train, options.identify_tracker, setups=options.setups, prior=options.prior).initial_estimate()
+    test_problem = Problem(test, options.identify_tracker, setups=options.setups, prior=options.prior)
     missing = [name for name in test_problem.setup_names if name not in result.estimate.setup]
     if missing:
         raise CalibrationError(f"too few poses of {missing[0].rsplit('_', 1)[0]} to hold some out: a fold without "
                                "them cannot predict them (record more, or fewer folds)")
-    before = test_problem.residuals(nominal)[0]
-    after = test_problem.residuals(result.estimate)[0]
+    before = test_problem.residuals(nominal)[0][:len(test)]
+    after = test_problem.residuals(result.estimate)[0][:len(test)]
     return np.linalg.norm(before, axis=1), np.linalg.norm(after, axis=1)
 
 

@@ -54,24 +54,39 @@ class Placement:
 
 
 @dataclass(frozen=True)
+class Block:
+    """A gauge block on the table: its height (mm) and where its top is (x, y of its centre and its
+    size, mm)."""
+
+    height_mm: float
+    centre_mm: tuple[float, float]
+    size_mm: tuple[float, float]
+
+    def random_points(self, count: int, rng: np.random.Generator, margin_mm: float = 5.0) -> np.ndarray:
+        half = np.array(self.size_mm) / 2 - margin_mm
+        return np.array(self.centre_mm) + rng.uniform(-half, half, (count, 2))
+
+
+@dataclass(frozen=True)
 class Scene:
     table: Plane = Plane(-95.0, 0.15, -0.10)
-    blocks_mm: dict[str, float] = field(default_factory=lambda: {"block": 25.0})  # gauge blocks on the table
+    blocks: dict[str, Block] = field(default_factory=lambda: {  # gauge blocks on the table
+        "block": Block(25.0, (215.0, 40.0), (120.0, 160.0))})
     pitch_mm: float = 8.0  # the template's hole spacing (a LEGO baseplate's)
     seat_mm: float = 0.8  # a seated tip above the template's surface
     spring_travel_mm: float = 1.2  # the cup gives this much before the tip switch closes
     trigger_noise_mm: float = 0.01  # the switch's repeatability, 1 sigma
     seating_noise_mm: float = 0.02  # a tip seated by hand: off the hole's centre, 1 sigma per axis
     placements: dict[str, Placement] = field(default_factory=lambda: {
-        "on_table": Placement("table", 150.0, -90.0, 12.0),
-        "on_block": Placement("block", 170.0, 60.0, -7.0)})
+        "on_table": Placement("table", 140.0, -150.0, 12.0),
+        "on_block": Placement("block", 170.0, -20.0, 3.0)})
 
     def surface(self, name: str) -> Plane:
         if name == "table":
             return self.table
-        if name in self.blocks_mm:
-            return self.table.raised(self.blocks_mm[name])
-        raise ValueError(f"the scene has no surface {name!r} (it has table, {', '.join(self.blocks_mm)})")
+        if name in self.blocks:
+            return self.table.raised(self.blocks[name].height_mm)
+        raise ValueError(f"the scene has no surface {name!r} (it has table, {', '.join(self.blocks)})")
 
     def hole(self, template: str, grid_mm: np.ndarray) -> np.ndarray:
         """(N, 3) where a seated tip's point is for the holes at ``grid_mm`` (template coordinates)."""
@@ -150,3 +165,47 @@ def seated_joints(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndar
             jac[:, :, k] = (true_tool(truth, errors, joints + step) - true_tool(truth, errors, joints - step)) / 2e-4
         joints = joints - np.linalg.solve(jac, (tool - goal)[:, :, None])[:, :, 0]
     return joints
+
+
+@dataclass(frozen=True)
+class Visits:
+    """What a tracker-free session records: per pose the encoders' readings and what the tip was at."""
+
+    angles_deg: np.ndarray  # (N, 3) the readings
+    surface: tuple[str, ...]  # the surface touched, or the one the template lies on
+    grid_mm: np.ndarray  # (N, 2) the hole in its template (NaN for a contact)
+    template: tuple[str, ...]  # the placement ("" for a contact)
+
+    def __add__(self, other: Visits) -> Visits:
+        return Visits(np.vstack([self.angles_deg, other.angles_deg]), self.surface + other.surface,
+                      np.vstack([self.grid_mm, other.grid_mm]), self.template + other.template)
+
+
+def table_targets(count: int, rng: np.random.Generator, radius_mm: tuple[float, float] = (150.0, 260.0),
+                  heading_deg: tuple[float, float] = (-75.0, 75.0), avoid: tuple[Block, ...] = ()) -> np.ndarray:
+    """(count, 2) points on the table over the arm's reach, none on a block."""
+    out = np.zeros((0, 2))
+    while len(out) < count:
+        r = np.sqrt(rng.uniform(radius_mm[0] ** 2, radius_mm[1] ** 2, 2 * count))  # even over the area
+        a = np.radians(rng.uniform(*heading_deg, 2 * count))
+        xy = np.column_stack([r * np.cos(a), r * np.sin(a)])
+        for block in avoid:
+            inside = np.all(np.abs(xy - block.centre_mm) < np.array(block.size_mm) / 2 + 10.0, axis=1)
+            xy = xy[~inside]
+        out = np.vstack([out, xy])
+    return out[:count]
+
+
+def contact_visits(truth: Geometry, scene: Scene, surface: str, targets_xy: np.ndarray,
+                   errors: UnmodelledErrors = NONE, seed: int = 0) -> Visits:
+    joints = probed_joints(truth, scene, surface, targets_xy, errors, seed)
+    n = len(joints)
+    return Visits(readings_of(joints, errors), (surface,) * n, np.full((n, 2), np.nan), ("",) * n)
+
+
+def hole_visits(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndarray,
+                errors: UnmodelledErrors = NONE, seed: int = 0) -> Visits:
+    joints = seated_joints(truth, scene, template, grid_mm, errors, seed)
+    n = len(joints)
+    return Visits(readings_of(joints, errors), (scene.placements[template].surface,) * n,
+                  np.asarray(grid_mm, dtype=float), (template,) * n)

@@ -1,0 +1,113 @@
+"""Calibration without a tracker, on the simulated arm with its unmodelled errors: table contacts
+(the tip switch), a 25 mm gauge block, a template with 8 mm holes on the table and on the block;
+beside them a tracker calibration on the same number of poses.
+
+The data define no external frame, so the score is the held-out tool-point error after the best
+rigid alignment of the model's frame to the truth's, on 2000 poses in the working volume the data
+cover (from the table up to 10 mm above the block). "Uncalibrated" is the nominal model scored the
+same way. Everything runs through the one pipeline (`calibrate`: terms chosen by held-out error,
+k-fold verdict, predicted accuracy).
+"""
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from bench_calibration import arm
+
+from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.pipeline import calibrate
+from swiftpro_calibration.problem import Estimate, Problem, kabsch
+from swiftpro_calibration.setups import Setups
+from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.sim import scene as sc
+from swiftpro_ros.sim.dataset import measured_points
+from swiftpro_ros.sim.unmodelled import drawn
+
+SETUPS = Setups.from_dict({"surfaces": {"table": {}, "block": {"on": "table", "height_mm": 25.0}}})
+SCENE = sc.Scene()
+POSES = 160
+
+
+def visits(truth: Geometry, errors, kind: str, seed: int) -> sc.Visits:
+    rng = np.random.default_rng(seed)
+    block = SCENE.blocks["block"]
+    contacts = {"contacts": (100, 60), "template": (0, 0), "both": (50, 30)}[kind]
+    holes = {"contacts": (0, 0), "template": (80, 80), "both": (40, 40)}[kind]
+    parts = []
+    if contacts[0]:
+        parts.append(sc.contact_visits(truth, SCENE, "table", sc.table_targets(contacts[0], rng, avoid=(block,)),
+                                       errors, seed))
+        parts.append(sc.contact_visits(truth, SCENE, "block", block.random_points(contacts[1], rng), errors, seed + 1))
+    for placement, count in zip(("on_table", "on_block"), holes):
+        if count:
+            grid = rng.integers(0, 12, (count, 2)) * SCENE.pitch_mm
+            parts.append(sc.hole_visits(truth, SCENE, placement, grid.astype(float), errors, seed + 2))
+    out = parts[0]
+    for part in parts[1:]:
+        out = out + part
+    return out
+
+
+def as_data(v: sc.Visits) -> PoseData:
+    return PoseData(v.angles_deg, None, v.surface, v.grid_mm, v.template)
+
+
+def working_volume(truth: Geometry, errors, seed: int, count: int = 2000) -> tuple[np.ndarray, np.ndarray]:
+    """Readings and true tool points of poses from the table to 10 mm above the block."""
+    rng = np.random.default_rng(900 + seed)
+    xy = sc.table_targets(3 * count, rng)
+    table = SCENE.table.z(xy[:, 0], xy[:, 1])
+    z = table + rng.uniform(0.0, SCENE.blocks["block"].height_mm + 10.0, len(xy))
+    ok = firmware.reach(xy[:, 0], xy[:, 1], z) == firmware.Reach.OK
+    joints = np.column_stack(firmware.ik(xy[ok, 0], xy[ok, 1], z[ok]))[:count]
+    return sc.readings_of(joints, errors), sc.true_tool(truth, errors, joints)
+
+
+def aligned_rms(estimate: Estimate, readings: np.ndarray, truth_points: np.ndarray) -> float:
+    model, _ = Problem(PoseData(readings, np.zeros_like(readings))).predict(
+        Estimate(estimate.geometry, corrections=estimate.corrections))
+    rotation, translation = kabsch(model, truth_points)
+    return float(np.sqrt(np.mean(np.sum((model @ rotation.T + translation - truth_points) ** 2, axis=1))))
+
+
+def run(data: PoseData, options: FitOptions, terms: tuple[str, ...] | None = None):
+    with tempfile.TemporaryDirectory() as folder:
+        return calibrate(data, options, Path(folder) / "calibration.yaml", folds=5, terms=terms)
+
+
+def main() -> None:
+    print(f"tracker-free calibration: {POSES} poses each, unmodelled errors on; held-out error after the best "
+          "rigid alignment, 2000 poses from the table to 10 mm above the block")
+    worst_gain = float("inf")
+    for kind_of_arm, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
+        for seed in (3, 7):
+            truth, errors = arm(kind_of_arm, seed, scale), drawn(seed)
+            readings, truth_points = working_volume(truth, errors, seed)
+            before = aligned_rms(Estimate(Geometry.nominal()), readings, truth_points)
+            figures = []
+            for kind in ("contacts", "template", "both"):
+                data = as_data(visits(truth, errors, kind, seed))
+                done = run(data, FitOptions(setups=SETUPS))
+                after = aligned_rms(done.result.estimate, readings, truth_points)
+                worst_gain = min(worst_gain, before / after) if kind == "both" else worst_gain
+                verdict = done.validation.rms_after_mm if done.validation else float("nan")
+                figures.append(f"{kind} {after:.3f} mm (k-fold residual {verdict:.3f})")
+            tracked = visits(truth, errors, "both", seed)
+            points = measured_points(truth, tracked.angles_deg, 0.02, seed=seed, errors=errors)
+            # As thin a slab of poses: the same prior; the fit alone (from so thin a slab the pipeline's
+            # plausibility check refuses some: their loops would not close far outside it).
+            tracked_fit = fit(PoseData(tracked.angles_deg, points), FitOptions(prior=True))
+            figures.append(f"tracker {aligned_rms(tracked_fit.estimate, readings, truth_points):.3f} mm")
+            print(f"  {kind_of_arm} x{scale:g} seed {seed}: uncalibrated {before:.3f} mm; " + "; ".join(figures))
+            sys.stdout.flush()
+    print(f"  worst gain with contacts and template: {worst_gain:.1f}x lower than uncalibrated (target >= 10)")
+
+
+if __name__ == "__main__":
+    main()
