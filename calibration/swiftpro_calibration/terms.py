@@ -79,10 +79,10 @@ def parse_terms(text: str) -> tuple[str, ...] | None:
     return names
 
 
-def candidate_terms(options: FitOptions) -> tuple[str, ...]:
+def candidate_terms(options: FitOptions, data: PoseData) -> tuple[str, ...]:
     """Every term, but the base tilt when the tracker frame is identified or surfaces are fitted
     (the same rotation as the frame's, or as every surface's slopes)."""
-    return tuple(t for t in TERMS if not ((options.identify_tracker or options.setups is not None) and t == "tilt"))
+    return tuple(t for t in TERMS if not ((options.identify_tracker or data.has_setups) and t == "tilt"))
 
 
 class _Linearisation:
@@ -136,7 +136,7 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
                  progress: Progress | None = None) -> tuple[TermChoice, FitResult]:
     """Choose the terms (see the module); returns the choice and the full fit it was judged from."""
     say = progress or (lambda _line: None)
-    candidates = candidate_terms(options) if candidates is None else candidates
+    candidates = candidate_terms(options, data) if candidates is None else candidates
     unknowns = len(Problem(data, options.identify_tracker, candidates, options.setups, options.prior).names) - len(options.fixed)
     if data.measurements < 2 * unknowns:  # judging terms needs room beyond fitting them
         return _geometry_alone(data, options, candidates, progress,
@@ -154,9 +154,10 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
     rough = fit(sample, replace(options, terms=(), max_iterations=PREFIT_ITERATIONS, analyse=False))
     say(f"terms: fitting the geometry with every candidate term ({', '.join(candidates)})")
     full = fit(data, replace(options, terms=candidates), start=rough.estimate.geometry, progress=progress)
-    if plausibility.problems(full.estimate.geometry, corrections=full.estimate.corrections):
-        # The terms ran off where the data cannot hold them (contacts see one coordinate each):
-        # no term can be judged from there.
+    if data.has_setups and plausibility.problems(full.estimate.geometry, corrections=full.estimate.corrections):
+        # The terms ran off where contacts and holes cannot hold them (a contact sees one coordinate,
+        # all of them a thin slab): no term can be judged from there. (Tracker data come back from
+        # such a start: ``pipeline.fit_choosing_terms`` refits the chosen terms.)
         return _geometry_alone(data, options, candidates, progress,
                                "with every term the fit ends where no arm can be (the data cannot hold them)")
     nominal = Problem(data, options.identify_tracker, setups=options.setups, prior=options.prior)
