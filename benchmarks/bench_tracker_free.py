@@ -29,7 +29,7 @@ from swiftpro_ros.sim import scene as sc
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.unmodelled import drawn
 
-SETUPS = Setups.from_dict({"surfaces": {"table": {}, "block": {"on": "table", "height_mm": 25.0}}})
+SETUPS = Setups.from_dict({"surfaces": {"table": {}, "block": {"above": "table", "height_mm": 25.0}}})
 SCENE = sc.Scene()
 POSES = 160
 

@@ -8,7 +8,7 @@ import yaml
 
 from swiftpro_calibration.accuracy import Accuracy
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.problem import rotation_to_vector
+from swiftpro_calibration.problem import PRIOR_SIGMA, rotation_to_vector
 from swiftpro_calibration.setups import unseen_lines
 from swiftpro_calibration.solver import FitResult
 from swiftpro_calibration.terms import TermChoice
@@ -17,7 +17,7 @@ from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.kinematics.geometry import NAMES
+from swiftpro_ros.kinematics.geometry import NAMES, kind_of
 
 
 def report_lines(result: FitResult, validation: Validation | None = None,
@@ -42,8 +42,9 @@ def report_lines(result: FitResult, validation: Validation | None = None,
     lines.append("held fixed (the data cannot see them, or asked):")
     for name, why in result.fixed.items():
         lines.append(f"  {name}: {why}")
-    unseen = unseen_lines(result.fixed) if any(n not in result.names[:len(NAMES)] for n in result.free) else []
-    if unseen and any(name.endswith(("_height_mm", "_yaw_deg")) for name in result.names[len(NAMES):]):
+    setup_fit = any(name.endswith(("_height_mm", "_yaw_deg")) for name in result.names[len(NAMES):])
+    unseen = unseen_lines(result.fixed, result.std, {n: PRIOR_SIGMA[kind_of(n)] for n in NAMES}) if setup_fit else []
+    if unseen:
         lines.append("what these surfaces and templates cannot see (no external frame), and what would show it:")
         lines += unseen
     lines.append("")

@@ -6,14 +6,14 @@ unknown plane of its own::
 
     surfaces:
       table: {}                               # an unknown plane: height and two slopes, fitted
-      block: {on: table, height_mm: 25.00}    # parallel to the table, 25 mm above it
-      box: {on: table}                        # parallel to the table, its height fitted
+      block: {above: table, height_mm: 25.00} # parallel to the table, 25 mm above it
+      box: {above: table}                     # parallel to the table, its height fitted
     template:
       seat_mm: 0.0                            # how high a seated tip is above the template's surface (else fitted)
 
 Unknowns, in the model's frame (the firmware frame of the calibrated model, mm and degrees): per
-surface without ``on``, ``<surface>_height_mm`` (z at x = y = 0) and ``<surface>_slope_x_deg``,
-``_slope_y_deg`` (z = h + tan(sx) x + tan(sy) y); per surface ``on`` another without a known height,
+surface without ``above``, ``<surface>_height_mm`` (z at x = y = 0) and ``<surface>_slope_x_deg``,
+``_slope_y_deg`` (z = h + tan(sx) x + tan(sy) y); per surface ``above`` another without a known height,
 ``<surface>_height_mm`` (above it, perpendicular); per template placement ``template_<name>_x_mm``,
 ``_y_mm``, ``_yaw_deg`` (its origin and its x axis's heading on its surface); and
 ``template_seat_mm`` unless the file gives it.
@@ -41,6 +41,7 @@ DIFFERENCE_STEP = 1e-6  # of a setup unknown, for its central differences (its e
 class Surface:
     on: str | None = None  # the surface it lies on (parallel to it), None: a plane of its own
     height_mm: float | None = None  # above ``on``, perpendicular; None: fitted
+    # (The file's key is ``above``: YAML reads a bare ``on`` as the boolean true.)
 
 
 @dataclass(frozen=True)
@@ -65,14 +66,14 @@ class Setups:
         surfaces = {}
         for name, spec in (document.get("surfaces") or {}).items():
             spec = spec or {}
-            if not isinstance(spec, dict) or set(spec) - {"on", "height_mm"}:
-                raise CalibrationError(f"{source}: surface {name}: expected on and height_mm")
+            if not isinstance(spec, dict) or set(spec) - {"above", "height_mm"}:
+                raise CalibrationError(f"{source}: surface {name}: expected above (the surface it lies on) and height_mm")
             height = spec.get("height_mm")
             if height is not None and not (isinstance(height, (int, float)) and np.isfinite(height)):
                 raise CalibrationError(f"{source}: surface {name}: height_mm must be a number")
-            if height is not None and spec.get("on") is None:
-                raise CalibrationError(f"{source}: surface {name}: a height_mm needs the surface it is on (on:)")
-            surfaces[str(name)] = Surface(None if spec.get("on") is None else str(spec["on"]),
+            if height is not None and spec.get("above") is None:
+                raise CalibrationError(f"{source}: surface {name}: a height_mm needs the surface it is on (above:)")
+            surfaces[str(name)] = Surface(None if spec.get("above") is None else str(spec["above"]),
                                           None if height is None else float(height))
         seat = (document.get("template") or {}).get("seat_mm")
         setups = cls(surfaces, None if seat is None else float(seat))
@@ -156,9 +157,13 @@ UNSEEN = {
 }
 
 
-def unseen_lines(fixed: dict[str, str]) -> list[str]:
-    """For a tracker-free fit: which arm parameters the setups could not see, and what would show each."""
-    return [f"  {name}: {UNSEEN[name]}" for name in fixed if name in UNSEEN]
+def unseen_lines(fixed: dict[str, str], std: dict[str, float], prior_sigma: dict[str, float]) -> list[str]:
+    """For a tracker-free fit: which arm parameters the setups could not see (held fixed, or known
+    little better than the prior alone knew them), and what would show each."""
+    lines = [f"  {name} (held fixed): {UNSEEN[name]}" for name in fixed if name in UNSEEN]
+    lines += [f"  {name} (std {std[name]:.2g}, the prior alone {prior_sigma[name]:.2g}): {UNSEEN[name]}"
+              for name in std if name in UNSEEN and name in prior_sigma and std[name] > 0.5 * prior_sigma[name]]
+    return lines
 
 
 class SetupModel:

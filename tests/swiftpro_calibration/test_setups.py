@@ -1,0 +1,166 @@
+"""Calibration without a tracker: contacts and template holes in the data, the surfaces file, the
+setup's unknowns fitted with the arm, and what the data cannot see."""
+import numpy as np
+import pytest
+
+from swiftpro_calibration.data import PoseData, read_csv
+from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.problem import Estimate, Problem, kabsch
+from swiftpro_calibration.report import report_lines
+from swiftpro_calibration.setups import Setups
+from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim import scene as sc
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+SETUPS = Setups.from_dict({"surfaces": {"table": {}, "block": {"above": "table", "height_mm": 25.0}}})
+SCENE = sc.Scene()
+
+
+def session(truth: Geometry, seed: int = 1, contacts: tuple[int, int] = (50, 30),
+            holes: tuple[int, int] = (40, 40)) -> PoseData:
+    """A tracker-free session on the simulated scene: table and block contacts, template holes."""
+    rng = np.random.default_rng(seed)
+    block = SCENE.blocks["block"]
+    visits = sc.contact_visits(truth, SCENE, "table", sc.table_targets(contacts[0], rng, avoid=(block,)), seed=seed)
+    visits = visits + sc.contact_visits(truth, SCENE, "block", block.random_points(contacts[1], rng), seed=seed + 1)
+    for placement, count in zip(("on_table", "on_block"), holes):
+        grid = (rng.integers(0, 12, (count, 2)) * SCENE.pitch_mm).astype(float)
+        visits = visits + sc.hole_visits(truth, SCENE, placement, grid, seed=seed + 2)
+    return PoseData(visits.angles_deg, None, visits.surface, visits.grid_mm, visits.template)
+
+
+@pytest.fixture(scope="module")
+def truth() -> Geometry:
+    return perturbed_geometry(7, scale=3.0)
+
+
+@pytest.fixture(scope="module")
+def data(truth) -> PoseData:
+    return session(truth)
+
+
+def aligned_error(estimate: Estimate, truth: Geometry, seed: int = 9) -> float:
+    """RMS tool-point error over the table-to-block slab after the best rigid alignment to the truth."""
+    rng = np.random.default_rng(seed)
+    xy = sc.table_targets(600, rng)
+    z = SCENE.table.z(xy[:, 0], xy[:, 1]) + rng.uniform(0.0, 35.0, len(xy))
+    ok = firmware.reach(xy[:, 0], xy[:, 1], z) == firmware.Reach.OK
+    joints = np.column_stack(firmware.ik(xy[ok, 0], xy[ok, 1], z[ok]))
+    model, _ = Problem(PoseData(joints, np.zeros_like(joints))).predict(Estimate(estimate.geometry))
+    true = sc.true_tool(truth, sc.NONE, joints)
+    rotation, translation = kabsch(model, true)
+    return float(np.sqrt(np.mean(np.sum((model @ rotation.T + translation - true) ** 2, axis=1))))
+
+
+def test_contact_and_hole_rows_read_back_from_csv(tmp_path, data):
+    path = tmp_path / "visits.csv"
+    path.write_text(data.to_csv())
+    back = read_csv(path)
+    assert back.surface == data.surface and back.template == data.template
+    assert np.allclose(back.angles_deg, data.angles_deg, atol=1e-6)
+    assert np.array_equal(np.isnan(back.grid_mm), np.isnan(data.grid_mm))
+    assert back.measurements == 80 + 3 * 80  # a contact is one coordinate, a hole three
+
+
+def test_a_row_that_is_neither_point_contact_nor_hole_is_refused_with_its_number(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("base_deg,left_deg,right_deg,x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template\n"
+                    "90,60,40,,,,table,,,\n"
+                    "91,61,41,200,0,-50,table,,,\n")
+    with pytest.raises(CalibrationError, match="row 3: a row is a measured point"):
+        read_csv(path)
+    path.write_text("base_deg,left_deg,right_deg,surface,grid_x_mm,grid_y_mm,template\n90,60,40,table,8,,t1\n")
+    with pytest.raises(CalibrationError, match="row 2"):
+        read_csv(path)
+
+
+def test_the_surfaces_file_refuses_what_it_cannot_mean():
+    with pytest.raises(CalibrationError, match="needs the surface it is on"):
+        Setups.from_dict({"surfaces": {"block": {"height_mm": 25.0}}})
+    with pytest.raises(CalibrationError, match="cycle"):
+        Setups.from_dict({"surfaces": {"a": {"above": "b"}, "b": {"above": "a"}}})
+    with pytest.raises(CalibrationError, match="expected above"):
+        Setups.from_dict({"surfaces": {"block": {"hight_mm": 25.0}}})
+
+
+def test_a_known_block_brings_no_unknown_and_an_unknown_one_its_height(data):
+    assert "block_height_mm" not in SETUPS.unknowns(data)
+    assert {"table_height_mm", "table_slope_x_deg", "template_on_block_yaw_deg", "template_seat_mm"} <= \
+        set(SETUPS.unknowns(data))
+    assert "block_height_mm" in Setups.from_dict({"surfaces": {"block": {"above": "table"}}}).unknowns(data)
+
+
+def test_setup_columns_of_the_jacobian_match_central_differences(data):
+    problem = Problem(data, setups=SETUPS, prior=False)
+    estimate = problem.initial_estimate()
+    residual, jac = problem.residuals(estimate, derivatives=True)
+    per_pose = jac.per_pose()
+    for name in ("table_slope_y_deg", "template_on_table_yaw_deg", "lower_arm_mm", "left_offset_deg"):
+        k = problem.names.index(name)
+        step = np.zeros(len(problem.names))
+        step[k] = 1e-5
+        up = problem.residuals(problem.step(estimate, step))[0]
+        down = problem.residuals(problem.step(estimate, -step))[0]
+        assert per_pose[:, :, k] == pytest.approx((up - down) / 2e-5, abs=1e-5), name
+
+
+def test_a_contact_residual_is_the_tool_height_above_its_surface(data):
+    problem = Problem(data, setups=SETUPS, prior=False)
+    estimate = problem.initial_estimate()
+    residual, _ = problem.residuals(estimate)
+    contacts = data.is_contact
+    assert np.all(residual[contacts, :2] == 0.0)
+    raised = problem.step(estimate, np.where(np.array(problem.names) == "table_height_mm", 1.0, 0.0))
+    assert problem.residuals(raised)[0][contacts, 2] == pytest.approx(residual[contacts, 2] - 1.0)
+
+
+def test_contacts_and_a_template_calibrate_an_arm_far_from_nominal_in_the_volume_they_cover(data, truth):
+    result = fit(data, FitOptions(setups=SETUPS))
+    assert result.converged
+    assert result.sigma_mm < 0.15  # the 12-bit readings' scatter
+    before, after = aligned_error(Estimate(Geometry.nominal()), truth), aligned_error(result.estimate, truth)
+    assert after < 0.4 and after < before / 4
+    # The table's slopes come out in the arm's frame: the truth's, to within the arm's own base tilt
+    assert result.estimate.setup["table_slope_x_deg"] == pytest.approx(SCENE.table.slope_x_deg, abs=0.15)
+
+
+def test_contacts_alone_do_not_see_the_arm_in_the_plane_and_the_report_says_what_would(data, truth):
+    contacts = data.subset(np.flatnonzero(data.is_contact))
+    result = fit(contacts, FitOptions(setups=SETUPS))
+    lines = "\n".join(report_lines(result))
+    assert "cannot see" in lines and "shoulder_height_mm" in lines
+    assert "template_seat_mm" not in result.names  # no hole, no seat
+
+
+def test_without_the_prior_contacts_alone_fit_a_mechanism_far_from_any_real_arm(data):
+    contacts = data.subset(np.flatnonzero(data.is_contact))
+    loose = fit(contacts, FitOptions(setups=SETUPS, prior=False))
+    held = fit(contacts, FitOptions(setups=SETUPS))
+    nominal = Geometry.nominal().values
+    assert np.abs(loose.estimate.geometry.values - nominal).max() > 2 * np.abs(held.estimate.geometry.values - nominal).max()
+
+
+def test_the_command_line_fits_contacts_and_holes_with_a_surfaces_file(tmp_path, data):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    (tmp_path / "visits.csv").write_text(data.to_csv())
+    (tmp_path / "surfaces.yaml").write_text("surfaces:\n  table: {}\n  block: {above: table, height_mm: 25.0}\n")
+    result = subprocess.run([str(Path(sys.executable).parent / "swiftpro_calibrate"), "fit", str(tmp_path / "visits.csv"),
+                             "--surfaces", str(tmp_path / "surfaces.yaml"), "--out", str(tmp_path / "cal.yaml"),
+                             "--quiet"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "held-out (5-fold)" in result.stdout and "cannot see" in result.stdout
+    written = yaml.safe_load((tmp_path / "cal.yaml").read_text())
+    assert {"table_height_mm", "template_on_block_x_mm"} <= set(written["setup"])
+    (tmp_path / "surfaces.yaml").write_text("surfaces:\n  block: {height_mm: 25.0}\n")
+    refused = subprocess.run([str(Path(sys.executable).parent / "swiftpro_calibrate"), "fit",
+                              str(tmp_path / "visits.csv"), "--surfaces", str(tmp_path / "surfaces.yaml"), "--out",
+                              str(tmp_path / "other.yaml")], capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "needs the surface it is on" in refused.stderr
+    assert not (tmp_path / "other.yaml").exists()
