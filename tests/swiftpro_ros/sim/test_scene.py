@@ -1,0 +1,47 @@
+"""The simulated table, block, template and tip switch: where a probe triggers, where a seated tip sits."""
+import numpy as np
+import pytest
+
+from swiftpro_ros.sim import scene as sc
+from swiftpro_ros.sim.truth import perturbed_geometry
+from swiftpro_ros.sim.unmodelled import drawn
+
+SCENE = sc.Scene(trigger_noise_mm=0.0, seating_noise_mm=0.0)
+TRUTH = perturbed_geometry(5, scale=2.0)
+
+
+def test_a_block_top_is_parallel_to_the_table_at_its_height_along_the_normal():
+    top = SCENE.surface("block")
+    assert (top.slope_x_deg, top.slope_y_deg) == (SCENE.table.slope_x_deg, SCENE.table.slope_y_deg)
+    assert (top.height_mm - SCENE.table.height_mm) * SCENE.table.normal()[2] == pytest.approx(25.0)
+    with pytest.raises(ValueError, match="no surface"):
+        SCENE.surface("shelf")
+
+
+@pytest.mark.parametrize("errors", [sc.NONE, drawn(5)], ids=["rigid", "unmodelled errors"])
+def test_the_tip_switch_closes_when_the_true_tool_is_the_spring_travel_below_the_surface(errors):
+    rng = np.random.default_rng(0)
+    for surface, xy in (("table", sc.table_targets(20, rng, avoid=tuple(SCENE.blocks.values()))),
+                        ("block", SCENE.blocks["block"].random_points(20, rng))):
+        joints = sc.probed_joints(TRUTH, SCENE, surface, xy, errors)
+        tool = sc.true_tool(TRUTH, errors, joints)
+        plane = SCENE.surface(surface)
+        assert tool[:, 2] - plane.z(tool[:, 0], tool[:, 1]) == pytest.approx(-SCENE.spring_travel_mm, abs=1e-6)
+        assert tool[:, :2] == pytest.approx(xy, abs=6.0)  # over the target, but for the arm's own error (mm)
+
+
+def test_a_seated_tip_is_at_the_hole_and_the_holes_keep_their_spacing():
+    grid = np.array([[0.0, 0.0], [8.0, 0.0], [0.0, 8.0], [80.0, 40.0]])
+    holes = SCENE.hole("on_table", grid)
+    assert np.linalg.norm(holes[1] - holes[0]) == pytest.approx(8.0) and np.linalg.norm(holes[2] - holes[0]) == \
+        pytest.approx(8.0)
+    joints = sc.seated_joints(TRUTH, SCENE, "on_table", grid, drawn(5))
+    assert sc.true_tool(TRUTH, drawn(5), joints) == pytest.approx(holes, abs=1e-6)
+
+
+def test_readings_are_whole_encoder_counts_of_the_joints_with_their_error():
+    joints = np.array([[90.0, 60.0, 40.0], [10.0, 20.0, 30.0]])
+    readings = sc.readings_of(joints, drawn(5))
+    counts = readings / (360.0 / 4096.0)
+    assert counts == pytest.approx(np.round(counts), abs=1e-9)
+    assert np.abs(readings - joints).max() < 0.5  # the encoders' error and a half count at most
