@@ -14,6 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ButtonEvent.msg"
   "srv/MoveTo.srv"
   "srv/Calibrate.srv"
+  "srv/Probe.srv"
+  "srv/SeatTip.srv"
   DEPENDENCIES builtin_interfaces
 )
 

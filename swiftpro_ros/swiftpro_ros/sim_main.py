@@ -14,6 +14,7 @@ from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.processes import stop_like_ctrl_c
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE, Faults, SimulatedPort, firmware_for
+from swiftpro_ros.sim.scene import Scene
 from swiftpro_ros.sim.tracker import DEFAULT_NOISE_MM, LaserTracker, TrackerPose
 from swiftpro_ros.sim.truth import perturbed_geometry
 from swiftpro_ros.sim.unmodelled import KINDS, NONE, UnmodelledErrors, drawn
@@ -41,6 +42,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tracker-noise", type=float, default=DEFAULT_NOISE_MM, help="tracker noise, mm per axis (1 sigma)")
     p.add_argument("--tracker-pose", type=float, nargs=6, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
                    help="tracker frame in the robot frame: mm and radians (default identity)")
+    p.add_argument("--scene", action="store_true",
+                   help="a table (not quite level) with a 25 mm gauge block and a template with 8 mm holes on each "
+                        "(sim/scene.py): the tip switch closes where the tool meets them; hosts the swiftpro_scene "
+                        "node whose ~/seat service seats the detached arm's tip in a hole (ROS 2)")
     faults = p.add_argument_group("fault injection")
     faults.add_argument("--garble", type=float, default=0.0, help="probability that an outgoing line is garbled")
     faults.add_argument("--drop", type=float, default=0.0, help="probability that an outgoing line is lost")
@@ -74,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.write_truth:
         geometry.save(args.write_truth, comment="True geometry of a simulated Swift Pro (swiftpro_sim).")
-    arm = SimulatedArm(geometry, time_scale=args.time_scale, errors=errors)
+    scene = Scene() if args.scene else None
+    arm = SimulatedArm(geometry, time_scale=args.time_scale, errors=errors, scene=scene, seed=args.seed)
     arm.power = not args.no_power
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed,
                     args.disconnect_every)
@@ -92,8 +98,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"swiftpro_sim: true geometry drawn from seed {args.perturb}", flush=True)
         if errors.any:
             print(f"swiftpro_sim: unmodelled errors ({args.unmodelled or 'all'}): {errors.describe()}", flush=True)
-        if args.tracker:
-            return _run_with_tracker(arm, args, ros_args)
+        if scene is not None:
+            print(f"swiftpro_sim: scene: table at z {scene.table.height_mm:g} mm (slopes {scene.table.slope_x_deg:g}/"
+                  f"{scene.table.slope_y_deg:g} deg), blocks " + ", ".join(f"{n} {b.height_mm:g} mm" for n, b in
+                                                                          scene.blocks.items())
+                  + f", template pitch {scene.pitch_mm:g} mm placed {', '.join(scene.placements)}", flush=True)
+        if args.tracker or scene is not None:
+            return _run_ros(arm, args, ros_args, scene)
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
@@ -118,25 +129,38 @@ def unmodelled_errors(kinds: str | None, seed: int | None) -> UnmodelledErrors:
     return drawn(seed or 0).without(*(k for k in KINDS if k not in chosen))
 
 
-def _run_with_tracker(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str]) -> int:
+def _run_ros(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str], scene: Scene | None) -> int:
+    """The simulator's ROS side: the laser tracker (``--tracker``) and the scene's hand (``--scene``)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    from swiftpro_ros.nodes.tracker_node import TOPIC, TrackerNode
-
-    pose = TrackerPose.from_xyz_rpy(tuple(args.tracker_pose[:3]), tuple(args.tracker_pose[3:])) \
-        if args.tracker_pose else TrackerPose()
     rclpy.init(args=[sys.argv[0], *ros_args])
-    node = TrackerNode(LaserTracker(arm, pose, args.tracker_noise, seed=args.seed), args.tracker_rate)
-    print(f"swiftpro_sim: laser tracker publishing {TOPIC} at {args.tracker_rate} Hz, "
-          f"noise {args.tracker_noise} mm", flush=True)
+    nodes = []
+    if args.tracker:
+        from swiftpro_ros.nodes.tracker_node import TOPIC, TrackerNode
+
+        pose = TrackerPose.from_xyz_rpy(tuple(args.tracker_pose[:3]), tuple(args.tracker_pose[3:])) \
+            if args.tracker_pose else TrackerPose()
+        nodes.append(TrackerNode(LaserTracker(arm, pose, args.tracker_noise, seed=args.seed), args.tracker_rate))
+        print(f"swiftpro_sim: laser tracker publishing {TOPIC} at {args.tracker_rate} Hz, "
+              f"noise {args.tracker_noise} mm", flush=True)
+    if scene is not None:
+        from swiftpro_ros.nodes.scene_node import SceneNode
+
+        nodes.append(SceneNode(arm, scene, seed=args.seed))
+        print("swiftpro_sim: the scene's hand: swiftpro_scene/seat", flush=True)
+    executor = SingleThreadedExecutor()
+    for node in nodes:
+        executor.add_node(node)
     try:
         while rclpy.ok():  # rclpy's own SIGINT/SIGTERM handlers shut the context down
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
     finally:
-        node.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 

@@ -14,13 +14,18 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Reach, ToolOffset
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
+
+if TYPE_CHECKING:
+    from swiftpro_ros.sim.scene import Scene
 
 ENCODER_STEP_DEG = 360.0 / 4096.0
 STEP_DEG = 1.0 / 320.0
@@ -86,7 +91,8 @@ class SimulatedArm:
 
     def __init__(self, geometry: Geometry | None = None, time_scale: float = 1.0,
                  encoder_phase_deg: tuple[float, float, float] = (0.031, 0.017, 0.052),
-                 clock: Callable[[], float] = time.monotonic, errors: UnmodelledErrors = NONE) -> None:
+                 clock: Callable[[], float] = time.monotonic, errors: UnmodelledErrors = NONE,
+                 scene: Scene | None = None, seed: int = 0) -> None:
         if time_scale <= 0:
             raise ValueError("time_scale must be positive")
         self.geometry = geometry or Geometry.nominal()
@@ -104,7 +110,12 @@ class SimulatedArm:
         self._stop_count = 0  # times the planner ran dry (the firmware's @9 moments)
         self.motors_on = [True, True, True, True]  # B, L, R, wrist servo
         self.power = True  # the 12 V supply
-        self.tip_switch = False  # the suction cup's limit switch is pressed
+        self._tip_pressed = False  # the suction cup's limit switch pressed by hand (tests: arm.tip_switch = True)
+        # The table and what stands on it (sim/scene.py): the switch closes where the tool meets them.
+        self.scene = scene
+        self._rng = np.random.default_rng(seed)
+        self._trigger_depth = self._next_trigger_depth()
+        self._switch_closed = False
         self.wrist_pot_deg = 90.0  # where the wrist servo's potentiometer says it is
         self._button_events: list[tuple[Button, bool]] = []  # (button, long press), oldest first
 
@@ -239,6 +250,35 @@ class SimulatedArm:
         counts = np.round((reading - self._encoder_phase) / ENCODER_STEP_DEG)
         return counts * ENCODER_STEP_DEG + self._encoder_phase
 
+    def _next_trigger_depth(self) -> float:
+        """How far the cup gives before its switch closes, this time (the switch's scatter)."""
+        if self.scene is None:
+            return 0.0
+        return self.scene.spring_travel_mm + float(self._rng.normal(0.0, self.scene.trigger_noise_mm))
+
+    @property
+    def tip_switch(self) -> bool:
+        """The suction cup's limit switch: pressed by hand, or the tool pushed onto the scene's surface
+        by more than the cup's spring travel (it opens again once the spring is back by the switch's
+        hysteresis)."""
+        if self.scene is None or self._tip_pressed:
+            return self._tip_pressed
+        with self.lock:
+            try:
+                height = self.scene.height_above_surface(self.true_tool_point())
+            except LoopClosureError:
+                return self._switch_closed
+            if not self._switch_closed and height <= -self._trigger_depth:
+                self._switch_closed = True
+            elif self._switch_closed and height > -self._trigger_depth + self.scene.switch_hysteresis_mm:
+                self._switch_closed = False
+                self._trigger_depth = self._next_trigger_depth()
+            return self._switch_closed
+
+    @tip_switch.setter
+    def tip_switch(self, pressed: bool) -> None:
+        self._tip_pressed = pressed
+
     def true_tool_point(self) -> np.ndarray:
         """Where the tool really is (mm, robot frame), by the true geometry and the unmodelled errors."""
         joints = self.joint_angles()
@@ -255,6 +295,13 @@ class SimulatedArm:
             if int(codes) != Reach.OK:
                 raise ValueError(f"the arm cannot be put there by hand: {firmware.describe(int(codes))}")
             self._physical_offset = np.array([base_deg, left_deg, right_deg]) - self._firmware_angles(self.now())
+
+    def seat_by_hand(self, joints_deg: np.ndarray) -> None:
+        """Put the detached arm's joints (not its motors: the drives' backlash is taken up by the hand)
+        where a tip seated by hand holds them."""
+        with self.lock:
+            lag = self.errors.backlash_lag_deg(self._last_direction) if self.errors.any else np.zeros(3)
+            self.move_by_hand(*(np.asarray(joints_deg, dtype=float) - lag))
 
     def press(self, button: Button, long: bool = False) -> None:
         """Press a button on the base (a click, or held for a long press); the firmware reacts."""

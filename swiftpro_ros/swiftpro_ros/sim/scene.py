@@ -76,6 +76,7 @@ class Scene:
     seat_mm: float = 0.8  # a seated tip above the template's surface
     spring_travel_mm: float = 1.2  # the cup gives this much before the tip switch closes
     trigger_noise_mm: float = 0.01  # the switch's repeatability, 1 sigma
+    switch_hysteresis_mm: float = 0.2  # the spring must come back this far before the switch opens
     seating_noise_mm: float = 0.02  # a tip seated by hand: off the hole's centre, 1 sigma per axis
     placements: dict[str, Placement] = field(default_factory=lambda: {
         "on_table": Placement("table", 140.0, -150.0, 12.0),
@@ -87,6 +88,17 @@ class Scene:
         if name in self.blocks:
             return self.table.raised(self.blocks[name].height_mm)
         raise ValueError(f"the scene has no surface {name!r} (it has table, {', '.join(self.blocks)})")
+
+    def surface_under(self, x: float, y: float) -> Plane:
+        """The top a tip above (x, y) comes down on: a block's where one stands, else the table."""
+        for block in self.blocks.values():
+            if np.all(np.abs(np.array([x, y]) - block.centre_mm) <= np.array(block.size_mm) / 2):
+                return self.table.raised(block.height_mm)
+        return self.table
+
+    def height_above_surface(self, point: np.ndarray) -> float:
+        """How far the tool point is above the surface under it (negative: the cup is pressed in), mm."""
+        return float(point[2] - self.surface_under(point[0], point[1]).z(np.array(point[0]), np.array(point[1])))
 
     def hole(self, template: str, grid_mm: np.ndarray) -> np.ndarray:
         """(N, 3) where a seated tip's point is for the holes at ``grid_mm`` (template coordinates)."""
