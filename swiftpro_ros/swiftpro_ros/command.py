@@ -116,6 +116,17 @@ def cmd_move(session: Session, args: argparse.Namespace) -> None:
     print(f"reached x={response.x:.2f} y={response.y:.2f} z={response.z:.2f} mm")
 
 
+def cmd_probe(session: Session, args: argparse.Namespace) -> None:
+    from swiftpro_msgs.srv import Probe
+
+    request = Probe.Request(x=args.x, y=args.y, z_start=args.z_start, max_depth_mm=args.depth,
+                            speed_mm_per_min=args.speed or 0.0)
+    response = session.call(Probe, _name(args.ns, f"{DRIVER}/probe"), request, args.timeout + 10.0)
+    _answered(response, f"probe at ({args.x:g}, {args.y:g})")
+    print(f"touched: angles B={response.base_deg:.2f} L={response.left_deg:.2f} R={response.right_deg:.2f} deg, "
+          f"tool x={response.x_mm:.2f} y={response.y_mm:.2f} z={response.z_mm:.2f} mm ({response.message})")
+
+
 def _trigger(service: str, what: str) -> Callable[[Session, argparse.Namespace], None]:
     def run(session: Session, args: argparse.Namespace) -> None:
         from std_srvs.srv import Trigger
@@ -381,6 +392,15 @@ def build_parser() -> argparse.ArgumentParser:
         m.add_argument(axis, type=float, help=f"{axis} of the target, mm (firmware frame)")
     m.add_argument("--speed", type=float, help="average speed of the tool, mm/min (default the driver's)")
     m.set_defaults(run=cmd_move)
+    pr = sub.add_parser("probe", parents=[common],
+                        help="touch the surface below X Y with the tip switch: down slowly from --z-start until it "
+                             "closes, then back up; prints the angles there")
+    pr.add_argument("x", type=float, help="x over the surface, mm (firmware frame)")
+    pr.add_argument("y", type=float, help="y over the surface, mm (firmware frame)")
+    pr.add_argument("--z-start", type=float, required=True, help="where the descent starts and ends, mm (firmware frame)")
+    pr.add_argument("--depth", type=float, default=40.0, help="how far below --z-start to look, mm")
+    pr.add_argument("--speed", type=float, help="the descent's feed, mm/min (default the driver's, slow)")
+    pr.set_defaults(run=cmd_probe)
     for name, service, what in (("home", "home", "home"), ("stop", "stop", "stop")):
         sub.add_parser(name, parents=[common], help=f"{what} (swiftpro_driver/{service})").set_defaults(
             run=_trigger(service, what))

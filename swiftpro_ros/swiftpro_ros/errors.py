@@ -24,3 +24,7 @@ class GeometryFileError(SwiftproError, ValueError):
 
 class SimulatorError(SwiftproError):
     """The simulated arm cannot be served as asked (its link's place is taken or missing)."""
+
+
+class ProbeError(SwiftproError):
+    """A probing move touched nothing within its depth (the arm is back where it started)."""

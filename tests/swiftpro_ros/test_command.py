@@ -14,6 +14,7 @@ from swiftpro_ros.processes import ChildProcesses
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.port import SimulatedPort
+from swiftpro_ros.sim.scene import Scene
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 BIN = Path(sys.executable).parent
@@ -33,7 +34,7 @@ def one_line_failure(result: subprocess.CompletedProcess, words: str) -> None:
 def arm(tmp_path_factory):
     """A simulated arm with bringup and the calibration node running on it."""
     folder = tmp_path_factory.mktemp("command")
-    simulated = SimulatedArm(perturbed_geometry(7), time_scale=10.0)
+    simulated = SimulatedArm(perturbed_geometry(7), time_scale=10.0, scene=Scene())  # a table and a block
     with SimulatedPort(simulated, folder / "tty") as port, ChildProcesses() as children:
         log = (folder / "bringup.log").open("w")  # a pipe nobody reads would fill and block the driver
         bringup = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={port.link_path}"],
@@ -78,6 +79,17 @@ def test_tools_and_motors_switch_and_the_state_shows_it(arm):
     assert state["wrist_deg"] == pytest.approx(45.0, abs=1.0)
     assert swiftpro("pump", "off").returncode == 0 and swiftpro("gripper", "open").returncode == 0
     one_line_failure(swiftpro("wrist", "200"), "outside 0..180")
+
+
+def test_probe_touches_the_block_prints_the_angles_and_refuses_in_one_line_when_nothing_is_there(arm):
+    simulated, _ = arm
+    result = swiftpro("probe", "215", "40", "--z-start", "-60")
+    assert result.returncode == 0, result.stderr
+    assert "touched: angles B=" in result.stdout
+    z = float(result.stdout.split("z=")[1].split()[0])
+    assert z == pytest.approx(-70.0 - Scene().spring_travel_mm, abs=2.0)  # the block's top, by the firmware model
+    assert not simulated.tip_switch
+    one_line_failure(swiftpro("probe", "215", "40", "--z-start", "-60", "--depth", "5"), "nothing touched")
 
 
 def test_param_list_get_set_describe_and_refusals(arm):

@@ -12,7 +12,7 @@ import numpy as np
 
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.driver.stepping import SteppingRelation
-from swiftpro_ros.errors import SwiftproError
+from swiftpro_ros.errors import ProbeError, SwiftproError, UnreachableError
 from swiftpro_ros.kinematics import firmware, firmware_v4
 from swiftpro_ros.protocol.dialects import GRBL_4, dialect_for
 from swiftpro_ros.protocol.link import CommandError, Outcome, PendingCommand, SerialLink
@@ -26,6 +26,18 @@ READY_TIMEOUT_S = 20.0  # a command waits this long for the start-up to end befo
 STOP_LATENCY_S = 0.4  # 3.x moves are sent in pieces this long at most, so a stop acts within about that
 APPROACH_DEG = 0.5  # more than half the largest backlash of hobby-grade drives (0.1-0.5 deg dead band)
 MOVE_ATTEMPTS = 3  # a move whose command may or may not have run is planned again from where the arm is
+PROBE_DEPTH_MM = 40.0  # how far below its start a probe looks for a surface, by default
+MAX_PROBE_DEPTH_MM = 150.0
+PROBE_SPEED_MM_MIN = 600.0  # the probe's steps: slow, so the cup meets the surface gently
+PROBE_COARSE_MM = 0.5  # step while looking for the surface
+PROBE_FINE_MM = 0.02  # step while closing in on the switch: below the encoders' 12-bit step at the tool
+
+
+@dataclass(frozen=True)
+class Probed:
+    angles_deg: tuple[float, float, float]  # B, L, R where the tip switch closed, as the firmware reports them
+    point_mm: tuple[float, float, float]  # the tool point there by the driver's model
+    z_commanded_mm: float  # the firmware-frame height of the step that closed it
 
 
 def _crosses_min_radius(a: np.ndarray, b: np.ndarray, mode: firmware.Mode) -> bool:
@@ -389,6 +401,78 @@ class SwiftproDriver:
         else:
             degrees_per_min = firmware.joint_feed(start, target, speed_mm_min, self.model.mode)
         return round(max(degrees_per_min / dialect.degrees_per_feed_unit, 0.01), 2)
+
+    def tip_switch(self) -> bool:
+        """The suction cup's tip switch now (``P2233``; both generations answer at once)."""
+        return self.link.request("P2233").text_value() == "1"
+
+    def probe(self, x: float, y: float, z_start: float, max_depth_mm: float = PROBE_DEPTH_MM,
+              speed_mm_min: float = PROBE_SPEED_MM_MIN) -> Probed:
+        """Touch the surface below (x, y) (firmware frame, mm) with the tip switch and return the
+        drive angles where it closed; back at ``z_start`` afterwards, whatever happened.
+
+        Neither firmware stops a move when the switch closes (it only reports it), and a stop
+        command acts late on 3.2.0 (after the move's last segment is planned) and leaves queued
+        moves running on 4.x. So the descent is a staircase of short moves, each finished before
+        the switch is asked: ``PROBE_COARSE_MM`` steps until it closes, up until it opens again,
+        then ``PROBE_FINE_MM`` steps. The arm overshoots the switch by one fine step at most.
+        """
+        if not 0.0 < max_depth_mm <= MAX_PROBE_DEPTH_MM:
+            raise ProbeError(f"probe depth {max_depth_mm:g} mm is outside 0..{MAX_PROBE_DEPTH_MM:g}")
+        kin, mode = self.model.kinematics, self.model.mode
+        bottom = z_start - max_depth_mm
+        for z in (z_start, bottom):
+            code = int(kin.reach(x, y, z, mode))
+            if code != firmware.Reach.OK:
+                raise UnreachableError(f"probe over ({x:.2f}, {y:.2f}) from z {z_start:.2f} to {bottom:.2f} mm: "
+                                       f"z {z:.2f} is unreachable: {kin.describe(code)}")
+        self.wait_ready()
+        self._resync()
+        # To the start as any move goes (3.x: round the minimum radius, in pieces), in the firmware frame.
+        for command in self._send_path(np.array([x, y, z_start]), DEFAULT_SPEED_MM_MIN, self.move_timeout_s):
+            command.wait(self.move_timeout_s + 5.0)
+        self._wait_motion_end(self.move_timeout_s)
+        if self.tip_switch():
+            raise ProbeError(f"the tip switch is closed already at ({x:.2f}, {y:.2f}, {z_start:.2f}) mm: start higher")
+        try:
+            z = self._descend(x, y, z_start, bottom, PROBE_COARSE_MM, speed_mm_min)
+            if z is None:
+                raise ProbeError(f"nothing touched within {max_depth_mm:g} mm below ({x:.2f}, {y:.2f}, "
+                                 f"{z_start:.2f}) mm")
+            while self.tip_switch() and z < z_start:  # back up until it opens, then close in finely
+                z = min(z + PROBE_FINE_MM * 5, z_start)
+                self._firmware_step(np.array([x, y, z]), speed_mm_min, self.move_timeout_s)
+            z = self._descend(x, y, z, bottom, PROBE_FINE_MM, speed_mm_min)
+            if z is None:
+                raise ProbeError(f"the tip switch opened and did not close again within {max_depth_mm:g} mm")
+            angles = self.read_angles()
+        finally:
+            self._firmware_step(np.array([x, y, z_start]), speed_mm_min, self.move_timeout_s)
+        point = self.model.tool_point(*angles)
+        return Probed(angles, tuple(float(v) for v in np.ravel(point)), z)
+
+    def _descend(self, x: float, y: float, z: float, bottom: float, step: float, speed_mm_min: float) -> float | None:
+        """Down from z in ``step`` mm moves until the switch closes (the z there) or ``bottom`` (None)."""
+        while z > bottom + 1e-9:
+            z = max(z - step, bottom)
+            self._firmware_step(np.array([x, y, z]), speed_mm_min, self.move_timeout_s)
+            if self.tip_switch():
+                return z
+        return None
+
+    def _firmware_step(self, target: np.ndarray, speed_mm_min: float, timeout: float) -> None:
+        """One straight move to a firmware-frame point, waited for until the motion has ended (no
+        model, no pieces, no approach: a probe's steps are short and vertical)."""
+        state, kin, mode = self.state, self.model.kinematics, self.model.mode
+        start = np.array(kin.fk(state.base_deg, state.left_deg, state.right_deg, mode)).ravel() if state.valid \
+            else target
+        self._last_path = [self.link.send("G0", timeout, X=target[0], Y=target[1], Z=target[2],
+                                          F=self._feed(start, target, speed_mm_min))]
+        self._last_path_end = target
+        self._firmware_angles = np.ravel(kin.ik(*target, mode))
+        self._last_approached = False
+        self._last_path[0].wait(timeout + 5.0)
+        self._wait_motion_end(timeout)
 
     def reached_point(self) -> np.ndarray:
         """The tool point (mm) by the driver's model of the angles the encoders read now."""

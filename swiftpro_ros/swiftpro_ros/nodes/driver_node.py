@@ -10,8 +10,9 @@ from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
 from swiftpro_msgs.msg import ButtonEvent
-from swiftpro_msgs.srv import MoveTo
-from swiftpro_ros.driver.core import APPROACH_DEG, DEFAULT_SPEED_MM_MIN, SwiftproDriver
+from swiftpro_msgs.srv import MoveTo, Probe
+from swiftpro_ros.driver.core import (APPROACH_DEG, DEFAULT_SPEED_MM_MIN, PROBE_DEPTH_MM, PROBE_SPEED_MM_MIN,
+                                      SwiftproDriver)
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.kinematics.firmware import Mode
@@ -54,7 +55,7 @@ class DriverNode(Node):
         for kind, name, handler in ((SetBool, "attach", self._attach), (SetBool, "pump", self._pump),
                                     (SetBool, "gripper", self._gripper), (Trigger, "home", self._home),
                                     (Trigger, "stop", self._stop), (Trigger, "reload_calibration", self._reload),
-                                    (MoveTo, "move_to", self._move_to)):
+                                    (MoveTo, "move_to", self._move_to), (Probe, "probe", self._probe)):
             self.create_service(kind, f"~/{name}", answered(self.get_logger(), name, handler), callback_group=group)
         self.add_on_set_parameters_callback(self._on_parameters)
         self.link.on_connection_change(self._on_connection_change)
@@ -187,4 +188,18 @@ class DriverNode(Node):
         except (CommandError, SwiftproError, ValueError) as error:
             response.success, response.message = False, str(error)
             self.get_logger().error(f"move_to ({request.x}, {request.y}, {request.z}): {error}")
+        return response
+
+    def _probe(self, request: Probe.Request, response: Probe.Response) -> Probe.Response:
+        try:
+            probed = self.driver.probe(request.x, request.y, request.z_start, request.max_depth_mm or PROBE_DEPTH_MM,
+                                       request.speed_mm_per_min or PROBE_SPEED_MM_MIN)
+        except (CommandError, SwiftproError, ValueError) as error:
+            response.success, response.message = False, str(error)
+            self.get_logger().error(f"probe at ({request.x}, {request.y}) from z {request.z_start}: {error}")
+            return response
+        response.base_deg, response.left_deg, response.right_deg = probed.angles_deg
+        response.x_mm, response.y_mm, response.z_mm = probed.point_mm
+        response.success = True
+        response.message = f"touched at commanded z {probed.z_commanded_mm:.2f} mm"
         return response
