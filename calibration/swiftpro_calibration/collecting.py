@@ -1,7 +1,12 @@
-"""Collecting a calibration data set from a pose plan: when a pose counts as still and settled, the
-collection folder (complete after every pose, resumable), and the progress line.
+"""Collecting a calibration data set from a pose plan: the plan's rows, when a pose counts as still
+and settled, the collection folder (complete after every pose, resumable), and the progress line.
 
-No ROS here: ``swiftpro collect`` feeds it what the topics bring.
+A plan row is one of three kinds, by the cells it fills:
+- a tracked pose: ``x_mm,y_mm,z_mm`` (a target; the measuring device gives the point);
+- a contact: ``x_mm,y_mm,z_mm`` and ``surface`` (probe from that point down onto the surface);
+- a hole: ``surface,grid_x_mm,grid_y_mm,template`` (seat the tip there by hand, motors off).
+
+No ROS here: ``swiftpro collect`` feeds it what the topics and services bring.
 """
 from __future__ import annotations
 
@@ -21,7 +26,73 @@ POSES = "poses.csv"
 PLAN = "plan.csv"
 BAG = "recording"
 LOCK = ".collect.lock"
-COLUMNS = ("plan_row", "base_deg", "left_deg", "right_deg", "x_mm", "y_mm", "z_mm")
+COLUMNS = ("plan_row", "base_deg", "left_deg", "right_deg", "x_mm", "y_mm", "z_mm", "surface", "grid_x_mm",
+           "grid_y_mm", "template")
+
+
+@dataclass(frozen=True)
+class PlanRow:
+    kind: str  # "point", "contact" or "hole"
+    target_mm: np.ndarray | None  # where to go (a contact: where its descent starts), firmware frame
+    surface: str = ""
+    grid_mm: np.ndarray | None = None  # a hole's coordinates in its template
+    template: str = ""
+
+    def describe(self) -> str:
+        if self.kind == "hole":
+            return f"hole ({self.grid_mm[0]:g}, {self.grid_mm[1]:g}) mm of template {self.template} on {self.surface}"
+        x, y, z = self.target_mm
+        return (f"contact on {self.surface} below ({x:.1f}, {y:.1f}, {z:.1f})" if self.kind == "contact"
+                else f"pose at ({x:.1f}, {y:.1f}, {z:.1f})")
+
+
+def read_plan_rows(path: str | Path) -> list[PlanRow]:
+    """The rows of a plan CSV (``swiftpro_calibrate plan``); ``CalibrationError`` names the first bad one."""
+    try:
+        text = Path(path).read_text()
+    except OSError as error:
+        raise CalibrationError(f"cannot read {path}: {error.strerror}") from None
+    lines = [row for row in csv.reader(io.StringIO(text)) if row and any(c.strip() for c in row)]
+    if not lines:
+        raise CalibrationError(f"{path} is empty")
+    header = [c.strip() for c in lines[0]]
+    known = {"x_mm", "y_mm", "z_mm", "base_deg", "left_deg", "right_deg", "surface", "grid_x_mm", "grid_y_mm",
+             "template"}
+    if not ({"x_mm", "y_mm", "z_mm"} <= set(header) or {"surface", "grid_x_mm", "grid_y_mm", "template"} <= set(header)):
+        raise CalibrationError(f"{path}: no plan columns; expected x_mm,y_mm,z_mm (and surface for contacts) or "
+                               f"surface,grid_x_mm,grid_y_mm,template (found {','.join(header)})")
+    unknown = [c for c in header if c not in known]
+    if unknown:
+        raise CalibrationError(f"{path}: unknown column(s) {', '.join(unknown)}")
+    rows = []
+    for number, cells in enumerate(lines[1:], start=2):
+        if len(cells) != len(header):
+            raise CalibrationError(f"{path} row {number}: {len(cells)} values for {len(header)} columns")
+        cell = {name: value.strip() for name, value in zip(header, cells)}
+
+        def numbers(*names: str) -> np.ndarray | None:
+            given = [cell.get(n, "") for n in names]
+            if not any(given):
+                return None
+            try:
+                values = np.array([float(v) for v in given])
+            except ValueError:
+                raise CalibrationError(f"{path} row {number}: a value is not a number") from None
+            if not np.isfinite(values).all():
+                raise CalibrationError(f"{path} row {number}: NaN or infinite value")
+            return values
+        target, grid = numbers("x_mm", "y_mm", "z_mm"), numbers("grid_x_mm", "grid_y_mm")
+        surface, template = cell.get("surface", ""), cell.get("template", "")
+        if grid is not None and surface and template and target is None:
+            rows.append(PlanRow("hole", None, surface, grid, template))
+        elif target is not None and grid is None and not template:
+            rows.append(PlanRow("contact" if surface else "point", target, surface))
+        else:
+            raise CalibrationError(f"{path} row {number}: a row is a target (x, y, z), a contact (x, y, z and "
+                                   "surface) or a hole (surface, grid_x_mm, grid_y_mm, template)")
+    if not rows:
+        raise CalibrationError(f"{path} has a header but no rows")
+    return rows
 
 
 @dataclass(frozen=True)
@@ -37,8 +108,8 @@ class Settling:
 
 @dataclass(frozen=True)
 class Reading:
-    angles_deg: np.ndarray  # (3,) mean B, L, R over the window
-    point_mm: np.ndarray  # (3,) mean measured point over the window
+    angles_deg: np.ndarray  # (3,) B, L, R (a tracked pose: the mean over the window)
+    point_mm: np.ndarray | None  # (3,) mean measured point over the window; None: a contact or a hole
 
 
 def settled_reading(angles: np.ndarray, points: np.ndarray, since_s: float, now_s: float,
@@ -49,14 +120,12 @@ def settled_reading(angles: np.ndarray, points: np.ndarray, since_s: float, now_
     (the end of the move). The halves of the window are compared with a margin of three standard
     errors, so a noisy tracker that has settled passes and one still drifting does not.
     """
+    held = still_angles(angles, since_s, now_s, settling)
+    if held is None:
+        return None
     start = now_s - settling.window_s
-    if start < since_s:
-        return None
-    a = angles[angles[:, 0] >= start, 1:] if len(angles) else np.empty((0, 3))
     p = points[points[:, 0] >= start] if len(points) else np.empty((0, 4))
-    if len(a) < 2 or len(p) < settling.min_points:
-        return None
-    if np.ptp(a, axis=0).max() > settling.still_deg:
+    if len(p) < settling.min_points:
         return None
     middle = start + settling.window_s / 2
     first, second = p[p[:, 0] < middle, 1:], p[p[:, 0] >= middle, 1:]
@@ -65,7 +134,19 @@ def settled_reading(angles: np.ndarray, points: np.ndarray, since_s: float, now_
     error = np.sqrt(first.var(axis=0, ddof=1) / len(first) + second.var(axis=0, ddof=1) / len(second))
     if np.any(np.abs(first.mean(axis=0) - second.mean(axis=0)) > settling.drift_mm + 3.0 * error):
         return None
-    return Reading(a.mean(axis=0), p[:, 1:].mean(axis=0))
+    return Reading(held, p[:, 1:].mean(axis=0))
+
+
+def still_angles(angles: np.ndarray, since_s: float, now_s: float, settling: Settling = Settling()) -> np.ndarray | None:
+    """The mean angles over the last ``window_s`` if the arm stood still through it (rows (t, B, L, R)
+    received since ``since_s``), else None."""
+    start = now_s - settling.window_s
+    if start < since_s:
+        return None
+    a = angles[angles[:, 0] >= start, 1:] if len(angles) else np.empty((0, 3))
+    if len(a) < 2 or np.ptp(a, axis=0).max() > settling.still_deg:
+        return None
+    return a.mean(axis=0)
 
 
 class CollectionFolder:
@@ -103,15 +184,15 @@ class CollectionFolder:
         plan = self.folder / PLAN
         if plan.exists() and plan.read_text() != plan_text:
             raise CalibrationError(f"{self.folder} was collected from another plan ({plan}); choose another --out")
-        self.rows: list[tuple[int, np.ndarray, np.ndarray]] = self._read() if (self.folder / POSES).exists() else []
+        self.rows: list[tuple[int, list[str]]] = self._read() if (self.folder / POSES).exists() else []
         if not plan.exists():
             write_atomic(plan, plan_text)
 
     @property
     def done(self) -> set[int]:
-        return {row for row, _, _ in self.rows}
+        return {row for row, _ in self.rows}
 
-    def _read(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    def _read(self) -> list[tuple[int, list[str]]]:
         path = self.folder / POSES
         lines = [row for row in csv.reader(io.StringIO(path.read_text())) if row]
         if not lines or tuple(lines[0]) != COLUMNS:
@@ -119,24 +200,31 @@ class CollectionFolder:
         rows = []
         for number, row in enumerate(lines[1:], start=2):
             try:
-                values = np.array(row[1:], dtype=float)
-                if len(row) != len(COLUMNS) or not np.isfinite(values).all():
+                if len(row) != len(COLUMNS):
                     raise ValueError(row)
-                rows.append((int(row[0]), values[:3], values[3:]))
+                angles = np.array(row[1:4], dtype=float)
+                point = [float(v) for v in row[4:7] if v]
+                if not np.isfinite(angles).all() or not np.isfinite(point).all() or len(point) not in (0, 3):
+                    raise ValueError(row)
+                rows.append((int(row[0]), row[1:]))
             except ValueError:
                 raise CalibrationError(f"{path} row {number} is damaged; move the file away to start again") from None
         return rows
 
-    def record(self, plan_row: int, reading: Reading) -> Path:
-        """Add a pose; the file on disk is complete after every call (atomic rewrite)."""
+    def record(self, plan_row: int, reading: Reading, row: PlanRow | None = None) -> Path:
+        """Add a pose (a contact's or a hole's with what its plan row says it touched); the file on
+        disk is complete after every call (atomic rewrite)."""
         if plan_row in self.done:
             raise CalibrationError(f"plan row {plan_row} is recorded already")
-        self.rows.append((plan_row, reading.angles_deg, reading.point_mm))
+        point = [f"{v:.6f}" for v in reading.point_mm] if reading.point_mm is not None else ["", "", ""]
+        grid = [f"{v:g}" for v in row.grid_mm] if row is not None and row.grid_mm is not None else ["", ""]
+        setup = [row.surface if row is not None else "", *grid, row.template if row is not None else ""]
+        self.rows.append((plan_row, [f"{v:.6f}" for v in reading.angles_deg] + point + setup))
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")
         writer.writerow(COLUMNS)
-        for row, angles, point in self.rows:
-            writer.writerow([row, *(f"{v:.6f}" for v in (*angles, *point))])
+        for number, cells in self.rows:
+            writer.writerow([number, *cells])
         return write_atomic(self.folder / POSES, out.getvalue())
 
     def new_bag(self) -> Path:

@@ -6,11 +6,9 @@ so planning costs O(K * candidates * P^2).
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from swiftpro_calibration.data import PoseData, read_csv
+from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import choose_free, scaled
 from swiftpro_ros.kinematics import firmware, vector_loop
@@ -67,9 +65,3 @@ def plan_csv(angles_deg: np.ndarray) -> str:
     for row in np.column_stack([x, y, z, angles_deg]):
         lines.append(",".join(f"{v:.4f}" for v in row))
     return "\n".join(lines) + "\n"
-
-
-def read_plan(path: str | Path) -> PoseData:
-    """A plan written by ``plan_csv``: its drive angles, and its targets as ``points_mm`` (firmware
-    frame); ``CalibrationError`` names the first problem."""
-    return read_csv(path, need_points=True)

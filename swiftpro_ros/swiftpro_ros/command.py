@@ -22,8 +22,7 @@ from swiftpro_ros.arguments import split_ros_args
 from swiftpro_ros.processes import stop_like_ctrl_c
 
 if TYPE_CHECKING:
-    from swiftpro_calibration.collecting import CollectionFolder
-    from swiftpro_calibration.data import PoseData
+    from swiftpro_calibration.collecting import CollectionFolder, PlanRow
 
 SERVICE_WAIT_S = 10.0
 GRAPH_QUIET_S = 2.5  # s without a new node, topic or service before the graph counts as discovered
@@ -248,28 +247,30 @@ def cmd_calibrate(session: Session, args: argparse.Namespace) -> None:
 
 
 def cmd_collect(session: Session, args: argparse.Namespace) -> None:
-    from swiftpro_calibration.collecting import CollectionFolder
+    from swiftpro_calibration.collecting import CollectionFolder, read_plan_rows
     from swiftpro_calibration.errors import CalibrationError
-    from swiftpro_calibration.planning import read_plan
 
     try:
-        plan = read_plan(args.plan)
+        rows = read_plan_rows(args.plan)
         folder = CollectionFolder(args.out, Path(args.plan).read_text())
     except CalibrationError as error:
         raise CommandFailed(str(error)) from None
     with folder:
-        _collect(session, args, plan, folder)
+        _collect(session, args, rows, folder)
 
 
-def _collect(session: Session, args: argparse.Namespace, plan: PoseData, folder: CollectionFolder) -> None:
+def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], folder: CollectionFolder) -> None:
     from geometry_msgs.msg import PointStamped
+    from std_srvs.srv import SetBool
     from swiftpro_msgs.msg import SwiftproState
-    from swiftpro_msgs.srv import MoveTo
+    from swiftpro_msgs.srv import MoveTo, Probe, SeatTip
 
-    from swiftpro_calibration.collecting import Settling, progress_line, settled_reading
+    from swiftpro_calibration.collecting import Reading, Settling, progress_line, settled_reading, still_angles
     from swiftpro_calibration.recording import RecordingWriter
 
-    total, todo = len(plan), [row for row in range(len(plan)) if row not in folder.done]
+    total = len(rows)
+    # Holes last: they are seated by hand with the motors off, the rest needs them on.
+    todo = sorted((k for k in range(total) if k not in folder.done), key=lambda k: rows[k].kind == "hole")
     if not todo:
         print(f"all {total} poses of {args.plan} are recorded in {args.out}/poses.csv already")
         return
@@ -281,8 +282,9 @@ def _collect(session: Session, args: argparse.Namespace, plan: PoseData, folder:
     node, clock = session.node, session.node.get_clock()
     angles: list[tuple[float, float, float, float]] = []
     points: list[tuple[float, float, float, float]] = []
-    session.spin_until(lambda: node.count_publishers(tracker_topic) > 0, min(SERVICE_WAIT_S, args.timeout),
-                       f"publisher of {tracker_topic} (is the tracker running?)")
+    if any(rows[k].kind == "point" for k in todo):
+        session.spin_until(lambda: node.count_publishers(tracker_topic) > 0, min(SERVICE_WAIT_S, args.timeout),
+                           f"publisher of {tracker_topic} (is the tracker running?)")
     bag = folder.new_bag()
     writer = RecordingWriter(bag)
 
@@ -297,8 +299,37 @@ def _collect(session: Session, args: argparse.Namespace, plan: PoseData, folder:
                            (msg.point.x, msg.point.y, msg.point.z), msg.header.frame_id)
         points.append((clock.now().nanoseconds * 1e-9, msg.point.x * 1e3, msg.point.y * 1e3, msg.point.z * 1e3))
 
+    def now() -> float:
+        return clock.now().nanoseconds * 1e-9
+
+    def wait_for(reading_of: Callable[[float], Reading | None], what: str) -> Reading:
+        """Fresh samples from now until ``reading_of(since)`` gives a reading."""
+        since = now()
+        angles.clear()
+        points.clear()
+        got: list[Reading] = []
+
+        def ready() -> bool:
+            reading = reading_of(since)
+            if reading is not None:
+                got.append(reading)
+            return reading is not None
+        session.spin_until(ready, args.settle_timeout, what)
+        return got[0]
+
+    def tracked(since: float) -> Reading | None:
+        return settled_reading(np.array(angles).reshape(-1, 4), np.array(points).reshape(-1, 4), since, now(), settling)
+
+    def held(since: float) -> Reading | None:
+        still = still_angles(np.array(angles).reshape(-1, 4), since, now(), settling)
+        return None if still is None else Reading(still, None)
+
+    def attach(on: bool) -> None:
+        _answered(session.call(SetBool, _name(args.ns, f"{DRIVER}/attach"), SetBool.Request(data=on), args.timeout),
+                  "attach" if on else "detach")
+
     failed: list[tuple[int, str]] = []
-    started, recorded = time.monotonic(), 0
+    started, recorded, detached = time.monotonic(), 0, False
 
     def show(line: str, last: bool = False) -> None:
         """On a terminal one line redrawn; else one line per pose (a log)."""
@@ -306,33 +337,42 @@ def _collect(session: Session, args: argparse.Namespace, plan: PoseData, folder:
             print("\r" + line, end="\n" if last else "", flush=True)
         else:
             print(line, flush=True)
+    state_subscription = node.create_subscription(SwiftproState, _name(args.ns, "SwiftproState_topic"), on_state, 50)
+    point_subscription = node.create_subscription(PointStamped, tracker_topic, on_point, 200)
     try:
-        node.create_subscription(SwiftproState, _name(args.ns, "SwiftproState_topic"), on_state, 50)
-        node.create_subscription(PointStamped, tracker_topic, on_point, 200)
-        for row in todo:
+        for k in todo:
+            row = rows[k]
             show(progress_line(total - len(todo) + recorded, total, time.monotonic() - started, recorded))
-            x, y, z = plan.points_mm[row]
-            response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"),
-                                    MoveTo.Request(x=x, y=y, z=z, speed_mm_per_min=args.speed or 0.0), args.timeout)
-            if not response.success:
-                failed.append((row, response.message))
-                continue
-            since = clock.now().nanoseconds * 1e-9
-            angles.clear()
-            points.clear()
-            reading = None
-
-            def settled() -> bool:
-                nonlocal reading
-                reading = settled_reading(np.array(angles).reshape(-1, 4), np.array(points).reshape(-1, 4), since,
-                                          clock.now().nanoseconds * 1e-9, settling)
-                return reading is not None
             try:
-                session.spin_until(settled, args.settle_timeout, "still arm and settled measurement")
+                if row.kind == "point":
+                    x, y, z = row.target_mm
+                    response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"),
+                                            MoveTo.Request(x=x, y=y, z=z, speed_mm_per_min=args.speed or 0.0),
+                                            args.timeout)
+                    _answered(response, row.describe())
+                    reading = wait_for(tracked, "still arm and settled measurement")
+                elif row.kind == "contact":
+                    x, y, z = row.target_mm
+                    response = session.call(Probe, _name(args.ns, f"{DRIVER}/probe"),
+                                            Probe.Request(x=x, y=y, z_start=z, max_depth_mm=args.depth), args.timeout)
+                    _answered(response, row.describe())
+                    reading = Reading(np.array([response.base_deg, response.left_deg, response.right_deg]), None)
+                else:
+                    if not detached:
+                        attach(False)
+                        detached = True
+                    if args.seat_service:  # the simulator's hand
+                        request = SeatTip.Request(placement=row.template, grid_x_mm=float(row.grid_mm[0]),
+                                                  grid_y_mm=float(row.grid_mm[1]))
+                        _answered(session.call(SeatTip, args.seat_service, request, args.timeout), row.describe())
+                    else:
+                        print(f"seat the tip in {row.describe()}, hold it still, press Enter", flush=True)
+                        sys.stdin.readline()
+                    reading = wait_for(held, "the arm held still in the hole")
             except CommandFailed as error:
-                failed.append((row, str(error)))
+                failed.append((k, str(error)))
                 continue
-            folder.record(row, reading)
+            folder.record(k, reading, row)
             recorded += 1
     except KeyboardInterrupt:
         if sys.stdout.isatty():
@@ -341,11 +381,18 @@ def _collect(session: Session, args: argparse.Namespace, plan: PoseData, folder:
               "(complete); the same command resumes", file=sys.stderr)
         raise
     finally:
+        if detached:  # motors on again where the hand left the arm (the driver reads the encoders first)
+            try:
+                attach(True)
+            except (CommandFailed, KeyboardInterrupt):
+                print("swiftpro collect: could not attach the motors again: swiftpro attach", file=sys.stderr)
+        node.destroy_subscription(state_subscription)
+        node.destroy_subscription(point_subscription)
         writer.close()
     show(progress_line(len(folder.done), total, time.monotonic() - started, recorded), last=True)
     if failed:
-        rows = ", ".join(str(row + 1) for row, _ in failed[:5]) + (", ..." if len(failed) > 5 else "")
-        raise CommandFailed(f"{len(failed)} of {len(todo)} poses failed (plan rows {rows}: {failed[0][1]}); "
+        numbers = ", ".join(str(k + 1) for k, _ in failed[:5]) + (", ..." if len(failed) > 5 else "")
+        raise CommandFailed(f"{len(failed)} of {len(todo)} poses failed (plan rows {numbers}: {failed[0][1]}); "
                             f"{len(folder.done)} recorded; the same command retries the rest")
     print(f"recorded {len(folder.done)} poses: {Path(args.out) / 'poses.csv'} (recording {bag})")
 
@@ -429,9 +476,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
     c.set_defaults(run=cmd_calibrate)
     co = sub.add_parser("collect", parents=[common],
-                        help="drive the arm through a plan (swiftpro_calibrate plan) and record each still pose "
-                             "with the tracker's point; Ctrl-C keeps what is recorded, running it again resumes")
-    co.add_argument("plan", help="the plan CSV (x_mm,y_mm,z_mm,base_deg,left_deg,right_deg)")
+                        help="drive the arm through a plan (swiftpro_calibrate plan) and record each pose: a target "
+                             "with the tracker's point once still, a contact by probing, a template hole seated by "
+                             "hand; Ctrl-C keeps what is recorded, running it again resumes")
+    co.add_argument("plan", help="the plan CSV: x_mm,y_mm,z_mm (targets), with surface (contacts), or "
+                                 "surface,grid_x_mm,grid_y_mm,template (holes)")
     co.add_argument("--out", required=True, help="folder for poses.csv and the recordings (MCAP)")
     co.add_argument("--speed", type=float, help="average speed of the tool between poses, mm/min (default the driver's)")
     co.add_argument("--tracker-topic", default="tracker/point",
@@ -441,6 +490,10 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--drift", type=float, default=Settling().drift_mm,
                     help="how much the measurement may still drift across the window beyond its noise, mm")
     co.add_argument("--settle-timeout", type=float, default=10.0, help="seconds to wait for a pose to settle")
+    co.add_argument("--depth", type=float, default=40.0, help="a contact's probe looks this far below its start, mm")
+    co.add_argument("--seat-service", metavar="SERVICE",
+                    help="seat the tip in each hole through this swiftpro_msgs/SeatTip service (the simulator's "
+                         "hand, e.g. /swiftpro_scene/seat) instead of asking you to, by hand, and Enter")
     co.set_defaults(run=cmd_collect)
     g = sub.add_parser("graph", parents=[common], help="the nodes, topics and services on the graph (in --ns)")
     g.add_argument("--wait", type=float, default=10.0, help="seconds to wait for discovery at most")

@@ -100,3 +100,35 @@ def test_progress_shows_the_bar_the_count_and_the_time_left_from_this_sessions_p
     line = progress_line(20, 80, 40.0, 10, width=10)  # 4 s a pose, 60 to go
     assert line == "[##--------] 20/80 poses, 0:40 elapsed, about 4:00 left"
     assert "about 1:06:40 left" in progress_line(1, 1001, 4.0, 1)  # 1000 to go
+
+
+def test_plan_rows_are_targets_contacts_or_holes_by_the_cells_they_fill(tmp_path):
+    from swiftpro_calibration.collecting import read_plan_rows
+
+    path = tmp_path / "plan.csv"
+    path.write_text("x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template\n"
+                    "200,0,100,,,,\n"
+                    "215,40,-60,block,,,\n"
+                    ",,,table,16,8,on_table\n")
+    kinds = [row.kind for row in read_plan_rows(path)]
+    assert kinds == ["point", "contact", "hole"]
+    assert "hole (16, 8) mm of template on_table on table" == read_plan_rows(path)[2].describe()
+    path.write_text("x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template\n,,,table,16,8,\n")
+    with pytest.raises(CalibrationError, match="row 2: a row is a target"):
+        read_plan_rows(path)
+    path.write_text("x_mm,y_mm,z_mm,colour\n1,2,3,red\n")
+    with pytest.raises(CalibrationError, match="unknown column"):
+        read_plan_rows(path)
+
+
+def test_contacts_and_holes_are_recorded_with_what_they_touched_and_read_as_setup_data(tmp_path):
+    from swiftpro_calibration.collecting import PlanRow
+
+    with CollectionFolder(tmp_path, "plan\n") as folder:
+        folder.record(0, Reading(ANGLES, None), PlanRow("contact", np.array([215.0, 40.0, -60.0]), "block"))
+        folder.record(1, Reading(ANGLES + 1, None), PlanRow("hole", None, "table", np.array([16.0, 8.0]), "on_table"))
+        folder.record(2, reading(2))
+    data = read_csv(tmp_path / "poses.csv")
+    assert list(data.is_contact) == [True, False, False] and list(data.is_hole) == [False, True, False]
+    assert data.template[1] == "on_table" and data.grid_mm[1] == pytest.approx([16.0, 8.0])
+    assert data.measurements == 1 + 3 + 3

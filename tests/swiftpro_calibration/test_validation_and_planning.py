@@ -2,7 +2,9 @@ import numpy as np
 import pytest
 
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses, read_plan
+from swiftpro_calibration.collecting import read_plan_rows
+from swiftpro_calibration.data import read_csv
+from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.solver import FitOptions
 from swiftpro_calibration.validation import cross_validate
 from swiftpro_ros.kinematics import firmware, vector_loop
@@ -53,10 +55,11 @@ def test_plan_csv_gives_targets_the_driver_can_run_and_reads_back(tmp_path):
     text = plan_csv(angles)
     assert text.splitlines()[0] == "x_mm,y_mm,z_mm,base_deg,left_deg,right_deg"
     (tmp_path / "plan.csv").write_text(text)
-    plan = read_plan(tmp_path / "plan.csv")
+    plan = read_csv(tmp_path / "plan.csv")
     assert np.allclose(plan.angles_deg, angles, atol=1e-4)
     x, y, z = (float(v) for v in text.splitlines()[1].split(",")[:3])
-    assert plan.points_mm[0] == pytest.approx([x, y, z])
+    rows = read_plan_rows(tmp_path / "plan.csv")
+    assert rows[0].kind == "point" and rows[0].target_mm == pytest.approx([x, y, z])
     assert np.array(firmware.ik(x, y, z)).ravel() == pytest.approx(angles[0], abs=1e-3)
 
 

@@ -10,7 +10,6 @@ import pytest
 from helpers.waiting import wait_for
 
 from swiftpro_calibration.data import read_csv
-from swiftpro_calibration.planning import read_plan
 from swiftpro_calibration.recording import read_samples
 from swiftpro_ros.processes import ChildProcesses
 from swiftpro_ros.sim.truth import perturbed_geometry
@@ -82,7 +81,7 @@ def test_collect_stops_on_ctrl_c_with_what_it_has_resumes_and_the_calibration_ta
     assert (out / "recording-2").is_dir()
 
     # The poses are the plan's, and the points the tracker's view of the true tool at them.
-    data, targets = read_csv(out / "poses.csv"), read_plan(plan)
+    data, targets = read_csv(out / "poses.csv"), read_csv(plan)  # the plan's angles, its targets
     order = [int(row[0]) for row in rows]
     assert np.abs(data.angles_deg - targets.angles_deg[order]).max() < 1.0  # the encoders of an imperfect arm
     errors = drawn(7)
@@ -106,3 +105,55 @@ def test_collect_refuses_another_plan_into_a_used_folder_in_one_line(tmp_path):
     result = run("swiftpro", "collect", str(tmp_path / "b.csv"), "--out", str(tmp_path / "d"))
     assert result.returncode == 2 and "another plan" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def scene_arm(tmp_path_factory):
+    """``swiftpro_sim --perturb 7 --scene`` (no tracker) and bringup, each its own process, in a namespace."""
+    folder = tmp_path_factory.mktemp("scene")
+    ns = ["--ros-args", "-r", "__ns:=/scene"]
+    with ChildProcesses() as children:
+        logs = [(folder / f"{name}.log").open("w") for name in ("sim", "bringup")]
+        children.start([str(BIN / "swiftpro_sim"), "--perturb", "7", "--scene", "--time-scale", "10",
+                        "--link", str(folder / "tty"), *ns], stdout=logs[0], stderr=logs[0])
+        wait_for(lambda: (folder / "tty").exists(), 30.0, "the simulator's link")
+        bringup = children.start([str(BIN / "swiftpro_bringup"), *ns, "-p", f"port:={folder / 'tty'}"],
+                                 stdout=logs[1], stderr=logs[1])
+        ready = run("swiftpro", "state", "--ns", "/scene", "--timeout", "30")
+        assert ready.returncode == 0, ready.stderr + (folder / "bringup.log").read_text()[-2000:]
+        yield folder
+        assert bringup.poll() is None, (folder / "bringup.log").read_text()[-2000:]
+        children.stop_all()
+        for log in logs:
+            log.close()
+
+
+def test_collect_probes_contacts_and_seats_holes_unattended_then_attaches_again(scene_arm):
+    import json
+
+    from swiftpro_ros.sim.scene import Scene
+
+    folder = scene_arm
+    plan = folder / "plan.csv"
+    plan.write_text("x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template\n"
+                    ",,,table,0,0,on_table\n"  # a hole first in the plan: still seated after the contacts
+                    "215,40,-60,block,,,\n"
+                    "170,-130,-80,table,,,\n"
+                    "240,60,-60,block,,,\n"
+                    ",,,table,40,16,on_table\n"
+                    ",,,block,24,8,on_block\n")
+    result = run("swiftpro", "collect", str(plan), "--out", str(folder / "data"), "--ns", "/scene", "--window", "0.3",
+                 "--seat-service", "/scene/swiftpro_scene/seat", timeout=180)
+    assert result.returncode == 0, result.stdout + result.stderr
+    data = read_csv(folder / "data" / "poses.csv")
+    assert int(data.is_contact.sum()) == 3 and int(data.is_hole.sum()) == 3
+    # Each contact where the true tool gave the cup's spring travel; each hole where the tip sits in it.
+    scene, errors, truth = Scene(), drawn(7), perturbed_geometry(7)
+    tool = errors.tool_points(truth, errors.joint_from_reading(data.angles_deg))
+    heights = [scene.height_above_surface(p) for p in tool[data.is_contact]]
+    assert heights == pytest.approx([-scene.spring_travel_mm] * 3, abs=0.3)
+    holes = np.vstack([scene.hole(t, g[None]) for t, g in zip(np.array(data.template)[data.is_hole],
+                                                               data.grid_mm[data.is_hole])])
+    assert np.linalg.norm(tool[data.is_hole] - holes, axis=1).max() < 0.3  # the 12-bit readings' step
+    state = json.loads(run("swiftpro", "state", "--json", "--ns", "/scene").stdout)
+    assert state["attached"]  # the motors are on again
