@@ -20,6 +20,7 @@ from bench_calibration import arm
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.pipeline import calibrate
+from swiftpro_calibration.planning import plan_setup_visits
 from swiftpro_calibration.problem import Estimate, Problem, kabsch
 from swiftpro_calibration.setups import Setups
 from swiftpro_calibration.solver import FitOptions, fit
@@ -51,6 +52,35 @@ def visits(truth: Geometry, errors, kind: str, seed: int) -> sc.Visits:
     out = parts[0]
     for part in parts[1:]:
         out = out + part
+    return out
+
+
+LAYOUT = Setups.from_dict({  # the scene as its user would describe it for planning (about where things are)
+    "surfaces": {"table": {"z_mm": -95.0},
+                 "block": {"above": "table", "height_mm": 25.0, "region_mm": [155.0, -40.0, 275.0, 120.0]}},
+    "template": {"pitch_mm": 8.0, "holes": [12, 12],
+                 "placements": {"on_table": {"surface": "table", "near_mm": [140.0, -150.0]},
+                                "on_block": {"surface": "block", "near_mm": [170.0, -20.0]}}}})
+
+
+def planned_visits(truth: Geometry, errors, seed: int) -> sc.Visits:
+    """The planner's choice of contacts and holes (as many as ``visits`` of "both"), visited on the arm."""
+    from swiftpro_calibration.collecting import read_plan_rows
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "plan.csv"
+        path.write_text(plan_setup_visits(LAYOUT, 80, 80, seed))
+        rows = read_plan_rows(path)
+    out = None
+    for k, row in enumerate(rows):
+        try:
+            if row.kind == "contact":
+                v = sc.contact_visits(truth, SCENE, row.surface, row.target_mm[None, :2], errors, seed + k)
+            else:
+                v = sc.hole_visits(truth, SCENE, row.template, row.grid_mm[None], errors, seed + k)
+        except ValueError:  # a hole this arm cannot reach, as its user would find
+            continue
+        out = v if out is None else out + v
     return out
 
 
@@ -98,6 +128,9 @@ def main() -> None:
                 worst_gain = min(worst_gain, before / after) if kind == "both" else worst_gain
                 verdict = done.validation.rms_after_mm if done.validation else float("nan")
                 figures.append(f"{kind} {after:.3f} mm (k-fold residual {verdict:.3f})")
+            data = as_data(planned_visits(truth, errors, seed))
+            done = run(data, FitOptions(setups=SETUPS))
+            figures.append(f"both, planned {aligned_rms(done.result.estimate, readings, truth_points):.3f} mm")
             tracked = visits(truth, errors, "both", seed)
             points = measured_points(truth, tracked.angles_deg, 0.02, seed=seed, errors=errors)
             # As thin a slab of poses: the same prior; the fit alone (from so thin a slab the pipeline's

@@ -9,7 +9,7 @@ import numpy as np
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_STD, analyze
 from swiftpro_calibration.pipeline import calibrate
-from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
+from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses, plan_setup_visits
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.recording import load_poses
 from swiftpro_calibration.setups import Setups
@@ -58,12 +58,20 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    geometry = Geometry.load(args.geometry) if args.geometry else None
-    candidates = candidate_poses(args.candidates, seed=args.seed)
-    chosen = candidates[plan_poses(args.count, candidates, geometry)]
-    text = plan_csv(chosen)
+    if args.contacts or args.holes:
+        if not args.surfaces:
+            raise CalibrationError("a plan of contacts or holes needs --surfaces (where the surfaces and the "
+                                   "template's placements are)")
+        text = plan_setup_visits(Setups.load(args.surfaces), args.contacts, args.holes, args.seed)
+        what = f"{args.contacts} contacts and {args.holes} holes"
+    else:
+        geometry = Geometry.load(args.geometry) if args.geometry else None
+        candidates = candidate_poses(args.candidates, seed=args.seed)
+        chosen = candidates[plan_poses(args.count, candidates, geometry)]
+        text = plan_csv(chosen)
+        what = f"{len(chosen)} poses chosen from {len(candidates)} candidates"
     if args.out:
-        print(f"wrote {write_atomic(args.out, text)}: {len(chosen)} poses chosen from {len(candidates)} candidates")
+        print(f"wrote {write_atomic(args.out, text)}: {what}")
     else:
         sys.stdout.write(text)
     return 0
@@ -123,6 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--seed", type=int, default=0)
     pl.add_argument("--geometry", help="geometry to plan for (default nominal)")
     pl.add_argument("--out", help="plan CSV to write (default stdout)")
+    pl.add_argument("--contacts", type=int, default=0, metavar="N",
+                    help="without a tracker: N tip-switch contacts over the surfaces of --surfaces")
+    pl.add_argument("--holes", type=int, default=0, metavar="N",
+                    help="without a tracker: N template holes to seat the tip in, over the placements of --surfaces")
+    pl.add_argument("--surfaces", metavar="FILE",
+                    help="the surfaces file, with where they are for planning (z_mm, region_mm, template placements)")
     pl.set_defaults(run=cmd_plan)
     a = sub.add_parser("analyze", help="identifiability of the data only (no fit)")
     a.add_argument("data")

@@ -11,6 +11,8 @@ import numpy as np
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import choose_free, scaled
+from swiftpro_calibration.problem import Problem
+from swiftpro_calibration.setups import Setups
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
@@ -41,10 +43,15 @@ def plan_poses(count: int, candidates: np.ndarray, geometry: Geometry | None = N
     free, _ = choose_free(flat.T @ flat, NAMES)
     columns = [NAMES.index(n) for n in free]
     js, _ = scaled(flat[:, columns])
-    blocks = js.reshape(len(candidates), 3, len(columns))
-    information = 1e-6 * np.eye(len(columns))
+    return greedy_d_optimal(js.reshape(len(candidates), 3, len(columns)), count)
+
+
+def greedy_d_optimal(blocks: np.ndarray, count: int) -> np.ndarray:
+    """Indices of ``count`` of the candidates' (C, 3, P) Jacobian blocks, each step the one that raises
+    log det of the information matrix the most (a contact's block has one nonzero row)."""
+    information = 1e-6 * np.eye(blocks.shape[2])
     chosen: list[int] = []
-    available = np.ones(len(candidates), dtype=bool)
+    available = np.ones(len(blocks), dtype=bool)
     for _ in range(count):
         inverse = np.linalg.inv(information)
         # log det(I + B A^-1 B^T) for every candidate's 3 x P block B.
@@ -56,6 +63,106 @@ def plan_poses(count: int, candidates: np.ndarray, geometry: Geometry | None = N
         available[best] = False
         information += blocks[best].T @ blocks[best]
     return np.array(chosen)
+
+
+CONTACT_START_MM = 15.0  # a contact's descent starts this far above its surface
+MARGIN_DEG = 3.0  # candidates' drive angles stay this far inside the firmware's joint limits
+
+
+def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0) -> PoseData:
+    """Candidate contacts spread over each surface the layout places (the table over the arm's reach
+    but the blocks' tops; each block's top) and every hole of each template placement, as pose data
+    at the drive angles the firmware's model gives for them (``z_mm``, ``region_mm``, the template's
+    ``placements`` in the surfaces file)."""
+    rng = np.random.default_rng(seed)
+    angles, surfaces, grids, templates = [], [], [], []
+
+    def add(points: np.ndarray, surface: str, grid: np.ndarray | None, template: str) -> None:
+        ok = firmware.reach(*points.T) == firmware.Reach.OK
+        ok &= firmware.reach(points[:, 0], points[:, 1], points[:, 2] + CONTACT_START_MM) == firmware.Reach.OK
+        # A margin inside the joints' limits, as for tracker poses: an arm off nominal, or the layout's
+        # heights a few mm off, must not meet them (D-optimal choices go to the edges).
+        b, l, r = firmware.ik(*points.T)
+        for margin in (-MARGIN_DEG, MARGIN_DEG):
+            ok &= firmware.joint_reach(b, np.nan_to_num(l) + margin, np.nan_to_num(r) + margin) == firmware.Reach.OK
+        angles.append(np.column_stack(firmware.ik(*points[ok].T)))
+        surfaces.extend([surface] * int(ok.sum()))
+        grids.append(np.full((int(ok.sum()), 2), np.nan) if grid is None else grid[ok])
+        templates.extend([template] * int(ok.sum()))
+
+    blocks = {n: s for n, s in setups.surfaces.items() if s.region_mm is not None}
+    for name, spec in setups.surfaces.items():
+        z = height_of(setups, name)
+        if z is None or not contacts:
+            continue
+        if spec.region_mm is None:  # a table: over the reach, where no block stands
+            r = np.sqrt(rng.uniform(150.0 ** 2, 260.0 ** 2, 20 * contacts))
+            a = np.radians(rng.uniform(-75.0, 75.0, len(r)))
+            xy = np.column_stack([r * np.cos(a), r * np.sin(a)])
+            for block in blocks.values():
+                x0, y0, x1, y1 = block.region_mm
+                xy = xy[~((xy[:, 0] > x0 - 10) & (xy[:, 0] < x1 + 10) & (xy[:, 1] > y0 - 10) & (xy[:, 1] < y1 + 10))]
+        else:
+            x0, y0, x1, y1 = spec.region_mm
+            xy = np.column_stack([rng.uniform(x0 + 5, x1 - 5, 10 * contacts), rng.uniform(y0 + 5, y1 - 5, 10 * contacts)])
+        add(np.column_stack([xy, np.full(len(xy), z)]), name, None, "")
+    layout = setups.template
+    if holes:
+        gx, gy = np.meshgrid(np.arange(layout.holes[0]) * layout.pitch_mm, np.arange(layout.holes[1]) * layout.pitch_mm)
+        grid = np.column_stack([gx.ravel(), gy.ravel()])
+        for name, (surface, near) in layout.placements.items():
+            z = height_of(setups, surface)
+            if z is None:
+                raise CalibrationError(f"template placement {name}: its surface {surface} has no z_mm to plan with")
+            add(np.column_stack([grid + np.array(near), np.full(len(grid), z)]), surface, grid, name)
+    if not angles or not sum(len(a) for a in angles):
+        raise CalibrationError("the surfaces file places nothing to plan for: give surfaces a z_mm (blocks a "
+                               "region_mm) and the template its placements")
+    return PoseData(np.vstack(angles), None, tuple(surfaces), np.vstack(grids), tuple(templates))
+
+
+def height_of(setups: Setups, name: str) -> float | None:
+    """A surface's approximate height for planning: its z_mm, or its base's plus its height."""
+    spec = setups.surface(name)
+    if spec.z_mm is not None:
+        return spec.z_mm
+    if spec.on is not None and spec.height_mm is not None:
+        below = height_of(setups, spec.on)
+        return None if below is None else below + spec.height_mm
+    return None
+
+
+def plan_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0) -> str:
+    """A tracker-free plan: the ``contacts`` and ``holes`` of the candidates that make the arm's
+    parameters (and the setup's) most observable together, greedily D-optimal; CSV rows as
+    ``swiftpro collect`` runs them (contacts: where their descent starts)."""
+    candidates = setup_candidates(setups, contacts, holes, seed)
+    is_hole = candidates.is_hole
+    if contacts > int((~is_hole).sum()) or holes > int(is_hole.sum()):
+        raise CalibrationError(f"cannot choose {contacts} contacts and {holes} holes from {int((~is_hole).sum())} and "
+                               f"{int(is_hole.sum())} candidates")
+    problem = Problem(candidates, setups=setups, prior=False)
+    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
+    per_pose = jac.per_pose()
+    free, _ = choose_free(jac.normal(), problem.names, first=problem.setup_names)
+    columns = [problem.names.index(n) for n in free]
+    flat, _ = scaled(per_pose[:, :, columns].reshape(-1, len(columns)))
+    blocks = flat.reshape(len(candidates), 3, len(columns))
+    chosen = []
+    for wanted, mask in ((contacts, ~is_hole), (holes, is_hole)):
+        if wanted:
+            index = np.flatnonzero(mask)
+            chosen += list(index[greedy_d_optimal(blocks[index], wanted)])
+    chosen = sorted(chosen, key=lambda k: (bool(is_hole[k]), k))
+    lines = ["x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template"]
+    for k in chosen:
+        if is_hole[k]:
+            gx, gy = candidates.grid_mm[k]
+            lines.append(f",,,{candidates.surface[k]},{gx:g},{gy:g},{candidates.template[k]}")
+        else:
+            x, y, z = np.ravel(firmware.fk(*candidates.angles_deg[k]))
+            lines.append(f"{x:.2f},{y:.2f},{z + CONTACT_START_MM:.2f},{candidates.surface[k]},,,")
+    return "\n".join(lines) + "\n"
 
 
 def plan_csv(angles_deg: np.ndarray) -> str:

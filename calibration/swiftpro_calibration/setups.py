@@ -42,12 +42,25 @@ class Surface:
     on: str | None = None  # the surface it lies on (parallel to it), None: a plane of its own
     height_mm: float | None = None  # above ``on``, perpendicular; None: fitted
     # (The file's key is ``above``: YAML reads a bare ``on`` as the boolean true.)
+    # For planning only (the fit ignores them): about where it is, firmware frame, mm.
+    z_mm: float | None = None  # its height (a surface of its own)
+    region_mm: tuple[float, float, float, float] | None = None  # x0, y0, x1, y1 of its top (a block)
+
+
+@dataclass(frozen=True)
+class TemplateLayout:
+    """For planning: the template's holes and about where each placement's origin is."""
+
+    pitch_mm: float = 8.0
+    holes: tuple[int, int] = (12, 12)  # along its x and y
+    placements: dict[str, tuple[str, tuple[float, float]]] = field(default_factory=dict)  # name: (surface, near)
 
 
 @dataclass(frozen=True)
 class Setups:
     surfaces: dict[str, Surface] = field(default_factory=dict)
     seat_mm: float | None = None  # a seated tip above the template's surface; None: fitted
+    template: TemplateLayout = field(default_factory=TemplateLayout)
 
     @classmethod
     def load(cls, path: str | Path | None) -> Setups:
@@ -66,17 +79,34 @@ class Setups:
         surfaces = {}
         for name, spec in (document.get("surfaces") or {}).items():
             spec = spec or {}
-            if not isinstance(spec, dict) or set(spec) - {"above", "height_mm"}:
-                raise CalibrationError(f"{source}: surface {name}: expected above (the surface it lies on) and height_mm")
+            if not isinstance(spec, dict) or set(spec) - {"above", "height_mm", "z_mm", "region_mm"}:
+                raise CalibrationError(f"{source}: surface {name}: expected above (the surface it lies on), height_mm, "
+                                       "and for planning z_mm, region_mm")
             height = spec.get("height_mm")
             if height is not None and not (isinstance(height, (int, float)) and np.isfinite(height)):
                 raise CalibrationError(f"{source}: surface {name}: height_mm must be a number")
             if height is not None and spec.get("above") is None:
                 raise CalibrationError(f"{source}: surface {name}: a height_mm needs the surface it is on (above:)")
+            region = spec.get("region_mm")
+            if region is not None and not (isinstance(region, list) and len(region) == 4):
+                raise CalibrationError(f"{source}: surface {name}: region_mm is [x0, y0, x1, y1]")
             surfaces[str(name)] = Surface(None if spec.get("above") is None else str(spec["above"]),
-                                          None if height is None else float(height))
-        seat = (document.get("template") or {}).get("seat_mm")
-        setups = cls(surfaces, None if seat is None else float(seat))
+                                          None if height is None else float(height),
+                                          None if spec.get("z_mm") is None else float(spec["z_mm"]),
+                                          None if region is None else tuple(float(v) for v in region))
+        template = document.get("template") or {}
+        if set(template) - {"seat_mm", "pitch_mm", "holes", "placements"}:
+            raise CalibrationError(f"{source}: template: expected seat_mm, and for planning pitch_mm, holes, placements")
+        seat = template.get("seat_mm")
+        try:
+            placements = {str(n): (str(p["surface"]), (float(p["near_mm"][0]), float(p["near_mm"][1])))
+                          for n, p in (template.get("placements") or {}).items()}
+            layout = TemplateLayout(float(template.get("pitch_mm", 8.0)),
+                                    tuple(int(v) for v in template.get("holes", (12, 12))), placements)
+        except (KeyError, TypeError, ValueError, IndexError):
+            raise CalibrationError(f"{source}: template: placements are {{name: {{surface: S, near_mm: [x, y]}}}}, "
+                                   "holes [nx, ny], pitch_mm a number") from None
+        setups = cls(surfaces, None if seat is None else float(seat), layout)
         for name in surfaces:
             setups.root(name)  # refuses cycles and unknown parents
         return setups

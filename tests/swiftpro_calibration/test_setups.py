@@ -164,3 +164,51 @@ def test_the_command_line_fits_contacts_and_holes_with_a_surfaces_file(tmp_path,
                               str(tmp_path / "other.yaml")], capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2 and "needs the surface it is on" in refused.stderr
     assert not (tmp_path / "other.yaml").exists()
+
+
+LAYOUT = Setups.from_dict({
+    "surfaces": {"table": {"z_mm": -95.0},
+                 "block": {"above": "table", "height_mm": 25.0, "region_mm": [155.0, -40.0, 275.0, 120.0]}},
+    "template": {"pitch_mm": 8.0, "holes": [12, 12],
+                 "placements": {"on_table": {"surface": "table", "near_mm": [140.0, -150.0]},
+                                "on_block": {"surface": "block", "near_mm": [170.0, -20.0]}}}})
+
+
+def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_random_ones(tmp_path):
+    from swiftpro_calibration.collecting import read_plan_rows
+    from swiftpro_calibration.identifiability import choose_free, scaled
+    from swiftpro_calibration.planning import greedy_d_optimal, plan_setup_visits, setup_candidates
+
+    path = tmp_path / "plan.csv"
+    path.write_text(plan_setup_visits(LAYOUT, 30, 20, seed=1))
+    rows = read_plan_rows(path)
+    assert [r.kind for r in rows].count("contact") == 30 and [r.kind for r in rows].count("hole") == 20
+    on_block = [r for r in rows if r.kind == "contact" and r.surface == "block"]
+    assert on_block and all(155 <= r.target_mm[0] <= 275 and -40 <= r.target_mm[1] <= 120 for r in on_block)
+    assert all(r.target_mm[2] == pytest.approx(-70.0 + 15.0) for r in on_block)  # starts 15 mm above the top
+
+    # The greedy choice's information (log det over the well-posed parameters) against random sets
+    candidates = setup_candidates(LAYOUT, 30, 20, seed=1)
+    problem = Problem(candidates, setups=LAYOUT, prior=False)
+    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
+    free, _ = choose_free(jac.normal(), problem.names, first=problem.setup_names)
+    columns = [problem.names.index(n) for n in free]
+    flat, _ = scaled(jac.per_pose()[:, :, columns].reshape(-1, len(columns)))
+    blocks = flat.reshape(len(candidates), 3, len(columns))
+
+    def logdet(index: np.ndarray) -> float:
+        b = blocks[index].reshape(-1, len(columns))
+        return np.linalg.slogdet(b.T @ b + 1e-9 * np.eye(len(columns)))[1]
+    contacts, holes = np.flatnonzero(~candidates.is_hole), np.flatnonzero(candidates.is_hole)
+    chosen = np.concatenate([contacts[greedy_d_optimal(blocks[contacts], 30)], holes[greedy_d_optimal(blocks[holes], 20)]])
+    rng = np.random.default_rng(0)
+    randoms = [np.concatenate([rng.choice(contacts, 30, replace=False), rng.choice(holes, 20, replace=False)])
+               for _ in range(10)]
+    assert logdet(chosen) > max(logdet(r) for r in randoms)
+
+
+def test_a_plan_of_contacts_needs_the_surfaces_placed():
+    from swiftpro_calibration.planning import plan_setup_visits
+
+    with pytest.raises(CalibrationError, match="places nothing to plan for"):
+        plan_setup_visits(SETUPS, 10, 0)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.arm import ENCODER_STEP_DEG
@@ -153,8 +154,10 @@ def probed_joints(truth: Geometry, scene: Scene, surface: str, targets_xy: np.nd
         tool = true_tool(truth, errors, joints_at(z))
         return tool[:, 2] - plane.z(tool[:, 0], tool[:, 1]) + depth
 
-    low, high = plane.z(xy[:, 0], xy[:, 1]) - 30.0, plane.z(xy[:, 0], xy[:, 1]) + 30.0
-    for _ in range(50):  # 60 mm / 2^50: far below any step
+    # Within 10 mm of the surface: an arm is that close to its firmware model, and farther down a
+    # target could be where the true linkage no longer closes.
+    low, high = plane.z(xy[:, 0], xy[:, 1]) - 10.0, plane.z(xy[:, 0], xy[:, 1]) + 10.0
+    for _ in range(50):  # 20 mm / 2^50: far below any step
         middle = 0.5 * (low + high)
         above = gap(middle) > 0
         low, high = np.where(above, low, middle), np.where(above, middle, high)
@@ -168,14 +171,17 @@ def seated_joints(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndar
     rng = np.random.default_rng(seed)
     goal = scene.hole(template, grid_mm) + rng.normal(0.0, scene.seating_noise_mm, (len(np.atleast_2d(grid_mm)), 3))
     joints = np.column_stack(firmware.ik(*goal.T))
-    for _ in range(8):
-        tool = true_tool(truth, errors, joints)
-        jac = np.empty((len(joints), 3, 3))
-        for k in range(3):
-            step = np.zeros(3)
-            step[k] = 1e-4
-            jac[:, :, k] = (true_tool(truth, errors, joints + step) - true_tool(truth, errors, joints - step)) / 2e-4
-        joints = joints - np.linalg.solve(jac, (tool - goal)[:, :, None])[:, :, 0]
+    try:
+        for _ in range(8):
+            tool = true_tool(truth, errors, joints)
+            jac = np.empty((len(joints), 3, 3))
+            for k in range(3):
+                step = np.zeros(3)
+                step[k] = 1e-4
+                jac[:, :, k] = (true_tool(truth, errors, joints + step) - true_tool(truth, errors, joints - step)) / 2e-4
+            joints = joints - np.linalg.solve(jac, (tool - goal)[:, :, None])[:, :, 0]
+    except LoopClosureError:
+        raise ValueError(f"the arm cannot reach a hole of {template} there: its linkage would not close") from None
     return joints
 
 
