@@ -11,7 +11,7 @@ EDITABLE_STAMP := $(VENV)/.swiftpro-editable
 MSGS_STAMP := .build/msgs/.built
 MSGS_SOURCES := $(wildcard swiftpro_msgs/CMakeLists.txt swiftpro_msgs/package.xml swiftpro_msgs/msg/*.msg swiftpro_msgs/srv/*.srv)
 
-.PHONY: setup test demo benchmark clean
+.PHONY: setup test demo demo-tracker-free benchmark clean
 
 setup: $(EDITABLE_STAMP) $(MSGS_STAMP)
 
@@ -40,8 +40,11 @@ test: setup
 demo: setup
 	$(VENV)/bin/swiftpro_demo
 
+demo-tracker-free: setup
+	$(VENV)/bin/swiftpro_demo_tracker_free
+
 benchmark: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) .build demo-output
+	rm -rf $(VENV) .build demo-output demo-tracker-free-output

@@ -420,12 +420,18 @@ class SwiftproDriver:
         if not 0.0 < max_depth_mm <= MAX_PROBE_DEPTH_MM:
             raise ProbeError(f"probe depth {max_depth_mm:g} mm is outside 0..{MAX_PROBE_DEPTH_MM:g}")
         kin, mode = self.model.kinematics, self.model.mode
-        bottom = z_start - max_depth_mm
-        for z in (z_start, bottom):
-            code = int(kin.reach(x, y, z, mode))
-            if code != firmware.Reach.OK:
-                raise UnreachableError(f"probe over ({x:.2f}, {y:.2f}) from z {z_start:.2f} to {bottom:.2f} mm: "
-                                       f"z {z:.2f} is unreachable: {kin.describe(code)}")
+        code = int(kin.reach(x, y, z_start, mode))
+        if code != firmware.Reach.OK:
+            raise UnreachableError(f"probe over ({x:.2f}, {y:.2f}) from z {z_start:.2f} mm: the start is unreachable: "
+                                   f"{kin.describe(code)}")
+        # As deep as asked, or as the firmware lets the arm go below this point, whichever is less.
+        depths = np.arange(0.0, max_depth_mm + PROBE_COARSE_MM, PROBE_COARSE_MM).clip(max=max_depth_mm)
+        reachable = kin.reach(np.full(len(depths), x), np.full(len(depths), y), z_start - depths, mode) == \
+            firmware.Reach.OK
+        first_out = int(np.argmin(reachable)) if not reachable.all() else len(depths)
+        bottom = z_start - depths[max(first_out - 1, 0)]
+        if bottom >= z_start:
+            raise UnreachableError(f"probe over ({x:.2f}, {y:.2f}): the arm cannot go below z {z_start:.2f} mm there")
         self.wait_ready()
         self._resync()
         # To the start as any move goes (3.x: round the minimum radius, in pieces), in the firmware frame.
@@ -437,8 +443,9 @@ class SwiftproDriver:
         try:
             z = self._descend(x, y, z_start, bottom, PROBE_COARSE_MM, speed_mm_min)
             if z is None:
-                raise ProbeError(f"nothing touched within {max_depth_mm:g} mm below ({x:.2f}, {y:.2f}, "
-                                 f"{z_start:.2f}) mm")
+                raise ProbeError(f"nothing touched within {z_start - bottom:g} mm below ({x:.2f}, {y:.2f}, "
+                                 f"{z_start:.2f}) mm" + ("" if bottom <= z_start - max_depth_mm + 1e-9 else
+                                                         " (as deep as the arm reaches there)"))
             while self.tip_switch() and z < z_start:  # back up until it opens, then close in finely
                 z = min(z + PROBE_FINE_MM * 5, z_start)
                 self._firmware_step(np.array([x, y, z]), speed_mm_min, self.move_timeout_s)

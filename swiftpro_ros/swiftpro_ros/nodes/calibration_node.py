@@ -15,6 +15,7 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_STD
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.recording import load_poses
+from swiftpro_calibration.setups import Setups
 from swiftpro_calibration.terms import parse_terms
 from swiftpro_calibration.solver import FitOptions
 from swiftpro_msgs.srv import Calibrate
@@ -42,6 +43,8 @@ class CalibrationNode(Node):
         self.fixed = declare(self, "fixed", "", "parameters held at nominal, comma-separated (empty = none)")
         self.terms = declare(self, "terms", "auto", "non-geometric terms: auto (chosen by held-out error), none, "
                              "or comma-separated names (encoder_left, compliance, tilt, ...)")
+        self.surfaces = declare(self, "surfaces", "", "surfaces file for data with contacts and template holes "
+                                "(YAML: blocks' heights, the seat; empty = every surface an unknown plane)")
         self.max_std = declare(self, "max_std", MAX_STD, "hold fixed what the data knows only to worse than "
                                "this, one sigma, mm or deg (0 = only the calibrability bound)", 0.0, 100.0)
         group = ReentrantCallbackGroup()
@@ -87,9 +90,10 @@ class CalibrationNode(Node):
         dataset = request.dataset or self._last_recording()
         output = Path(request.output or self.default_output).resolve()
         fixed = tuple(name.strip() for name in self.fixed.split(",") if name.strip())
-        options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust, fixed=fixed,
-                             max_std=self.max_std or None)
         try:
+            options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust, fixed=fixed,
+                                 max_std=self.max_std or None,
+                                 setups=Setups.load(self.surfaces) if self.surfaces else None)
             data = load_poses(dataset)
             done = calibrate(data, options, output, Mode(self.mode), self.folds, self.plots_dir or None, dataset,
                              progress=lambda line: self.get_logger().info(line), terms=parse_terms(self.terms))

@@ -51,6 +51,15 @@ def test_a_probe_returns_the_angles_where_the_cup_gave_its_spring_travel_and_end
             assert driver.reached_point()[2] == pytest.approx(-60.0, abs=1.5)  # back up at the start
 
 
+def test_a_probe_deeper_than_the_arm_reaches_goes_as_deep_as_it_can_and_says_so(tmp_path):
+    with probing(tmp_path, "3.2.0") as (arm, driver):
+        probed = driver.probe(170.0, -130.0, -80.0, max_depth_mm=100.0)  # the table is within reach below
+        assert height_above_surface(arm, probed.angles_deg) == pytest.approx(-SCENE.spring_travel_mm, abs=0.25)
+        arm.scene = Scene(table=type(SCENE.table)(-200.0))  # no table within reach at all
+        with pytest.raises(ProbeError, match="as deep as the arm reaches there"):
+            driver.probe(170.0, -130.0, -80.0, max_depth_mm=100.0)
+
+
 @pytest.mark.parametrize("firmware", FIRMWARES)
 def test_nothing_within_the_depth_is_refused_and_the_arm_is_back_at_its_start(tmp_path, firmware):
     with probing(tmp_path, firmware) as (arm, driver):
@@ -61,8 +70,8 @@ def test_nothing_within_the_depth_is_refused_and_the_arm_is_back_at_its_start(tm
 
 def test_a_probe_that_starts_pressed_or_would_leave_the_reach_is_refused_before_it_descends(tmp_path):
     with probing(tmp_path, "3.2.0") as (arm, driver):
-        with pytest.raises(UnreachableError, match="unreachable"):
-            driver.probe(215.0, 40.0, -60.0, max_depth_mm=100.0)  # z -160: below what the firmware reaches
+        with pytest.raises(UnreachableError, match="start is unreachable"):
+            driver.probe(215.0, 40.0, -160.0)  # below what the firmware reaches
         arm.tip_switch = True  # held down by hand
         with pytest.raises(ProbeError, match="closed already"):
             driver.probe(215.0, 40.0, -60.0)
