@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swiftpro_calibration.data import csv_rows
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pairing import STILL_TOLERANCE_DEG
 from swiftpro_ros.files import write_atomic
@@ -48,14 +49,7 @@ class PlanRow:
 
 def read_plan_rows(path: str | Path) -> list[PlanRow]:
     """The rows of a plan CSV (``swiftpro_calibrate plan``); ``CalibrationError`` names the first bad one."""
-    try:
-        text = Path(path).read_text()
-    except OSError as error:
-        raise CalibrationError(f"cannot read {path}: {error.strerror}") from None
-    lines = [row for row in csv.reader(io.StringIO(text)) if row and any(c.strip() for c in row)]
-    if not lines:
-        raise CalibrationError(f"{path} is empty")
-    header = [c.strip() for c in lines[0]]
+    header, lines = csv_rows(path)
     known = {"x_mm", "y_mm", "z_mm", "base_deg", "left_deg", "right_deg", "surface", "grid_x_mm", "grid_y_mm",
              "template"}
     if not ({"x_mm", "y_mm", "z_mm"} <= set(header) or {"surface", "grid_x_mm", "grid_y_mm", "template"} <= set(header)):

@@ -116,17 +116,22 @@ def _pick(header: list[str], options: dict[str, tuple[str, ...]], what: str, sou
     return unit, [header.index(c) for c in cols]
 
 
-def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
-    """Read pose data; ``CalibrationError`` names the first problem (file, row, column)."""
-    source = str(path)
+def csv_rows(path: str | Path) -> tuple[list[str], list[list[str]]]:
+    """A CSV file's header (stripped) and its non-empty rows; ``CalibrationError`` if unreadable or empty."""
     try:
         text = Path(path).read_text()
     except OSError as error:
-        raise CalibrationError(f"cannot read {source}: {error.strerror}") from None
+        raise CalibrationError(f"cannot read {path}: {error.strerror}") from None
     rows = [row for row in csv.reader(io.StringIO(text)) if row and any(cell.strip() for cell in row)]
     if not rows:
-        raise CalibrationError(f"{source} is empty")
-    header = [cell.strip() for cell in rows[0]]
+        raise CalibrationError(f"{path} is empty")
+    return [cell.strip() for cell in rows[0]], rows
+
+
+def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
+    """Read pose data; ``CalibrationError`` names the first problem (file, row, column)."""
+    source = str(path)
+    header, rows = csv_rows(path)
     angle_unit, angle_index = _pick(header, ANGLE_COLUMNS, "angle", source)
     setups = need_points and "surface" in header
     if need_points and not setups and any(c in header for c in SETUP_COLUMNS):

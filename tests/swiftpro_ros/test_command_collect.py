@@ -23,26 +23,34 @@ def run(*argv: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
     return subprocess.run([str(BIN / argv[0]), *argv[1:]], capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.fixture(scope="module")
-def tracked_arm(tmp_path_factory):
-    """``swiftpro_sim --perturb 7 --tracker``, bringup and the calibration node, each its own process."""
-    folder = tmp_path_factory.mktemp("collect")
+def simulated_arm_with_driver(folder: Path, sim_args: list[str], ns: str = "", calibration: bool = False):
+    """``swiftpro_sim`` with ``sim_args``, bringup (and the calibration node), each its own process,
+    in the namespace ``ns``; yields the folder, checks the driver lived, stops them all."""
+    ros = ["--ros-args", "-r", f"__ns:={ns}"] if ns else ["--ros-args"]
     with ChildProcesses() as children:
         logs = [(folder / f"{name}.log").open("w") for name in ("sim", "bringup", "calibration")]
-        children.start([str(BIN / "swiftpro_sim"), "--perturb", "7", "--tracker", "--time-scale", "10",
-                        "--link", str(folder / "tty")], stdout=logs[0], stderr=logs[0])
+        children.start([str(BIN / "swiftpro_sim"), *sim_args, "--time-scale", "10", "--link", str(folder / "tty"),
+                        *(ros if ns else [])], stdout=logs[0], stderr=logs[0])
         wait_for(lambda: (folder / "tty").exists(), 30.0, "the simulator's link")
-        bringup = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={folder / 'tty'}"],
+        bringup = children.start([str(BIN / "swiftpro_bringup"), *ros, "-p", f"port:={folder / 'tty'}"],
                                  stdout=logs[1], stderr=logs[1])
-        children.start([str(BIN / "swiftpro_calibration_node"), "--ros-args", "-p", f"output:={folder / 'cal.yaml'}"],
-                       stdout=logs[2], stderr=logs[2])
-        ready = run("swiftpro", "state", "--timeout", "30")
+        if calibration:
+            children.start([str(BIN / "swiftpro_calibration_node"), *ros, "-p", f"output:={folder / 'cal.yaml'}"],
+                           stdout=logs[2], stderr=logs[2])
+        ready = run("swiftpro", "state", "--timeout", "30", *(["--ns", ns] if ns else []))
         assert ready.returncode == 0, ready.stderr + (folder / "bringup.log").read_text()[-2000:]
         yield folder
         assert bringup.poll() is None, (folder / "bringup.log").read_text()[-2000:]
         children.stop_all()
         for log in logs:
             log.close()
+
+
+@pytest.fixture(scope="module")
+def tracked_arm(tmp_path_factory):
+    """``swiftpro_sim --perturb 7 --tracker``, bringup and the calibration node."""
+    yield from simulated_arm_with_driver(tmp_path_factory.mktemp("collect"), ["--perturb", "7", "--tracker"],
+                                         calibration=True)
 
 
 def recorded_rows(path: Path) -> int:
@@ -109,23 +117,8 @@ def test_collect_refuses_another_plan_into_a_used_folder_in_one_line(tmp_path):
 
 @pytest.fixture(scope="module")
 def scene_arm(tmp_path_factory):
-    """``swiftpro_sim --perturb 7 --scene`` (no tracker) and bringup, each its own process, in a namespace."""
-    folder = tmp_path_factory.mktemp("scene")
-    ns = ["--ros-args", "-r", "__ns:=/scene"]
-    with ChildProcesses() as children:
-        logs = [(folder / f"{name}.log").open("w") for name in ("sim", "bringup")]
-        children.start([str(BIN / "swiftpro_sim"), "--perturb", "7", "--scene", "--time-scale", "10",
-                        "--link", str(folder / "tty"), *ns], stdout=logs[0], stderr=logs[0])
-        wait_for(lambda: (folder / "tty").exists(), 30.0, "the simulator's link")
-        bringup = children.start([str(BIN / "swiftpro_bringup"), *ns, "-p", f"port:={folder / 'tty'}"],
-                                 stdout=logs[1], stderr=logs[1])
-        ready = run("swiftpro", "state", "--ns", "/scene", "--timeout", "30")
-        assert ready.returncode == 0, ready.stderr + (folder / "bringup.log").read_text()[-2000:]
-        yield folder
-        assert bringup.poll() is None, (folder / "bringup.log").read_text()[-2000:]
-        children.stop_all()
-        for log in logs:
-            log.close()
+    """``swiftpro_sim --perturb 7 --scene`` (no tracker) and bringup, in a namespace."""
+    yield from simulated_arm_with_driver(tmp_path_factory.mktemp("scene"), ["--perturb", "7", "--scene"], ns="/scene")
 
 
 def test_collect_probes_contacts_and_seats_holes_unattended_then_attaches_again(scene_arm):
