@@ -75,6 +75,7 @@ def read_plan_rows(path: str | Path) -> list[PlanRow]:
             if not np.isfinite(values).all():
                 raise CalibrationError(f"{path} row {number}: NaN or infinite value")
             return values
+        numbers("base_deg", "left_deg", "right_deg")  # not used (the target is), but a plan says them right
         target, grid = numbers("x_mm", "y_mm", "z_mm"), numbers("grid_x_mm", "grid_y_mm")
         surface, template = cell.get("surface", ""), cell.get("template", "")
         if grid is not None and surface and template and target is None:

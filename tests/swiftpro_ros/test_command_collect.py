@@ -150,3 +150,50 @@ def test_collect_probes_contacts_and_seats_holes_unattended_then_attaches_again(
     assert np.linalg.norm(tool[data.is_hole] - holes, axis=1).max() < 0.3  # the 12-bit readings' step
     state = json.loads(run("swiftpro", "state", "--json", "--ns", "/scene").stdout)
     assert state["attached"]  # the motors are on again
+
+
+def test_collect_asks_for_each_hole_by_hand_and_takes_the_angles_once_held_still(scene_arm):
+    import queue
+    import threading
+
+    from helpers.ros import call_idempotent, ros_node, spin_until
+    from swiftpro_msgs.srv import SeatTip
+
+    from swiftpro_ros.sim.scene import Scene
+
+    folder = scene_arm
+    plan = folder / "by_hand.csv"
+    plan.write_text("surface,grid_x_mm,grid_y_mm,template\ntable,8,8,on_table\nblock,16,0,on_block\n")
+    collect = subprocess.Popen([str(BIN / "swiftpro"), "collect", str(plan), "--out", str(folder / "by_hand"), "--ns",
+                                "/scene", "--window", "0.3"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(line) for line in collect.stdout], daemon=True).start()
+
+    def next_prompt() -> str:
+        while True:
+            line = lines.get(timeout=60)  # a prompt comes, or the test fails (queue.Empty)
+            if "seat the tip in" in line:
+                return line
+    try:
+        with ros_node("the_users_hand") as (node, executor):
+            hand = node.create_client(SeatTip, "/scene/swiftpro_scene/seat")
+            spin_until(executor, hand.service_is_ready, 20.0, "the simulator's hand")
+            for template, grid in (("on_table", (8.0, 8.0)), ("on_block", (16.0, 0.0))):
+                prompt = next_prompt()
+                assert template in prompt and "press Enter" in prompt
+                seated = call_idempotent(executor, hand, SeatTip.Request(placement=template, grid_x_mm=grid[0],
+                                                                         grid_y_mm=grid[1]), 20.0, "seat")
+                assert seated.success, seated.message
+                collect.stdin.write("\n")
+                collect.stdin.flush()
+        assert collect.wait(timeout=60) == 0, collect.stderr.read()
+    finally:
+        if collect.poll() is None:
+            collect.kill()
+    data = read_csv(folder / "by_hand" / "poses.csv")
+    assert list(data.template) == ["on_table", "on_block"] and data.is_hole.all()
+    errors, truth, scene = drawn(7), perturbed_geometry(7), Scene()
+    tool = errors.tool_points(truth, errors.joint_from_reading(data.angles_deg))
+    holes = np.vstack([scene.hole("on_table", np.array([[8.0, 8.0]])), scene.hole("on_block", np.array([[16.0, 0.0]]))])
+    assert np.linalg.norm(tool - holes, axis=1).max() < 0.3

@@ -12,6 +12,7 @@ import pytest
 from helpers.ros import Inbox, ros_node, spin_until
 from helpers.waiting import wait_for
 
+from swiftpro_calibration.data import read_csv
 from swiftpro_ros.kinematics.joints import JOINT_NAMES
 from swiftpro_ros.processes import ChildProcesses
 
@@ -114,11 +115,10 @@ def test_each_arm_collects_its_plan_and_calibrates_through_its_own_node(two_arms
                               "--window", "0.3", "--ns", f"/{arm}"] for arm in ARMS))
     for (code, _, err), arm in zip(results, ARMS):
         assert code == 0, (arm, err)
-    first = np.loadtxt(folder / "arm1_data" / "poses.csv", delimiter=",", skiprows=1)
-    second = np.loadtxt(folder / "arm2_data" / "poses.csv", delimiter=",", skiprows=1)
+    first, second = (read_csv(folder / f"{arm}_data" / "poses.csv") for arm in ARMS)
     assert len(first) == len(second) == 24
     # Each folder holds its own arm's tracker: two different arms measure differently at one plan.
-    assert np.abs(first[:, 4:] - second[:, 4:]).max() > 0.5
+    assert np.abs(first.points_mm - second.points_mm).max() > 0.5
     for arm in ARMS:
         result = run("swiftpro", "calibrate", str(folder / f"{arm}_data"), "--ns", f"/{arm}", timeout=300)
         assert result.returncode == 0, (arm, result.stderr)
