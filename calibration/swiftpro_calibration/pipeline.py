@@ -6,8 +6,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from swiftpro_calibration.accuracy import Accuracy, predicted_accuracy
 from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.report import check_plausible, report_lines, write_calibration
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
 from swiftpro_calibration.terms import TermChoice, select_terms, start_of
@@ -56,9 +59,24 @@ class Calibration:
     path: Path  # the calibration file written
     plots: list[Path]
     terms: TermChoice | None = None  # how the non-geometric terms were chosen (None: as asked)
+    covered: str = ""  # for contact and hole data: the volume the data cover, where the calibration holds
 
     def report(self) -> list[str]:
-        return report_lines(self.result, self.validation, self.accuracy, self.terms)
+        lines = report_lines(self.result, self.validation, self.accuracy, self.terms)
+        return lines[:2] + [self.covered] + lines[2:] if self.covered else lines
+
+
+def covered_volume(result: FitResult, data: PoseData) -> str:
+    """Where contact and hole data were taken (the model's frame): heights and radii, the volume the
+    calibration is for; outside it the model extrapolates from a slab of poses."""
+    if not data.has_setups:
+        return ""
+    tool, _ = Problem(PoseData(data.angles_deg, np.zeros_like(data.angles_deg))).predict(
+        Estimate(result.estimate.geometry, corrections=result.estimate.corrections))
+    radius = np.hypot(tool[:, 0], tool[:, 1])
+    return (f"the data cover heights {tool[:, 2].min():.0f}..{tool[:, 2].max():.0f} mm and radii {radius.min():.0f}.."
+            f"{radius.max():.0f} mm (model frame): the calibration is for that volume; above or beyond it the model "
+            "extrapolates from a slab of poses, and the predicted uncertainty over the workspace does not say so")
 
 
 def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode = Mode.NORMAL, folds: int = 5,
@@ -91,4 +109,4 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
         plots = [residual_plot(result, folder / "residuals.png"), parameter_plot(result, folder / "parameters.png"),
                  accuracy_plot(accuracy, data.angles_deg, folder / "accuracy.png")]
     path = write_calibration(out, result, mode, validation, source=source, accuracy=accuracy, terms=choice)
-    return Calibration(result, validation, accuracy, path, plots, choice)
+    return Calibration(result, validation, accuracy, path, plots, choice, covered_volume(result, data))
