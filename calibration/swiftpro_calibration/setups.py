@@ -231,6 +231,16 @@ class SetupModel:
             d_tool[n_contacts + rows] = np.eye(3)
         return out, d_tool
 
+    def _known_height_above_root(self, name: str) -> float | None:
+        """How far a surface is above its root when the file says so all the way down (None: unknown)."""
+        total = 0.0
+        while (spec := self.setups.surface(name)).on is not None:
+            if spec.height_mm is None:
+                return None
+            total += spec.height_mm
+            name = spec.on
+        return total
+
     def d_unknowns(self, tool: np.ndarray, values: dict[str, float]) -> np.ndarray:
         """(M, 3, len(names)): d residual / d each setup unknown, by central differences."""
         out = np.zeros((len(tool), 3, len(self.names)))
@@ -248,10 +258,16 @@ class SetupModel:
         contacts = tool[:len(self.contacts)]
         holes = tool[len(self.contacts):]
         by_root: dict[str, list[np.ndarray]] = {}
-        for name, rows in self.contact_groups.items():
-            by_root.setdefault(self.setups.root(name), []).append(contacts[rows])
-        for (surface, _), rows in self.hole_groups.items():  # holes count for a plane with no contact
-            by_root.setdefault(self.setups.root(surface), []).append(holes[rows])
+        # Points on a surface of known height above its root count for the root, that height down;
+        # on one of unknown height they say nothing of the root's plane.
+        # Holes only for a plane no contact touched: they sit a seat above it, contacts a spring's travel below.
+        for groups in ([(name, contacts[rows]) for name, rows in self.contact_groups.items()],
+                       [(surface, holes[rows]) for (surface, _), rows in self.hole_groups.items()]):
+            seen = set(by_root)
+            for name, points in groups:
+                down = self._known_height_above_root(name)
+                if down is not None and self.setups.root(name) not in seen:
+                    by_root.setdefault(self.setups.root(name), []).append(points - [0.0, 0.0, down])
         for root, parts in by_root.items():
             points = np.vstack(parts)
             if f"{root}_height_mm" not in values:

@@ -213,3 +213,15 @@ def test_a_plan_of_contacts_needs_the_surfaces_placed():
 
     with pytest.raises(CalibrationError, match="places nothing to plan for"):
         plan_setup_visits(SETUPS, 10, 0)
+
+
+def test_starting_values_put_the_planes_and_placements_where_the_model_sees_them():
+    # With a nominal arm the model is the truth: the start is the scene itself (a block of known
+    # height counts for the table's plane, its height down).
+    data = session(Geometry.nominal(), seed=4)
+    start = Problem(data, setups=SETUPS).initial_estimate().setup
+    assert start["table_slope_x_deg"] == pytest.approx(SCENE.table.slope_x_deg, abs=0.03)
+    assert start["table_height_mm"] == pytest.approx(SCENE.table.height_mm - SCENE.spring_travel_mm, abs=0.2)
+    placed = SCENE.placements["on_block"]
+    assert (start["template_on_block_x_mm"], start["template_on_block_yaw_deg"]) == \
+        pytest.approx((placed.x_mm, placed.yaw_deg), abs=0.3)
