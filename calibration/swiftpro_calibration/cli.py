@@ -79,7 +79,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     data = load_poses(args.data)
-    problem = Problem(data, args.tracker_frame, setups=Setups.load(args.surfaces))
+    problem = Problem(data, args.tracker_frame, setups=Setups.load(args.surfaces), prior=False)  # the data's own
     _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
     report = analyze(jac.triangle(), problem.names, measurements=problem.measurements)
     print(f"{len(data)} poses, {len(problem.names)} parameters")

@@ -10,6 +10,7 @@ import numpy as np
 
 from swiftpro_calibration.accuracy import Accuracy, predicted_accuracy
 from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.report import check_plausible, report_lines, write_calibration
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
@@ -98,8 +99,11 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
         # Each fold refits the chosen model (terms, free set) from the whole data's solution, to
         # its own minimum. Making the choices again per fold was tried: on 40 poses the folds'
         # 32-pose choices were worse than the whole data's, and the figure 2-5x too high.
-        validation = cross_validate(data, options, folds, free=result.free, start=result.estimate.geometry,
-                                    start_corrections=result.estimate.corrections)
+        try:
+            validation = cross_validate(data, options, folds, free=result.free, start=result.estimate.geometry,
+                                        start_corrections=result.estimate.corrections)
+        except CalibrationError as error:  # the fit stands; only its verdict cannot be had
+            say(f"no {folds}-fold validation: {error}")
     accuracy = predicted_accuracy(result, data.angles_deg)
     plots: list[Path] = []
     if plots_dir:

@@ -144,8 +144,10 @@ class Jacobian:
     def triangle(self) -> np.ndarray:
         """R of J = Q R (n_unknowns square): J's singular values, right singular vectors and column
         norms, from a QR of each axis of each block and one of their stacked R factors. The R of
-        some of J's columns is that of the same columns of this R (Q is orthogonal)."""
-        axes = [axis for block in self.blocks for axis in block]
+        some of J's columns is that of the same columns of this R (Q is orthogonal). The data's
+        rows only: what the data see, not what the prior adds."""
+        blocks = self.blocks[:-1] if self.prior else self.blocks
+        axes = [axis for block in blocks for axis in block]
         factors = list(_POOL.map(lambda axis: np.linalg.qr(axis.T, mode="r"), axes)) if len(axes) > 3 else \
             [np.linalg.qr(axis.T, mode="r") for axis in axes]
         return factors[0] if len(factors) == 1 else np.linalg.qr(np.vstack(factors), mode="r")

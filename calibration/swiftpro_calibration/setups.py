@@ -76,6 +76,18 @@ class Setups:
     def from_dict(cls, document: dict, source: str = "surfaces") -> Setups:
         if not isinstance(document, dict) or set(document) - {"surfaces", "template"}:
             raise CalibrationError(f"{source}: expected the keys surfaces and template")
+        if not isinstance(document.get("surfaces") or {}, dict) or not isinstance(document.get("template") or {}, dict):
+            raise CalibrationError(f"{source}: surfaces and template are mappings (name: {{...}})")
+        try:
+            return cls._parse(document, source)
+        except CalibrationError:  # a ValueError itself, with its own reason
+            raise
+        except (TypeError, ValueError, AttributeError):
+            raise CalibrationError(f"{source}: a value is not what it should be (numbers in mm, names as text)") \
+                from None
+
+    @classmethod
+    def _parse(cls, document: dict, source: str) -> Setups:
         surfaces = {}
         for name, spec in (document.get("surfaces") or {}).items():
             spec = spec or {}
@@ -83,7 +95,8 @@ class Setups:
                 raise CalibrationError(f"{source}: surface {name}: expected above (the surface it lies on), height_mm, "
                                        "and for planning z_mm, region_mm")
             height = spec.get("height_mm")
-            if height is not None and not (isinstance(height, (int, float)) and np.isfinite(height)):
+            if height is not None and (isinstance(height, bool) or not isinstance(height, (int, float))
+                                       or not np.isfinite(height)):
                 raise CalibrationError(f"{source}: surface {name}: height_mm must be a number")
             if height is not None and spec.get("above") is None:
                 raise CalibrationError(f"{source}: surface {name}: a height_mm needs the surface it is on (above:)")

@@ -215,7 +215,7 @@ def _final_analysis(run: _Run, free: list[str], columns: np.ndarray, normal: np.
                     options: FitOptions) -> Identifiability:
     """At the solution, over the free parameters. A set chosen here is well conditioned by
     construction, so the Cholesky factor of its normal matrix serves as J's R (no QR of J)."""
-    if options.free is None:
+    if options.free is None and not run.jac.prior:  # with a prior, ``normal`` holds it: the data's own R below
         try:
             return analyze(np.linalg.cholesky(normal).T, tuple(free), options.max_calibrability,
                            measurements=run.measurements)

@@ -63,6 +63,9 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: in
         test_index = order[k::folds]
         train_index = np.setdiff1d(order, test_index)
         train, test = data.subset(train_index), data.subset(test_index)
+        if free is not None:  # a surface or placement this fold never saw is no unknown of its fit
+            names = Problem(train, options.identify_tracker, options.terms, options.setups, options.prior).names
+            fold_options = replace(fold_options, free=tuple(n for n in free if n in names))
         result = fit(train, fold_options, start=start, start_corrections=start_corrections)
         unconverged += not result.converged
         before[test_index], after[test_index] = held_out_errors(result, train, test, options)

@@ -25,6 +25,8 @@ if TYPE_CHECKING:
     from swiftpro_calibration.collecting import CollectionFolder, PlanRow
 
 SERVICE_WAIT_S = 10.0
+PROBE_TIME_S = 120.0  # a probe's staircase can take this long beyond --timeout (150 mm at the slow feed)
+SAME_POSE_DEG = 0.3  # a hole whose angles are this close to the last hole's was not seated anew
 GRAPH_QUIET_S = 2.5  # s without a new node, topic or service before the graph counts as discovered
 DRIVER = "swiftpro_driver"
 
@@ -255,8 +257,13 @@ def cmd_collect(session: Session, args: argparse.Namespace) -> None:
         folder = CollectionFolder(args.out, Path(args.plan).read_text())
     except CalibrationError as error:
         raise CommandFailed(str(error)) from None
+    except OSError as error:
+        raise CommandFailed(f"cannot use {args.out}: {error.strerror}") from None
     with folder:
-        _collect(session, args, rows, folder)
+        try:
+            _collect(session, args, rows, folder)
+        except OSError as error:  # poses.csv could not be written (disk full, read-only): what is there is whole
+            raise CommandFailed(f"cannot write into {args.out}: {error.strerror}") from None
 
 
 def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], folder: CollectionFolder) -> None:
@@ -330,6 +337,13 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
 
     failed: list[tuple[int, str]] = []
     started, recorded, detached = time.monotonic(), 0, False
+    last_hole: np.ndarray | None = None
+
+    def ask(prompt: str) -> None:
+        """Wait for the user's Enter; a closed input (no terminal) is no answer."""
+        print(("\n" if sys.stdout.isatty() else "") + prompt, flush=True)
+        if not sys.stdin.readline():
+            raise CommandFailed("the input is closed: holes need a terminal to press Enter in (or --seat-service)")
 
     def show(line: str, last: bool = False) -> None:
         """On a terminal one line redrawn; else one line per pose (a log)."""
@@ -347,28 +361,35 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
                 if row.kind == "point":
                     x, y, z = row.target_mm
                     response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"),
-                                            MoveTo.Request(x=x, y=y, z=z, speed_mm_per_min=args.speed or 0.0),
-                                            args.timeout)
+                                            MoveTo.Request(x=x, y=y, z=z, speed_mm_per_min=args.speed or 0.0,
+                                                           timeout_s=args.timeout), args.timeout + 10.0)
                     _answered(response, row.describe())
                     reading = wait_for(tracked, "still arm and settled measurement")
                 elif row.kind == "contact":
                     x, y, z = row.target_mm
+                    # The driver's own move timeout bounds the probe; this one must not end first.
                     response = session.call(Probe, _name(args.ns, f"{DRIVER}/probe"),
-                                            Probe.Request(x=x, y=y, z_start=z, max_depth_mm=args.depth), args.timeout)
+                                            Probe.Request(x=x, y=y, z_start=z, max_depth_mm=args.depth),
+                                            args.timeout + PROBE_TIME_S)
                     _answered(response, row.describe())
                     reading = Reading(np.array([response.base_deg, response.left_deg, response.right_deg]), None)
                 else:
                     if not detached:
+                        if not args.seat_service:  # nobody may be holding the arm after the unattended part
+                            ask("hold the arm: Enter releases its motors")
+                        detached = True  # from here on, attach again at the end whatever happens
                         attach(False)
-                        detached = True
                     if args.seat_service:  # the simulator's hand
                         request = SeatTip.Request(placement=row.template, grid_x_mm=float(row.grid_mm[0]),
                                                   grid_y_mm=float(row.grid_mm[1]))
                         _answered(session.call(SeatTip, args.seat_service, request, args.timeout), row.describe())
                     else:
-                        print(f"seat the tip in {row.describe()}, hold it still, press Enter", flush=True)
-                        sys.stdin.readline()
+                        ask(f"seat the tip in {row.describe()}, hold it still, press Enter")
                     reading = wait_for(held, "the arm held still in the hole")
+                    if last_hole is not None and np.abs(reading.angles_deg - last_hole).max() < SAME_POSE_DEG:
+                        raise CommandFailed(f"{row.describe()}: the arm has not moved since the last hole; seat the "
+                                            "tip in this one")
+                    last_hole = reading.angles_deg
             except CommandFailed as error:
                 failed.append((k, str(error)))
                 continue

@@ -225,3 +225,37 @@ def test_starting_values_put_the_planes_and_placements_where_the_model_sees_them
     placed = SCENE.placements["on_block"]
     assert (start["template_on_block_x_mm"], start["template_on_block_yaw_deg"]) == \
         pytest.approx((placed.x_mm, placed.yaw_deg), abs=0.3)
+
+
+@pytest.mark.parametrize("document", [{"surfaces": ["table"]}, {"surfaces": {"table": {"z_mm": "low"}}},
+                                      {"template": {"seat_mm": "x"}},
+                                      {"surfaces": {"block": {"above": "table", "height_mm": True}}}])
+def test_a_surfaces_file_with_values_of_the_wrong_kind_is_refused_in_one_line(document):
+    with pytest.raises(CalibrationError):
+        Setups.from_dict(document)
+
+
+def test_a_placement_with_one_hole_leaves_the_fit_standing_without_a_verdict(tmp_path, data):
+    from swiftpro_calibration.pipeline import calibrate
+
+    # Two holes of the table's template taken as a placement of their own: a fold may hold both out.
+    pair = [i for i, t in enumerate(data.template) if t == "on_table"][:2]
+    lonely = PoseData(data.angles_deg, None, data.surface, data.grid_mm,
+                      tuple("lonely" if i in pair else t for i, t in enumerate(data.template)))
+    said: list[str] = []
+    done = calibrate(lonely, FitOptions(setups=SETUPS), tmp_path / "cal.yaml", folds=5, progress=said.append)
+    assert done.path.exists()
+    assert done.validation is not None or any("no 5-fold validation" in line for line in said)
+
+
+def test_identifiability_is_of_the_data_not_of_the_prior(data):
+    from swiftpro_calibration.identifiability import analyze
+
+    contacts = data.subset(np.flatnonzero(data.is_contact))
+    with_prior = Problem(contacts, setups=SETUPS)
+    _, jac = with_prior.residuals(with_prior.initial_estimate(), derivatives=True)
+    alone = Problem(contacts, setups=SETUPS, prior=False)
+    _, jac_alone = alone.residuals(alone.initial_estimate(), derivatives=True)
+    assert analyze(jac.triangle(), with_prior.names).calibrability_scaled == pytest.approx(
+        analyze(jac_alone.triangle(), alone.names).calibrability_scaled, rel=1e-6)
+    assert analyze(jac.triangle(), with_prior.names).calibrability_scaled > 1e15  # contacts do not see the plane

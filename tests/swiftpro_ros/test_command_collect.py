@@ -170,12 +170,15 @@ def test_collect_asks_for_each_hole_by_hand_and_takes_the_angles_once_held_still
     lines: queue.Queue = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in collect.stdout], daemon=True).start()
 
-    def next_prompt() -> str:
+    def next_prompt(words: str = "seat the tip in") -> str:
         while True:
             line = lines.get(timeout=60)  # a prompt comes, or the test fails (queue.Empty)
-            if "seat the tip in" in line:
+            if words in line:
                 return line
     try:
+        next_prompt("Enter releases its motors")  # asked before they go: someone must hold the arm
+        collect.stdin.write("\n")
+        collect.stdin.flush()
         with ros_node("the_users_hand") as (node, executor):
             hand = node.create_client(SeatTip, "/scene/swiftpro_scene/seat")
             spin_until(executor, hand.service_is_ready, 20.0, "the simulator's hand")
@@ -197,3 +200,17 @@ def test_collect_asks_for_each_hole_by_hand_and_takes_the_angles_once_held_still
     tool = errors.tool_points(truth, errors.joint_from_reading(data.angles_deg))
     holes = np.vstack([scene.hole("on_table", np.array([[8.0, 8.0]])), scene.hole("on_block", np.array([[16.0, 0.0]]))])
     assert np.linalg.norm(tool - holes, axis=1).max() < 0.3
+
+
+def test_holes_without_a_terminal_to_press_enter_in_fail_in_one_line_and_the_motors_come_back(scene_arm):
+    import json
+
+    folder = scene_arm
+    plan = folder / "no_tty.csv"
+    plan.write_text("surface,grid_x_mm,grid_y_mm,template\ntable,8,8,on_table\n")
+    result = subprocess.run([str(BIN / "swiftpro"), "collect", str(plan), "--out", str(folder / "no_tty"), "--ns",
+                             "/scene"], stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "the input is closed" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not (folder / "no_tty" / "poses.csv").exists()  # nothing recorded where nobody seated the tip
+    assert json.loads(run("swiftpro", "state", "--json", "--ns", "/scene").stdout)["attached"]
