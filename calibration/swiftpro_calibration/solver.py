@@ -125,8 +125,11 @@ class _Point:
     cost: float
 
     @classmethod
-    def of(cls, estimate: Estimate, residual: np.ndarray, options: FitOptions) -> _Point:
+    def of(cls, estimate: Estimate, residual: np.ndarray, options: FitOptions, poses: int | None = None) -> _Point:
+        """``poses``: how many rows are poses' (the rest, a prior's, keep weight 1: it is no outlier)."""
         weights = _weights(residual, options)
+        if weights is not None and poses is not None and poses < len(residual):
+            weights[poses:] = 1.0
         return cls(estimate, residual, weights, _cost(residual, weights))
 
 
@@ -203,7 +206,7 @@ def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict
         except CalibrationError:  # cannot close there: stage 1's values, as they were
             pass
     residual, jac = problem.residuals(restart, derivatives=True)  # it closed in stage 1
-    run.move_to(_Point.of(restart, residual, options), jac, problem)  # the restart is recorded
+    run.move_to(_Point.of(restart, residual, options, problem.n_poses), jac, problem)  # the restart is recorded
     say(f"stage 3: identifying {len(bounded)} parameters, from stage 1's solution; held fixed as the data know "
         f"them only to worse than {options.max_std:g}: {', '.join(released) or 'none'}")
     columns = np.array([problem.names.index(n) for n in bounded])
@@ -229,7 +232,7 @@ def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Poi
         residual, _ = problem.residuals(estimate)
     except CalibrationError:  # the step left the mechanism's range
         return None
-    return _Point.of(estimate, residual, options)
+    return _Point.of(estimate, residual, options, problem.n_poses)
 
 
 def _corrected_step(problem: Problem, run: _Run, columns: np.ndarray, normal: np.ndarray, gradient: np.ndarray,
@@ -371,7 +374,7 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
         if bad:
             raise CalibrationError(f"unknown parameter(s) to identify: {', '.join(bad)}")
     before = np.linalg.norm(residual[:problem.n_poses], axis=1)
-    run = _Run.start(_Point.of(estimate, residual, options), jac, problem)
+    run = _Run.start(_Point.of(estimate, residual, options, problem.n_poses), jac, problem)
     start_analysis = _analysis(run, problem.names, None, options.max_calibrability) if options.analyse else None
     free: list[str] = []
     fixed: dict[str, str] = {}
@@ -434,4 +437,4 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
         residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
         converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
         final=_final_analysis(run, free, columns, normal, options) if options.analyse else None, outliers=outliers,
-        weights=run.weights, seconds=time.perf_counter() - began, covariance=covariance, terms=problem.terms)
+        weights=None if run.weights is None else run.weights[:problem.n_poses], seconds=time.perf_counter() - began, covariance=covariance, terms=problem.terms)

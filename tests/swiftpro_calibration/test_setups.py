@@ -259,3 +259,8 @@ def test_identifiability_is_of_the_data_not_of_the_prior(data):
     assert analyze(jac.triangle(), with_prior.names).calibrability_scaled == pytest.approx(
         analyze(jac_alone.triangle(), alone.names).calibrability_scaled, rel=1e-6)
     assert analyze(jac.triangle(), with_prior.names).calibrability_scaled > 1e15  # contacts do not see the plane
+
+
+def test_robust_weights_are_the_poses_and_leave_the_prior_whole(data):
+    result = fit(data, FitOptions(setups=SETUPS, robust=True))
+    assert result.converged and len(result.weights) == len(data)

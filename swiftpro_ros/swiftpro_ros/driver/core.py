@@ -122,6 +122,7 @@ class SwiftproDriver:
         self.move_timeout_s = move_timeout_s
         self._state = ArmState()
         self._resync_before_move = False  # after a detach the arm may have been moved by hand
+        self._stops = 0  # stop() calls: a probe ends at the next step after one
         self._lock = threading.Lock()
         self._state_callbacks: list[Callable[[ArmState], None]] = []
         self._button_callbacks: list[Callable[[int, int], None]] = []
@@ -440,6 +441,7 @@ class SwiftproDriver:
         self._wait_motion_end(self.move_timeout_s)
         if self.tip_switch():
             raise ProbeError(f"the tip switch is closed already at ({x:.2f}, {y:.2f}, {z_start:.2f}) mm: start higher")
+        stops = self._stops
         try:
             z = self._descend(x, y, z_start, bottom, PROBE_COARSE_MM, speed_mm_min)
             if z is None:
@@ -454,13 +456,17 @@ class SwiftproDriver:
                 raise ProbeError(f"the tip switch opened and did not close again within {max_depth_mm:g} mm")
             angles = self.read_angles()
         finally:
-            self._firmware_step(np.array([x, y, z_start]), speed_mm_min, self.move_timeout_s)
+            if self._stops == stops:  # after a stop the arm stays where it stopped
+                self._firmware_step(np.array([x, y, z_start]), speed_mm_min, self.move_timeout_s)
         point = self.model.tool_point(*angles)
         return Probed(angles, tuple(float(v) for v in np.ravel(point)), z)
 
     def _descend(self, x: float, y: float, z: float, bottom: float, step: float, speed_mm_min: float) -> float | None:
         """Down from z in ``step`` mm moves until the switch closes (the z there) or ``bottom`` (None)."""
+        stops = self._stops
         while z > bottom + 1e-9:
+            if self._stops != stops:
+                raise ProbeError("the probe was stopped")
             z = max(z - step, bottom)
             self._firmware_step(np.array([x, y, z]), speed_mm_min, self.move_timeout_s)
             if self.tip_switch():
@@ -532,6 +538,7 @@ class SwiftproDriver:
         """Quick stop. The firmware drops what was queued behind it, and throws new moves away for
         half a second while believing they ran: the next move re-reads the encoders first."""
         self._resync_before_move = True
+        self._stops += 1  # a probe's staircase ends at its next step
         if "M2000" in self.link.dialect.unsupported:
             # 4.x: the reset byte stops at once and re-reads the encoders; a query answered at once
             # says the board took it (the moves in flight are answered as it turns idle).

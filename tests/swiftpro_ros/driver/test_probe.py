@@ -75,3 +75,26 @@ def test_a_probe_that_starts_pressed_or_would_leave_the_reach_is_refused_before_
         arm.tip_switch = True  # held down by hand
         with pytest.raises(ProbeError, match="closed already"):
             driver.probe(215.0, 40.0, -60.0)
+
+
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_a_stop_ends_a_probe_where_the_arm_is(tmp_path, firmware):
+    import threading
+    import time
+
+    with probing(tmp_path, firmware) as (arm, driver):
+        outcome: list[Exception] = []
+
+        def probe() -> None:
+            try:
+                driver.probe(215.0, 40.0, -20.0, speed_mm_min=200.0)  # 50 mm to come down, slowly
+            except Exception as error:  # noqa: BLE001 - the outcome is the test's
+                outcome.append(error)
+        worker = threading.Thread(target=probe)
+        worker.start()
+        time.sleep(1.0)
+        driver.stop().wait(5)
+        worker.join(timeout=30)
+        assert not worker.is_alive()
+        assert len(outcome) == 1 and isinstance(outcome[0], ProbeError) and "stopped" in str(outcome[0])
+        assert not arm.tip_switch  # it did not go on down to the block
