@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.waiting import wait_for
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
@@ -67,6 +68,22 @@ def test_move_returns_when_there_and_prints_the_reached_point_and_an_unreachable
     reached = [float(part.split("=")[1]) for part in result.stdout.split()[1:4]]
     assert reached == pytest.approx([210, 40, 110], abs=1.0)  # the firmware model of the encoders
     one_line_failure(swiftpro("move", "900", "0", "0"), "unreachable")
+
+
+def test_a_second_motion_while_one_runs_is_refused_in_one_line_and_the_first_finishes(arm):
+    assert swiftpro("move", "200", "0", "100").returncode == 0
+    slow = subprocess.Popen([str(BIN / "swiftpro"), "move", "150", "-150", "60", "--speed", "150"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # under way: 170 mm at 150 mm/min, a minute, 7 s at time scale 10
+        wait_for(arm[0].is_moving, 30.0, "the slow move")
+        one_line_failure(swiftpro("move", "200", "0", "100"), "another move, probe or home is running")
+        out, err = slow.communicate(timeout=60)
+    finally:
+        if slow.poll() is None:
+            slow.kill()
+    assert slow.returncode == 0, err
+    assert swiftpro("move", "200", "0", "100").returncode == 0  # free again
 
 
 def test_tools_and_motors_switch_and_the_state_shows_it(arm):

@@ -47,6 +47,7 @@ class DriverNode(Node):
         self.link = SerialLink(port, baud, max_in_flight=in_flight, retry_period_s=retry)
         self.driver = SwiftproDriver(self.link, model, rate, self.move_timeout, approach)
         self._model_callbacks: list = []
+        self._motion = threading.Lock()  # one waited motion at a time (services run on several threads)
         self._diagnostics_threads: list[threading.Thread] = []
         group = ReentrantCallbackGroup()
         self.diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -172,13 +173,29 @@ class DriverNode(Node):
     def _gripper(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         return self._call(response, lambda: self.driver.set_gripper(request.data).wait())
 
+    def _alone(self, response, what: str, run):
+        """Run a waited motion (move_to, probe, home) unless another one is running: two clients'
+        motions would interleave their moves (a probe's staircase with another's target). A stop
+        never waits for this."""
+        if not self._motion.acquire(blocking=False):
+            response.success = False
+            response.message = f"{what}: another move, probe or home is running (wait for it, or stop it)"
+            return response
+        try:
+            return run()
+        finally:
+            self._motion.release()
+
     def _home(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        return self._call(response, lambda: self.driver.home(wait=True))
+        return self._alone(response, "home", lambda: self._call(response, lambda: self.driver.home(wait=True)))
 
     def _stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         return self._call(response, lambda: self.driver.stop().wait())
 
     def _move_to(self, request: MoveTo.Request, response: MoveTo.Response) -> MoveTo.Response:
+        return self._alone(response, "move_to", lambda: self._move_to_alone(request, response))
+
+    def _move_to_alone(self, request: MoveTo.Request, response: MoveTo.Response) -> MoveTo.Response:
         speed = request.speed_mm_per_min or self.speed
         try:
             self.driver.move_to(request.x, request.y, request.z, speed, wait=True,
@@ -191,6 +208,9 @@ class DriverNode(Node):
         return response
 
     def _probe(self, request: Probe.Request, response: Probe.Response) -> Probe.Response:
+        return self._alone(response, "probe", lambda: self._probe_alone(request, response))
+
+    def _probe_alone(self, request: Probe.Request, response: Probe.Response) -> Probe.Response:
         try:
             probed = self.driver.probe(request.x, request.y, request.z_start, request.max_depth_mm or PROBE_DEPTH_MM,
                                        request.speed_mm_per_min or PROBE_SPEED_MM_MIN)
