@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swiftpro_calibration.data import csv_rows
+from swiftpro_calibration.data import csv_rows, numbers_in
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pairing import STILL_TOLERANCE_DEG
 from swiftpro_ros.files import write_atomic
@@ -65,16 +65,11 @@ def read_plan_rows(path: str | Path) -> list[PlanRow]:
         cell = {name: value.strip() for name, value in zip(header, cells)}
 
         def numbers(*names: str) -> np.ndarray | None:
-            given = [cell.get(n, "") for n in names]
-            if not any(given):
+            """The named cells as numbers; None when all of them are empty (or absent)."""
+            if not any(cell.get(n, "") for n in names):
                 return None
-            try:
-                values = np.array([float(v) for v in given])
-            except ValueError:
-                raise CalibrationError(f"{path} row {number}: a value is not a number") from None
-            if not np.isfinite(values).all():
-                raise CalibrationError(f"{path} row {number}: NaN or infinite value")
-            return values
+            return np.array(numbers_in([cell.get(n, "") for n in names], list(range(len(names))),
+                                       f"{path} row {number}", required=True))
         numbers("base_deg", "left_deg", "right_deg")  # not used (the target is), but a plan says them right
         target, grid = numbers("x_mm", "y_mm", "z_mm"), numbers("grid_x_mm", "grid_y_mm")
         surface, template = cell.get("surface", ""), cell.get("template", "")

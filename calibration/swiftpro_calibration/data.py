@@ -144,12 +144,12 @@ def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
         if len(row) != len(header):
             raise CalibrationError(f"{source} row {number}: {len(row)} values for {len(header)} columns")
         where = f"{source} row {number}"
-        angles.append(_numbers(row, angle_index, where, required=True))
-        points.append(_numbers(row, point_index, where, required=not setups) if with_points else [])
+        angles.append(numbers_in(row, angle_index, where, required=True))
+        points.append(numbers_in(row, point_index, where, required=not setups) if with_points else [])
         if setups:
             text_of = lambda name: row[column[name]].strip() if column[name] is not None else ""  # noqa: E731
             grid_index = [column[c] for c in ("grid_x_mm", "grid_y_mm") if column[c] is not None]
-            grid = _numbers(row, grid_index, where, required=False) if len(grid_index) == 2 else [np.nan, np.nan]
+            grid = numbers_in(row, grid_index, where, required=False) if len(grid_index) == 2 else [np.nan, np.nan]
             surfaces.append(text_of("surface"))
             grids.append(grid)
             templates.append(text_of("template"))
@@ -188,7 +188,7 @@ def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
     return PoseData(angles_array, points_array, tuple(surfaces), np.array(grids, dtype=float), tuple(templates))
 
 
-def _numbers(row: list[str], index: list[int], where: str, required: bool) -> list[float]:
+def numbers_in(row: list[str], index: list[int], where: str, required: bool) -> list[float]:
     """The cells as numbers; all empty gives NaNs where that is allowed."""
     cells = [row[i].strip() for i in index]
     if not required and all(not c for c in cells):

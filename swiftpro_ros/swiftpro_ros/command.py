@@ -36,7 +36,9 @@ class CommandFailed(Exception):
 
 
 def _name(ns: str, name: str) -> str:
-    """``name`` in the namespace ``ns`` ("" or "/" for none)."""
+    """``name`` in the namespace ``ns`` ("" or "/" for none); an absolute name stays as it is."""
+    if name.startswith("/"):
+        return name
     ns = ns.strip("/")
     return f"/{ns}/{name}" if ns else f"/{name}"
 
@@ -206,7 +208,7 @@ def cmd_param(session: Session, args: argparse.Namespace) -> None:
     from rcl_interfaces.msg import Parameter
     from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 
-    node = _name(args.ns, args.node.strip("/")) if not args.node.startswith("/") else args.node
+    node = _name(args.ns, args.node)
     if args.action == "list":
         response = session.call(ListParameters, f"{node}/list_parameters", ListParameters.Request(), args.timeout)
         print("\n".join(sorted(response.result.names)))
@@ -283,8 +285,7 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
         return
     if folder.done:
         print(f"resuming: {len(folder.done)} of {total} poses recorded in {args.out} already")
-    tracker_topic = _name(args.ns, args.tracker_topic.strip("/")) if not args.tracker_topic.startswith("/") \
-        else args.tracker_topic
+    tracker_topic = _name(args.ns, args.tracker_topic)
     settling = Settling(window_s=args.window, drift_mm=args.drift)
     node, clock = session.node, session.node.get_clock()
     angles: list[tuple[float, float, float, float]] = []
@@ -304,7 +305,7 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
     def on_point(msg: PointStamped) -> None:
         writer.write_point(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec,
                            (msg.point.x, msg.point.y, msg.point.z), msg.header.frame_id)
-        points.append((clock.now().nanoseconds * 1e-9, msg.point.x * 1e3, msg.point.y * 1e3, msg.point.z * 1e3))
+        points.append((now(), msg.point.x * 1e3, msg.point.y * 1e3, msg.point.z * 1e3))
 
     def now() -> float:
         return clock.now().nanoseconds * 1e-9

@@ -33,6 +33,15 @@ def error_dropped(before: np.ndarray, after: np.ndarray) -> bool:
     return rms(after) < rms(before) / REQUIRED_DROP
 
 
+def fresh_folder(path: Path) -> Path:
+    """The demo's output folder, emptied (absolute)."""
+    out = path.resolve()
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    return out
+
+
 def executable(name: str) -> str:
     found = Path(sys.executable).with_name(name)
     if not found.exists():
@@ -195,10 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     from swiftpro_calibration.plots import error_comparison_plot
     from swiftpro_ros.kinematics import firmware
 
-    out = args.output.resolve()
-    if out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
+    out = fresh_folder(args.output)
     link = out / "ttySwiftPro"
     started = time.monotonic()
     with ChildProcesses() as children:

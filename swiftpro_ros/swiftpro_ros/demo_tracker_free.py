@@ -14,7 +14,6 @@ template with 8 mm holes (a LEGO baseplate) on each.
 from __future__ import annotations
 
 import argparse
-import shutil
 import subprocess
 import sys
 import time
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swiftpro_ros.demo import STEP, WARM_UP_MOVES, Session, executable, rms, wait_line
+from swiftpro_ros.demo import STEP, WARM_UP_MOVES, Session, executable, fresh_folder, rms, wait_line
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.processes import ChildProcesses
 
@@ -95,10 +94,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from swiftpro_ros.sim.truth import perturbed_geometry
 
-    out = args.output.resolve()
-    if out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
+    out = fresh_folder(args.output)
     link, layout = out / "ttySwiftPro", write_atomic(out / "surfaces.yaml", LAYOUT)
     perturbed_geometry(args.seed, scale=args.scale).save(out / "true_geometry.yaml",
                                                          comment="The simulated arm's true geometry.")
