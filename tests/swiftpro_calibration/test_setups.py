@@ -264,3 +264,9 @@ def test_identifiability_is_of_the_data_not_of_the_prior(data):
 def test_robust_weights_are_the_poses_and_leave_the_prior_whole(data):
     result = fit(data, FitOptions(setups=SETUPS, robust=True))
     assert result.converged and len(result.weights) == len(data)
+
+
+def test_a_template_placement_on_two_surfaces_is_refused(data):
+    both = tuple("on_table" if t == "on_block" else t for t in data.template)  # same name, block and table
+    with pytest.raises(CalibrationError, match="a placement is on one surface"):
+        Problem(PoseData(data.angles_deg, None, data.surface, data.grid_mm, both), setups=SETUPS)
