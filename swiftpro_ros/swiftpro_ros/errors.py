@@ -28,3 +28,7 @@ class SimulatorError(SwiftproError):
 
 class ProbeError(SwiftproError):
     """A probing move touched nothing within its depth (the arm is back where it started)."""
+
+
+class TrajectoryError(SwiftproError, ValueError):
+    """A trajectory the driver cannot follow: bad times or names, or a point out of reach."""

@@ -350,6 +350,11 @@ class SwiftproDriver:
         state, kin, mode = self.state, self.model.kinematics, self.model.mode
         if any(not m.done() for m in self._last_path):
             start = self._last_path_end  # queued behind moves still on their way: starts where they end
+        elif self._firmware_angles is not None and self._last_path and \
+                all(m.outcome is Outcome.ACKNOWLEDGED for m in self._last_path):
+            # Where the firmware's planner stands, as it checks the next path from there: a report
+            # can be a moment old, from the end of the last move's motion.
+            start = self._last_path_end
         elif state.valid:
             start = np.array(kin.fk(state.base_deg, state.left_deg, state.right_deg, mode)).ravel()
         else:

@@ -21,6 +21,7 @@ class Dialect:
     move_reply_means_done: bool  # a move's ok comes when the motion has ended
     boot_banner: str  # the line that says the board has (re)started
     rx_bytes: int  # the board's serial receive buffer: what may wait unread while a command runs
+    reads_ahead: int = 0  # lines the board takes off the serial buffer into its own queue while moves run
 
     def order_class(self, code: str) -> str:
         """Replies are in order within a class."""
@@ -43,7 +44,10 @@ MARLIN_3 = Dialect("3.x", split_classes=False, probe_code="M2200", unsupported=f
 GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
                  unsupported=frozenset({"M2000", "M2200", "G2203", "M2213"}),
                  degrees_per_feed_unit=80.0, move_reply_means_done=True, boot_banner="@1",
-                 rx_bytes=128)  # serial.h RX_BUFFER_SIZE
+                 rx_bytes=128,  # serial.h RX_BUFFER_SIZE
+                 # Lines go at once into the 20 slots of uarm_protocol.c's queue and each move into the
+                 # planner; past its 17 free blocks mc_line waits and nothing more is read.
+                 reads_ahead=16)
 
 
 def dialect_for(version: str) -> Dialect:

@@ -85,6 +85,7 @@ class PendingCommand:
     maybe_ran: bool = False  # failed after the firmware may have run it (its reply was lost)
     probe: bool = False  # the link's own query, sent to learn what happened to a lost reply
     not_before: float = 0.0  # a resend waits for its backoff
+    window: int = 0  # unanswered commands it may join (a trajectory's stream); 0: the link's max_in_flight
     _done: threading.Event = field(default_factory=threading.Event)
 
     def __post_init__(self) -> None:
@@ -334,13 +335,15 @@ class SerialLink:
             log.exception("a link callback failed")
 
     # ---- sending ----
-    def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, urgent: bool = False,
+    def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, urgent: bool = False, window: int = 0,
              **params: float | int | str) -> PendingCommand:
         """Queue a command; it is sent in order, at most ``max_in_flight`` unanswered at a time.
         ``urgent`` (a stop): it goes ahead of everything queued, beyond ``max_in_flight`` (still
-        within the receive buffer), and the queued commands it undoes are called off."""
+        within the receive buffer), and the queued commands it undoes are called off. ``window``: it
+        may be sent while that many are unanswered (a stream of moves on 4.x, whose replies come
+        only once the arm is idle), still within what the board takes in."""
         body = make_command(code, None, **params).line()
-        command = PendingCommand(code, body, timeout_s)
+        command = PendingCommand(code, body, timeout_s, window=window)
         with self._lock:
             if self._stop.is_set() or not self._connected.is_set():
                 self._finish(command, Outcome.FAILED,
@@ -358,7 +361,7 @@ class SerialLink:
                     self._queue.appendleft(command)
                     self._slot.notify_all()
                 return command
-            if not self._queue and self._busy() < self.max_in_flight and self._serial is not None \
+            if not self._queue and self._busy() < self._limit(command) and self._serial is not None \
                     and self._fits(command):
                 # A free slot and nothing queued ahead: write now, without a hand-off to the writer
                 # thread (the topic-to-serial latency is mostly thread wake-ups).
@@ -393,7 +396,7 @@ class SerialLink:
         while not self._stop.is_set():
             with self._lock:
                 while not self._stop.is_set() and (
-                        not self._queue or self._busy() >= self.max_in_flight or self._serial is None
+                        not self._queue or self._busy() >= self._limit(self._queue[0]) or self._serial is None
                         or not self._fits(self._queue[0])):
                     self._slot.wait(0.1)
                 if self._stop.is_set():
@@ -404,11 +407,14 @@ class SerialLink:
                     continue
                 self._transmit(self._queue.popleft())
 
+    def _limit(self, command: PendingCommand) -> int:
+        return max(self.max_in_flight, command.window)
+
     def _fits(self, command: PendingCommand) -> bool:
         """Whether the command's bytes fit the board's receive buffer beside what may still wait
-        there unread: every command in flight but the oldest (which the firmware has taken). A lone
-        command always goes."""
-        waiting = sorted(self._in_flight.values(), key=lambda c: c.seq)[1:]
+        there unread: every command in flight but the oldest (which the firmware has taken) and
+        those its queue takes in while it runs. A lone command always goes."""
+        waiting = sorted(self._in_flight.values(), key=lambda c: c.seq)[1 + self.dialect.reads_ahead:]
         if not self._in_flight:
             return True
         unread = sum(len(c.line) + 1 for c in waiting)
@@ -688,7 +694,7 @@ class SerialLink:
         A probe's own reply can be lost too: a second one follows after twice the wait, no more."""
         # With commands queued behind free slots, the next send will tell; with every slot taken
         # (moves sent in pieces), only a probe can.
-        if (self._queue and self._busy() < self.max_in_flight) or not self._in_flight or self._serial is None:
+        if (self._queue and self._busy() < self._limit(self._queue[0])) or not self._in_flight or self._serial is None:
             return
         probes = sum(c.probe for c in self._in_flight.values())
         last = next(reversed(self._in_flight.values()))

@@ -22,6 +22,7 @@ from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Reach, ToolOffset
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.errors import LoopClosureError
+from swiftpro_ros.sim.planner import Block, Profile, entry_speeds
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 
 if TYPE_CHECKING:
@@ -50,19 +51,39 @@ class Motion:
     start_xyz: np.ndarray | None = None  # set for straight Cartesian moves
     end_xyz: np.ndarray | None = None
     tool: ToolOffset | None = None
+    block: Block | None = None  # a planner block, joined to its neighbours by the look-ahead
+    profile: Profile | None = None  # its speed profile, when it has a block
 
     @property
     def end(self) -> float:
         return self.start + self.duration
 
+    def fraction_at(self, t: float) -> float:
+        if self.duration <= 0 or t >= self.end:
+            return 1.0
+        if self.profile is not None and self.profile.length > 0:
+            return self.profile.distance_at(t - self.start) / self.profile.length
+        return _trapezoid_fraction(max(t - self.start, 0.0) / self.duration)
+
     def angles_at(self, t: float) -> np.ndarray:
         if self.duration <= 0 or t >= self.end:
             return self.end_angles
-        u = _trapezoid_fraction(max(t - self.start, 0.0) / self.duration)
+        u = self.fraction_at(t)
         if self.start_xyz is None:
             return self.start_angles + u * (self.end_angles - self.start_angles)
         point = self.start_xyz + u * (self.end_xyz - self.start_xyz)
         return np.array(firmware.ik(*point, self.tool), dtype=float)
+
+    def rest_from(self, t: float) -> tuple[Motion, float]:
+        """What is left of a blended motion from ``t`` on (as a motion starting there) and its speed then."""
+        assert self.profile is not None and self.block is not None
+        into = min(max(t - self.start, 0.0), self.duration)
+        u = self.fraction_at(t)
+        left = max(self.profile.length - self.profile.distance_at(into), 0.0)
+        start_xyz = None if self.start_xyz is None else self.start_xyz + u * (self.end_xyz - self.start_xyz)
+        rest = replace(self, start=t, start_angles=self.angles_at(t), start_xyz=start_xyz,
+                       block=replace(self.block, length=left))
+        return rest, self.profile.speed_at(into)
 
 
 def _trapezoid_fraction(s: float) -> float:
@@ -160,23 +181,62 @@ class SimulatedArm:
             return max([self.now()] + [m.end for m in self._queue])
 
     def plan(self, end_angles: np.ndarray, duration: float, start_xyz: np.ndarray | None = None,
-             end_xyz: np.ndarray | None = None, tool: ToolOffset | None = None) -> Motion:
+             end_xyz: np.ndarray | None = None, tool: ToolOffset | None = None,
+             block: Block | None = None) -> Motion:
         """Queue a motion after the planned ones; a straight one gives its end points and tool.
-        It enables the motors, but nothing re-reads the encoders: after a hand move the motion
-        starts from the old position and keeps the hand's displacement."""
+        With a planner ``block`` it is joined to the blocks queued before it (``sim/planner.py``)
+        and ``duration`` is what its profile takes. It enables the motors, but nothing re-reads the
+        encoders: after a hand move the motion starts from the old position and keeps the hand's
+        displacement."""
         with self.lock:
             self.settle()
             t = self.now()
             self._count_stop(t)
             start = max([t] + [m.end for m in self._queue])
             motion = Motion(start, duration, self.planned_angles(), np.asarray(end_angles, dtype=float),
-                            start_xyz, end_xyz, tool)
+                            start_xyz, end_xyz, tool, block)
             moved = np.sign(motion.end_angles - motion.start_angles)
             self._last_direction = np.where(moved != 0, moved, self._last_direction)
             self.motors_on[:3] = [True, True, True]
-            self._queue.append(motion)
-            self._last_end = motion.end
+            if block is None:
+                self._queue.append(motion)
+            else:
+                motion = self._join(motion, t)
+            self._last_end = self._queue[-1].end
             return motion
+
+    def _join(self, motion: Motion, t: float) -> Motion:
+        """Append a blended motion and plan the speeds of the blended tail of the queue again."""
+        k = len(self._queue)
+        while k > 0 and self._queue[k - 1].block is not None:
+            k -= 1
+        tail = self._queue[k:]
+        first_entry = 0.0
+        if tail and tail[0].start < t:  # running now: what is left of it, at the speed it has
+            rest, first_entry = tail[0].rest_from(t)
+            tail[0] = rest
+        elif tail:
+            first_entry = tail[0].profile.entry
+        chain = tail + [motion]
+        entries = entry_speeds([m.block for m in chain], first_entry)
+        start, entry = chain[0].start, first_entry
+        planned = []
+        for m, exit in zip(chain, entries[1:]):
+            b = m.block
+            profile = Profile.plan(b.length, entry, b.nominal, exit, b.accel)
+            entry = profile.exit
+            if planned:
+                m = replace(m, start_angles=planned[-1].end_angles)
+            planned.append(replace(m, start=start, duration=profile.duration, profile=profile))
+            start += profile.duration
+        self._queue[k:] = planned
+        return planned[-1]
+
+    def queued_motions(self) -> list[Motion]:
+        """The motions planned and not yet ended, oldest first."""
+        with self.lock:
+            t = self.now()
+            return [m for m in self._queue if m.end > t]
 
     def halt(self) -> None:
         """Stop where the motion has got to and forget what was planned."""

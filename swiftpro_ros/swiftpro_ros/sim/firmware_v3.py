@@ -11,6 +11,7 @@ from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode, Reach
 from swiftpro_ros.protocol.messages import Command
 from swiftpro_ros.sim.arm import Button, move_duration
+from swiftpro_ros.sim.planner import Block, jerk_junction_speed
 from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Handler, Interpreter, Result, constant
 
 DEVICE_NAME = "SwiftPro"
@@ -24,6 +25,7 @@ MAC = "D43639C1A2B3"
 DEFAULT_FEED = 1500.0  # feedrate_mm_m at boot; F is modal
 MAX_JOINT_SPEED_DEG_S = 2000.0  # DEFAULT_MAX_FEEDRATE, per axis
 ACCELERATION_DEG_S2 = {Mode.NORMAL: 200.0, Mode.LASER: 25.0, Mode.PRINT_3D: 25.0, Mode.PEN: 25.0}  # set_acceleration
+JERK_DEG_S = {Mode.NORMAL: 5.0, Mode.LASER: 0.5, Mode.PRINT_3D: 0.5, Mode.PEN: 0.5}  # uArmParams.h, XY and Z alike
 PLANNER_LOOKAHEAD_S = 0.16  # 11 usable blocks of ~10 ms and the deceleration: a G0's ok comes this early
 STOP_DISCARD_S = 0.5  # after M2000 the stepper ISR throws new blocks away (cleaning_buffer_counter 5000 x 100 us)
 CALIBRATION_KEY = "22765"  # M2401 V22765 stores the encoder reference
@@ -63,6 +65,7 @@ class Firmware3(Interpreter):
         self._feed = DEFAULT_FEED
         self._discard_until = -1.0
         self._commanded_xyz: np.ndarray | None = None  # current_position after a queued move
+        self._last_block_direction: np.ndarray | None = None  # of the last segment queued (joint degrees)
         self._power_reported: bool | None = None
         self._next_power_report: float | None = None
         self._tip_reported = arm.tip_switch
@@ -161,18 +164,31 @@ class Firmware3(Interpreter):
             length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
         else:
             length = float(np.linalg.norm(end_angles - start_angles))
+            path = np.stack([start_angles, end_angles])
         speed = min(feed / 60.0, MAX_JOINT_SPEED_DEG_S)
-        duration = move_duration(length, speed, ACCELERATION_DEG_S2[self.state.mode])
+        accel = ACCELERATION_DEG_S2[self.state.mode]
+        duration = move_duration(length, speed, accel)
+        block = Block(length, speed, accel, self._junction_speed(path[1] - path[0], speed))
+        self._last_block_direction = path[-1] - path[-2]
         if not self.arm.power or t < self._discard_until:
             # No 12 V: the steppers step but the motors do not turn. Just after M2000: the stepper
             # ISR throws the blocks away. Either way the firmware now believes it is at the target.
             self.arm.forget_position(end_angles)
             return t
         if straight is None:
-            motion = self.arm.plan(end_angles, duration)
+            motion = self.arm.plan(end_angles, duration, block=block)
         else:
-            motion = self.arm.plan(end_angles, duration, a, b, self.state.tool)
+            motion = self.arm.plan(end_angles, duration, a, b, self.state.tool, block=block)
         return max(t, motion.end - PLANNER_LOOKAHEAD_S)
+
+    def _junction_speed(self, direction: np.ndarray, speed: float) -> float:
+        """planner.cpp's jerk rule, with the arm's axes: XY jerk on the base and left joints
+        together, Z jerk on the right one; from rest (nothing queued): the jerk itself."""
+        jerk = JERK_DEG_S[self.state.mode]
+        previous = self._last_block_direction
+        if previous is None or not self.arm.is_moving():
+            return min(jerk, speed)
+        return jerk_junction_speed(previous, direction, speed, jerk)
 
     def _move_to(self, target: np.ndarray, feed: float, straight: bool = True) -> Result:
         """``straight``: G0/G1/G2204 check the path (routine_valid); the polar moves do not. There is

@@ -39,6 +39,7 @@ from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.kinematics.firmware_v4 import WorkMode
 from swiftpro_ros.protocol.messages import Command
 from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Motion, SimulatedArm, move_duration
+from swiftpro_ros.sim.planner import Block, deviation_junction_speed
 from swiftpro_ros.sim.firmware_v3 import BOOTLOADER_S
 from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter
 
@@ -53,6 +54,7 @@ SYNC_SLOTS = 20  # uarm_protocol.h PACK_MAX_SIZE
 PLANNER_BLOCKS = 17  # planner.h BLOCK_BUFFER_SIZE 18, one slot always free
 DEG_PER_PU = 80.0  # 6400 microsteps per planner unit, 80 microsteps per joint degree
 ACCELERATION_PU_S2 = 10.0  # defaults_generic.h DEFAULT_*_ACCELERATION (10*60*60 pu/min^2)
+JUNCTION_DEVIATION_PU = 0.01  # defaults_generic.h DEFAULT_JUNCTION_DEVIATION ($11), in planner units
 MAX_RATE_PU_MIN = 100000.0  # defaults_generic.h DEFAULT_*_MAX_RATE
 LINEAR_FEED_CAP = 100.0  # mc_line: G1-type moves never go faster than F100
 LINEAR_SEGMENTS_PER_MM_F = 30.0  # mc_line: dist * 30 / F points ...
@@ -212,6 +214,7 @@ class Firmware4(Interpreter):
         """What a reset brings back (memset of uarm, sys, gc_state; the EEPROM stays)."""
         self.state = FirmwareState(wrist_deg=SERVO_START_DEG, tool=self._eeprom_tool())
         self._pump = 0  # 0 off, 1 on, 2 suction (M2231 V2)
+        self._last_block_direction: np.ndarray | None = None  # planner.c's previous_unit_vec
         self._laser = False
         self._feed = 0.0  # gc_init: F is 0
         self._incremental = False  # G90
@@ -221,7 +224,6 @@ class Firmware4(Interpreter):
         self._steps_zero = np.zeros(3)  # where sys.position was zeroed, in the body's angles
         self._target = np.zeros(3)  # uarm.target_step as angles: the commanded position
         self._motor_bits = 0x0F  # uarm.motor_state_bits: 0x01 left, 0x02 right, 0x04 base, 0x08 effector
-        self._motions: list[Motion] = []  # what this firmware asked of the body, for a feed hold
         self._held = False  # STATE_HOLD (feed hold, safety door)
         self._held_motions: list[Pending] = []
         self._planner_ends: list[float] = []  # when each queued planner block finishes
@@ -454,27 +456,30 @@ class Firmware4(Interpreter):
             angles = end[None, :]
         path = np.vstack([self._target, angles])
         length_deg = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-        duration = self._block_time(path[-1] - path[0], length_deg, feed, accel)
-        send_at = self._queue_blocks(angles, duration, linear)
+        block = self._block(path[-1] - path[0], length_deg, feed, accel)
+        send_at = self._queue_blocks(angles, move_duration(block.length, block.nominal, block.accel), linear, block)
         self._target = angles[-1].copy()
         self._run_flag = True
         return Status(OK, send_at=send_at, blocks=send_at is not None)
 
-    @staticmethod
-    def _block_time(direction_deg: np.ndarray, length_deg: float, feed: float, accel: np.ndarray) -> float:
-        """planner.c:plan_buffer_line's limits as one trapezoid: F pu/min along the joint-space
-        vector, the rate and acceleration scaled down so that no axis exceeds its own."""
+    def _block(self, direction_deg: np.ndarray, length_deg: float, feed: float, accel: np.ndarray) -> Block:
+        """planner.c:plan_buffer_line's limits: F pu/min along the joint-space vector, the rate and
+        acceleration scaled down so that no axis exceeds its own; the junction with the block before
+        by Grbl's junction deviation."""
         norm = float(np.linalg.norm(direction_deg))
         if length_deg <= 0 or norm == 0:
-            return 0.0
+            return Block(0.0, 1.0, 1.0, 0.0)
         unit = np.abs(direction_deg) / norm
         used = unit > 0
         axis_rate = float(np.min(MAX_RATE_PU_MIN / unit[used]))
         rate = axis_rate if feed < 0 else min(feed, axis_rate)  # a negative F means the rapid rate
         acceleration = float(np.min(accel[used] / unit[used]))
-        return move_duration(length_deg / DEG_PER_PU, rate / 60.0, acceleration)
+        previous, self._last_block_direction = self._last_block_direction, np.asarray(direction_deg, dtype=float)
+        max_entry = 0.0 if previous is None else \
+            deviation_junction_speed(previous, direction_deg, acceleration, JUNCTION_DEVIATION_PU, rate / 60.0)
+        return Block(length_deg / DEG_PER_PU, rate / 60.0, acceleration, max_entry)
 
-    def _queue_blocks(self, angles: np.ndarray, duration: float, linear: bool) -> float | None:
+    def _queue_blocks(self, angles: np.ndarray, duration: float, linear: bool, block: Block | None = None) -> float | None:
         """Hand the motion to the body and count its planner blocks; when they overflow the planner,
         the time the loop gets going again (mc_line's wait for planner space), else None."""
         now = self.arm.now()
@@ -482,9 +487,9 @@ class Firmware4(Interpreter):
             resume = self._paused_until()  # a command run during a pause starts moving when it ends
             gap = resume - max(now, self.arm.motion_end())
             if math.isfinite(gap) and gap > 0:
-                self._motions.append(self.arm.plan(self.arm.planned_angles(), gap))
+                self.arm.plan(self.arm.planned_angles(), gap)
         motion = self._start_motion(angles[-1] - self.eeprom.bias_deg, duration,
-                                    linear and bool(np.all(np.isfinite(angles))))
+                                    linear and bool(np.all(np.isfinite(angles))), block)
         if motion is None:  # held: nothing runs, so the planner does not drain (no wait modelled)
             return None
         count = len(angles)
@@ -496,7 +501,8 @@ class Firmware4(Interpreter):
         self._loop_blocked_until = self._planner_ends[overflow - 1]
         return self._loop_blocked_until
 
-    def _start_motion(self, body_end: np.ndarray, duration: float, straight: bool) -> Motion | None:
+    def _start_motion(self, body_end: np.ndarray, duration: float, straight: bool,
+                      block: Block | None = None) -> Motion | None:
         """Plan one motion on the body (in the body's angles, without the reference bias)."""
         if self._held:
             self._held_motions.append(Pending(body_end, duration, straight))
@@ -511,10 +517,9 @@ class Firmware4(Interpreter):
             # The body moves straight in its own (3.2.0-frame) kinematics between the same angles.
             a = np.array(firmware.fk(*start, tool), dtype=float)
             b = np.array(firmware.fk(*body_end, tool), dtype=float)
-            motion = self.arm.plan(body_end, duration, a, b, tool)
+            motion = self.arm.plan(body_end, duration, a, b, tool, block=block)
         else:
-            motion = self.arm.plan(body_end, duration)
-        self._motions.append(motion)
+            motion = self.arm.plan(body_end, duration, block=block)
         return motion
 
     # ---- realtime bytes ----
@@ -544,14 +549,13 @@ class Firmware4(Interpreter):
             return
         now = self.arm.now()
         pending = []
-        for m in self._motions:
+        for m in self.arm.queued_motions():  # as the look-ahead last planned them
             if m.end <= now:
                 continue
             still = np.array_equal(m.start_angles, m.end_angles)
             pending.append(Pending(m.end_angles, m.end - max(now, m.start), m.start_xyz is not None,
                                    until=m.end if still else None))
         self.arm.halt()
-        self._motions = []
         self._held = True
         self._held_motions = pending
 
@@ -565,7 +569,7 @@ class Firmware4(Interpreter):
             if p.until is not None:  # a pause's wait: its timer kept running through the hold
                 gap = p.until - max(self.arm.now(), self.arm.motion_end())
                 if gap > 0:
-                    self._motions.append(self.arm.plan(self.arm.planned_angles(), gap))
+                    self.arm.plan(self.arm.planned_angles(), gap)
             else:
                 self._start_motion(p.end_angles, p.duration, p.straight)
 
@@ -574,7 +578,7 @@ class Firmware4(Interpreter):
         re-reads the encoders, the state is IDLE; the main loop's re-init (main.c) then runs
         gc_init, so F is 0 again. The queue of sync commands is kept."""
         self.arm.halt()
-        self._motions, self._held, self._held_motions = [], False, []
+        self._held, self._held_motions = False, []
         self._planner_ends, self._loop_blocked_until = [], -math.inf
         self._update_motor_position()
         self._feed, self._incremental, self._motion_mode = 0.0, False, 0
@@ -703,7 +707,7 @@ class Firmware4(Interpreter):
     def _m2019(self, p: str) -> Status:
         """uarm_cmd_m2019 (and M18): all drivers and the effector off; later moves answer E27."""
         self.arm.halt()
-        self._motions, self._held_motions = [], []  # what the planner still holds turns nothing
+        self._held_motions = []  # what the planner still holds turns nothing
         self.arm.motors_on = [False] * 4
         self._motor_bits = 0x00
         return Status(OK)
@@ -1005,7 +1009,7 @@ class Firmware4(Interpreter):
         """mc_reset, then main.c's re-init without update_motor_position: the motion stops, F is 0 and
         gc_state.position becomes the step counters in planner units (ALARM mid-move: not modelled)."""
         self.arm.halt()
-        self._motions, self._held, self._held_motions, self._planner_ends = [], False, [], []
+        self._held, self._held_motions, self._planner_ends = False, [], []
         steps = self._step_position()
         self._gc_position = np.array([steps[1], steps[2], steps[0]])
         self._feed, self._incremental, self._motion_mode = 0.0, False, 0

@@ -273,8 +273,9 @@ def test_f_is_the_joint_space_rate_in_degrees_per_minute(arm, fw, clock):
     clock.t += 10
     _, outcome = run(fw, "#2 G2202 N0 V30 F6000")  # 60 degrees at 100 deg/s, 200 deg/s^2
     assert outcome.send_at + PLANNER_LOOKAHEAD_S - arm.now() == pytest.approx(move_duration(60, 100, 200), abs=1e-6)
+    clock.t += 10  # from rest: queued behind the last one, the planner would join them
     _, slow = run(fw, "#3 G2202 N0 V90 F600")  # 10 deg/s
-    assert slow.send_at - outcome.send_at == pytest.approx(move_duration(60, 10, 200), abs=1e-6)
+    assert slow.send_at + PLANNER_LOOKAHEAD_S - arm.now() == pytest.approx(move_duration(60, 10, 200), abs=1e-6)
 
 
 def test_f_is_modal(arm, fw, clock):

@@ -1,0 +1,230 @@
+"""Following a timed path: its samples streamed as moves ahead of time, with the link's flow
+control, so the firmware's planner joins them; progress and tracking error from the arm's reports.
+
+The firmware times the motion (each move's F makes it last its sample period); the follower keeps
+what is queued short (``AHEAD_S``) so a stop or a new path acts soon, and never lets the queue run
+dry early: a move that would start before its time is held until then. A new path replaces the
+running one where the moves already sent end; ``stop`` ends it.
+"""
+from __future__ import annotations
+
+import enum
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swiftpro_ros.driver.core import ArmState, SwiftproDriver
+from swiftpro_ros.driver.trajectory import TimedPath
+from swiftpro_ros.errors import TrajectoryError
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.protocol.dialects import GRBL_4
+from swiftpro_ros.protocol.link import CommandError, PendingCommand
+
+log = logging.getLogger("swiftpro_ros.driver")
+AHEAD_S = 0.4  # how much motion is queued ahead of the arm at most
+START_DELAY_S = 0.005  # a move's time to reach the board and start (40 bytes at 115200 baud: 3.5 ms)
+WINDOW_4X = 12  # 4.x answers moves only once idle: this many may be unanswered (17 planner blocks)
+END_TIMEOUT_S = 10.0  # after the last sample's time, how long the motion may take to end
+
+
+class Outcome(enum.Enum):
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    REPLACED = "replaced"
+    STOPPED = "stopped"
+    ABORTED = "aborted"
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Where a followed path stands, from one report of the arm."""
+
+    elapsed_s: float  # since the path's time 0
+    duration_s: float
+    desired_mm: tuple[float, float, float]  # where the tool should be now, by the model
+    actual_mm: tuple[float, float, float]  # where it is, by the model of the reported angles
+    tracking_error_mm: float  # distance between the two
+    path_deviation_mm: float  # distance from the tool to the path, whenever
+    lateness_s: float  # how late the tool is along the path (negative: early)
+    outcome: Outcome = Outcome.RUNNING
+    message: str = ""
+
+
+@dataclass
+class Job:
+    """One path being followed."""
+
+    path: TimedPath
+    start: float = 0.0  # time.monotonic() of the path's time 0
+    outcome: Outcome = Outcome.RUNNING
+    message: str = ""
+    done: threading.Event = field(default_factory=threading.Event)
+    samples: list[Progress] = field(default_factory=list)
+    cancelled: bool = False
+
+    def wait(self, timeout: float | None = None) -> Outcome:
+        if not self.done.wait(timeout):
+            raise TimeoutError("the trajectory has not ended")
+        return self.outcome
+
+
+class Follower:
+    """Streams paths to one driver, one at a time; ``on_progress`` hears every report while one runs."""
+
+    def __init__(self, driver: SwiftproDriver) -> None:
+        self.driver = driver
+        self._lock = threading.Lock()
+        self._job: Job | None = None
+        self._thread: threading.Thread | None = None
+        self._progress_callbacks: list[Callable[[Progress], None]] = []
+        self._queued_until = 0.0  # when the moves sent so far end, by their times
+        self._last_sent: np.ndarray | None = None
+        driver.on_state(self._on_state)
+
+    def on_progress(self, callback: Callable[[Progress], None]) -> None:
+        self._progress_callbacks.append(callback)
+
+    @property
+    def running(self) -> bool:
+        job = self._job
+        return job is not None and not job.done.is_set()
+
+    def follow(self, path: TimedPath) -> Job:
+        """Start following ``path`` (replacing a running one); returns at once."""
+        if len(path.times) < 2:
+            raise TrajectoryError("the trajectory needs two points at least")
+        self._check_min_radius(path)
+        job = Job(path)
+        with self._lock:
+            previous, self._job = self._job, job
+            if previous is not None and not previous.done.is_set():
+                previous.cancelled = True
+            thread, self._thread = self._thread, threading.Thread(target=self._run, args=(job, previous),
+                                                                  daemon=True, name="trajectory")
+        self._thread.start()
+        return job
+
+    def stop(self) -> None:
+        """End the running path (the caller stops the arm)."""
+        with self._lock:
+            job = self._job
+        if job is not None and not job.done.is_set():
+            job.cancelled = True
+            self._end(job, Outcome.STOPPED, "stopped")
+
+    def _check_min_radius(self, path: TimedPath) -> None:
+        """3.x refuses a straight move through its minimum radius (E26): no sample pair may."""
+        if self.driver.link.dialect is GRBL_4:
+            return
+        mode = self.driver.model.mode
+        crosses = [bool(firmware.path_crosses_min_radius(a, b, mode)[0]) for a, b in zip(path.sent, path.sent[1:])]
+        if any(crosses):
+            k = crosses.index(True)
+            raise TrajectoryError(f"between {path.times[k]:.2f} and {path.times[k + 1]:.2f} s the tool would pass "
+                                  "through the firmware's minimum radius (3.x refuses such a move, E26)")
+
+    # ---- the stream ----
+    def _run(self, job: Job, previous: Job | None) -> None:
+        driver, link = self.driver, self.driver.link
+        try:
+            driver.wait_ready()
+            if previous is not None:
+                previous.done.wait(5.0)  # its thread sends nothing more once cancelled
+            now = time.monotonic()
+            # After a replaced path the new one starts where the moves already sent end.
+            job.start = max(now + START_DELAY_S, self._queued_until)
+            if self._queued_until <= now:
+                driver._resync()
+            self._last_sent = None
+            stops = driver._stops
+            path = job.path
+            window = WINDOW_4X if link.dialect is GRBL_4 else 0
+            remaining = lambda: max(job.start + path.duration - time.monotonic(), 0.0) + END_TIMEOUT_S  # noqa: E731
+            sent: list[PendingCommand] = []
+            for k in range(1, len(path.times)):
+                begins = job.start + path.times[k - 1]
+                # Hold the move until it is due: no earlier than AHEAD_S before its time, and only at
+                # its time if the arm would otherwise run dry and start it early.
+                due = begins - AHEAD_S if self._queued_until >= begins - 1e-3 else begins - START_DELAY_S
+                while not job.cancelled and time.monotonic() < due:
+                    time.sleep(min(0.01, max(due - time.monotonic(), 0.0)))
+                if job.cancelled or driver._stops != stops:
+                    break
+                a, b = path.sent[k - 1], path.sent[k]
+                dt = path.times[k] - path.times[k - 1]
+                if self._last_sent is not None:
+                    a = self._last_sent
+                distance = float(np.linalg.norm(b - a))
+                if distance < 1e-3:  # standing still: nothing to send, the time passes
+                    self._queued_until = max(self._queued_until, begins) + dt
+                    continue
+                feed = driver._feed(a, b, distance / dt * 60.0)
+                sent.append(link.send("G0", remaining(), window=window, X=b[0], Y=b[1], Z=b[2], F=feed))
+                self._last_sent = b
+                self._queued_until = max(self._queued_until, begins, time.monotonic()) + dt
+                for command in [c for c in sent if c.done()]:
+                    command.wait(0)  # a refused or failed move ends the path (CommandError)
+                sent = [c for c in sent if not c.done()]
+            driver._last_path, driver._last_path_end = sent, path.sent[-1]
+            driver._firmware_angles = np.ravel(driver.model.kinematics.ik(*path.sent[-1], driver.model.mode))
+            driver._last_approached = False
+            if job.cancelled or driver._stops != stops:
+                self._end(job, Outcome.STOPPED if driver._stops != stops else Outcome.REPLACED,
+                          "stopped" if driver._stops != stops else "replaced by a new trajectory")
+                return
+            for command in sent:
+                command.wait(remaining() + 5.0)
+            driver._wait_motion_end(remaining())
+            if driver._stops != stops:
+                self._end(job, Outcome.STOPPED, "stopped")
+            else:
+                self._end(job, Outcome.SUCCEEDED, "trajectory followed")
+        except CommandError as error:
+            self._end(job, Outcome.STOPPED if driver._stops != stops else Outcome.ABORTED, error.reason)
+        except Exception as error:  # a bug must still end the job, said
+            log.exception("trajectory")
+            self._end(job, Outcome.ABORTED, f"{type(error).__name__}: {error}")
+
+    def _end(self, job: Job, outcome: Outcome, message: str) -> None:
+        with self._lock:
+            if job.done.is_set():
+                return
+            job.outcome, job.message = outcome, message
+            job.done.set()
+        last = job.samples[-1] if job.samples else None
+        if last is not None:
+            final = Progress(last.elapsed_s, last.duration_s, last.desired_mm, last.actual_mm,
+                             last.tracking_error_mm, last.path_deviation_mm, last.lateness_s, outcome, message)
+            self._tell(final)
+        if outcome is Outcome.STOPPED or outcome is Outcome.ABORTED:
+            self._queued_until = 0.0
+
+    # ---- progress ----
+    def _on_state(self, state: ArmState) -> None:
+        job = self._job
+        if job is None or job.done.is_set() or job.start == 0.0 or not state.valid:
+            return
+        elapsed = state.stamp - (time.time() - time.monotonic()) - job.start
+        if elapsed < 0:
+            return
+        path = job.path
+        actual = np.array([state.x_mm, state.y_mm, state.z_mm])
+        if not np.all(np.isfinite(actual)):
+            return
+        desired = path.point_at(elapsed)
+        progress = Progress(elapsed, path.duration, tuple(desired), tuple(actual),
+                            float(np.linalg.norm(actual - desired)), path.deviation(actual),
+                            path.lateness(elapsed, actual))
+        job.samples.append(progress)
+        self._tell(progress)
+
+    def _tell(self, progress: Progress) -> None:
+        for callback in self._progress_callbacks:
+            try:
+                callback(progress)
+            except Exception:  # a listener's bug must not end the stream
+                log.exception("trajectory progress listener")
