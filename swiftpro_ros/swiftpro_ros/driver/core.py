@@ -40,7 +40,7 @@ class Probed:
     z_commanded_mm: float  # the firmware-frame height of the step that closed it
 
 
-def _crosses_min_radius(a: np.ndarray, b: np.ndarray, mode: firmware.Mode) -> bool:
+def crosses_min_radius(a: np.ndarray, b: np.ndarray, mode: firmware.Mode) -> bool:
     """The firmware refuses the path (E26), or a point on it is inside the target rule's circle
     (the firmware would skip those segments and swing the joints across the gap)."""
     if bool(firmware.path_crosses_min_radius(a, b, mode)[0]):
@@ -52,7 +52,7 @@ def _crosses_min_radius(a: np.ndarray, b: np.ndarray, mode: firmware.Mode) -> bo
 def path_around_min_radius(start: np.ndarray, target: np.ndarray, mode: firmware.Mode) -> list[np.ndarray]:
     """Waypoints ending at ``target``: the target alone when the straight path is allowed, else points
     along an arc in polar coordinates (stretch, rotation, height) whose chords all stay outside."""
-    if not _crosses_min_radius(start, target, mode):
+    if not crosses_min_radius(start, target, mode):
         return [target]
     s0, r0, h0 = (float(v) for v in firmware.polar_from_cartesian(*start))
     s1, r1, h1 = (float(v) for v in firmware.polar_from_cartesian(*target))
@@ -67,7 +67,7 @@ def path_around_min_radius(start: np.ndarray, target: np.ndarray, mode: firmware
                   for r, a, h in zip(radius, rotation, height)]
         points[-1] = target
         chain = [start] + points
-        if all(not _crosses_min_radius(a, b, mode) for a, b in zip(chain, chain[1:])) and \
+        if all(not crosses_min_radius(a, b, mode) for a, b in zip(chain, chain[1:])) and \
                 all(int(firmware.reach(*p, mode)) == firmware.Reach.OK for p in points):
             return points
     return [target]  # no arc found: let the firmware say E26

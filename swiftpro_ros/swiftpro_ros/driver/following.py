@@ -17,10 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swiftpro_ros.driver.core import ArmState, SwiftproDriver
+from swiftpro_ros.driver.core import ArmState, SwiftproDriver, crosses_min_radius
 from swiftpro_ros.driver.trajectory import TimedPath
 from swiftpro_ros.errors import TrajectoryError
-from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.protocol.dialects import GRBL_4
 from swiftpro_ros.protocol.link import CommandError, PendingCommand
 
@@ -121,7 +120,7 @@ class Follower:
         if self.driver.link.dialect is GRBL_4:
             return
         mode = self.driver.model.mode
-        crosses = [bool(firmware.path_crosses_min_radius(a, b, mode)[0]) for a, b in zip(path.sent, path.sent[1:])]
+        crosses = [crosses_min_radius(a, b, mode) for a, b in zip(path.sent, path.sent[1:])]
         if any(crosses):
             k = crosses.index(True)
             raise TrajectoryError(f"between {path.times[k]:.2f} and {path.times[k + 1]:.2f} s the tool would pass "

@@ -8,11 +8,14 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory
 
-from swiftpro_msgs.msg import ButtonEvent
+from swiftpro_msgs.msg import ButtonEvent, CartesianPath, TrajectoryProgress
 from swiftpro_msgs.srv import MoveTo, Probe
 from swiftpro_ros.driver.core import (APPROACH_DEG, DEFAULT_SPEED_MM_MIN, PROBE_DEPTH_MM, PROBE_SPEED_MM_MIN,
                                       SwiftproDriver)
+from swiftpro_ros.driver import trajectory
+from swiftpro_ros.driver.following import Follower, Outcome, Progress
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.kinematics.firmware import Mode
@@ -40,6 +43,8 @@ class DriverNode(Node):
         approach = declare(self, "approach_deg", APPROACH_DEG,
                            "with a calibration, every joint ends a move coming up by this much (deg), so the drives' "
                            "backlash is the same each time; 0 = straight in", 0.0, 5.0)
+        self.joint_prefix = declare(self, "joint_prefix", "",
+                                    "prefix of the URDF joint names in joint trajectories (the state node's frame_prefix)")
         try:
             model = ArmModel.from_file(Mode(mode), calibration or None)
         except SwiftproError as error:
@@ -53,6 +58,13 @@ class DriverNode(Node):
         self.diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.buttons = self.create_publisher(ButtonEvent, "~/buttons", 10)
         self.driver.on_button(self._on_button)
+        self.follower = Follower(self.driver)
+        self.progress = self.create_publisher(TrajectoryProgress, "~/trajectory_progress", 10)
+        self.follower.on_progress(self._on_progress)
+        self.create_subscription(JointTrajectory, "~/joint_trajectory", self._on_joint_trajectory, 10,
+                                 callback_group=group)
+        self.create_subscription(CartesianPath, "~/cartesian_path", self._on_cartesian_path, 10,
+                                 callback_group=group)
         for kind, name, handler in ((SetBool, "attach", self._attach), (SetBool, "pump", self._pump),
                                     (SetBool, "gripper", self._gripper), (Trigger, "home", self._home),
                                     (Trigger, "stop", self._stop), (Trigger, "reload_calibration", self._reload),
@@ -177,6 +189,10 @@ class DriverNode(Node):
         """Run a waited motion (move_to, probe, home) unless another one is running: two clients'
         motions would interleave their moves (a probe's staircase with another's target). A stop
         never waits for this."""
+        if self.follower.running:
+            response.success = False
+            response.message = f"{what}: a trajectory is running (wait for it, or stop it)"
+            return response
         if not self._motion.acquire(blocking=False):
             response.success = False
             response.message = f"{what}: another move, probe or home is running (wait for it, or stop it)"
@@ -190,7 +206,57 @@ class DriverNode(Node):
         return self._alone(response, "home", lambda: self._call(response, lambda: self.driver.home(wait=True)))
 
     def _stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.follower.stop()
         return self._call(response, lambda: self.driver.stop().wait())
+
+    # ---- trajectories ----
+    def _on_joint_trajectory(self, msg: JointTrajectory) -> None:
+        points = msg.points
+        velocities = [p.velocities for p in points] if points and all(len(p.velocities) for p in points) else None
+        self._follow("joint trajectory", lambda: trajectory.joint_path(
+            self.driver.model, list(msg.joint_names), [list(p.positions) for p in points], velocities,
+            [_seconds(p.time_from_start) for p in points], self._readings(), self.joint_prefix))
+
+    def _on_cartesian_path(self, msg: CartesianPath) -> None:
+        if len(msg.points) != len(msg.time_from_start):
+            self._refuse("cartesian path", f"{len(msg.points)} points but {len(msg.time_from_start)} times")
+            return
+        state = self.driver.state
+        self._follow("cartesian path", lambda: trajectory.cartesian_path(
+            self.driver.model, [(p.x * 1000.0, p.y * 1000.0, p.z * 1000.0) for p in msg.points],
+            [_seconds(d) for d in msg.time_from_start], (state.x_mm, state.y_mm, state.z_mm)))
+
+    def _readings(self) -> tuple[float, float, float]:
+        state = self.driver.state
+        if not state.valid:
+            raise SwiftproError("the arm has not reported its angles yet")
+        return state.base_deg, state.left_deg, state.right_deg
+
+    def _follow(self, what: str, make_path) -> None:
+        """Check the whole trajectory, then follow it (replacing a running one); a refusal is said
+        on the progress topic and the log."""
+        if self._motion.locked():
+            self._refuse(what, "a move, probe or home is running (wait for it, or stop it)")
+            return
+        try:
+            self.follower.follow(make_path())
+        except (CommandError, SwiftproError, ValueError) as error:
+            self._refuse(what, str(error))
+
+    def _refuse(self, what: str, reason: str) -> None:
+        self.get_logger().error(f"{what} refused: {reason}")
+        self.progress.publish(TrajectoryProgress(state=Outcome.ABORTED.value, message=f"refused: {reason}"))
+
+    def _on_progress(self, progress: Progress) -> None:
+        """From the link's reader thread (reports) or the stream's."""
+        msg = TrajectoryProgress(state=progress.outcome.value, message=progress.message,
+                                 elapsed=progress.elapsed_s, duration=progress.duration_s,
+                                 tracking_error=progress.tracking_error_mm / 1000.0,
+                                 path_deviation=progress.path_deviation_mm / 1000.0, lateness=progress.lateness_s)
+        msg.desired.x, msg.desired.y, msg.desired.z = (v / 1000.0 for v in progress.desired_mm)
+        msg.actual.x, msg.actual.y, msg.actual.z = (v / 1000.0 for v in progress.actual_mm)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        quietly(self.get_logger(), "publishing trajectory progress", lambda: self.progress.publish(msg), self.context.ok)
 
     def _move_to(self, request: MoveTo.Request, response: MoveTo.Response) -> MoveTo.Response:
         return self._alone(response, "move_to", lambda: self._move_to_alone(request, response))
@@ -223,3 +289,8 @@ class DriverNode(Node):
         response.success = True
         response.message = f"touched at commanded z {probed.z_commanded_mm:.2f} mm"
         return response
+
+
+def _seconds(duration) -> float:
+    """A builtin_interfaces/Duration in seconds."""
+    return duration.sec + duration.nanosec * 1e-9

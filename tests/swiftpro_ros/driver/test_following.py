@@ -1,0 +1,119 @@
+"""Following timed paths on the simulated arm in real time, on both firmware generations: the tool
+keeps to the path and (3.x) to the times; a new path replaces one, a stop ends it."""
+import time
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+from helpers.waiting import wait_for
+
+from swiftpro_ros.driver.core import SwiftproDriver
+from swiftpro_ros.driver.following import Follower, Outcome
+from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.driver.trajectory import cartesian_path
+from swiftpro_ros.errors import TrajectoryError
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.port import SimulatedPort
+
+CENTRE = np.array([200.0, 0.0, 100.0])
+
+
+@contextmanager
+def simulated(version: str, tmp_path):
+    arm = SimulatedArm(time_scale=1.0)  # real time: the follower keeps to the wall clock
+    port = SimulatedPort(arm, tmp_path / "tty", line_timing=True, firmware=version)
+    port.start()
+    link = SerialLink(str(port.link_path), retry_period_s=0.1)
+    driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=50.0)
+    try:
+        link.open(wait_s=3.0)
+        driver.wait_ready(15.0)
+        wait_for(lambda: driver.state.valid, 5.0, "the first position report")
+        yield version, arm, driver, Follower(driver)
+    finally:
+        link.close()
+        port.stop()
+
+
+@pytest.fixture(params=["3.2.0", "4.10.0"])
+def rig(request, tmp_path):
+    with simulated(request.param, tmp_path) as parts:
+        yield parts
+
+
+def arc(radius: float, speed: float, turn: float, ramp: float = 0.3, samples: int = 120):
+    """Points and times of an arc of ``turn`` radians round CENTRE, accelerating over ``ramp`` s."""
+    length = radius * turn
+    total = length / speed + ramp
+    t = np.linspace(0.0, total, samples)
+    s = np.minimum(np.where(t < ramp, speed * t ** 2 / (2 * ramp), speed * (t - ramp / 2)), length)
+    angle = s / radius
+    points = np.stack([CENTRE[0] + radius * np.cos(angle), CENTRE[1] + radius * np.sin(angle),
+                       np.full_like(angle, CENTRE[2])], axis=1)
+    return points, t
+
+
+def test_an_arc_at_50_mm_per_s_is_followed_within_half_a_millimetre(rig):
+    version, arm, driver, follower = rig
+    points, times = arc(60.0, 50.0, np.pi / 2)
+    driver.move_to(*points[0], wait=True)
+    job = follower.follow(cartesian_path(driver.model, points, times, points[0]))
+    assert job.wait(times[-1] + 20.0) is Outcome.SUCCEEDED, job.message
+    moving = [p for p in job.samples if 0.3 < p.elapsed_s < times[-1]]
+    assert len(moving) > 20
+    deviation = np.sqrt(np.mean([p.path_deviation_mm ** 2 for p in moving]))
+    assert deviation < 0.5
+    end = np.array(driver.state and (driver.state.x_mm, driver.state.y_mm, driver.state.z_mm))
+    assert np.linalg.norm(end - points[-1]) < 0.5
+    if version == "3.2.0":
+        # 3.x answers a move once it is planned: the stream keeps the planner fed and on time.
+        assert abs(np.mean([p.lateness_s for p in moving])) < 0.03
+
+
+def test_on_3x_a_path_through_the_minimum_radius_is_refused_before_anything_moves(tmp_path):
+    # Only 3.x refuses straight moves through its minimum radius (E26); 4.x moves in joint space.
+    with simulated("3.2.0", tmp_path) as (_, arm, driver, follower):
+        start = np.array([100.0, -150.0, 20.0])
+        driver.move_to(*start, wait=True)
+        before = arm.commanded_angles()
+        path = cartesian_path(driver.model, [start, [100.0, 150.0, 20.0]], [0.0, 3.0], start,
+                              period=3.0)  # one straight move past the base
+        with pytest.raises(TrajectoryError, match="minimum radius"):
+            follower.follow(path)
+        time.sleep(0.2)
+        assert arm.commanded_angles() == pytest.approx(before)
+
+
+def test_a_new_path_replaces_the_running_one_where_its_sent_moves_end(rig):
+    _, arm, driver, follower = rig
+    points, times = arc(60.0, 40.0, np.pi / 2)
+    driver.move_to(*points[0], wait=True)
+    first = follower.follow(cartesian_path(driver.model, points, times, points[0]))
+    time.sleep(0.8)
+    here = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
+    goal = here + [0.0, 0.0, 30.0]
+    second = follower.follow(cartesian_path(driver.model, [goal], [1.5], here))
+    assert first.wait(5.0) is Outcome.REPLACED
+    assert second.wait(15.0) is Outcome.SUCCEEDED, second.message
+    wait_for(lambda: not arm.is_moving(), 5.0, "the arm at rest")
+    end = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
+    assert np.linalg.norm(end - goal) < 1.0
+
+
+def test_a_stop_ends_the_path_and_the_arm_stands(rig):
+    _, arm, driver, follower = rig
+    points, times = arc(60.0, 40.0, np.pi)
+    driver.move_to(*points[0], wait=True)
+    job = follower.follow(cartesian_path(driver.model, points, times, points[0]))
+    time.sleep(1.0)
+    follower.stop()
+    driver.stop().wait(5.0)
+    assert job.wait(5.0) is Outcome.STOPPED
+    wait_for(lambda: not arm.is_moving(), 3.0, "the arm at rest after the stop")
+    at = arm.commanded_angles()
+    time.sleep(0.5)
+    assert arm.commanded_angles() == pytest.approx(at)
+    here = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
+    assert np.linalg.norm(here - points[-1]) > 20.0  # it did not go on to the end
