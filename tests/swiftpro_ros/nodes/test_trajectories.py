@@ -1,0 +1,129 @@
+"""Trajectories over DDS: `swiftpro_bringup` in its own process follows a JointTrajectory and a
+CartesianPath on the simulated arm (real time, 3.2.0), says how it goes on ~/trajectory_progress,
+and refuses a trajectory it cannot follow before anything moves."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point
+from helpers.ros import Inbox, ros_node, spin_until
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from swiftpro_msgs.msg import CartesianPath, SwiftproState, TrajectoryProgress
+from swiftpro_ros.driver.trajectory import DRIVEN_JOINTS
+from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.port import SimulatedPort
+
+BRINGUP = [sys.executable, "-m", "swiftpro_ros.nodes.bringup"]
+PROGRESS = "swiftpro_driver/trajectory_progress"
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("trajectories")
+    arm = SimulatedArm(time_scale=1.0)
+    with SimulatedPort(arm, tmp / "ttySwiftPro", line_timing=True) as port:
+        log = open(tmp / "bringup.log", "w")
+        process = subprocess.Popen([*BRINGUP, "--ros-args", "-p", f"port:={port.link_path}",
+                                    "-p", "report_rate:=50.0"], stdout=log, stderr=subprocess.STDOUT, text=True)
+        try:
+            with ros_node("trajectory_tester") as (node, executor):
+                inbox = Inbox(node, TrajectoryProgress, PROGRESS)
+                joints = node.create_publisher(JointTrajectory, "swiftpro_driver/joint_trajectory", 10)
+                cartesian = node.create_publisher(CartesianPath, "swiftpro_driver/cartesian_path", 10)
+                spin_until(executor, lambda: joints.get_subscription_count() and cartesian.get_subscription_count(),
+                           30.0, "the driver's trajectory subscriptions")
+                states = Inbox(node, SwiftproState, "SwiftproState_topic")
+                spin_until(executor, lambda: states.messages, 30.0, "the driver's first state")
+                yield arm, node, executor, inbox, joints, cartesian
+        finally:
+            process.terminate()
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+            log.close()
+
+
+def ended(inbox: Inbox) -> list[TrajectoryProgress]:
+    return [m for m in inbox.messages if m.state != "running"]
+
+
+def duration(seconds: float) -> Duration:
+    return Duration(sec=int(seconds), nanosec=int(round((seconds % 1) * 1e9)))
+
+
+def urdf_values(angles) -> list[float]:
+    g = Geometry.nominal()
+    a = np.atleast_2d(np.asarray(angles, dtype=float))
+    values = joint_positions(g, vector_loop.solve(g, *a.T), *a.T)[0]
+    return [float(values[JOINT_NAMES.index(n)]) for n in DRIVEN_JOINTS]
+
+
+def test_a_joint_trajectory_is_followed_and_its_progress_published(rig):
+    arm, node, executor, inbox, joints, _ = rig
+    inbox.clear()
+    start = arm.encoder_angles()
+    goal = start + np.array([-15.0, -8.0, 6.0])
+    msg = JointTrajectory(joint_names=list(DRIVEN_JOINTS))
+    msg.points = [JointTrajectoryPoint(positions=urdf_values(goal), time_from_start=duration(2.0))]
+    joints.publish(msg)
+    spin_until(executor, lambda: ended(inbox), 20.0, "the trajectory's end on the progress topic")
+    final = ended(inbox)[0]
+    assert final.state == "succeeded", final.message
+    running = [m for m in inbox.messages if m.state == "running"]
+    assert len(running) > 20 and running[-1].elapsed > 1.5
+    assert max(m.path_deviation for m in running) < 0.002  # metres
+    assert arm.encoder_angles() == pytest.approx(goal, abs=0.2)
+
+
+def test_a_cartesian_path_in_metres_is_followed(rig):
+    arm, node, executor, inbox, _, cartesian = rig
+    inbox.clear()
+    here = np.ravel(firmware.fk(*arm.encoder_angles()))
+    goal = here + [25.0, -20.0, 15.0]
+    msg = CartesianPath(points=[Point(x=float(v[0]) / 1000, y=float(v[1]) / 1000, z=float(v[2]) / 1000)
+                                for v in (here, goal)], time_from_start=[duration(0.0), duration(1.5)])
+    cartesian.publish(msg)
+    spin_until(executor, lambda: ended(inbox), 20.0, "the path's end on the progress topic")
+    assert ended(inbox)[0].state == "succeeded", ended(inbox)[0].message
+    assert np.ravel(firmware.fk(*arm.encoder_angles())) == pytest.approx(goal, abs=0.4)
+
+
+def test_a_trajectory_with_a_point_out_of_reach_is_refused_before_anything_moves(rig):
+    arm, node, executor, inbox, _, cartesian = rig
+    inbox.clear()
+    before = arm.commanded_angles()
+    here = np.ravel(firmware.fk(*arm.encoder_angles()))
+    msg = CartesianPath(points=[Point(x=here[0] / 1000, y=here[1] / 1000, z=here[2] / 1000),
+                                Point(x=0.6, y=0.0, z=0.1)], time_from_start=[duration(0.0), duration(2.0)])
+    cartesian.publish(msg)
+    spin_until(executor, lambda: ended(inbox), 20.0, "the refusal on the progress topic")
+    refusal = ended(inbox)[0]
+    assert refusal.state == "aborted" and "refused" in refusal.message and "unreachable" in refusal.message
+    assert arm.commanded_angles() == pytest.approx(before)
+
+
+def test_the_stop_service_ends_a_running_trajectory(rig):
+    arm, node, executor, inbox, joints, _ = rig
+    inbox.clear()
+    start = arm.encoder_angles()
+    msg = JointTrajectory(joint_names=list(DRIVEN_JOINTS))
+    msg.points = [JointTrajectoryPoint(positions=urdf_values(start + [40.0, 0.0, 0.0]), time_from_start=duration(4.0))]
+    joints.publish(msg)
+    spin_until(executor, lambda: any(m.state == "running" and m.elapsed > 0.5 for m in inbox.messages), 20.0,
+               "the trajectory under way")
+    client = node.create_client(Trigger, "swiftpro_driver/stop")
+    spin_until(executor, client.service_is_ready, 20.0, "the stop service")
+    future = client.call_async(Trigger.Request())
+    spin_until(executor, future.done, 20.0, "the stop's reply")
+    assert future.result().success
+    spin_until(executor, lambda: ended(inbox), 20.0, "the trajectory's end")
+    assert ended(inbox)[0].state == "stopped"
+    assert arm.encoder_angles()[0] < start[0] + 30.0  # it did not get to the end
