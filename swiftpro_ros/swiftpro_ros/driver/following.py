@@ -26,7 +26,7 @@ from swiftpro_ros.protocol.link import CommandError, PendingCommand
 log = logging.getLogger("swiftpro_ros.driver")
 AHEAD_S = 0.4  # how much motion is queued ahead of the arm at most
 START_DELAY_S = 0.005  # a move's time to reach the board and start (40 bytes at 115200 baud: 3.5 ms)
-WINDOW_4X = 12  # 4.x answers moves only once idle: this many may be unanswered (17 planner blocks)
+WINDOW_4X = 16  # 4.x answers moves only once idle: this many may be unanswered (17 planner blocks, 20 reply slots)
 END_TIMEOUT_S = 10.0  # after the last sample's time, how long the motion may take to end
 
 

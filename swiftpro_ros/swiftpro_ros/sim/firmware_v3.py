@@ -161,6 +161,10 @@ class Firmware3(Interpreter):
             u = np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(b - a) / 2.0) + 2))[:, None]
             points = a + u * (b - a)
             path = np.stack(firmware.ik(points[:, 0], points[:, 1], points[:, 2], self.state.tool), axis=1)
+            # line_to_destination skips the segments it cannot reach: the planner sees the rest.
+            path = path[np.all(np.isfinite(path), axis=1)]
+            if len(path) < 2:
+                path = np.stack([start_angles, end_angles])
             length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
         else:
             length = float(np.linalg.norm(end_angles - start_angles))
