@@ -125,6 +125,7 @@ class SwiftproDriver:
         self._stops = 0  # stop() calls: a probe ends at the next step after one
         self._lock = threading.Lock()
         self._state_callbacks: list[Callable[[ArmState], None]] = []
+        self._target_callbacks: list[Callable[[np.ndarray], None]] = []
         self._button_callbacks: list[Callable[[int, int], None]] = []
         self._ready = threading.Event()  # the board has started and has its settings back
         self._last_path: list[PendingCommand] = []  # the moves of the last move_to
@@ -166,6 +167,10 @@ class SwiftproDriver:
             self._state = replace(self._state, **changes)
             state = self._state
         return state
+
+    def on_target(self, callback: Callable[[np.ndarray], None]) -> None:
+        """Hear every target a move is sent to (mm, the driver's frame), once it passed the checks."""
+        self._target_callbacks.append(callback)
 
     def on_button(self, callback: Callable[[int, int], None]) -> None:
         """``callback(button, action)``: button 0 menu, 1 play; action 1 click, 2 long press."""
@@ -297,6 +302,8 @@ class SwiftproDriver:
         """
         self.wait_ready()  # the firmware's kinematics are known from then on
         self.model.firmware_target(x, y, z)  # refused before anything is sent or asked
+        for callback in self._target_callbacks:
+            callback(np.array([x, y, z], dtype=float))
         timeout = timeout_s or self.move_timeout_s
         if not self.state.power:
             # 3.2.0 answers a move without 12 V with ok and nothing turns: refuse it here, once the

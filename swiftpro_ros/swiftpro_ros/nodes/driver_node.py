@@ -4,6 +4,7 @@ from __future__ import annotations
 import threading
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -58,6 +59,8 @@ class DriverNode(Node):
         self.diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.buttons = self.create_publisher(ButtonEvent, "~/buttons", 10)
         self.driver.on_button(self._on_button)
+        self.targets = self.create_publisher(PointStamped, "~/target", 10)
+        self.driver.on_target(self._on_target)
         self.follower = Follower(self.driver)
         self.progress = self.create_publisher(TrajectoryProgress, "~/trajectory_progress", 10)
         self.follower.on_progress(self._on_progress)
@@ -87,6 +90,13 @@ class DriverNode(Node):
         for thread in list(self._diagnostics_threads):
             thread.join(timeout=2.0)
         super().destroy_node()
+
+    def _on_target(self, point_mm) -> None:
+        """Each target a move is sent to, in metres (for views and logs)."""
+        msg = PointStamped()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.point.x, msg.point.y, msg.point.z = (float(v) / 1000.0 for v in point_mm)
+        quietly(self.get_logger(), "publishing the target", lambda: self.targets.publish(msg), self.context.ok)
 
     def _on_button(self, button: int, action: int) -> None:
         """From the link's reader thread: a press of a base button (the firmware no longer acts on it)."""
@@ -239,9 +249,12 @@ class DriverNode(Node):
             self._refuse(what, "a move, probe or home is running (wait for it, or stop it)")
             return
         try:
-            self.follower.follow(make_path())
+            path = make_path()
+            self.follower.follow(path)
         except (CommandError, SwiftproError, ValueError) as error:
             self._refuse(what, str(error))
+            return
+        self._on_target(path.points[-1])
 
     def _refuse(self, what: str, reason: str) -> None:
         self.get_logger().error(f"{what} refused: {reason}")

@@ -1,0 +1,133 @@
+"""One arm's part of the 3D view: its URDF posed by joint states (passive joints included, so the
+parallelograms move as on the arm), the tool point, the last targets, the tracker's points, the
+calibrated model's tool point beside the firmware's, and a calibration's residuals as arrows.
+
+Built on viser (a three.js page served from Python, which loads URDFs through yourdfpy, as the
+project does); metres throughout, as the URDF and REP 103. Several arms share one server, each
+under its own root node (its namespace) and shifted along y so they stand side by side.
+"""
+from __future__ import annotations
+
+import io
+import threading
+from collections import deque
+
+import numpy as np
+import viser
+import yourdfpy
+from numpy.typing import ArrayLike
+from viser.extras import ViserUrdf
+
+TARGETS_KEPT = 10
+TRACKER_POINTS_KEPT = 500
+TOOL_COLOUR = (230, 120, 20)
+TARGET_COLOUR = (220, 30, 30)
+TRACKER_COLOUR = (30, 140, 230)
+MODEL_COLOUR = (40, 180, 60)  # the calibrated model's tool point
+FIRMWARE_COLOUR = (150, 150, 150)  # the firmware's
+RESIDUAL_COLOUR = (200, 0, 160)
+
+
+class ArmScene:
+    """What the view shows of one arm; every setter may be called from any thread."""
+
+    def __init__(self, server: viser.ViserServer, name: str, offset_m: ArrayLike = (0.0, 0.0, 0.0),
+                 prefix: str = "") -> None:
+        self.server = server
+        self.name = name or "arm"
+        self.root = "/" + self.name.strip("/").replace("/", "_")
+        self.prefix = prefix  # of the URDF's link and joint names (the state node's frame_prefix)
+        self._lock = threading.Lock()
+        self._frame = server.scene.add_frame(self.root, show_axes=False, position=tuple(np.asarray(offset_m, float)))
+        server.scene.add_label(f"{self.root}/label", self.name, position=(0.0, 0.0, 0.32))
+        self._robot: yourdfpy.URDF | None = None
+        self._urdf: ViserUrdf | None = None
+        self._model_node: viser.FrameHandle | None = None
+        self._loads = 0
+        self._names: list[str] = []
+        self.configuration: np.ndarray | None = None  # radians, in the order of the URDF's joints
+        self._targets: deque[np.ndarray] = deque(maxlen=TARGETS_KEPT)
+        self._tracker: deque[np.ndarray] = deque(maxlen=TRACKER_POINTS_KEPT)
+        self.tool_m: np.ndarray | None = None
+
+    # ---- the model ----
+    def set_description(self, urdf_xml: str) -> None:
+        """Load (or replace) the arm's URDF: a calibration brings a new one."""
+        robot = yourdfpy.URDF.load(io.BytesIO(urdf_xml.encode()), build_scene_graph=True, load_meshes=False)
+        with self._lock:
+            # Each description under a node of its own: removing that node takes the old model's
+            # whole tree away at once.
+            if self._model_node is not None:
+                self._model_node.remove()
+            self._loads += 1
+            name = f"{self.root}/model{self._loads}"
+            self._model_node = self.server.scene.add_frame(name, show_axes=False)
+            self._robot = robot
+            self._urdf = ViserUrdf(self.server, robot, root_node_name=name)
+            self._names = list(self._urdf.get_actuated_joint_names())
+            if self.configuration is not None and len(self.configuration) == len(self._names):
+                self._pose(self.configuration)
+
+    @property
+    def loaded(self) -> bool:
+        return self._urdf is not None
+
+    def set_joint_state(self, names: list[str], positions: ArrayLike) -> None:
+        """Pose the model; joints not named keep their last value."""
+        with self._lock:
+            if self._urdf is None:
+                return
+            values = dict(zip(names, np.asarray(positions, dtype=float)))
+            current = self.configuration if self.configuration is not None and \
+                len(self.configuration) == len(self._names) else np.zeros(len(self._names))
+            self._pose(np.array([values.get(n, current[k]) for k, n in enumerate(self._names)]))
+
+    def _pose(self, configuration: np.ndarray) -> None:
+        self.configuration = configuration
+        self._urdf.update_cfg(configuration)
+        self._robot.update_cfg(configuration)
+        tool = self._robot.get_transform(frame_to=f"{self.prefix}tool_point", frame_from=f"{self.prefix}Base")
+        self.tool_m = np.asarray(tool[:3, 3], dtype=float)
+        self.server.scene.add_icosphere(f"{self.root}/tool", radius=0.006, color=TOOL_COLOUR,
+                                        position=tuple(self.tool_m))
+
+    # ---- what happens around it ----
+    def add_target(self, point_m: ArrayLike) -> None:
+        """A target the arm was sent to (the last few stay shown)."""
+        with self._lock:
+            self._targets.append(np.asarray(point_m, dtype=float))
+            self.server.scene.add_point_cloud(f"{self.root}/targets", np.array(self._targets),
+                                              TARGET_COLOUR, point_size=0.008, point_shape="diamond")
+
+    def add_tracker_point(self, point_m: ArrayLike) -> None:
+        with self._lock:
+            self._tracker.append(np.asarray(point_m, dtype=float))
+            self.server.scene.add_point_cloud(f"{self.root}/tracker", np.array(self._tracker),
+                                              TRACKER_COLOUR, point_size=0.003, point_shape="circle")
+
+    def set_model_points(self, calibrated_m: ArrayLike, firmware_m: ArrayLike) -> None:
+        """The tool point by the calibrated model and by the firmware's, for the same angles."""
+        with self._lock:
+            self.server.scene.add_icosphere(f"{self.root}/calibrated", radius=0.004, color=MODEL_COLOUR,
+                                            position=tuple(np.asarray(calibrated_m, float)))
+            self.server.scene.add_icosphere(f"{self.root}/firmware", radius=0.004, color=FIRMWARE_COLOUR,
+                                            position=tuple(np.asarray(firmware_m, float)))
+
+    def set_residuals(self, predicted_m: ArrayLike, measured_m: ArrayLike, scale: float = 20.0) -> None:
+        """A calibration's residual per pose: an arrow from the model's point toward the measured
+        one, ``scale`` times its length (residuals are tenths of a millimetre)."""
+        p = np.asarray(predicted_m, dtype=float).reshape(-1, 3)
+        m = np.asarray(measured_m, dtype=float).reshape(-1, 3)
+        segments = np.stack([p, p + scale * (m - p)], axis=1)
+        with self._lock:
+            self.server.scene.add_line_segments(f"{self.root}/residuals", segments, RESIDUAL_COLOUR,
+                                                thickness=2.0, thickness_units="screen")
+
+
+def serve(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
+    """A viser server whose camera looks at a desk-sized scene; a grid on the table's plane."""
+    server = viser.ViserServer(host=host, port=port, verbose=False)
+    server.initial_camera.position = (0.45, -0.38, 0.3)
+    server.initial_camera.look_at = (0.12, 0.0, 0.06)
+    server.scene.add_grid("/grid", width=1.0, height=1.0, cell_size=0.05, position=(0.15, 0.0, -0.1))
+    return server

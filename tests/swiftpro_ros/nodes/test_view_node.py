@@ -1,0 +1,141 @@
+"""`swiftpro_view` over DDS: the drawn arm follows the simulated arm's moves, in the scene and in
+pixels of a real browser (Debian's headless Chromium), and several arms are told apart."""
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from helpers.ros import hosted, ros_node, spin_until
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from swiftpro_msgs.srv import MoveTo
+from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
+from swiftpro_ros.kinematics.urdf import expand_urdf
+from swiftpro_ros.nodes.view_node import ViewNode
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.port import SimulatedPort
+from swiftpro_ros.sim.truth import perturbed_geometry
+
+BRINGUP = [sys.executable, "-m", "swiftpro_ros.nodes.bringup"]
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def view(executor, **parameters) -> ViewNode:
+    overrides = [Parameter(name, value=value) for name, value in parameters.items()]
+    return ViewNode(context=executor.context, parameter_overrides=overrides)
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("view")
+    arm = SimulatedArm(perturbed_geometry(7), time_scale=10.0)
+    with SimulatedPort(arm, tmp / "ttySwiftPro") as port:
+        log = open(tmp / "bringup.log", "w")
+        process = subprocess.Popen([*BRINGUP, "--ros-args", "-p", f"port:={port.link_path}",
+                                    "-p", "report_rate:=50.0"], stdout=log, stderr=subprocess.STDOUT, text=True)
+        try:
+            with ros_node("view_tester") as (node, executor):
+                web = free_port()
+                with hosted(executor, view(executor, port=web)) as viewer:
+                    scene = viewer.arms[""]
+                    spin_until(executor, lambda: scene.tool_m is not None, 30.0, "the arm drawn from its topics")
+                    yield arm, node, executor, scene, web, tmp
+        finally:
+            process.terminate()
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+            log.close()
+
+
+def move(node, executor, x, y, z):
+    client = node.create_client(MoveTo, "swiftpro_driver/move_to")
+    spin_until(executor, client.service_is_ready, 30.0, "the move_to service")
+    future = client.call_async(MoveTo.Request(x=x, y=y, z=z))
+    spin_until(executor, future.done, 60.0, "the move's reply")
+    assert future.result().success, future.result().message
+    return np.array([future.result().x, future.result().y, future.result().z])
+
+
+def screenshot(port: int, path) -> np.ndarray:
+    """The page as headless Chromium draws it (software WebGL), as an RGB array."""
+    import matplotlib.image
+
+    subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                    "--use-angle=swiftshader", "--disable-background-networking", "--disable-component-update",
+                    "--disable-sync", "--no-first-run", f"--user-data-dir={path.parent / 'chromium-profile'}",
+                    "--window-size=1000,700", "--virtual-time-budget=12000", f"--screenshot={path}",
+                    f"http://127.0.0.1:{port}/"], check=True, capture_output=True, timeout=100)
+    return matplotlib.image.imread(path)[:, :, :3]
+
+
+def test_the_drawn_tool_point_follows_a_move_and_the_target_is_shown(rig):
+    arm, node, executor, scene, _, _ = rig
+    reached = move(node, executor, 240.0, -60.0, 120.0)
+    # The drawn model is the published URDF posed by the published joints: the driver's model.
+    spin_until(executor, lambda: np.linalg.norm(scene.tool_m * 1000.0 - reached) < 1.0, 20.0,
+               "the drawn tool point at the reached point")
+    assert np.asarray(scene._targets)[-1] * 1000.0 == pytest.approx([240.0, -60.0, 120.0], abs=1e-6)
+    reached = move(node, executor, 180.0, 90.0, 60.0)
+    spin_until(executor, lambda: np.linalg.norm(scene.tool_m * 1000.0 - reached) < 1.0, 20.0,
+               "the drawn tool point after the second move")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed here (apt-get install chromium; .ci/run does)")
+def test_a_browser_draws_the_arm_and_the_picture_changes_when_it_moves(rig):
+    arm, node, executor, scene, web, tmp = rig
+    move(node, executor, 250.0, 0.0, 150.0)
+    spin_until(executor, lambda: np.linalg.norm(scene.tool_m * 1000.0 - [250.0, 0.0, 150.0]) < 2.0, 20.0, "drawn")
+    first = screenshot(web, tmp / "before.png")
+    # The arm is drawn: well away from the page's white, grey and grid, dark parts of the base.
+    assert np.mean(np.all(first < 0.3, axis=2)) > 0.005
+    move(node, executor, 150.0, 170.0, 20.0)
+    spin_until(executor, lambda: np.linalg.norm(scene.tool_m * 1000.0 - [150.0, 170.0, 20.0]) < 2.0, 20.0, "drawn")
+    second = screenshot(web, tmp / "after.png")
+    changed = np.any(np.abs(first - second) > 0.1, axis=2)
+    assert changed.mean() > 0.005  # the arm's pixels moved
+    third = screenshot(web, tmp / "again.png")
+    assert np.mean(np.any(np.abs(second - third) > 0.1, axis=2)) < changed.mean() / 5  # and not by chance
+
+
+def test_several_arms_are_drawn_each_from_its_namespace(rig):
+    _, node, executor, _, _, _ = rig
+    g = Geometry.nominal()
+    publishers = {}
+    for ns, prefix in (("arm1", "arm1_"), ("arm2", "arm2_")):
+        publishers[ns] = (node.create_publisher(String, f"/{ns}/robot_description", LATCHED),
+                          node.create_publisher(JointState, f"/{ns}/joint_states", 10), prefix)
+    with hosted(executor, view(executor, port=free_port(), arms=["arm1", "arm2"],
+                               frame_prefixes=["arm1_", "arm2_"])) as viewer:
+        angles = {"arm1": (70.0, 80.0, 30.0), "arm2": (110.0, 95.0, 50.0)}
+        for ns, (description, joints, prefix) in publishers.items():
+            description.publish(String(data=expand_urdf(g, prefix=prefix)))
+        deadline = time.monotonic() + 20.0
+
+        def drawn() -> bool:
+            for ns, (_, joints, prefix) in publishers.items():
+                a = np.array([angles[ns]])
+                values = joint_positions(g, vector_loop.solve(g, *a.T), *a.T)[0]
+                joints.publish(JointState(name=[prefix + n for n in JOINT_NAMES], position=list(values)))
+            return all(viewer.arms[ns].tool_m is not None for ns in publishers) or time.monotonic() > deadline
+
+        spin_until(executor, drawn, 30.0, "both arms drawn")
+        for ns in publishers:
+            expected = vector_loop.tool_point(g, *angles[ns])[0]
+            assert viewer.arms[ns].tool_m * 1000.0 == pytest.approx(expected, abs=1e-6)
