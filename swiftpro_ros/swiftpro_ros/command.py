@@ -130,6 +130,83 @@ def cmd_probe(session: Session, args: argparse.Namespace) -> None:
           f"tool x={response.x_mm:.2f} y={response.y_mm:.2f} z={response.z_mm:.2f} mm ({response.message})")
 
 
+def read_path_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and tool points (mm) from a CSV with a header ``t_s,x_mm,y_mm,z_mm``."""
+    import csv
+
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except OSError as error:
+        raise CommandFailed(f"cannot read {path}: {error.strerror}") from None
+    columns = ("t_s", "x_mm", "y_mm", "z_mm")
+    if not rows or any(c not in rows[0] for c in columns):
+        raise CommandFailed(f"{path}: needs a header with {', '.join(columns)} and one row per point")
+    try:
+        table = np.array([[float(r[c]) for c in columns] for r in rows])
+    except (TypeError, ValueError):
+        raise CommandFailed(f"{path}: every t_s, x_mm, y_mm, z_mm must be a number") from None
+    return table[:, 0], table[:, 1:]
+
+
+def circle_path(centre_mm: tuple[float, float, float], radius_mm: float, speed_mm_s: float, turns: float,
+                ramp_s: float = 0.3, period_s: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """A horizontal circle from the point at +x of its centre, at ``speed_mm_s`` with ramps in and out."""
+    if radius_mm <= 0 or speed_mm_s <= 0 or turns <= 0:
+        raise CommandFailed("--radius, --speed and --turns must be positive")
+    length = 2 * np.pi * radius_mm * turns
+    total = length / speed_mm_s + ramp_s
+    t = np.append(np.arange(0.0, total, period_s), total)
+    s = np.clip(np.where(t < ramp_s, speed_mm_s * t ** 2 / (2 * ramp_s),
+                         np.where(t > total - ramp_s, length - speed_mm_s * (total - t) ** 2 / (2 * ramp_s),
+                                  speed_mm_s * (t - ramp_s / 2))), 0.0, length)
+    a = s / radius_mm
+    x, y, z = centre_mm
+    return t, np.stack([x + radius_mm * np.cos(a), y + radius_mm * np.sin(a), np.full_like(a, z)], axis=1)
+
+
+def cmd_path(session: Session, args: argparse.Namespace) -> None:
+    if args.command == "circle":
+        times, points = circle_path((args.x, args.y, args.z), args.radius, args.speed, args.turns)
+    else:
+        times, points = read_path_csv(args.file)
+    follow_path(session, args, times, points)
+
+
+def follow_path(session: Session, args: argparse.Namespace, times: np.ndarray, points_mm: np.ndarray) -> None:
+    """Send the path to the driver (swiftpro_driver/cartesian_path) and wait for its end, saying how it went."""
+    from builtin_interfaces.msg import Duration
+    from geometry_msgs.msg import Point
+
+    from swiftpro_msgs.msg import CartesianPath, TrajectoryProgress
+
+    progress: list[TrajectoryProgress] = []
+    progress_topic = _name(args.ns, f"{DRIVER}/trajectory_progress")
+    session.node.create_subscription(TrajectoryProgress, progress_topic, progress.append, 50)
+    publisher = session.node.create_publisher(CartesianPath, _name(args.ns, f"{DRIVER}/cartesian_path"), 10)
+    session.spin_until(lambda: publisher.get_subscription_count() > 0, args.timeout,
+                       f"the driver's {DRIVER}/cartesian_path subscription")
+    msg = CartesianPath(points=[Point(x=p[0] / 1000.0, y=p[1] / 1000.0, z=p[2] / 1000.0) for p in points_mm],
+                        time_from_start=[Duration(sec=int(t), nanosec=int(round((t % 1.0) * 1e9)) % 1_000_000_000)
+                                         for t in times])
+    session.spin_until(lambda: session.node.count_publishers(progress_topic) > 0, args.timeout,
+                       f"the driver's {progress_topic}")
+    publisher.publish(msg)
+    session.spin_until(lambda: any(m.state != "running" for m in progress), float(times[-1]) + args.timeout,
+                       "the end of the path (trajectory_progress)")
+    final = next(m for m in progress if m.state != "running")
+    running = [m for m in progress if m.state == "running"]
+    if final.state != "succeeded":
+        raise CommandFailed(f"the path {final.state}: {final.message}")
+    if running:
+        deviation = 1000.0 * np.sqrt(np.mean([m.path_deviation ** 2 for m in running]))
+        late = 1000.0 * np.mean([m.lateness for m in running])
+        print(f"followed {times[-1]:.2f} s: RMS deviation from the path {deviation:.2f} mm, lateness {late:+.0f} ms "
+              f"(by the arm's reports)")
+    else:
+        print(f"followed {times[-1]:.2f} s")
+
+
 def _trigger(service: str, what: str) -> Callable[[Session, argparse.Namespace], None]:
     def run(session: Session, args: argparse.Namespace) -> None:
         from std_srvs.srv import Trigger
@@ -461,6 +538,18 @@ def build_parser() -> argparse.ArgumentParser:
         m.add_argument(axis, type=float, help=f"{axis} of the target, mm (firmware frame)")
     m.add_argument("--speed", type=float, help="average speed of the tool, mm/min (default the driver's)")
     m.set_defaults(run=cmd_move)
+    pa_ = sub.add_parser("path", parents=[common], help="follow a timed tool path: a CSV with t_s,x_mm,y_mm,z_mm "
+                         "(straight between the points); returns when it has ended")
+    pa_.add_argument("file", help="the CSV (mm, seconds from the start, firmware frame)")
+    pa_.set_defaults(run=cmd_path)
+    ci = sub.add_parser("circle", parents=[common], help="follow a horizontal circle round X Y Z mm, starting at its "
+                        "+x point (move there first)")
+    for axis in ("x", "y", "z"):
+        ci.add_argument(axis, type=float, help=f"{axis} of the centre, mm (firmware frame)")
+    ci.add_argument("--radius", type=float, default=60.0, help="mm")
+    ci.add_argument("--speed", type=float, default=50.0, help="tool speed along it, mm/s")
+    ci.add_argument("--turns", type=float, default=1.0, help="how many times round")
+    ci.set_defaults(run=cmd_path)
     pr = sub.add_parser("probe", parents=[common],
                         help="touch the surface below X Y with the tip switch: down slowly from --z-start until it "
                              "closes, then back up; prints the angles there")

@@ -152,3 +152,22 @@ def test_without_a_driver_every_call_fails_in_one_line_within_its_timeout():
     one_line_failure(swiftpro("move", "200", "0", "100", "--ns", "/nobody", "--timeout", "2"),
                      "is the driver running?")
     one_line_failure(swiftpro("state", "--ns", "/nobody", "--timeout", "2"), "no SwiftproState_topic message")
+
+
+def test_a_circle_path_starts_at_its_plus_x_point_runs_at_the_speed_and_closes():
+    from swiftpro_ros.command import circle_path
+
+    times, points = circle_path((200.0, 0.0, 100.0), 50.0, 40.0, 1.0)
+    assert points[0] == pytest.approx([250.0, 0.0, 100.0]) and points[-1] == pytest.approx([250.0, 0.0, 100.0])
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1) / np.diff(times)
+    assert np.median(steps) == pytest.approx(40.0, rel=1e-3)
+    assert np.linalg.norm(points[:, :2] - [200.0, 0.0], axis=1) == pytest.approx(np.full(len(points), 50.0))
+
+
+def test_a_path_csv_is_read_as_times_and_points(tmp_path):
+    from swiftpro_ros.command import read_path_csv
+
+    f = tmp_path / "p.csv"
+    f.write_text("t_s,x_mm,y_mm,z_mm\n0,200,0,100\n1.5,210,5,90\n")
+    times, points = read_path_csv(str(f))
+    assert times.tolist() == [0.0, 1.5] and points[1].tolist() == [210.0, 5.0, 90.0]

@@ -127,3 +127,27 @@ def test_the_stop_service_ends_a_running_trajectory(rig):
     spin_until(executor, lambda: ended(inbox), 20.0, "the trajectory's end")
     assert ended(inbox)[0].state == "stopped"
     assert arm.encoder_angles()[0] < start[0] + 30.0  # it did not get to the end
+
+
+def swiftpro(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "swiftpro_ros.command", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_swiftpro_circle_follows_a_circle_and_says_how_well(rig):
+    arm, node, executor, inbox, _, _ = rig
+    here = np.ravel(firmware.fk(*arm.encoder_angles()))
+    centre = here - [20.0, 0.0, 0.0]  # starts at its +x point: where the tool is
+    result = swiftpro("circle", *(f"{v:.3f}" for v in centre), "--radius", "20", "--speed", "40")
+    assert result.returncode == 0, result.stderr
+    assert "RMS deviation from the path" in result.stdout
+    deviation = float(result.stdout.split("path ")[1].split(" mm")[0])
+    assert deviation < 0.5
+    assert np.ravel(firmware.fk(*arm.encoder_angles())) == pytest.approx(here, abs=0.5)  # round, and back
+
+
+def test_swiftpro_path_refuses_a_file_without_its_columns(rig, tmp_path):
+    bad = tmp_path / "path.csv"
+    bad.write_text("t,x,y,z\n0,200,0,100\n")
+    result = swiftpro("path", str(bad))
+    assert result.returncode == 2 and "t_s, x_mm, y_mm, z_mm" in result.stderr
