@@ -9,7 +9,8 @@ MSGS_BUILD := .build/msgs/build
 VENV_STAMP := $(VENV)/.swiftpro-requirements
 EDITABLE_STAMP := $(VENV)/.swiftpro-editable
 MSGS_STAMP := .build/msgs/.built
-MSGS_SOURCES := $(wildcard swiftpro_msgs/CMakeLists.txt swiftpro_msgs/package.xml swiftpro_msgs/msg/*.msg swiftpro_msgs/srv/*.srv)
+MSGS_SOURCES := $(wildcard swiftpro_msgs/CMakeLists.txt swiftpro_msgs/package.xml swiftpro_msgs/msg/*.msg swiftpro_msgs/srv/*.srv \
+  tools/control_msgs_subset/CMakeLists.txt tools/control_msgs_subset/package.xml tools/control_msgs_subset/*/*)
 
 .PHONY: setup test demo demo-tracker-free benchmark clean
 

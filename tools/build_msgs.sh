@@ -8,14 +8,24 @@ py="$venv/bin/python"
 pyver=$("$py" -c 'import sys; print(f"python{sys.version_info[0]}.{sys.version_info[1]}")')
 export AMENT_PREFIX_PATH="$venv" PATH="$venv/bin:$PATH"
 mkdir -p "$build"
-log="$build/build.log"
-echo "build_msgs: configuring and building swiftpro_msgs (log: $log)"
-if ! { cmake -S "$repo/swiftpro_msgs" -B "$build" -DCMAKE_PREFIX_PATH="$venv" \
-        -DPython3_EXECUTABLE="$py" -DCMAKE_INSTALL_PREFIX="$prefix" -DBUILD_TESTING=OFF \
-     && cmake --build "$build" -j"$(nproc)" && cmake --install "$build"; } >"$log" 2>&1; then
-  tail -n 40 "$log" >&2
-  echo "build_msgs: the swiftpro_msgs build failed; full log in $log" >&2
-  exit 1
+# build NAME SOURCE_DIR BUILD_DIR
+build_package() {
+  local name=$1 source=$2 dir=$3 log="$3/build.log"
+  mkdir -p "$dir"
+  echo "build_msgs: configuring and building $name (log: $log)"
+  if ! { cmake -S "$source" -B "$dir" -DCMAKE_PREFIX_PATH="$venv" \
+          -DPython3_EXECUTABLE="$py" -DCMAKE_INSTALL_PREFIX="$prefix" -DBUILD_TESTING=OFF \
+       && cmake --build "$dir" -j"$(nproc)" && cmake --install "$dir"; } >"$log" 2>&1; then
+    tail -n 40 "$log" >&2
+    echo "build_msgs: the $name build failed; full log in $log" >&2
+    exit 1
+  fi
+}
+build_package swiftpro_msgs "$repo/swiftpro_msgs" "$build"
+# FollowJointTrajectory for the driver's action, where no control_msgs comes with ROS (PyPI has none):
+# the real definitions, a subset of the package (tools/control_msgs_subset/package.xml).
+if [ -d "$prefix/share/control_msgs" ] || ! "$py" -c 'import control_msgs' 2>/dev/null; then
+  build_package control_msgs "$repo/tools/control_msgs_subset" "$build/control_msgs"
 fi
 site="$venv/lib/$pyver/site-packages"
 hook="$site/_swiftpro_msgs_env.pth"

@@ -12,6 +12,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from swiftpro_msgs.msg import ButtonEvent, CartesianPath, TrajectoryProgress
+from swiftpro_ros.nodes import trajectory_action
 from swiftpro_msgs.srv import MoveTo, Probe
 from swiftpro_ros.driver.core import (APPROACH_DEG, DEFAULT_SPEED_MM_MIN, PROBE_DEPTH_MM, PROBE_SPEED_MM_MIN,
                                       SwiftproDriver)
@@ -68,6 +69,8 @@ class DriverNode(Node):
                                  callback_group=group)
         self.create_subscription(CartesianPath, "~/cartesian_path", self._on_cartesian_path, 10,
                                  callback_group=group)
+        # MoveIt's way to run a plan: served where control_msgs is importable (a full ROS install).
+        self.trajectory_action = trajectory_action.serve(self, group)
         for kind, name, handler in ((SetBool, "attach", self._attach), (SetBool, "pump", self._pump),
                                     (SetBool, "gripper", self._gripper), (Trigger, "home", self._home),
                                     (Trigger, "stop", self._stop), (Trigger, "reload_calibration", self._reload),
@@ -221,11 +224,15 @@ class DriverNode(Node):
 
     # ---- trajectories ----
     def _on_joint_trajectory(self, msg: JointTrajectory) -> None:
+        self._follow("joint trajectory", lambda: self.joint_path(msg))
+
+    def joint_path(self, msg: JointTrajectory) -> trajectory.TimedPath:
+        """The path of a JointTrajectory message, checked whole (``TrajectoryError``)."""
         points = msg.points
         velocities = [p.velocities for p in points] if points and all(len(p.velocities) for p in points) else None
-        self._follow("joint trajectory", lambda: trajectory.joint_path(
-            self.driver.model, list(msg.joint_names), [list(p.positions) for p in points], velocities,
-            [_seconds(p.time_from_start) for p in points], self._readings(), self.joint_prefix))
+        return trajectory.joint_path(self.driver.model, list(msg.joint_names), [list(p.positions) for p in points],
+                                     velocities, [_seconds(p.time_from_start) for p in points], self._readings(),
+                                     self.joint_prefix)
 
     def _on_cartesian_path(self, msg: CartesianPath) -> None:
         if len(msg.points) != len(msg.time_from_start):
@@ -245,16 +252,19 @@ class DriverNode(Node):
     def _follow(self, what: str, make_path) -> None:
         """Check the whole trajectory, then follow it (replacing a running one); a refusal is said
         on the progress topic and the log."""
-        if self._motion.locked():
-            self._refuse(what, "a move, probe or home is running (wait for it, or stop it)")
-            return
         try:
-            path = make_path()
-            self.follower.follow(path)
+            self.start_path(make_path())
         except (CommandError, SwiftproError, ValueError) as error:
             self._refuse(what, str(error))
-            return
+
+    def start_path(self, path: trajectory.TimedPath):
+        """Follow a checked path (replacing a running one); the job. ``SwiftproError`` while a
+        waited motion runs."""
+        if self._motion.locked():
+            raise SwiftproError("a move, probe or home is running (wait for it, or stop it)")
+        job = self.follower.follow(path)
         self._on_target(path.points[-1])
+        return job
 
     def _refuse(self, what: str, reason: str) -> None:
         self.get_logger().error(f"{what} refused: {reason}")
