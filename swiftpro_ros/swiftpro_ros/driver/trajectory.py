@@ -87,6 +87,15 @@ def drive_angles(model: ArmModel, joint_values_rad: ArrayLike) -> Array:
                      CRANK_ZERO_DEG - q[:, 2] - g["right_offset_deg"]], axis=1)
 
 
+def urdf_values(model: ArmModel, joints_deg: ArrayLike) -> Array:
+    """(N, 3) URDF values of ``DRIVEN_JOINTS`` (rad) of true drive joints B, L, R (deg): the inverse
+    of ``drive_angles``."""
+    g = model.geometry
+    j = np.atleast_2d(np.asarray(joints_deg, dtype=float))
+    return np.stack([j[:, 0] - 90.0 + g["base_offset_deg"], j[:, 1] + g["left_offset_deg"],
+                     CRANK_ZERO_DEG - j[:, 2] - g["right_offset_deg"]], axis=1) * DEG
+
+
 def joint_order(names: list[str], prefix: str = "") -> list[int]:
     """For each of ``DRIVEN_JOINTS``, its column in a trajectory with these joint names."""
     expected = [prefix + name for name in DRIVEN_JOINTS]

@@ -12,7 +12,6 @@ import numpy as np
 from swiftpro_ros.driver import trajectory
 from swiftpro_ros.driver.following import Outcome
 from swiftpro_ros.errors import SwiftproError
-from swiftpro_ros.kinematics.geometry import CRANK_ZERO_DEG
 from swiftpro_ros.protocol.link import CommandError
 
 if TYPE_CHECKING:
@@ -42,12 +41,9 @@ def serve(node: DriverNode, group) -> object | None:
 
 def urdf_values(node: DriverNode) -> list[float]:
     """Joint1, Joint2, Joint5 (rad) of the angles the arm reports now, by the driver's model."""
-    state = node.driver.state
-    model = node.driver.model
-    b, l, r = model.joint_angles(state.base_deg, state.left_deg, state.right_deg)
-    g = model.geometry
-    return [float(np.radians(b - 90.0 + g["base_offset_deg"])), float(np.radians(l + g["left_offset_deg"])),
-            float(np.radians(CRANK_ZERO_DEG - r - g["right_offset_deg"]))]
+    state, model = node.driver.state, node.driver.model
+    joints = model.joint_angles(state.base_deg, state.left_deg, state.right_deg)
+    return [float(v) for v in trajectory.urdf_values(model, joints)[0]]
 
 
 def _desired(goal_trajectory, order: list[int], elapsed: float) -> list[float]:

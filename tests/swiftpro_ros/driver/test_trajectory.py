@@ -6,6 +6,7 @@ import pytest
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.driver.trajectory import (DRIVEN_JOINTS, SAMPLE_PERIOD_S, TimedPath, cartesian_path,
                                             check_times, drive_angles, joint_order, joint_path)
+from swiftpro_ros.driver.trajectory import urdf_values as joint_values
 from swiftpro_ros.errors import TrajectoryError
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
@@ -27,6 +28,7 @@ def test_urdf_joint_values_give_back_the_drive_angles_they_were_published_for(ca
     model = ArmModel(calibration=perturbed_geometry(3)) if calibrated else ArmModel()
     angles = np.array([[90.0, 90.0, 40.0], [60.0, 70.0, 30.0], [120.0, 100.0, 55.0]])
     assert drive_angles(model, urdf_values(model, angles)) == pytest.approx(angles, abs=1e-9)
+    assert joint_values(model, angles) == pytest.approx(urdf_values(model, angles), abs=1e-12)
 
 
 def test_joint_names_are_the_driven_joints_in_any_order_with_the_prefix():

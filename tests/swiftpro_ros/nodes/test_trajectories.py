@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
+from helpers.bringup import bringup, wait_first_state
 from helpers.ros import Inbox, ros_node, spin_until
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from swiftpro_msgs.msg import CartesianPath, SwiftproState, TrajectoryProgress
+from swiftpro_msgs.msg import CartesianPath, TrajectoryProgress
 from swiftpro_ros.driver.trajectory import DRIVEN_JOINTS
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
@@ -20,7 +21,6 @@ from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 
-BRINGUP = [sys.executable, "-m", "swiftpro_ros.nodes.bringup"]
 PROGRESS = "swiftpro_driver/trajectory_progress"
 
 
@@ -28,27 +28,16 @@ PROGRESS = "swiftpro_driver/trajectory_progress"
 def rig(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("trajectories")
     arm = SimulatedArm(time_scale=1.0)
-    with SimulatedPort(arm, tmp / "ttySwiftPro", line_timing=True) as port:
-        log = open(tmp / "bringup.log", "w")
-        process = subprocess.Popen([*BRINGUP, "--ros-args", "-p", f"port:={port.link_path}",
-                                    "-p", "report_rate:=50.0"], stdout=log, stderr=subprocess.STDOUT, text=True)
-        try:
-            with ros_node("trajectory_tester") as (node, executor):
-                inbox = Inbox(node, TrajectoryProgress, PROGRESS)
-                joints = node.create_publisher(JointTrajectory, "swiftpro_driver/joint_trajectory", 10)
-                cartesian = node.create_publisher(CartesianPath, "swiftpro_driver/cartesian_path", 10)
-                spin_until(executor, lambda: joints.get_subscription_count() and cartesian.get_subscription_count(),
-                           30.0, "the driver's trajectory subscriptions")
-                states = Inbox(node, SwiftproState, "SwiftproState_topic")
-                spin_until(executor, lambda: states.messages, 30.0, "the driver's first state")
-                yield arm, node, executor, inbox, joints, cartesian
-        finally:
-            process.terminate()
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-            log.close()
+    with SimulatedPort(arm, tmp / "ttySwiftPro", line_timing=True) as port, \
+            bringup(port.link_path, tmp / "bringup.log", "report_rate:=50.0"), \
+            ros_node("trajectory_tester") as (node, executor):
+        inbox = Inbox(node, TrajectoryProgress, PROGRESS)
+        joints = node.create_publisher(JointTrajectory, "swiftpro_driver/joint_trajectory", 10)
+        cartesian = node.create_publisher(CartesianPath, "swiftpro_driver/cartesian_path", 10)
+        spin_until(executor, lambda: joints.get_subscription_count() and cartesian.get_subscription_count(),
+                   30.0, "the driver's trajectory subscriptions")
+        wait_first_state(node, executor)
+        yield arm, node, executor, inbox, joints, cartesian
 
 
 def ended(inbox: Inbox) -> list[TrajectoryProgress]:

@@ -1,18 +1,15 @@
 """control_msgs/FollowJointTrajectory, as MoveIt sends a plan, over DDS with a real action client:
 `swiftpro_bringup` (its own process, real time, 3.2.0 simulated arm) follows the goal, gives
 feedback, refuses a goal it cannot follow, and a cancel stops the arm."""
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
-from helpers.ros import Inbox, ros_node, spin_until
+from helpers.bringup import bringup, wait_first_state
+from helpers.ros import ros_node, spin_until
 from rclpy.action import ActionClient
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from control_msgs.action import FollowJointTrajectory
-from swiftpro_msgs.msg import SwiftproState
 from swiftpro_ros.driver.trajectory import DRIVEN_JOINTS
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
@@ -20,31 +17,19 @@ from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 
-BRINGUP = [sys.executable, "-m", "swiftpro_ros.nodes.bringup"]
 
 
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("action")
     arm = SimulatedArm(time_scale=1.0)
-    with SimulatedPort(arm, tmp / "ttySwiftPro", line_timing=True) as port:
-        log = open(tmp / "bringup.log", "w")
-        process = subprocess.Popen([*BRINGUP, "--ros-args", "-p", f"port:={port.link_path}",
-                                    "-p", "report_rate:=50.0"], stdout=log, stderr=subprocess.STDOUT, text=True)
-        try:
-            with ros_node("action_tester") as (node, executor):
-                client = ActionClient(node, FollowJointTrajectory, "swiftpro_driver/follow_joint_trajectory")
-                spin_until(executor, client.server_is_ready, 30.0, "the follow_joint_trajectory action server")
-                states = Inbox(node, SwiftproState, "SwiftproState_topic")
-                spin_until(executor, lambda: states.messages, 30.0, "the driver's first state")
-                yield arm, node, executor, client
-        finally:
-            process.terminate()
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-            log.close()
+    with SimulatedPort(arm, tmp / "ttySwiftPro", line_timing=True) as port, \
+            bringup(port.link_path, tmp / "bringup.log", "report_rate:=50.0"), \
+            ros_node("action_tester") as (node, executor):
+        client = ActionClient(node, FollowJointTrajectory, "swiftpro_driver/follow_joint_trajectory")
+        spin_until(executor, client.server_is_ready, 30.0, "the follow_joint_trajectory action server")
+        wait_first_state(node, executor)
+        yield arm, node, executor, client
 
 
 def goal_to(angles_list, seconds_list, names=DRIVEN_JOINTS) -> FollowJointTrajectory.Goal:

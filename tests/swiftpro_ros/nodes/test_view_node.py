@@ -3,11 +3,11 @@ pixels of a real browser (Debian's headless Chromium), and several arms are told
 import shutil
 import socket
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
+from helpers.bringup import bringup
 from helpers.ros import hosted, ros_node, spin_until
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -24,7 +24,6 @@ from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry
 
-BRINGUP = [sys.executable, "-m", "swiftpro_ros.nodes.bringup"]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -44,24 +43,14 @@ def view(executor, **parameters) -> ViewNode:
 def rig(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("view")
     arm = SimulatedArm(perturbed_geometry(7), time_scale=10.0)
-    with SimulatedPort(arm, tmp / "ttySwiftPro") as port:
-        log = open(tmp / "bringup.log", "w")
-        process = subprocess.Popen([*BRINGUP, "--ros-args", "-p", f"port:={port.link_path}",
-                                    "-p", "report_rate:=50.0"], stdout=log, stderr=subprocess.STDOUT, text=True)
-        try:
-            with ros_node("view_tester") as (node, executor):
-                web = free_port()
-                with hosted(executor, view(executor, port=web)) as viewer:
-                    scene = viewer.arms[""]
-                    spin_until(executor, lambda: scene.tool_m is not None, 30.0, "the arm drawn from its topics")
-                    yield arm, node, executor, scene, web, tmp
-        finally:
-            process.terminate()
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-            log.close()
+    with SimulatedPort(arm, tmp / "ttySwiftPro") as port, \
+            bringup(port.link_path, tmp / "bringup.log", "report_rate:=50.0"), \
+            ros_node("view_tester") as (node, executor):
+        web = free_port()
+        with hosted(executor, view(executor, port=web)) as viewer:
+            scene = viewer.arms[""]
+            spin_until(executor, lambda: scene.tool_m is not None, 30.0, "the arm drawn from its topics")
+            yield arm, node, executor, scene, web, tmp
 
 
 def move(node, executor, x, y, z):
