@@ -129,6 +129,7 @@ class Follower:
     # ---- the stream ----
     def _run(self, job: Job, previous: Job | None) -> None:
         driver, link = self.driver, self.driver.link
+        stops = driver._stops
         try:
             driver.wait_ready()
             if previous is not None:
@@ -139,7 +140,6 @@ class Follower:
             if self._queued_until <= now:
                 driver._resync()
             self._last_sent = None
-            stops = driver._stops
             path = job.path
             window = WINDOW_4X if link.dialect is GRBL_4 else 0
             remaining = lambda: max(job.start + path.duration - time.monotonic(), 0.0) + END_TIMEOUT_S  # noqa: E731
