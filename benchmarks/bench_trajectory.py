@@ -113,7 +113,7 @@ def maker_way(driver: SwiftproDriver, path: TimedPath) -> float:
         while time.monotonic() < start + t:
             time.sleep(0.001)
         x, y, z = path.sent[np.searchsorted(path.times, t)]
-        driver.link.send("G0", 30.0, window=64, X=x, Y=y, Z=z, F=10000)
+        driver.link.send_untracked("G0", X=x, Y=y, Z=z, F=10000)
     return start
 
 

@@ -2,8 +2,9 @@
 control, so the firmware's planner joins them; progress and tracking error from the arm's reports.
 
 The firmware times the motion (each move's F makes it last its sample period); the follower keeps
-what is queued short (``AHEAD_S``) so a stop or a new path acts soon, and never lets the queue run
-dry early: a move that would start before its time is held until then. A new path replaces the
+what is queued short (``AHEAD_S``: also within 4.x's 17 planner blocks, so it never stops reading)
+so a stop or a new path acts soon, and never lets the queue run dry early: a move that would
+start before its time is held until then. A new path replaces the
 running one where the moves already sent end; ``stop`` ends it.
 """
 from __future__ import annotations
@@ -26,7 +27,6 @@ from swiftpro_ros.protocol.link import CommandError, PendingCommand
 log = logging.getLogger("swiftpro_ros.driver")
 AHEAD_S = 0.4  # how much motion is queued ahead of the arm at most
 START_DELAY_S = 0.005  # a move's time to reach the board and start (40 bytes at 115200 baud: 3.5 ms)
-WINDOW_4X = 16  # 4.x answers moves only once idle: this many may be unanswered (17 planner blocks, 20 reply slots)
 END_TIMEOUT_S = 10.0  # after the last sample's time, how long the motion may take to end
 
 
@@ -141,7 +141,12 @@ class Follower:
                 driver._resync()
             self._last_sent = None
             path = job.path
-            window = WINDOW_4X if link.dialect is GRBL_4 else 0
+            # 4.x holds every move's reply until the arm is idle (and keeps 20): waiting for them
+            # would halt the arm every few moves, so its moves go without ids (their bare oks are
+            # ignored), and one more, to where they end, whose reply comes when the path has
+            # ended. The whole path was checked against the firmware's rules before; 3.x answers
+            # each move once planned, so its moves are tracked one by one.
+            untracked = link.dialect is GRBL_4
             remaining = lambda: max(job.start + path.duration - time.monotonic(), 0.0) + END_TIMEOUT_S  # noqa: E731
             sent: list[PendingCommand] = []
             for k in range(1, len(path.times)):
@@ -162,12 +167,19 @@ class Follower:
                     self._queued_until = max(self._queued_until, begins) + dt
                     continue
                 feed = driver._feed(a, b, distance / dt * 60.0)
-                sent.append(link.send("G0", remaining(), window=window, X=b[0], Y=b[1], Z=b[2], F=feed))
+                if untracked:
+                    link.send_untracked("G0", X=b[0], Y=b[1], Z=b[2], F=feed)
+                else:
+                    sent.append(link.send("G0", remaining(), X=b[0], Y=b[1], Z=b[2], F=feed))
                 self._last_sent = b
                 self._queued_until = max(self._queued_until, begins, time.monotonic()) + dt
                 for command in [c for c in sent if c.done()]:
                     command.wait(0)  # a refused or failed move ends the path (CommandError)
                 sent = [c for c in sent if not c.done()]
+            if untracked and self._last_sent is not None and not (job.cancelled or driver._stops != stops):
+                # A move to where the stream ends: its reply comes once the arm is idle, the path done.
+                x, y, z = self._last_sent
+                sent.append(link.send("G0", remaining(), X=x, Y=y, Z=z, F=feed))
             driver._last_path, driver._last_path_end = sent, path.sent[-1]
             driver._firmware_angles = np.ravel(driver.model.kinematics.ik(*path.sent[-1], driver.model.mode))
             driver._last_approached = False

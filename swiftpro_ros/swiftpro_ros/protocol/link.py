@@ -53,6 +53,7 @@ class Outcome(enum.Enum):
     ACKNOWLEDGED = "acknowledged"
     REJECTED = "rejected"  # the firmware answered with an error code
     FAILED = "failed"  # no usable answer: timeout, link lost, unknown command
+    SENT = "sent"  # written without an id (``send_untracked``): no reply says what became of it
 
 
 class CommandError(Exception):
@@ -85,7 +86,7 @@ class PendingCommand:
     maybe_ran: bool = False  # failed after the firmware may have run it (its reply was lost)
     probe: bool = False  # the link's own query, sent to learn what happened to a lost reply
     not_before: float = 0.0  # a resend waits for its backoff
-    window: int = 0  # unanswered commands it may join (a trajectory's stream); 0: the link's max_in_flight
+    untracked: bool = False  # written without an id, no reply waited for (``send_untracked``)
     _done: threading.Event = field(default_factory=threading.Event)
 
     def __post_init__(self) -> None:
@@ -98,10 +99,12 @@ class PendingCommand:
     def done(self) -> bool:
         return self._done.is_set()
 
-    def wait(self, timeout: float | None = None) -> Reply:
+    def wait(self, timeout: float | None = None) -> Reply | None:
         limit = timeout if timeout is not None else self.timeout_s + 60.0
         if not self._done.wait(limit):
             raise CommandError(self.line, Outcome.FAILED, f"still unanswered after {limit} s")
+        if self.outcome is Outcome.SENT:
+            return None
         if self.outcome is not Outcome.ACKNOWLEDGED:
             raise CommandError(self.line, self.outcome, self.reason)
         assert self.reply is not None
@@ -160,6 +163,7 @@ class SerialLink:
         self._slot = threading.Condition(self._lock)
         self._queue: collections.deque[PendingCommand] = collections.deque()
         self._in_flight: collections.OrderedDict[int, PendingCommand] = collections.OrderedDict()
+        self._untracked_unanswered = 0  # lines sent without an id whose bare reply has not come yet
         # Ids given up on (sent again, or failed): a late reply to one still ends its command, once.
         self._retired: collections.OrderedDict[int, PendingCommand] = collections.OrderedDict()
         self._last_of_kind: dict[str, int] = {}  # kind -> seq of the last command of it sent
@@ -277,6 +281,7 @@ class SerialLink:
         log.warning("the arm's board restarted")
         with self._lock:
             self.stats.board_resets += 1
+            self._untracked_unanswered = 0  # their replies went with the board's RAM
             # Queries are asked again; anything else would reach a board without its settings
             # (a move in the boot's default mode): it fails, saying it may have run.
             for command in list(self._in_flight.values()):
@@ -304,6 +309,7 @@ class SerialLink:
             for command in list(self._in_flight.values()):
                 self._finish(command, Outcome.FAILED, f"serial link lost ({reason})")
             self._in_flight.clear()
+            self._untracked_unanswered = 0
             for command in list(self._queue):
                 self._finish(command, Outcome.FAILED, f"serial link lost ({reason})")
             self._queue.clear()
@@ -335,15 +341,13 @@ class SerialLink:
             log.exception("a link callback failed")
 
     # ---- sending ----
-    def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, urgent: bool = False, window: int = 0,
+    def send(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, urgent: bool = False,
              **params: float | int | str) -> PendingCommand:
         """Queue a command; it is sent in order, at most ``max_in_flight`` unanswered at a time.
         ``urgent`` (a stop): it goes ahead of everything queued, beyond ``max_in_flight`` (still
-        within the receive buffer), and the queued commands it undoes are called off. ``window``: it
-        may be sent while that many are unanswered (a stream of moves on 4.x, whose replies come
-        only once the arm is idle), still within what the board takes in."""
+        within the receive buffer), and the queued commands it undoes are called off."""
         body = make_command(code, None, **params).line()
-        command = PendingCommand(code, body, timeout_s, window=window)
+        command = PendingCommand(code, body, timeout_s)
         with self._lock:
             if self._stop.is_set() or not self._connected.is_set():
                 self._finish(command, Outcome.FAILED,
@@ -361,7 +365,7 @@ class SerialLink:
                     self._queue.appendleft(command)
                     self._slot.notify_all()
                 return command
-            if not self._queue and self._busy() < self._limit(command) and self._serial is not None \
+            if not self._queue and self._busy() < self.max_in_flight and self._serial is not None \
                     and self._fits(command):
                 # A free slot and nothing queued ahead: write now, without a hand-off to the writer
                 # thread (the topic-to-serial latency is mostly thread wake-ups).
@@ -369,6 +373,25 @@ class SerialLink:
                 return command
             self._queue.append(command)
             self._slot.notify_all()
+        return command
+
+    def send_untracked(self, code: str, **params: float | int | str) -> PendingCommand:
+        """Queue a line without an id, written in order with the rest, its reply not waited for
+        (it ends ``SENT`` once written). For 4.x's streamed moves only: that firmware holds every
+        move's reply until the arm is idle and keeps 20, so a stream that waited for them would halt
+        the arm every few moves; an id-less line's reply is a bare ``ok``, which the link ignores."""
+        if code not in ("G0", "G1"):
+            raise ValueError(f"only moves are sent without an id, not {code}")
+        command = PendingCommand(code, make_command(code, None, **params).line(), DEFAULT_TIMEOUT_S, untracked=True)
+        with self._lock:
+            if self._stop.is_set() or not self._connected.is_set():
+                self._finish(command, Outcome.FAILED, f"serial port {self.port} is not connected")
+                return command
+            if not self._queue and self._serial is not None:
+                self._transmit(command)
+            else:
+                self._queue.append(command)
+                self._slot.notify_all()
         return command
 
     def request(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> Reply:
@@ -396,7 +419,7 @@ class SerialLink:
         while not self._stop.is_set():
             with self._lock:
                 while not self._stop.is_set() and (
-                        not self._queue or self._busy() >= self._limit(self._queue[0]) or self._serial is None
+                        not self._queue or self._busy() >= self.max_in_flight or self._serial is None
                         or not self._fits(self._queue[0])):
                     self._slot.wait(0.1)
                 if self._stop.is_set():
@@ -406,9 +429,6 @@ class SerialLink:
                     self._slot.wait(wait)
                     continue
                 self._transmit(self._queue.popleft())
-
-    def _limit(self, command: PendingCommand) -> int:
-        return max(self.max_in_flight, command.window)
 
     def _fits(self, command: PendingCommand) -> bool:
         """Whether the command's bytes fit the board's receive buffer beside what may still wait
@@ -427,6 +447,19 @@ class SerialLink:
     def _transmit(self, command: PendingCommand) -> None:
         """Give the command its id and deadline and write it; called with the lock held, so
         commands leave in the order they were sent."""
+        if command.untracked:
+            command.line = command.body
+            self._seq += 1
+            command.seq, command.sent_at = self._seq, time.monotonic()
+            try:
+                self._serial.write((command.line + "\n").encode("ascii"))
+                self.stats.sent += 1
+                self._untracked_unanswered += 1
+                self._finish(command, Outcome.SENT, "written without an id")
+            except (serial.SerialException, OSError) as error:
+                self._drop_port(f"write failed: {error}")
+                self._finish(command, Outcome.FAILED, f"write failed: {error}")
+            return
         command.id = self._take_id()
         command.line = f"#{command.id} {command.body}"
         command.attempts += 1
@@ -541,6 +574,12 @@ class SerialLink:
                     self._lost(command, f"its reply came garbled ({line!r})")
 
     def _handle_reply(self, reply: Reply, line: str) -> None:
+        if reply.id is None and self._untracked_unanswered > 0:
+            self._untracked_unanswered -= 1  # the reply to a line sent without an id
+            if not reply.ok:
+                self.stats.rejected += 1
+                log.warning("a move sent without an id was refused: %r", line)
+            return
         if reply.id is None and reply.ok and self.dialect.split_classes:
             log.debug("realtime acknowledgement from the arm: %r", line)  # 4.x's `ok` for 0x18, `~`, `!`
             return
@@ -694,7 +733,7 @@ class SerialLink:
         A probe's own reply can be lost too: a second one follows after twice the wait, no more."""
         # With commands queued behind free slots, the next send will tell; with every slot taken
         # (moves sent in pieces), only a probe can.
-        if (self._queue and self._busy() < self._limit(self._queue[0])) or not self._in_flight or self._serial is None:
+        if (self._queue and self._busy() < self.max_in_flight) or not self._in_flight or self._serial is None:
             return
         probes = sum(c.probe for c in self._in_flight.values())
         last = next(reversed(self._in_flight.values()))
@@ -714,8 +753,8 @@ class SerialLink:
         if command.probe:
             command._done.set()
             return
-        if outcome is Outcome.ACKNOWLEDGED:
-            self.stats.acknowledged += 1
+        if outcome is Outcome.ACKNOWLEDGED or outcome is Outcome.SENT:
+            self.stats.acknowledged += outcome is Outcome.ACKNOWLEDGED
         elif outcome is Outcome.REJECTED:
             self.stats.rejected += 1
             log.warning("%s rejected: %s", command.line, reason)

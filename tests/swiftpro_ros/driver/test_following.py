@@ -55,7 +55,7 @@ def arc(radius: float, speed: float, turn: float, ramp: float = 0.3, samples: in
     return points, t
 
 
-def test_an_arc_at_50_mm_per_s_is_followed_within_half_a_millimetre(rig):
+def test_an_arc_at_50_mm_per_s_is_followed_within_half_a_millimetre_and_on_time(rig):
     version, arm, driver, follower = rig
     points, times = arc(60.0, 50.0, np.pi / 2)
     driver.move_to(*points[0], wait=True)
@@ -67,9 +67,9 @@ def test_an_arc_at_50_mm_per_s_is_followed_within_half_a_millimetre(rig):
     assert deviation < 0.5
     end = np.array(driver.state and (driver.state.x_mm, driver.state.y_mm, driver.state.z_mm))
     assert np.linalg.norm(end - points[-1]) < 0.5
-    if version == "3.2.0":
-        # 3.x answers a move once it is planned: the stream keeps the planner fed and on time.
-        assert abs(np.mean([p.lateness_s for p in moving])) < 0.03
+    # 3.x answers a move once it is planned; 4.x's moves go without ids: either way the stream keeps
+    # the planner fed and the tool on time.
+    assert abs(np.mean([p.lateness_s for p in moving])) < 0.03
 
 
 def test_on_3x_a_path_through_the_minimum_radius_is_refused_before_anything_moves(tmp_path):

@@ -4,6 +4,7 @@ from dataclasses import replace
 import pytest
 from helpers.waiting import wait_for
 
+from swiftpro_ros.protocol.dialects import dialect_for
 from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import Faults
@@ -125,3 +126,28 @@ def test_open_of_a_missing_port_keeps_retrying_with_a_reason(tmp_path):
     command = link.send("P2201")
     assert command.outcome is Outcome.FAILED and "not connected" in command.reason
     link.close()
+
+
+@pytest.mark.parametrize("version", ["3.2.0", "4.10.0"])
+def test_a_move_sent_without_an_id_is_written_bare_and_its_reply_is_no_bad_line(tmp_path, version):
+    with SimulatedPort(SimulatedArm(time_scale=5.0), tmp_path / "tty", firmware=version) as port:
+        link = SerialLink(str(port.link_path), retry_period_s=0.1)
+        assert link.open(wait_s=3.0)
+        link.wait_for_firmware(10.0)
+        link.set_dialect(dialect_for(version))
+        port.line_log = []
+        before = replace(link.stats)
+        moves = [link.send_untracked("G0", X=200 + k, Y=0, Z=150, F=6000) for k in range(3)]
+        last = link.send("G0", 30.0, X=204, Y=0, Z=150, F=6000)
+        last.wait(30.0)
+        assert [m.outcome for m in moves] == [Outcome.SENT] * 3 and moves[0].wait(0) is None
+        assert [line for _, line in port.line_log][:3] == [m.line for m in moves]
+        assert all(not m.line.startswith("#") for m in moves)
+        wait_for(lambda: link._untracked_unanswered == 0, 5.0, "the bare replies of the three")
+        assert link.stats.bad_lines == before.bad_lines and link.stats.failed == before.failed
+        link.close()
+
+
+def test_only_moves_are_sent_without_an_id(link):
+    with pytest.raises(ValueError, match="only moves"):
+        link.send_untracked("M2231", V=1)
