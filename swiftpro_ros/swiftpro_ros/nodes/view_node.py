@@ -84,7 +84,7 @@ class ViewNode(Node):
         scene.set_model_points(model.tool_point(*angles) / 1000.0, np.ravel(firmware.fk(*angles)) / 1000.0)
 
     def _show_residuals(self, data: str, namespace: str, scale: float) -> None:
-        from swiftpro_calibration.data import load_poses
+        from swiftpro_calibration.recording import load_poses
 
         model = self.models.get(namespace)
         if model is None:

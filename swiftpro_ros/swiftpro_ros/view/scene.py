@@ -49,6 +49,8 @@ class ArmScene:
         self._targets: deque[np.ndarray] = deque(maxlen=TARGETS_KEPT)
         self._tracker: deque[np.ndarray] = deque(maxlen=TRACKER_POINTS_KEPT)
         self.tool_m: np.ndarray | None = None
+        self.model_points_m: tuple[np.ndarray, np.ndarray] | None = None  # (calibrated, firmware)
+        self.residual_segments_m: np.ndarray | None = None  # (N, 2, 3)
 
     # ---- the model ----
     def set_description(self, urdf_xml: str) -> None:
@@ -108,6 +110,7 @@ class ArmScene:
     def set_model_points(self, calibrated_m: ArrayLike, firmware_m: ArrayLike) -> None:
         """The tool point by the calibrated model and by the firmware's, for the same angles."""
         with self._lock:
+            self.model_points_m = (np.asarray(calibrated_m, float), np.asarray(firmware_m, float))
             self.server.scene.add_icosphere(f"{self.root}/calibrated", radius=0.004, color=MODEL_COLOUR,
                                             position=tuple(np.asarray(calibrated_m, float)))
             self.server.scene.add_icosphere(f"{self.root}/firmware", radius=0.004, color=FIRMWARE_COLOUR,
@@ -120,6 +123,7 @@ class ArmScene:
         m = np.asarray(measured_m, dtype=float).reshape(-1, 3)
         segments = np.stack([p, p + scale * (m - p)], axis=1)
         with self._lock:
+            self.residual_segments_m = segments
             self.server.scene.add_line_segments(f"{self.root}/residuals", segments, RESIDUAL_COLOUR,
                                                 thickness=2.0, thickness_units="screen")
 
@@ -130,4 +134,9 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
     server.initial_camera.position = (0.45, -0.38, 0.3)
     server.initial_camera.look_at = (0.12, 0.0, 0.06)
     server.scene.add_grid("/grid", width=1.0, height=1.0, cell_size=0.05, position=(0.15, 0.0, -0.1))
+    # Plain lights instead of the image-based environment: a browser decodes that image when it
+    # gets to it, so the same scene would be lit differently from one moment to the next.
+    server.scene.configure_environment_map(hdri=None)
+    server.scene.add_light_ambient("/light/ambient", intensity=1.2)
+    server.scene.add_light_directional("/light/sun", intensity=2.0, position=(0.6, -0.8, 1.2))
     return server

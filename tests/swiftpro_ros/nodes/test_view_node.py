@@ -128,3 +128,31 @@ def test_several_arms_are_drawn_each_from_its_namespace(rig):
         for ns in publishers:
             expected = vector_loop.tool_point(g, *angles[ns])[0]
             assert viewer.arms[ns].tool_m * 1000.0 == pytest.approx(expected, abs=1e-6)
+
+
+def test_a_calibration_shows_its_model_point_beside_the_firmwares_and_its_residuals_as_arrows(rig, tmp_path):
+    from swiftpro_calibration.data import PoseData
+    from swiftpro_calibration.planning import candidate_poses
+
+    from swiftpro_ros.kinematics import firmware
+
+    _, node, executor, _, _, _ = rig
+    geometry = perturbed_geometry(5)
+    calibration = geometry.save(tmp_path / "calibration.yaml")
+    angles = candidate_poses(12, seed=3)
+    predicted = vector_loop.tool_point(geometry, *angles.T)
+    measured = predicted + np.random.default_rng(1).normal(0.0, 0.05, predicted.shape)
+    (tmp_path / "poses.csv").write_text(PoseData(angles, measured).to_csv())
+    with hosted(executor, view(executor, port=free_port(), calibration_files=[str(calibration)],
+                               calibration_data=str(tmp_path / "poses.csv"), residual_scale=20.0)) as viewer:
+        scene = viewer.arms[""]
+        segments = scene.residual_segments_m
+        assert segments.shape == (12, 2, 3)
+        assert segments[:, 0] * 1000.0 == pytest.approx(predicted, abs=1e-4)  # the file keeps 6 decimals
+        assert (segments[:, 1] - segments[:, 0]) * 1000.0 == pytest.approx(20.0 * (measured - predicted), abs=1e-3)
+        spin_until(executor, lambda: scene.model_points_m is not None, 20.0, "the model points from the state")
+        calibrated, firmware_point = (p * 1000.0 for p in scene.model_points_m)
+        # Both for the same reported angles: the firmware's FK, and the calibrated geometry's.
+        assert np.linalg.norm(calibrated - firmware_point) > 0.3
+        angles_now = np.ravel(firmware.ik(*firmware_point))
+        assert calibrated == pytest.approx(vector_loop.tool_point(geometry, *angles_now)[0], abs=0.01)
