@@ -107,13 +107,18 @@ def score(path: TimedPath, rows, start: float) -> dict[str, float]:
 
 
 def maker_way(driver: SwiftproDriver, path: TimedPath) -> float:
-    """Every 50 ms the point due then, G0 at F10000, replies not waited for; the start time."""
+    """Every 50 ms the point due then, G0 at F10000, replies not waited for (the maker's MoveIt node
+    writes them without ids; here 4.x's go so, 3.x's with ids, which it needs not to lose them);
+    the start time."""
     start = time.monotonic()
     for t in np.arange(0.0, path.duration + 1e-9, MAKER_PERIOD_S):
         while time.monotonic() < start + t:
             time.sleep(0.001)
         x, y, z = path.sent[np.searchsorted(path.times, t)]
-        driver.link.send_untracked("G0", X=x, Y=y, Z=z, F=10000)
+        if driver.link.dialect.reads_ahead:
+            driver.link.send_untracked("G0", X=x, Y=y, Z=z, F=10000)
+        else:  # 3.x would lose lines without flow control: the same timing, with ids, not waited for
+            driver.link.send("G0", 30.0, X=x, Y=y, Z=z, F=10000)
     return start
 
 

@@ -382,6 +382,10 @@ class SerialLink:
         the arm every few moves; an id-less line's reply is a bare ``ok``, which the link ignores."""
         if code not in ("G0", "G1"):
             raise ValueError(f"only moves are sent without an id, not {code}")
+        if not self.dialect.reads_ahead:
+            # 3.x reads nothing while a move waits for planner space: lines written without waiting
+            # for replies overflow its 64-byte buffer and are lost (E21 for what is left of them).
+            raise ValueError(f"the {self.dialect.name} firmware loses lines sent without flow control: send them with ids")
         command = PendingCommand(code, make_command(code, None, **params).line(), DEFAULT_TIMEOUT_S, untracked=True)
         with self._lock:
             if self._stop.is_set() or not self._connected.is_set():

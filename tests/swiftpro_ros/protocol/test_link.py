@@ -128,8 +128,8 @@ def test_open_of_a_missing_port_keeps_retrying_with_a_reason(tmp_path):
     link.close()
 
 
-@pytest.mark.parametrize("version", ["3.2.0", "4.10.0"])
-def test_a_move_sent_without_an_id_is_written_bare_and_its_reply_is_no_bad_line(tmp_path, version):
+def test_on_4x_a_move_sent_without_an_id_is_written_bare_and_its_reply_is_no_bad_line(tmp_path):
+    version = "4.10.0"  # 3.x would lose such lines (the test below)
     with SimulatedPort(SimulatedArm(time_scale=5.0), tmp_path / "tty", firmware=version) as port:
         link = SerialLink(str(port.link_path), retry_period_s=0.1)
         assert link.open(wait_s=3.0)
@@ -148,6 +148,9 @@ def test_a_move_sent_without_an_id_is_written_bare_and_its_reply_is_no_bad_line(
         link.close()
 
 
-def test_only_moves_are_sent_without_an_id(link):
+def test_only_moves_are_sent_without_an_id_and_never_to_3x(link):
     with pytest.raises(ValueError, match="only moves"):
         link.send_untracked("M2231", V=1)
+    link.set_dialect(dialect_for("3.2.0"))
+    with pytest.raises(ValueError, match="loses lines sent without flow control"):
+        link.send_untracked("G0", X=200, Y=0, Z=150, F=6000)
