@@ -117,3 +117,18 @@ def test_a_stop_ends_the_path_and_the_arm_stands(rig):
     assert arm.commanded_angles() == pytest.approx(at)
     here = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
     assert np.linalg.norm(here - points[-1]) > 20.0  # it did not go on to the end
+
+
+def test_a_move_after_a_replaced_path_lands_where_it_was_sent(rig):
+    _, arm, driver, follower = rig
+    points, times = arc(60.0, 40.0, np.pi / 2)
+    driver.move_to(*points[0], wait=True)
+    first = follower.follow(cartesian_path(driver.model, points, times, points[0]))
+    time.sleep(0.6)
+    here = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
+    second = follower.follow(cartesian_path(driver.model, [here + [0.0, 0.0, 20.0]], [1.0], here))
+    assert first.wait(5.0) is Outcome.REPLACED and second.wait(15.0) is Outcome.SUCCEEDED, second.message
+    target = np.array([180.0, -40.0, 80.0])
+    driver.move_to(*target, wait=True)
+    wait_for(lambda: not arm.is_moving(), 5.0, "the arm at rest")
+    assert np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm]) == pytest.approx(target, abs=0.3)
