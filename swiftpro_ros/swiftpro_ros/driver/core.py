@@ -379,15 +379,18 @@ class SwiftproDriver:
             points = [p for p in pieces[:-1] if int(kin.reach(*p, mode)) == firmware.Reach.OK] + pieces[-1:]
         if before is not None:
             points.append(sent)
-        self._last_path = [self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
-                           for a, p in zip([start] + points[:-1], points)]
-        self._last_path_end = sent
-        # Where the firmware's planner will stand, whichever model sent it (a stop or a restart
-        # makes it read the encoders again: None). Not the encoders' reading: those differ by their
-        # error where it last read them and the backlash.
-        self._firmware_angles = np.ravel(kin.ik(*sent, mode))
-        self._last_approached = before is not None
+        self.sent_path([self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
+                        for a, p in zip([start] + points[:-1], points)], sent, approached=before is not None)
         return self._last_path
+
+    def sent_path(self, moves: list[PendingCommand], end: np.ndarray, approached: bool = False) -> None:
+        """Note the moves just sent (the next path starts behind them) and where they leave the
+        firmware's planner, whichever model sent them (a stop or a restart makes it read the
+        encoders again: None). Not the encoders' reading: those differ by their error where it last
+        read them and the backlash."""
+        self._last_path, self._last_path_end = moves, end
+        self._firmware_angles = np.ravel(self.model.kinematics.ik(*end, self.model.mode))
+        self._last_approached = approached
 
     def _approach_point(self, sent: np.ndarray) -> np.ndarray | None:
         """Where a move with a corrected model goes first so that every joint ends it coming up by
@@ -491,11 +494,8 @@ class SwiftproDriver:
         state, kin, mode = self.state, self.model.kinematics, self.model.mode
         start = np.array(kin.fk(state.base_deg, state.left_deg, state.right_deg, mode)).ravel() if state.valid \
             else target
-        self._last_path = [self.link.send("G0", timeout, X=target[0], Y=target[1], Z=target[2],
-                                          F=self._feed(start, target, speed_mm_min))]
-        self._last_path_end = target
-        self._firmware_angles = np.ravel(kin.ik(*target, mode))
-        self._last_approached = False
+        self.sent_path([self.link.send("G0", timeout, X=target[0], Y=target[1], Z=target[2],
+                                       F=self._feed(start, target, speed_mm_min))], target)
         self._last_path[0].wait(timeout + 5.0)
         self._wait_motion_end(timeout)
 

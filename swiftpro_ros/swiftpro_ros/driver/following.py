@@ -181,9 +181,7 @@ class Follower:
                 x, y, z = self._last_sent
                 sent.append(link.send("G0", remaining(), X=x, Y=y, Z=z, F=feed))
             if self._last_sent is not None:  # where the firmware's planner stands once what was sent has run
-                driver._last_path, driver._last_path_end = sent, self._last_sent
-                driver._firmware_angles = np.ravel(driver.model.kinematics.ik(*self._last_sent, driver.model.mode))
-                driver._last_approached = False
+                driver.sent_path(sent, self._last_sent)
             if job.cancelled or driver._stops != stops:
                 self._end(job, Outcome.STOPPED if driver._stops != stops else Outcome.REPLACED,
                           "stopped" if driver._stops != stops else "replaced by a new trajectory")

@@ -156,11 +156,11 @@ def joint_path(model: ArmModel, names: list[str], positions: ArrayLike, velociti
     joints = drive_angles(model, q)
     qd_deg = None if qd is None else qd / DEG * np.array([1.0, 1.0, -1.0])  # the crank turns against R
     now_joints = model.joint_angles(*np.asarray(current_readings, dtype=float))
-    first = _tool(model, joints[:1])[0]
+    first = _tool(model, _readings(model, joints[:1]))[0]
     here = model.tool_point(*np.asarray(current_readings, dtype=float))
     t, joints, qd_deg = _with_start(t, joints, qd_deg, now_joints, float(np.linalg.norm(first - here)))
     times, sampled = _resample(t, joints, qd_deg, period)
-    readings = model.corrections.readings(sampled) if model.calibrated else sampled
+    readings = _readings(model, sampled)
     codes = model.kinematics.joint_reach(*readings.T)
     bad = np.flatnonzero(np.asarray(codes) != firmware.Reach.OK)
     if len(bad):
@@ -168,7 +168,7 @@ def joint_path(model: ArmModel, names: list[str], positions: ArrayLike, velociti
         raise TrajectoryError(f"at {times[k]:.2f} s the trajectory needs drive angles {np.round(readings[k], 2).tolist()} "
                               f"deg: {model.kinematics.describe(int(np.atleast_1d(codes)[k]))}")
     sent = np.stack(model.kinematics.fk(*readings.T, model.mode), axis=1)
-    return _checked(model, TimedPath(times, _tool(model, sampled), sent))
+    return _checked(model, TimedPath(times, _tool(model, readings), sent))
 
 
 def cartesian_path(model: ArmModel, points_mm: ArrayLike, times: ArrayLike, current_point_mm: ArrayLike,
@@ -190,9 +190,13 @@ def cartesian_path(model: ArmModel, points_mm: ArrayLike, times: ArrayLike, curr
     return _checked(model, TimedPath(times, sampled, sent))
 
 
-def _tool(model: ArmModel, joints: Array) -> Array:
-    """Tool points (mm) of true drive joints, by the model."""
-    readings = model.corrections.readings(joints) if model.calibrated else joints
+def _readings(model: ArmModel, joints: Array) -> Array:
+    """What the encoders read at true drive joints (deg), by the model's corrections."""
+    return model.corrections.readings(joints) if model.calibrated else joints
+
+
+def _tool(model: ArmModel, readings: Array) -> Array:
+    """Tool points (mm) of drive-angle readings, by the model."""
     return np.stack([model.tool_point(*r) for r in readings])
 
 

@@ -451,43 +451,37 @@ class SerialLink:
     def _transmit(self, command: PendingCommand) -> None:
         """Give the command its id and deadline and write it; called with the lock held, so
         commands leave in the order they were sent."""
+        self._seq += 1
+        command.seq, command.sent_at = self._seq, time.monotonic()
         if command.untracked:
             command.line = command.body
-            self._seq += 1
-            command.seq, command.sent_at = self._seq, time.monotonic()
-            try:
-                self._serial.write((command.line + "\n").encode("ascii"))
-                self.stats.sent += 1
-                self._untracked_unanswered += 1
-                self._finish(command, Outcome.SENT, "written without an id")
-            except (serial.SerialException, OSError) as error:
-                self._drop_port(f"write failed: {error}")
-                self._finish(command, Outcome.FAILED, f"write failed: {error}")
-            return
-        command.id = self._take_id()
-        command.line = f"#{command.id} {command.body}"
-        command.attempts += 1
-        self._seq += 1
-        command.seq = self._seq
-        for kind in (command.spec.kind, *command.spec.undoes):
-            self._last_of_kind[kind] = command.seq
-        now = time.monotonic()
-        # The firmware answers in order (within the order class): this command's clock starts, at
-        # the latest, when the one ahead of it is answered or times out.
-        order = self.dialect.order_class(command.code)
-        ahead = max((c.deadline for c in self._in_flight.values() if self.dialect.order_class(c.code) == order),
-                    default=now)
-        command.sent_at = now
-        command.deadline = max(now, ahead) + command.timeout_s
-        self._in_flight[command.id] = command
+        else:
+            command.id = self._take_id()
+            command.line = f"#{command.id} {command.body}"
+            command.attempts += 1
+            for kind in (command.spec.kind, *command.spec.undoes):
+                self._last_of_kind[kind] = command.seq
+            # The firmware answers in order (within the order class): this command's clock starts,
+            # at the latest, when the one ahead of it is answered or times out.
+            order = self.dialect.order_class(command.code)
+            ahead = max((c.deadline for c in self._in_flight.values() if self.dialect.order_class(c.code) == order),
+                        default=command.sent_at)
+            command.deadline = max(command.sent_at, ahead) + command.timeout_s
+            self._in_flight[command.id] = command
         try:
             self._serial.write((command.line + "\n").encode("ascii"))
-            if command.probe:
-                self.stats.probes += 1
-            else:
-                self.stats.sent += 1
         except (serial.SerialException, OSError) as error:
-            self._drop_port(f"write failed: {error}")
+            self._drop_port(f"write failed: {error}")  # fails what is in flight
+            if command.untracked:
+                self._finish(command, Outcome.FAILED, f"write failed: {error}")
+            return
+        if command.probe:
+            self.stats.probes += 1
+        else:
+            self.stats.sent += 1
+        if command.untracked:
+            self._untracked_unanswered += 1
+            self._finish(command, Outcome.SENT, "written without an id")
 
     def _take_id(self) -> int:
         for _ in range(MAX_ID):
@@ -757,8 +751,10 @@ class SerialLink:
         if command.probe:
             command._done.set()
             return
-        if outcome is Outcome.ACKNOWLEDGED or outcome is Outcome.SENT:
-            self.stats.acknowledged += outcome is Outcome.ACKNOWLEDGED
+        if outcome is Outcome.ACKNOWLEDGED:
+            self.stats.acknowledged += 1
+        elif outcome is Outcome.SENT:
+            pass  # nothing will say what became of it
         elif outcome is Outcome.REJECTED:
             self.stats.rejected += 1
             log.warning("%s rejected: %s", command.line, reason)
