@@ -65,7 +65,7 @@ def test_velocities_make_the_samples_a_smooth_curve_with_those_slopes():
     base = np.degrees(np.arctan2(path.points[:, 1], path.points[:, 0]))
     # Starting and ending at rest, moving fastest in the middle (cubic), through both ends.
     steps = np.abs(np.diff(base))
-    assert steps[0] < steps[len(steps) // 2] > steps[-1]
+    assert steps[0] < 0.5 * steps[len(steps) // 2] > steps[-1] * 2
     linear = joint_path(model, list(DRIVEN_JOINTS), q, None, [0.0, 2.0], HOME)
     assert path.points[-1] == pytest.approx(linear.points[-1], abs=1e-9)
 

@@ -79,8 +79,11 @@ def test_a_move_joined_to_a_running_one_keeps_the_arm_where_it_is():
     arm.plan(start + [10.0, 0.0, 0.0], 0.0, block=Block(10.0, 20.0, 200.0, 0.0))
     clock.t += 0.3
     before = arm.commanded_angles()
+    running = arm.queued_motions()[0]
+    speed = running.profile.speed_at(arm.now() - running.start)
     arm.plan(start + [20.0, 0.0, 0.0], 0.0, block=Block(10.0, 20.0, 200.0, 20.0))
     assert arm.commanded_angles() == pytest.approx(before, abs=1e-9)
+    assert arm.queued_motions()[0].profile.entry == pytest.approx(speed)  # and keeps its speed
     clock.t += 0.01
     assert arm.commanded_angles()[0] > before[0]
     clock.t += 10.0
