@@ -163,8 +163,7 @@ class Follower:
                 if self._last_sent is not None:
                     a = self._last_sent
                 distance = float(np.linalg.norm(b - a))
-                if distance < 1e-3:  # standing still: nothing to send, the time passes
-                    self._queued_until = max(self._queued_until, begins) + dt
+                if distance < 1e-3:  # standing still: nothing to send; the arm stands idle, queued nothing
                     continue
                 feed = driver._feed(a, b, distance / dt * 60.0)
                 if untracked:
