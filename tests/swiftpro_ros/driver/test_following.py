@@ -131,4 +131,20 @@ def test_a_move_after_a_replaced_path_lands_where_it_was_sent(rig):
     target = np.array([180.0, -40.0, 80.0])
     driver.move_to(*target, wait=True)
     wait_for(lambda: not arm.is_moving(), 5.0, "the arm at rest")
-    assert np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm]) == pytest.approx(target, abs=0.3)
+    # Read now (a report can be from the last moment of the motion).
+    assert driver.reached_point() == pytest.approx(target, abs=0.3)
+
+
+def test_after_a_standstill_in_the_path_the_arm_goes_on_at_its_time_not_early(rig):
+    _, arm, driver, follower = rig
+    start = np.array([220.0, -30.0, 100.0])
+    middle = start + [0.0, 30.0, 0.0]
+    driver.move_to(*start, wait=True)
+    # 1 s to the middle, 1 s standing there, 1 s on: the moves after the standstill must not start
+    # while the arm still waits, however early they could be sent.
+    job = follower.follow(cartesian_path(driver.model, [start, middle, middle, middle + [0.0, 30.0, 0.0]],
+                                         [0.0, 1.0, 2.0, 3.0], start))
+    assert job.wait(20.0) is Outcome.SUCCEEDED, job.message
+    second_leg = [p for p in job.samples if 2.3 < p.elapsed_s < 2.9]
+    assert len(second_leg) > 5
+    assert abs(np.mean([p.lateness_s for p in second_leg])) < 0.05

@@ -29,7 +29,7 @@ def rig(tmp_path_factory):
         client = ActionClient(node, FollowJointTrajectory, "swiftpro_driver/follow_joint_trajectory")
         spin_until(executor, client.server_is_ready, 30.0, "the follow_joint_trajectory action server")
         wait_first_state(node, executor)
-        yield arm, node, executor, client
+        yield arm, node, executor, client, port
 
 
 def goal_to(angles_list, seconds_list, names=DRIVEN_JOINTS) -> FollowJointTrajectory.Goal:
@@ -52,7 +52,7 @@ def send(executor, client, goal, feedback=None):
 
 
 def test_a_goal_is_followed_with_feedback_and_succeeds(rig):
-    arm, node, executor, client = rig
+    arm, node, executor, client, port = rig
     start = arm.encoder_angles()
     end = start + [-12.0, -6.0, 5.0]
     feedback = []
@@ -69,7 +69,7 @@ def test_a_goal_is_followed_with_feedback_and_succeeds(rig):
 
 
 def test_a_goal_naming_other_joints_is_refused_as_invalid_joints(rig):
-    arm, node, executor, client = rig
+    arm, node, executor, client, port = rig
     before = arm.commanded_angles()
     goal = goal_to([arm.encoder_angles()], [1.0], names=("Joint1", "Joint2", "Joint3"))
     handle = send(executor, client, goal)
@@ -81,13 +81,15 @@ def test_a_goal_naming_other_joints_is_refused_as_invalid_joints(rig):
 
 
 def test_cancelling_a_goal_stops_the_arm_short_of_its_end(rig):
-    arm, node, executor, client = rig
+    arm, node, executor, client, port = rig
     start = arm.encoder_angles()
     handle = send(executor, client, goal_to([start + [40.0, 0.0, 0.0]], [4.0]))
     spin_until(executor, lambda: abs(arm.encoder_angles()[0] - start[0]) > 3.0, 10.0, "the arm under way")
+    port.line_log = []
     cancel = handle.cancel_goal_async()
     spin_until(executor, cancel.done, 20.0, "the cancel's answer")
     result = handle.get_result_async()
     spin_until(executor, result.done, 20.0, "the cancelled goal's result")
     spin_until(executor, lambda: not arm.is_moving(), 10.0, "the arm at rest")
     assert abs(arm.encoder_angles()[0] - start[0]) < 30.0
+    assert any(line.endswith("M2000") for _, line in port.line_log)  # a quick stop, not only no more moves
