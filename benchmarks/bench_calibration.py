@@ -29,6 +29,7 @@ from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 from swiftpro_ros.sim.dataset import measured_points
@@ -80,7 +81,7 @@ def data_set(truth: Geometry, errors: UnmodelledErrors, poses: int, seed: int) -
     return data.subset(np.arange(poses)), data.subset(np.arange(poses, poses + 2000))
 
 
-def ours(train: PoseData, folds: int = 5):
+def ours(train: PoseData, folds: int | None = None):
     """What ``swiftpro_calibrate fit`` does (the one pipeline), in this process."""
     with tempfile.TemporaryDirectory() as folder:
         return calibrate(train, FitOptions(), Path(folder) / "calibration.yaml", folds=folds)
@@ -110,7 +111,8 @@ def accuracy(seeds=(3, 7, 42), poses: int = 300) -> None:
 
 
 def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
-    print("verdict: the 5-fold held-out RMS the report prints vs the true RMS on 2000 new poses")
+    print("verdict: the k-fold held-out RMS the report prints (10 folds, repeated on fresh partitions, below 1000 "
+          "poses; else 5) vs the true RMS on 2000 new poses")
     worst, worst_from_300, refused = 0.0, 0.0, 0
     for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
         for n in sizes:
@@ -129,12 +131,39 @@ def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
                 worst = max(worst, abs(figure / true - 1.0))
                 if n >= 300:
                     worst_from_300 = max(worst_from_300, abs(figure / true - 1.0))
-                line += (f"  seed {seed}: {figure:.4f} vs {true:.4f} mm ({100 * (figure / true - 1):+.0f} %, "
+                line += (f"  seed {seed}: {figure:.4f} (+-{done.validation.rms_after_se_mm:.4f}) vs {true:.4f} mm "
+                         f"({100 * (figure / true - 1):+.0f} %, "
                          f"{done.result.iterations} it{'' if done.result.converged else ' NOT converged'})")
             print(line)
             sys.stdout.flush()
     print(f"  worst: {100 * worst:.0f} % off the true held-out error (target <= 25 %); from 300 poses up "
           f"{100 * worst_from_300:.0f} %; {refused} data sets refused as no arm")
+
+
+def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
+    """The figure's spread where it is widest: many arms of few poses each (the three kinds of arm,
+    ``arms`` seeds of each, seeds the benchmark's other parts do not use)."""
+    print(f"verdict on {poses} poses, {arms} arms of each kind (seeds 100..): how often the figure is within 25 % of "
+          "the true error, and within two of its standard errors")
+    for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
+        off, covered, refused = [], 0, 0
+        for seed in range(100, 100 + arms):
+            truth, errors = arm(kind, seed, scale), drawn(seed)
+            try:
+                train, test = data_set(truth, errors, poses, seed)
+                done = ours(train)
+            except (CalibrationError, LoopClosureError):  # no arm there, or refused as no arm: not a verdict
+                refused += 1
+                continue
+            true = held_out_rms(done.result.estimate, test)
+            off.append(done.validation.rms_after_mm / true - 1.0)
+            covered += abs(done.validation.rms_after_mm - true) <= 2 * done.validation.rms_after_se_mm
+        off = np.array(off)
+        print(f"  {kind} x{scale:g}: {len(off)} arms ({refused} refused or jammed): within 25 % on "
+              f"{100 * np.mean(np.abs(off) <= 0.25):.0f} %, mean {100 * off.mean():+.0f} %, spread (sd) "
+              f"{100 * off.std():.0f} %, worst {100 * np.abs(off).max():.0f} %; true error within two standard errors "
+              f"on {100 * covered / len(off):.0f} %")
+        sys.stdout.flush()
 
 
 def write_csv(path: Path, n: int, seed: int = 42, scale: float = 4.0) -> None:
@@ -260,6 +289,7 @@ def versus_scipy(sizes=(2000, 10000), data_seeds=(2, 5, 8)) -> None:
 if __name__ == "__main__":
     accuracy()
     verdict()
+    small_data_verdict()
     process()
     versus_scipy()
     speed()

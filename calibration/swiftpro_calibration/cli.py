@@ -116,7 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "alone), or a comma-separated list of: " + ", ".join(TERMS))
     f.add_argument("--surfaces", metavar="FILE", help="what is known of the surfaces and templates of contact and "
                    "hole poses (YAML: blocks' heights, the seat); default every surface an unknown plane")
-    f.add_argument("--folds", type=int, default=5, help="k-fold validation (0 = none)")
+    f.add_argument("--folds", type=int, default=None,
+                   help="k of the k-fold validation (0 = none; default 10 below 1000 poses, else 5; repeated on "
+                   "fresh partitions below 1000 poses)")
     f.add_argument("--mode", type=int, default=0, choices=range(4), help="end-effector mode of the data")
     f.add_argument("--quiet", action="store_true", help="no progress lines")
     f.set_defaults(run=cmd_fit)

@@ -15,7 +15,7 @@ from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.report import check_plausible, report_lines, write_calibration
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
 from swiftpro_calibration.terms import TermChoice, select_terms, start_of
-from swiftpro_calibration.validation import Validation, cross_validate
+from swiftpro_calibration.validation import Validation, cross_validate, default_folds
 from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
@@ -80,12 +80,13 @@ def covered_volume(result: FitResult, data: PoseData) -> str:
             "extrapolates from a slab of poses, and the predicted uncertainty over the workspace does not say so")
 
 
-def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode = Mode.NORMAL, folds: int = 5,
+def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode = Mode.NORMAL, folds: int | None = None,
               plots_dir: str | Path | None = None, source: str = "", progress: Progress | None = None,
               terms: tuple[str, ...] | None = None) -> Calibration:
     """Choose the non-geometric terms by held-out error (``terms`` None; else exactly those), fit,
     refuse a geometry no arm can be (``CalibrationError``, nothing written), validate on ``folds``
-    held-out folds (0: none; skipped when there are too few poses), predict the accuracy over the
+    held-out folds (None: ``default_folds``; 0: none; skipped when there are too few poses), repeated on
+    small data sets (``validation.repeats_for``), predict the accuracy over the
     workspace, draw the figures, write the file atomically."""
     say = progress or (lambda _line: None)
     result, choice = fit_choosing_terms(data, options, terms, progress, mode)
@@ -94,6 +95,7 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
     options = replace(options, terms=result.terms)
     check_plausible(result, mode)  # before anything else: nothing to validate or write
     validation = None
+    folds = default_folds(len(data)) if folds is None else folds
     if folds and len(data) >= 2 * folds:
         say(f"validating: {folds}-fold cross-validation")
         # Each fold refits the chosen model (terms, free set) from the whole data's solution, to

@@ -1,4 +1,15 @@
-"""Held-out validation: fit on some poses, measure the position error on the others."""
+"""Held-out validation: fit on some poses, measure the position error on the others.
+
+On small data sets one partition into folds is itself a noisy draw: which poses happen to be held
+out together moves the figure by tens of percent. So the k-fold is repeated on fresh partitions
+until about ``HELD_OUT_PREDICTIONS`` predictions were made (at most ``MAX_REPEATS`` times), and each
+pose's squared error is the mean over its repeats. Measured on 40-pose data sets of the simulated
+arm (57 arms, near and far from nominal, benchmarks/bench_calibration.py): one 5-fold partition put
+the figure within 25 % of the true error on new poses on 71-82 % of them, 10 folds repeated 5 times
+on 87 %. What remains is no partition's doing: a k-fold estimates the error that fits of this many
+poses make, not this fit's own (Bates, Hastie & Tibshirani 2023, "Cross-validation: what does it
+estimate and how well does it do it?"), and on 40 poses those differ by ~20 %; the figure's standard
+error says how far it can be off."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -13,6 +24,25 @@ from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 
 
+HELD_OUT_PREDICTIONS = 1000
+MAX_REPEATS = 5
+SMALL_DATA_POSES = 1000  # below this, 10 folds by default (each fit then sees 90 % of the poses), else 5
+# Below this many poses the figure is what fits of that size make on average, and this fit's own error
+# was 20-40 % off it on a quarter of the simulated arms (benchmarks/bench_calibration.py); from 300 poses
+# up within a few percent.
+TRUSTED_FIGURE_POSES = 300
+
+
+def default_folds(poses: int) -> int:
+    """k when the user did not choose: 10 on small data sets, 5 where refits cost time."""
+    return 10 if poses < SMALL_DATA_POSES else 5
+
+
+def repeats_for(poses: int) -> int:
+    """How often the k-fold is repeated on fresh partitions of ``poses`` poses."""
+    return int(min(MAX_REPEATS, max(1, -(-HELD_OUT_PREDICTIONS // max(poses, 1)))))
+
+
 @dataclass(frozen=True)
 class Validation:
     folds: int
@@ -20,15 +50,23 @@ class Validation:
     max_before_mm: float
     rms_after_mm: float  # held-out error of the calibrated model
     max_after_mm: float
-    unconverged_folds: int = 0  # folds whose refit did not reach its minimum
+    unconverged_folds: int = 0  # folds whose refit did not reach its minimum (over all repeats)
+    repeats: int = 1  # partitions into folds, each a full k-fold
+    rms_after_se_mm: float = 0.0  # standard error of rms_after_mm, from the spread of the poses' errors
+    poses: int = 0  # poses validated (0: not said)
 
     def line(self) -> str:
-        text = (f"held-out ({self.folds}-fold) position error: before RMS {self.rms_before_mm:.3f} mm, "
-                f"max {self.max_before_mm:.3f} mm; after RMS {self.rms_after_mm:.3f} mm, "
-                f"max {self.max_after_mm:.3f} mm ({self.rms_before_mm / self.rms_after_mm:.0f}x lower)")
+        runs = f"{self.folds}-fold" + (f", {self.repeats} partitions" if self.repeats > 1 else "")
+        text = (f"held-out ({runs}) position error: before RMS {self.rms_before_mm:.3f} mm, "
+                f"max {self.max_before_mm:.3f} mm; after RMS {self.rms_after_mm:.3f} mm "
+                f"(+-{self.rms_after_se_mm:.4f}), max {self.max_after_mm:.3f} mm "
+                f"({self.rms_before_mm / self.rms_after_mm:.0f}x lower)")
         if self.unconverged_folds:
-            text += (f"; {self.unconverged_folds} of {self.folds} folds did not converge: the figure is "
-                     f"not to be trusted")
+            text += (f"; {self.unconverged_folds} of {self.folds * self.repeats} folds did not converge: the "
+                     f"figure is not to be trusted")
+        elif 0 < self.poses < TRUSTED_FIGURE_POSES:
+            text += (f"; from {self.poses} poses this is the error fits of that many poses make, this fit's own can "
+                     f"be 20-40 % off it: {TRUSTED_FIGURE_POSES} poses make the figure good to a few percent")
         return text
 
 
@@ -46,28 +84,42 @@ def held_out_errors(result: FitResult, train: PoseData, test: PoseData, options:
     return np.linalg.norm(before, axis=1), np.linalg.norm(after, axis=1)
 
 
-def cross_validate(data: PoseData, options: FitOptions, folds: int = 5, seed: int = 0,
+def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None, seed: int = 0,
                    free: list[str] | None = None, start: Geometry | None = None,
-                   start_corrections: Corrections = NONE) -> Validation:
-    """k-fold: every pose is predicted once by a fit that did not see it. Each fold is a full refit
-    to its own minimum; ``start`` (the whole data's solution) only saves its iterations from nominal."""
+                   start_corrections: Corrections = NONE, repeats: int | None = None) -> Validation:
+    """k-fold (``folds`` None: ``default_folds``), repeated ``repeats`` times on fresh partitions
+    (None: ``repeats_for``): every pose is predicted once per partition by a fit that did not see it.
+    Each fold is a full refit to its own minimum; ``start`` (the whole data's solution) only saves its
+    iterations from nominal."""
+    folds = default_folds(len(data)) if folds is None else folds
+    repeats = repeats_for(len(data)) if repeats is None else repeats
     if folds < 2:
         raise CalibrationError("cross-validation needs at least 2 folds")
+    if repeats < 1:
+        raise CalibrationError("cross-validation needs at least one partition into folds")
     if len(data) < 2 * folds:
         raise CalibrationError(f"{len(data)} poses are too few for {folds}-fold validation")
-    order = np.random.default_rng(seed).permutation(len(data))
-    before, after = np.empty(len(data)), np.empty(len(data))
+    before, after = np.empty(len(data)), np.zeros(len(data))
     fold_options = replace(options, analyse=False) if free is None else replace(options, free=tuple(free), analyse=False)
     unconverged = 0
-    for k in range(folds):
-        test_index = order[k::folds]
-        train_index = np.setdiff1d(order, test_index)
-        train, test = data.subset(train_index), data.subset(test_index)
-        if free is not None:  # a surface or placement this fold never saw is no unknown of its fit
-            names = Problem(train, options.identify_tracker, options.terms, options.setups, options.prior).names
-            fold_options = replace(fold_options, free=tuple(n for n in free if n in names))
-        result = fit(train, fold_options, start=start, start_corrections=start_corrections)
-        unconverged += not result.converged
-        before[test_index], after[test_index] = held_out_errors(result, train, test, options)
-    return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()),
-                      float(np.sqrt(np.mean(after ** 2))), float(after.max()), unconverged)
+    rng = np.random.default_rng(seed)
+    for _ in range(repeats):
+        order = rng.permutation(len(data))
+        for k in range(folds):
+            test_index = order[k::folds]
+            train_index = np.setdiff1d(order, test_index)
+            train, test = data.subset(train_index), data.subset(test_index)
+            if free is not None:  # a surface or placement this fold never saw is no unknown of its fit
+                names = Problem(train, options.identify_tracker, options.terms, options.setups, options.prior).names
+                fold_options = replace(fold_options, free=tuple(n for n in free if n in names))
+            result = fit(train, fold_options, start=start, start_corrections=start_corrections)
+            unconverged += not result.converged
+            # The nominal model has nothing fitted but the frame: one partition says what it does.
+            held_before, held_after = held_out_errors(result, train, test, options)
+            before[test_index] = held_before
+            after[test_index] += held_after ** 2 / repeats
+    rms = float(np.sqrt(np.mean(after)))
+    # The mean of n poses' squared errors has the standard error std / sqrt(n); the RMS half its share.
+    se = float(np.std(after, ddof=1) / np.sqrt(len(data)) / (2.0 * rms)) if rms > 0 else 0.0
+    return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()), rms,
+                      float(np.sqrt(after.max())), unconverged, repeats, se, len(data))

@@ -31,7 +31,7 @@ def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_c
     result = run("fit", data_csv, "--out", out, "--plots", tmp_path / "plots")
     assert result.returncode == 0, result.stderr
     assert "iteration 1:" in result.stderr  # progress while it runs
-    assert "held-out (5-fold) position error" in result.stdout
+    assert "held-out (10-fold, 5 partitions) position error" in result.stdout  # 200 poses: small data
     assert "calibrability C = cond(J^T J)" in result.stdout and "near-null direction" in result.stdout
     calibration = yaml.safe_load(out.read_text())["calibration"]
     assert set(calibration["held_fixed"])

@@ -155,7 +155,7 @@ def test_the_command_line_fits_contacts_and_holes_with_a_surfaces_file(tmp_path,
                              "--surfaces", str(tmp_path / "surfaces.yaml"), "--out", str(tmp_path / "cal.yaml"),
                              "--quiet"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
-    assert "held-out (5-fold)" in result.stdout and "cannot see" in result.stdout
+    assert "held-out (10-fold" in result.stdout and "cannot see" in result.stdout
     assert "the data cover heights -9" in result.stdout  # the table at -95, the block's top at -70
     written = yaml.safe_load((tmp_path / "cal.yaml").read_text())
     assert {"table_height_mm", "template_on_block_x_mm"} <= set(written["setup"])

@@ -5,7 +5,7 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.collecting import read_plan_rows
 from swiftpro_calibration.data import read_csv
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
-from swiftpro_calibration.solver import FitOptions
+from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_calibration.validation import cross_validate
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
@@ -21,6 +21,44 @@ def test_cross_validation_predicts_held_out_poses_20_times_better(poses):
 def test_cross_validation_needs_enough_poses(poses):
     with pytest.raises(CalibrationError, match="too few for 5-fold"):
         cross_validate(poses.subset(np.arange(8)), FitOptions(), folds=5)
+
+
+def test_small_data_sets_get_ten_folds_and_several_partitions_large_ones_five_folds_once():
+    from swiftpro_calibration.validation import default_folds, repeats_for
+
+    assert (default_folds(40), repeats_for(40)) == (10, 5)
+    assert (default_folds(300), repeats_for(300)) == (10, 4)
+    assert (default_folds(10_000), repeats_for(10_000)) == (5, 1)
+
+
+def test_repeated_partitions_make_the_figure_depend_less_on_which_poses_are_held_out_together(realistic_poses):
+    from swiftpro_calibration.pipeline import fit_choosing_terms
+
+    data = realistic_poses.subset(np.arange(40))
+    result, _ = fit_choosing_terms(data, FitOptions(), None)
+    options = FitOptions(terms=result.terms)
+
+    def figures(repeats: int) -> np.ndarray:
+        return np.array([cross_validate(data, options, 10, seed=seed, free=result.free, start=result.estimate.geometry,
+                                        start_corrections=result.estimate.corrections, repeats=repeats).rms_after_mm
+                         for seed in range(12)])
+
+    once, repeated = figures(1), figures(5)
+    assert np.std(repeated) < 0.75 * np.std(once)  # sqrt(1/5) = 0.45 if the partition were all of it
+
+
+def test_the_figure_s_standard_error_shrinks_with_more_poses_and_is_printed(realistic_poses):
+    def validated(count: int):
+        data = realistic_poses.subset(np.arange(count))
+        result = fit(data)
+        return cross_validate(data, FitOptions(), 5, free=result.free, start=result.estimate.geometry, repeats=1)
+
+    few, many = validated(40), validated(400)
+    assert 0 < many.rms_after_se_mm < few.rms_after_se_mm
+    assert few.rms_after_se_mm < few.rms_after_mm  # a standard error, not the spread of single poses
+    assert f"(+-{few.rms_after_se_mm:.4f})" in few.line()
+    assert "from 40 poses this is the error fits of that many poses make" in few.line()
+    assert "fits of that many" not in many.line()
 
 
 def test_candidates_are_reachable_with_a_margin():

@@ -133,7 +133,7 @@ def test_calibrate_calls_the_node_prints_the_report_and_the_driver_takes_the_fil
     (folder / "poses.csv").write_text(PoseData(angles, measured_points(perturbed_geometry(7), angles, 0.02)).to_csv())
     result = swiftpro("calibrate", str(folder / "poses.csv"), "--out", str(folder / "mine.yaml"))
     assert result.returncode == 0, result.stderr
-    assert "held-out (5-fold) position error" in result.stdout and "the driver now uses it" in result.stdout
+    assert "held-out (10-fold" in result.stdout and "the driver now uses it" in result.stdout
     assert swiftpro("param", "get", "swiftpro_driver", "calibration_file").stdout.strip() == str(folder / "mine.yaml")
     one_line_failure(swiftpro("calibrate", str(folder / "absent.csv")), "cannot read")
 

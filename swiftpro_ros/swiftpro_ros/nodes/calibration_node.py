@@ -37,7 +37,8 @@ class CalibrationNode(Node):
         self.recorder = declare(self, "recorder_node", "swiftpro_recorder",
                                 "recorder whose last recording (output_dir/poses.csv) a request without a dataset uses "
                                 "(in this node's namespace unless absolute)")
-        self.folds = declare(self, "folds", 5, "k of the k-fold held-out validation (0 = none)", 0, 20)
+        self.folds = declare(self, "folds", -1, "k of the k-fold held-out validation (0 = none; -1 = 10 below 1000 poses, "
+                             "else 5; repeated on fresh partitions below 1000 poses)", -1, 20)
         self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
         self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
         self.fixed = declare(self, "fixed", "", "parameters held at nominal, comma-separated (empty = none)")
@@ -95,7 +96,7 @@ class CalibrationNode(Node):
                                  max_std=self.max_std or None,
                                  setups=Setups.load(self.surfaces) if self.surfaces else None)
             data = load_poses(dataset)
-            done = calibrate(data, options, output, Mode(self.mode), self.folds, self.plots_dir or None, dataset,
+            done = calibrate(data, options, output, Mode(self.mode), None if self.folds < 0 else self.folds, self.plots_dir or None, dataset,
                              progress=lambda line: self.get_logger().info(line), terms=parse_terms(self.terms))
             result, validation, path = done.result, done.validation, done.path
         except (CalibrationError, SwiftproError) as error:
