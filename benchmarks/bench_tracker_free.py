@@ -88,15 +88,19 @@ def as_data(v: sc.Visits) -> PoseData:
     return PoseData(v.angles_deg, None, v.surface, v.grid_mm, v.template)
 
 
-def working_volume(truth: Geometry, errors, seed: int, count: int = 2000) -> tuple[np.ndarray, np.ndarray]:
-    """Readings and true tool points of poses from the table to 10 mm above the block."""
+def working_volume(truth: Geometry, errors, seed: int, count: int = 2000,
+                   exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Readings and true tool points of poses from the table to 10 mm above the block; ``exact``:
+    the encoders' readings before their 12-bit steps (the joints as the model sees them when the arm
+    is sent there; one 12-bit reading alone puts a floor of ~0.13 mm under any model's error)."""
     rng = np.random.default_rng(900 + seed)
     xy = sc.table_targets(3 * count, rng)
     table = SCENE.table.z(xy[:, 0], xy[:, 1])
     z = table + rng.uniform(0.0, SCENE.blocks["block"].height_mm + 10.0, len(xy))
     ok = firmware.reach(xy[:, 0], xy[:, 1], z) == firmware.Reach.OK
     joints = np.column_stack(firmware.ik(xy[ok, 0], xy[ok, 1], z[ok]))[:count]
-    return sc.readings_of(joints, errors), sc.true_tool(truth, errors, joints)
+    readings = joints + errors.encoder_error_deg(joints) if exact else sc.readings_of(joints, errors)
+    return readings, sc.true_tool(truth, errors, joints)
 
 
 def aligned_rms(estimate: Estimate, readings: np.ndarray, truth_points: np.ndarray) -> float:
@@ -119,6 +123,7 @@ def main() -> None:
         for seed in (3, 7):
             truth, errors = arm(kind_of_arm, seed, scale), drawn(seed)
             readings, truth_points = working_volume(truth, errors, seed)
+            exact, _ = working_volume(truth, errors, seed, exact=True)
             before = aligned_rms(Estimate(Geometry.nominal()), readings, truth_points)
             figures = []
             for kind in ("contacts", "template", "both"):
@@ -127,7 +132,12 @@ def main() -> None:
                 after = aligned_rms(done.result.estimate, readings, truth_points)
                 worst_gain = min(worst_gain, before / after) if kind == "both" else worst_gain
                 verdict = done.validation.rms_after_mm if done.validation else float("nan")
-                figures.append(f"{kind} {after:.3f} mm (k-fold residual {verdict:.3f})")
+                predicted = float(np.sqrt(np.mean(done.accuracy.recorded_mm ** 2)))
+                figures.append(f"{kind} {after:.3f} mm (k-fold residual {verdict:.3f}, predicted {predicted:.3f})")
+                if kind == "both":
+                    model = aligned_rms(done.result.estimate, exact, truth_points)
+                    unmodelled = aligned_rms(Estimate(Geometry.nominal()), exact, truth_points)
+                    figures.append(f"both from exact angles {model:.3f} mm (uncalibrated {unmodelled:.3f})")
             data = as_data(planned_visits(truth, errors, seed))
             done = run(data, FitOptions(setups=SETUPS))
             figures.append(f"both, planned {aligned_rms(done.result.estimate, readings, truth_points):.3f} mm")

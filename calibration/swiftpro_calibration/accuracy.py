@@ -3,7 +3,13 @@ from the parameters' covariance (first order), over the poses the data had and o
 firmware lets the arm reach; and where the calibration extrapolates (far from every recorded pose).
 
 It is the part of the error the noise leaves in the parameters; what the model does not hold (a
-real arm's unmodelled errors) comes on top and shows in the held-out figure instead."""
+real arm's unmodelled errors) comes on top and shows in the held-out figure instead.
+
+Contacts and holes define no external frame: where the base's zero or the shoulder's height is,
+they cannot say, and the prior alone holds those (to millimetres). That is no error of the tool
+relative to the table, so for such data the uncertainty is of the tool points up to a rigid motion
+of the whole set (the part of each pose's derivatives that a rotation and translation of all poses
+together could make is removed): the same measure as the error after the best rigid alignment."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,11 +33,14 @@ class Accuracy:
     workspace_poses: np.ndarray  # (N, 3) drive angles over the reachable workspace
     workspace_mm: np.ndarray  # 1-sigma uncertainty at each of them
     outside: np.ndarray  # (N,) bool: farther than EXTRAPOLATION_DEG from every recorded pose
+    rigid_motion_removed: bool = False  # up to a rigid motion of the whole (data without an external frame)
 
     def lines(self) -> list[str]:
         inside = self.workspace_mm[~self.outside]
         worst = self.workspace_poses[int(np.argmax(self.workspace_mm))]
-        text = [f"predicted tool-position uncertainty (1 sigma, from the parameters' covariance): "
+        frame = ", up to a rigid motion of the whole: these data define no external frame" \
+            if self.rigid_motion_removed else ""
+        text = [f"predicted tool-position uncertainty (1 sigma, from the parameters' covariance{frame}): "
                 f"at the recorded poses RMS {_rms(self.recorded_mm):.4f} mm, max {self.recorded_mm.max():.4f} mm; "
                 f"over the reachable workspace RMS {_rms(self.workspace_mm):.4f} mm, max "
                 f"{self.workspace_mm.max():.4f} mm (at B {worst[0]:.0f} L {worst[1]:.0f} R {worst[2]:.0f} deg)"]
@@ -56,10 +65,26 @@ def reachable_poses(step_deg: float = 10.0) -> np.ndarray:
     return poses[firmware.joint_reach(*poses.T) == firmware.Reach.OK]
 
 
-def uncertainty_mm(result: FitResult, poses: np.ndarray) -> np.ndarray:
+def without_rigid_motion(j: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N, 3, n) derivatives of N points less what a rigid motion of all N together could do:
+    their least-squares projection onto translations and small rotations about the points' centre."""
+    x, y, z = (points - points.mean(axis=0)).T
+    motion = np.zeros((len(points), 3, 6))
+    motion[:, :, :3] = np.eye(3)
+    # omega x p, omega = (wx, wy, wz) in columns 3..5
+    motion[:, 0, 4], motion[:, 0, 5] = z, -y
+    motion[:, 1, 3], motion[:, 1, 5] = -z, x
+    motion[:, 2, 3], motion[:, 2, 4] = y, -x
+    flat_motion, flat_j = motion.reshape(-1, 6), j.reshape(-1, j.shape[2])
+    coefficients = np.linalg.lstsq(flat_motion, flat_j, rcond=None)[0]
+    return (flat_j - flat_motion @ coefficients).reshape(j.shape)
+
+
+def uncertainty_mm(result: FitResult, poses: np.ndarray, rigid_motion_removed: bool = False) -> np.ndarray:
     """1-sigma tool-position uncertainty at each pose: sqrt(trace(J C J^T)), J the tool point's
     derivatives by the free parameters of the arm's model (geometry and terms; not the tracker's
-    frame, which is not the arm's), C their covariance."""
+    frame, which is not the arm's), C their covariance; ``rigid_motion_removed``: of the poses' tool
+    points up to a rigid motion of them all (``without_rigid_motion``)."""
     problem = Problem(PoseData(poses, np.zeros((len(poses), 3))), terms=result.terms)
     free = [name for name in result.free if name in problem.names]
     if result.covariance is None or not free:
@@ -67,18 +92,23 @@ def uncertainty_mm(result: FitResult, poses: np.ndarray) -> np.ndarray:
     index = [result.free.index(name) for name in free]
     covariance = result.covariance[np.ix_(index, index)]
     estimate = Estimate(result.estimate.geometry, corrections=result.estimate.corrections)
-    _, jac = problem.predict(estimate, derivatives=True)
+    points, jac = problem.predict(estimate, derivatives=True)
     columns = [problem.names.index(name) for name in free]
     j = jac.per_pose()[:, :, columns]  # (N, 3, n)
+    if rigid_motion_removed and len(poses) > 2:
+        j = without_rigid_motion(j, points)
     return np.sqrt(np.maximum(np.einsum("pin,pin->p", j @ covariance, j), 0.0))
 
 
-def predicted_accuracy(result: FitResult, recorded: np.ndarray) -> Accuracy:
+def predicted_accuracy(result: FitResult, recorded: np.ndarray, rigid_motion_removed: bool = False) -> Accuracy:
+    """At the recorded poses and over the reachable workspace; ``rigid_motion_removed`` for data
+    that define no external frame (contacts and holes only)."""
     workspace = reachable_poses()
     # The base angle does not count, so only the grid's few (L, R) pairs need a distance.
     arms, which = np.unique(workspace[:, 1:], axis=0, return_inverse=True)
     sample = recorded[::max(1, len(recorded) // 5000), 1:]
     nearest = np.array([np.sqrt(np.min(np.sum((sample - arm) ** 2, axis=1))) for arm in arms])
     distance = nearest[np.ravel(which)]
-    return Accuracy(uncertainty_mm(result, recorded), workspace, uncertainty_mm(result, workspace),
-                    distance > EXTRAPOLATION_DEG)
+    return Accuracy(uncertainty_mm(result, recorded, rigid_motion_removed), workspace,
+                    uncertainty_mm(result, workspace, rigid_motion_removed), distance > EXTRAPOLATION_DEG,
+                    rigid_motion_removed)

@@ -106,7 +106,8 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
                                         start_corrections=result.estimate.corrections)
         except CalibrationError as error:  # the fit stands; only its verdict cannot be had
             say(f"no {folds}-fold validation: {error}")
-    accuracy = predicted_accuracy(result, data.angles_deg)
+    # Points from a tracker fix the frame; contacts and holes alone do not (nor does the prior, really).
+    accuracy = predicted_accuracy(result, data.angles_deg, rigid_motion_removed=not data.is_point.any())
     plots: list[Path] = []
     if plots_dir:
         from swiftpro_calibration.plots import accuracy_plot, parameter_plot, residual_plot

@@ -27,6 +27,8 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of
 # The prior's spread per kind of parameter (a quarter of what plausibility allows: a real arm's
 # part is within a few of these), and the noise scale it is weighed against (the 12-bit readings').
 PRIOR_SIGMA = {"length": 2.0, "axis": 2.0, "angle": 2.5, "tool": 15.0}
+# ... and of a non-geometric term's values (deg; toward 0: a quarter of plausibility's 3 deg).
+PRIOR_CORRECTION_DEG = 0.75
 PRIOR_SCALE_MM = 0.1
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
 DEG = np.pi / 180.0
@@ -195,7 +197,9 @@ class Problem:
         # A prior toward nominal (None: with setup data, whose thin slab near the table leaves whole
         # families of mechanisms fitting it): residual rows after the poses', one per geometry name.
         self.prior = data.has_setups if prior is None else prior
-        self.prior_weights = PRIOR_SCALE_MM / np.array([PRIOR_SIGMA[kind_of(n)] for n in NAMES]) if self.prior else None
+        self.prior_weights = PRIOR_SCALE_MM / np.array([PRIOR_SIGMA[kind_of(n)] for n in NAMES]
+                                                       + [PRIOR_CORRECTION_DEG] * len(self.correction_names)) \
+            if self.prior else None
 
     def setup_rows(self) -> np.ndarray:
         """The setup poses in the order ``SetupModel`` takes them: contacts, then holes."""
@@ -314,12 +318,17 @@ class Problem:
         residual = points - self.measured
         if not self.prior:
             return residual, jac
-        # (value - nominal) / sigma_prior in units of PRIOR_SCALE_MM: a Gaussian prior for data of that noise.
-        prior = np.zeros((len(NAMES), 3))
-        prior[:, 0] = (estimate.geometry.values - Geometry.nominal().values) * self.prior_weights
+        # (value - nominal) / sigma_prior in units of PRIOR_SCALE_MM: a Gaussian prior for data of that
+        # noise, on the geometry and the terms (nominal 0: no term). The terms' columns follow the
+        # geometry's in ``names``, so row k is unknown k.
+        count = len(NAMES) + len(self.correction_names)
+        deviation = np.concatenate([estimate.geometry.values - Geometry.nominal().values,
+                                    [estimate.corrections[n] for n in self.correction_names]])
+        prior = np.zeros((count, 3))
+        prior[:, 0] = deviation * self.prior_weights
         if jac is not None:
-            block = np.zeros((3, len(self.names), len(NAMES)))
-            block[0, np.arange(len(NAMES)), np.arange(len(NAMES))] = self.prior_weights
+            block = np.zeros((3, len(self.names), count))
+            block[0, np.arange(count), np.arange(count)] = self.prior_weights
             jac = jac.with_prior(block)
         return np.vstack([residual, prior]), jac
 

@@ -106,7 +106,8 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
         document["calibration"]["predicted_accuracy_mm"] = {
             "recorded_poses_rms": _rms(accuracy.recorded_mm), "workspace_rms": _rms(accuracy.workspace_mm),
             "workspace_max": float(accuracy.workspace_mm.max()),
-            "workspace_share_extrapolated": float(np.mean(accuracy.outside))}
+            "workspace_share_extrapolated": float(np.mean(accuracy.outside)),
+            "up_to_rigid_motion": accuracy.rigid_motion_removed}
     if result.estimate.setup:  # the surfaces and template placements, in the model's frame
         document["setup"] = {name: float(v) for name, v in result.estimate.setup.items()}
     if "tracker_x_mm" in result.names:

@@ -3,7 +3,7 @@ the reachable workspace, and where the calibration extrapolates."""
 import numpy as np
 import pytest
 
-from swiftpro_calibration.accuracy import EXTRAPOLATION_DEG, predicted_accuracy
+from swiftpro_calibration.accuracy import EXTRAPOLATION_DEG, predicted_accuracy, without_rigid_motion
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.solver import fit
@@ -44,3 +44,14 @@ def test_poses_from_one_corner_leave_the_rest_of_the_workspace_extrapolated():
     assert accuracy.outside.mean() > 0.4
     assert np.median(accuracy.workspace_mm[accuracy.outside]) > np.median(accuracy.workspace_mm[~accuracy.outside])
     assert f"farther than {EXTRAPOLATION_DEG:g} deg" in "\n".join(accuracy.lines())
+
+
+def test_what_a_rigid_motion_of_all_points_does_is_removed_and_a_stretch_is_not():
+    points = np.random.default_rng(1).uniform(-200.0, 300.0, (50, 3))
+    rotation_about_z = np.cross([0.0, 0.0, 1.0], points)  # d(point)/d(angle) of a turn about z
+    translation = np.tile([1.0, -2.0, 0.5], (50, 1))
+    stretch = points - points.mean(axis=0)  # every point away from the centre: no rigid motion
+    j = np.stack([rotation_about_z + translation, stretch], axis=2)  # (N, 3, 2)
+    left = without_rigid_motion(j, points)
+    assert np.abs(left[:, :, 0]).max() < 1e-9 * np.abs(j[:, :, 0]).max()
+    assert np.linalg.norm(left[:, :, 1]) == pytest.approx(np.linalg.norm(stretch), rel=1e-9)

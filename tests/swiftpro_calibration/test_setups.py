@@ -270,3 +270,19 @@ def test_a_template_placement_on_two_surfaces_is_refused(data):
     both = tuple("on_table" if t == "on_block" else t for t in data.template)  # same name, block and table
     with pytest.raises(CalibrationError, match="a placement is on one surface"):
         Problem(PoseData(data.angles_deg, None, data.surface, data.grid_mm, both), setups=SETUPS)
+
+
+def test_the_predicted_accuracy_of_contacts_and_holes_is_of_the_tool_relative_to_the_table(data, truth):
+    from swiftpro_calibration.accuracy import predicted_accuracy, uncertainty_mm
+
+    result = fit(data, FitOptions(setups=SETUPS))
+    rng = np.random.default_rng(9)  # the slab aligned_error scores
+    xy = sc.table_targets(600, rng)
+    z = SCENE.table.z(xy[:, 0], xy[:, 1]) + rng.uniform(0.0, 35.0, len(xy))
+    ok = firmware.reach(xy[:, 0], xy[:, 1], z) == firmware.Reach.OK
+    joints = np.column_stack(firmware.ik(xy[ok, 0], xy[ok, 1], z[ok]))
+    predicted = float(np.sqrt(np.mean(uncertainty_mm(result, joints, rigid_motion_removed=True) ** 2)))
+    assert 0.5 < predicted / aligned_error(result.estimate, truth) < 2.0
+    # The frame these data cannot see is millimetres of the prior's: no error of the tool on the table.
+    assert np.sqrt(np.mean(uncertainty_mm(result, joints) ** 2)) > 10 * predicted
+    assert "up to a rigid motion of the whole" in predicted_accuracy(result, data.angles_deg, True).lines()[0]
