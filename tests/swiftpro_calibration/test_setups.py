@@ -156,6 +156,7 @@ def test_the_command_line_fits_contacts_and_holes_with_a_surfaces_file(tmp_path,
                              "--quiet"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert "held-out (10-fold" in result.stdout and "cannot see" in result.stdout
+    assert "up to a rigid motion of the whole" in result.stdout  # no frame: the tool relative to the table
     assert "the data cover heights -9" in result.stdout  # the table at -95, the block's top at -70
     written = yaml.safe_load((tmp_path / "cal.yaml").read_text())
     assert {"table_height_mm", "template_on_block_x_mm"} <= set(written["setup"])
@@ -286,3 +287,22 @@ def test_the_predicted_accuracy_of_contacts_and_holes_is_of_the_tool_relative_to
     # The frame these data cannot see is millimetres of the prior's: no error of the tool on the table.
     assert np.sqrt(np.mean(uncertainty_mm(result, joints) ** 2)) > 10 * predicted
     assert "up to a rigid motion of the whole" in predicted_accuracy(result, data.angles_deg, True).lines()[0]
+
+
+def test_the_prior_holds_non_geometric_terms_toward_none_with_contact_and_hole_data(data):
+    from dataclasses import replace as changed
+
+    from swiftpro_calibration.problem import PRIOR_CORRECTION_DEG, PRIOR_SCALE_MM
+    from swiftpro_ros.kinematics.corrections import Corrections
+
+    problem = Problem(data, terms=("encoder_base",), setups=SETUPS)
+    start = problem.initial_estimate()
+    moved = changed(start, corrections=Corrections({"base_encoder_cos_deg": 0.3, "base_encoder_sin_deg": 0.0}))
+    (at_start, _), (residual, jac) = problem.residuals(start), problem.residuals(moved, derivatives=True)
+    row = len(data) + problem.names.index("base_encoder_cos_deg")  # the prior's rows follow the poses'
+    assert at_start[row, 0] == 0.0
+    assert residual[row, 0] == pytest.approx(0.3 * PRIOR_SCALE_MM / PRIOR_CORRECTION_DEG)
+    # ... and its derivative is in the Jacobian the solver uses
+    k = problem.names.index("base_encoder_cos_deg")
+    prior_share = jac.normal()[k, k] - jac.normal(data_only=True)[k, k]
+    assert prior_share == pytest.approx((PRIOR_SCALE_MM / PRIOR_CORRECTION_DEG) ** 2)
