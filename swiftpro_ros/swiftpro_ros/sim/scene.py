@@ -22,6 +22,8 @@ from swiftpro_ros.sim.arm import ENCODER_STEP_DEG
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 
 DEG = np.pi / 180.0
+BRACKET_STEP_MM = 10.0  # a probing descent is looked for this far around the surface, then as many again
+MAX_BRACKET_STEPS = 5
 
 
 @dataclass(frozen=True)
@@ -133,7 +135,8 @@ def true_tool(truth: Geometry, errors: UnmodelledErrors, joints_deg: np.ndarray)
 
 def probed_joints(truth: Geometry, scene: Scene, surface: str, targets_xy: np.ndarray,
                   errors: UnmodelledErrors = NONE, seed: int = 0) -> np.ndarray:
-    """(N, 3) the joints where a descent over each target (firmware frame x, y) closes the tip switch.
+    """(M, 3) the joints where a descent over each target (firmware frame x, y) closes the tip switch
+    (M <= N: a target where the true linkage stops closing before the switch does is left out).
 
     The arm goes down the firmware's vertical line at the target; the steppers' angles are the
     firmware's IK of the commanded point, the joints lag them by the backlash of a descent, and the
@@ -151,13 +154,42 @@ def probed_joints(truth: Geometry, scene: Scene, surface: str, targets_xy: np.nd
         return angles + errors.backlash_lag_deg(going) if errors.any else angles
 
     def gap(z: np.ndarray) -> np.ndarray:
-        tool = true_tool(truth, errors, joints_at(z))
+        """The true tool's height above the surface less the spring's travel; NaN where the true
+        linkage cannot close at that commanded height."""
+        try:
+            tool = true_tool(truth, errors, joints_at(z))
+        except LoopClosureError:  # one pose's failure fails the batch: find which
+            return np.array([one(k, z[k]) for k in range(len(z))])
         return tool[:, 2] - plane.z(tool[:, 0], tool[:, 1]) + depth
 
-    # Within 10 mm of the surface: an arm is that close to its firmware model, and farther down a
-    # target could be where the true linkage no longer closes.
-    low, high = plane.z(xy[:, 0], xy[:, 1]) - 10.0, plane.z(xy[:, 0], xy[:, 1]) + 10.0
-    for _ in range(50):  # 20 mm / 2^50: far below any step
+    def one(k: int, z: float) -> float:
+        angles = np.column_stack(firmware.ik(xy[k:k + 1, 0], xy[k:k + 1, 1], np.array([z])))
+        going = angles - np.column_stack(firmware.ik(xy[k:k + 1, 0], xy[k:k + 1, 1], np.array([z + 0.5])))
+        try:
+            tool = true_tool(truth, errors, angles + errors.backlash_lag_deg(going) if errors.any else angles)[0]
+        except LoopClosureError:
+            return float("nan")
+        return float(tool[2] - plane.z(tool[0], tool[1]) + depth[k])
+
+    # Within 10 mm of the surface first (farther down a target could be where the true linkage no
+    # longer closes), then wider for the targets not bracketed: an arm far from its firmware model
+    # touches 15 mm away from where that model says (measured on arms 3-4x off nominal), and the
+    # firmware descends until the switch closes. A target where the linkage stops closing before the
+    # switch does is no contact (the driver's probe refuses it): left out.
+    surface_z = plane.z(xy[:, 0], xy[:, 1])
+    low, high = surface_z - BRACKET_STEP_MM, surface_z + BRACKET_STEP_MM
+    for _ in range(MAX_BRACKET_STEPS):
+        short = gap(low) > 0  # the switch still open at the bottom of the bracket
+        long = gap(high) <= 0  # already closed at its top
+        if not short.any() and not long.any():
+            break
+        low, high = low - BRACKET_STEP_MM * short, high + BRACKET_STEP_MM * long
+    at_low, at_high = gap(low), gap(high)
+    touched = (at_low <= 0) & (at_high > 0)  # NaN compares False: those are left out
+    if not touched.any():
+        raise ValueError(f"the tip switch closes at none of these targets on the {surface}: the arm cannot reach it")
+    xy, depth, low, high = xy[touched], depth[touched], low[touched], high[touched]
+    for _ in range(56):  # 60 mm / 2^56: far below any step
         middle = 0.5 * (low + high)
         above = gap(middle) > 0
         low, high = np.where(above, low, middle), np.where(above, middle, high)

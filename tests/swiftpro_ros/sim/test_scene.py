@@ -30,6 +30,22 @@ def test_the_tip_switch_closes_when_the_true_tool_is_the_spring_travel_below_the
         assert tool[:, :2] == pytest.approx(xy, abs=6.0)  # over the target, but for the arm's own error (mm)
 
 
+def test_an_arm_whose_tool_is_far_above_its_firmware_model_still_touches_the_table_it_probes():
+    from swiftpro_ros.kinematics import firmware
+    from swiftpro_ros.kinematics.geometry import Geometry
+
+    far = Geometry.nominal().with_values(shoulder_height_mm=Geometry.nominal()["shoulder_height_mm"] + 14.0)
+    rng = np.random.default_rng(1)
+    xy = sc.table_targets(30, rng, avoid=tuple(SCENE.blocks.values()))
+    commanded = np.column_stack(firmware.ik(xy[:, 0], xy[:, 1], SCENE.table.z(xy[:, 0], xy[:, 1])))
+    lifted = sc.true_tool(far, sc.NONE, commanded)[:, 2] - SCENE.table.z(xy[:, 0], xy[:, 1])
+    assert lifted.max() > 10.0  # farther than the first bracket around the table
+    joints = sc.probed_joints(far, SCENE, "table", xy)
+    tool = sc.true_tool(far, sc.NONE, joints)
+    assert len(joints) >= 25  # only targets where the linkage stops closing first are left out
+    assert tool[:, 2] - SCENE.table.z(tool[:, 0], tool[:, 1]) == pytest.approx(-SCENE.spring_travel_mm, abs=1e-6)
+
+
 def test_a_seated_tip_is_at_the_hole_and_the_holes_keep_their_spacing():
     grid = np.array([[0.0, 0.0], [8.0, 0.0], [0.0, 8.0], [80.0, 40.0]])
     holes = SCENE.hole("on_table", grid)
