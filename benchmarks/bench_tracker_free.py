@@ -1,6 +1,8 @@
 """Calibration without a tracker, on the simulated arm with its unmodelled errors: table contacts
 (the tip switch), a 25 mm gauge block, a template with 8 mm holes on the table and on the block;
-beside them a tracker calibration on the same number of poses.
+a large one (a 48 x 48 LEGO baseplate, 384 mm) over the whole reach on the table; beside them a
+tracker calibration on the same poses (the same 12-bit readings, the tracker measuring where the
+tool truly is).
 
 The data define no external frame, so the score is the held-out tool-point error after the best
 rigid alignment of the model's frame to the truth's, on 2000 poses in the working volume the data
@@ -19,6 +21,7 @@ import numpy as np
 from bench_calibration import arm
 
 from swiftpro_calibration.data import PoseData
+from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import plan_setup_visits
 from swiftpro_calibration.problem import Estimate, Problem, kabsch
@@ -27,12 +30,54 @@ from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 from swiftpro_ros.sim import scene as sc
-from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.unmodelled import drawn
 
 SETUPS = Setups.from_dict({"surfaces": {"table": {}, "block": {"above": "table", "height_mm": 25.0}}})
 SCENE = sc.Scene()
 POSES = 160
+# The baseplate lies on the table under the whole reach (its corner where nobody measured); the
+# small template still goes on the block.
+BASEPLATE = "baseplate"
+BASEPLATE_STUDS = 48
+WIDE_SCENE = sc.Scene(placements={**SCENE.placements, BASEPLATE: sc.Placement("table", 60.0, -250.0, 20.0)})
+
+
+def seated(truth: Geometry, errors, scene: sc.Scene, template: str, grid: np.ndarray, seed: int) -> sc.Visits | None:
+    """The holes the arm can be seated in (a user skips the ones it cannot reach)."""
+    try:
+        return sc.hole_visits(truth, scene, template, grid, errors, seed)
+    except ValueError:
+        parts = []
+        for k in range(len(grid)):
+            try:
+                parts.append(sc.hole_visits(truth, scene, template, grid[k:k + 1], errors, seed + k))
+            except ValueError:
+                continue
+        return sum(parts[1:], parts[0]) if parts else None
+
+
+def baseplate_visits(truth: Geometry, errors, seed: int, contacts: tuple[int, int] = (50, 30),
+                     holes: int = 100, block_holes: int = 20) -> sc.Visits:
+    """Table and block contacts, holes of the baseplate spread over the reach, holes of the small
+    template on the block (two heights: one plane of holes cannot tell the arm's joints apart)."""
+    rng = np.random.default_rng(seed)
+    block = WIDE_SCENE.blocks["block"]
+    parts = [sc.contact_visits(truth, WIDE_SCENE, "table", sc.table_targets(contacts[0], rng, avoid=(block,)),
+                               errors, seed),
+             sc.contact_visits(truth, WIDE_SCENE, "block", block.random_points(contacts[1], rng), errors, seed + 1)]
+    studs = np.stack(np.meshgrid(np.arange(BASEPLATE_STUDS), np.arange(BASEPLATE_STUDS)), axis=-1).reshape(-1, 2)
+    grid = studs * WIDE_SCENE.pitch_mm
+    points = WIDE_SCENE.hole(BASEPLATE, grid.astype(float))
+    radius = np.hypot(points[:, 0], points[:, 1])
+    off_block = np.any(np.abs(points[:, :2] - block.centre_mm) > np.array(block.size_mm) / 2 + 10.0, axis=1)
+    usable = grid[(radius > 150.0) & (radius < 300.0) & off_block]
+    chosen = usable[rng.choice(len(usable), holes, replace=False)].astype(float)
+    small = (rng.integers(0, 12, (block_holes, 2)) * WIDE_SCENE.pitch_mm).astype(float)
+    for template, holes_at, k in ((BASEPLATE, chosen, 2), ("on_block", small, 3)):
+        part = seated(truth, errors, WIDE_SCENE, template, holes_at, seed + k)
+        if part is not None:
+            parts.append(part)
+    return sum(parts[1:], parts[0])
 
 
 def visits(truth: Geometry, errors, kind: str, seed: int) -> sc.Visits:
@@ -115,6 +160,43 @@ def run(data: PoseData, options: FitOptions, terms: tuple[str, ...] | None = Non
         return calibrate(data, options, Path(folder) / "calibration.yaml", folds=5, terms=terms)
 
 
+def tracked(truth: Geometry, errors, v: sc.Visits, seed: int) -> PoseData:
+    """A tracker at the same poses: the same 12-bit readings, the true tool point measured (0.02 mm)."""
+    noise = np.random.default_rng(seed).normal(0.0, 0.02, v.joints_deg.shape)
+    return PoseData(v.angles_deg, sc.true_tool(truth, errors, v.joints_deg) + noise)
+
+
+def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1, 8)) -> None:
+    """The baseplate over the reach: the setup that carries the most (see the README)."""
+    print("tracker-free with a 48 x 48 baseplate over the reach: 80 contacts (table, block), 100 baseplate holes, "
+          "20 holes of the small template on the block; the error from exact angles (12-bit readings of the test "
+          "poses in brackets), after the best rigid alignment")
+    gains, refused = [], 0
+    for kind_of_arm, scale in arms:
+        line = f"  {kind_of_arm} x{scale:g}:"
+        for seed in seeds:
+            truth, errors = arm(kind_of_arm, seed, scale), drawn(seed)
+            exact, truth_points = working_volume(truth, errors, seed, exact=True)
+            readings, _ = working_volume(truth, errors, seed)
+            before = aligned_rms(Estimate(Geometry.nominal()), exact, truth_points)
+            v = baseplate_visits(truth, errors, seed)
+            try:
+                done = run(as_data(v), FitOptions(setups=SETUPS))
+            except CalibrationError as error:  # refused as no arm, as the command would: said
+                refused += 1
+                line += f"  seed {seed}: {before:.2f} mm, refused ({str(error)[:60]}...)"
+                continue
+            after = aligned_rms(done.result.estimate, exact, truth_points)
+            reading = aligned_rms(done.result.estimate, readings, truth_points)
+            gains.append(before / after)
+            line += f"  seed {seed}: {before:.2f} -> {after:.3f} ({reading:.3f}) mm {before / after:.0f}x"
+        print(line)
+        sys.stdout.flush()
+    gains = np.array(gains)
+    print(f"  gain from exact angles: median {np.median(gains):.0f}x, worst {gains.min():.1f}x; >= 10x on "
+          f"{np.sum(gains >= 10)} of {len(gains)} arms; {refused} refused as no arm")
+
+
 def main() -> None:
     print(f"tracker-free calibration: {POSES} poses each, unmodelled errors on; held-out error after the best "
           "rigid alignment, 2000 poses from the table to 10 mm above the block")
@@ -141,11 +223,10 @@ def main() -> None:
             data = as_data(planned_visits(truth, errors, seed))
             done = run(data, FitOptions(setups=SETUPS))
             figures.append(f"both, planned {aligned_rms(done.result.estimate, readings, truth_points):.3f} mm")
-            tracked = visits(truth, errors, "both", seed)
-            points = measured_points(truth, tracked.angles_deg, 0.02, seed=seed, errors=errors)
             # As thin a slab of poses: the same prior; the fit alone (from so thin a slab the pipeline's
             # plausibility check refuses some: their loops would not close far outside it).
-            tracked_fit = fit(PoseData(tracked.angles_deg, points), FitOptions(prior=True))
+            tracker_data = tracked(truth, errors, visits(truth, errors, "both", seed), seed)
+            tracked_fit = fit(tracker_data, FitOptions(prior=True))
             figures.append(f"tracker {aligned_rms(tracked_fit.estimate, readings, truth_points):.3f} mm")
             print(f"  {kind_of_arm} x{scale:g} seed {seed}: uncalibrated {before:.3f} mm; " + "; ".join(figures))
             sys.stdout.flush()
@@ -154,3 +235,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    wide()

@@ -225,10 +225,12 @@ class Visits:
     surface: tuple[str, ...]  # the surface touched, or the one the template lies on
     grid_mm: np.ndarray  # (N, 2) the hole in its template (NaN for a contact)
     template: tuple[str, ...]  # the placement ("" for a contact)
+    joints_deg: np.ndarray  # (N, 3) the true joints (the simulator's truth: no user has them)
 
     def __add__(self, other: Visits) -> Visits:
         return Visits(np.vstack([self.angles_deg, other.angles_deg]), self.surface + other.surface,
-                      np.vstack([self.grid_mm, other.grid_mm]), self.template + other.template)
+                      np.vstack([self.grid_mm, other.grid_mm]), self.template + other.template,
+                      np.vstack([self.joints_deg, other.joints_deg]))
 
 
 def table_targets(count: int, rng: np.random.Generator, radius_mm: tuple[float, float] = (150.0, 260.0),
@@ -250,7 +252,7 @@ def contact_visits(truth: Geometry, scene: Scene, surface: str, targets_xy: np.n
                    errors: UnmodelledErrors = NONE, seed: int = 0) -> Visits:
     joints = probed_joints(truth, scene, surface, targets_xy, errors, seed)
     n = len(joints)
-    return Visits(readings_of(joints, errors), (surface,) * n, np.full((n, 2), np.nan), ("",) * n)
+    return Visits(readings_of(joints, errors), (surface,) * n, np.full((n, 2), np.nan), ("",) * n, joints)
 
 
 def hole_visits(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndarray,
@@ -258,4 +260,4 @@ def hole_visits(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndarra
     joints = seated_joints(truth, scene, template, grid_mm, errors, seed)
     n = len(joints)
     return Visits(readings_of(joints, errors), (scene.placements[template].surface,) * n,
-                  np.asarray(grid_mm, dtype=float), (template,) * n)
+                  np.asarray(grid_mm, dtype=float), (template,) * n, joints)

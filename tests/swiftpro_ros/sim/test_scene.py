@@ -61,3 +61,13 @@ def test_readings_are_whole_encoder_counts_of_the_joints_with_their_error():
     counts = readings / (360.0 / 4096.0)
     assert counts == pytest.approx(np.round(counts), abs=1e-9)
     assert np.abs(readings - joints).max() < 0.5  # the encoders' error and a half count at most
+
+
+def test_a_visit_keeps_the_true_joints_its_readings_were_taken_at():
+    errors = drawn(5)
+    rng = np.random.default_rng(2)
+    visits = sc.contact_visits(TRUTH, SCENE, "table", sc.table_targets(5, rng, avoid=tuple(SCENE.blocks.values())),
+                               errors) + sc.hole_visits(TRUTH, SCENE, "on_table", np.array([[8.0, 16.0]]), errors)
+    assert visits.joints_deg.shape == (6, 3)
+    assert visits.angles_deg == pytest.approx(sc.readings_of(visits.joints_deg, errors))
+    assert not np.allclose(visits.angles_deg, visits.joints_deg, atol=1e-3)  # readings are not the truth
