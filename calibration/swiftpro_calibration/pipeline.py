@@ -67,17 +67,38 @@ class Calibration:
         return lines[:2] + [self.covered] + lines[2:] if self.covered else lines
 
 
-def covered_volume(result: FitResult, data: PoseData) -> str:
+RADIUS_BAND_MM = 50.0  # the held-out error of contact and hole data is said per band of this width
+
+
+def covered_volume(result: FitResult, data: PoseData, validation: Validation | None = None) -> str:
     """Where contact and hole data were taken (the model's frame): heights and radii, the volume the
-    calibration is for; outside it the model extrapolates from a slab of poses."""
+    calibration is for; outside it the model extrapolates from a slab of poses. With a validation,
+    the held-out error per surface and per band of radius: where in that volume it holds."""
     if not data.has_setups:
         return ""
     tool, _ = Problem(PoseData(data.angles_deg, np.zeros_like(data.angles_deg))).predict(
         Estimate(result.estimate.geometry, corrections=result.estimate.corrections))
     radius = np.hypot(tool[:, 0], tool[:, 1])
-    return (f"the data cover heights {tool[:, 2].min():.0f}..{tool[:, 2].max():.0f} mm and radii {radius.min():.0f}.."
+    text = (f"the data cover heights {tool[:, 2].min():.0f}..{tool[:, 2].max():.0f} mm and radii {radius.min():.0f}.."
             f"{radius.max():.0f} mm (model frame): the calibration is for that volume; above or beyond it the model "
             "extrapolates from a slab of poses, and the predicted uncertainty over the workspace does not say so")
+    if validation is None or len(validation.held_out_mm) != len(data):
+        return text
+    held = np.array(validation.held_out_mm)
+
+    def rms(mask: np.ndarray) -> str:
+        return f"{np.sqrt(np.mean(held[mask] ** 2)):.3f} mm ({int(mask.sum())})"
+
+    surfaces = np.array(data.surface, dtype=object)
+    names = sorted({str(n) for n in surfaces if n})
+    parts = [f"on {name} " + rms(surfaces == name) for name in names]
+    if data.is_point.any():
+        parts.append("tracker points " + rms(data.is_point))
+    edges = np.arange(np.floor(radius.min() / RADIUS_BAND_MM), np.ceil(radius.max() / RADIUS_BAND_MM) + 1) * RADIUS_BAND_MM
+    bands = [f"{low:.0f}..{high:.0f} mm " + rms((radius >= low) & (radius < high))
+             for low, high in zip(edges[:-1], edges[1:]) if np.any((radius >= low) & (radius < high))]
+    return (text + "\n  held-out error (a contact's height, a hole's distance; poses in brackets) by surface: "
+            + ", ".join(parts) + "; by radius: " + ", ".join(bands))
 
 
 def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode = Mode.NORMAL, folds: int | None = None,
@@ -116,4 +137,4 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
         plots = [residual_plot(result, folder / "residuals.png"), parameter_plot(result, folder / "parameters.png"),
                  accuracy_plot(accuracy, data.angles_deg, folder / "accuracy.png")]
     path = write_calibration(out, result, mode, validation, source=source, accuracy=accuracy, terms=choice)
-    return Calibration(result, validation, accuracy, path, plots, choice, covered_volume(result, data))
+    return Calibration(result, validation, accuracy, path, plots, choice, covered_volume(result, data, validation))

@@ -97,7 +97,7 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
         },
     }
     if validation is not None:
-        document["calibration"]["validation"] = dict(validation.__dict__)
+        document["calibration"]["validation"] = {k: v for k, v in validation.__dict__.items() if k != "held_out_mm"}
     if terms is not None:
         document["calibration"]["terms"] = {
             v.term: {"kept": v.kept, "held_out_rms_with_mm": v.with_mm, "held_out_rms_without_mm": v.without_mm,

@@ -54,6 +54,7 @@ class Validation:
     repeats: int = 1  # partitions into folds, each a full k-fold
     rms_after_se_mm: float = 0.0  # standard error of rms_after_mm, from the spread of the poses' errors
     poses: int = 0  # poses validated (0: not said)
+    held_out_mm: tuple[float, ...] = ()  # per pose, its held-out error (RMS over the partitions); not in the file
 
     def line(self) -> str:
         runs = f"{self.folds}-fold" + (f", {self.repeats} partitions" if self.repeats > 1 else "")
@@ -122,4 +123,5 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None
     # The mean of n poses' squared errors has the standard error std / sqrt(n); the RMS half its share.
     se = float(np.std(after, ddof=1) / np.sqrt(len(data)) / (2.0 * rms)) if rms > 0 else 0.0
     return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()), rms,
-                      float(np.sqrt(after.max())), unconverged, repeats, se, len(data))
+                      float(np.sqrt(after.max())), unconverged, repeats, se, len(data),
+                      tuple(float(v) for v in np.sqrt(after)))

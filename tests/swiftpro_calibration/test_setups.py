@@ -306,3 +306,23 @@ def test_the_prior_holds_non_geometric_terms_toward_none_with_contact_and_hole_d
     k = problem.names.index("base_encoder_cos_deg")
     prior_share = jac.normal()[k, k] - jac.normal(data_only=True)[k, k]
     assert prior_share == pytest.approx((PRIOR_SCALE_MM / PRIOR_CORRECTION_DEG) ** 2)
+
+
+def test_the_report_says_where_in_the_covered_volume_the_held_out_error_holds(tmp_path, data):
+    import re
+
+    import yaml
+
+    from swiftpro_calibration.pipeline import calibrate
+
+    done = calibrate(data, FitOptions(setups=SETUPS), tmp_path / "cal.yaml", folds=5)
+    text = "\n".join(done.report())
+    per_surface = dict(re.findall(r"on (\w+) ([\d.]+) mm \(\d+\)", text))
+    counts = {name: int(n) for name, n in re.findall(r"on (\w+) [\d.]+ mm \((\d+)\)", text)}
+    assert set(per_surface) == {"table", "block"} and sum(counts.values()) == len(data)
+    # the surfaces' figures make up the whole held-out figure
+    whole = np.sqrt(sum(counts[s] * float(per_surface[s]) ** 2 for s in counts) / len(data))
+    assert whole == pytest.approx(done.validation.rms_after_mm, abs=2e-3)
+    assert "by radius: " in text
+    saved = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["validation"]
+    assert "held_out_mm" not in saved and saved["poses"] == len(data)
