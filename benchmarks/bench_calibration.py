@@ -146,20 +146,24 @@ def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
     print(f"verdict on {poses} poses, {arms} arms of each kind (seeds 100..): how often the figure is within 25 % of "
           "the true error, and within two of its standard errors")
     for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
-        off, covered, refused = [], 0, 0
+        off, covered, refused, jammed = [], 0, 0, 0
         for seed in range(100, 100 + arms):
             truth, errors = arm(kind, seed, scale), drawn(seed)
+            if plausibility.problems(truth):  # the drawn truth would jam in its own workspace: no arm
+                jammed += 1
+                continue
             try:
                 train, test = data_set(truth, errors, poses, seed)
                 done = ours(train)
-            except (CalibrationError, LoopClosureError):  # no arm there, or refused as no arm: not a verdict
+            except (CalibrationError, LoopClosureError):  # refused as no arm (the command's refusal): no verdict
                 refused += 1
                 continue
             true = held_out_rms(done.result.estimate, test)
             off.append(done.validation.rms_after_mm / true - 1.0)
             covered += abs(done.validation.rms_after_mm - true) <= 2 * done.validation.rms_after_se_mm
         off = np.array(off)
-        print(f"  {kind} x{scale:g}: {len(off)} arms ({refused} refused or jammed): within 25 % on "
+        print(f"  {kind} x{scale:g}: {len(off)} arms ({refused} refused as no arm, {jammed} drawn arms that would jam "
+              f"in their own workspace left out): within 25 % on "
               f"{100 * np.mean(np.abs(off) <= 0.25):.0f} %, mean {100 * off.mean():+.0f} %, spread (sd) "
               f"{100 * off.std():.0f} %, worst {100 * np.abs(off).max():.0f} %; true error within two standard errors "
               f"on {100 * covered / len(off):.0f} %")

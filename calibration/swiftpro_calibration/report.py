@@ -64,14 +64,21 @@ def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values ** 2)))
 
 
+FEW_POSES = 100  # below this a refused fit may be the data's few poses, not their units
+
+
 def check_plausible(result: FitResult, mode: Mode = Mode.NORMAL) -> None:
     """``CalibrationError`` when the fitted geometry cannot be this arm (out of its tolerances, or its
     loops unable to close where the firmware lets it go): the driver could not use it."""
     found = plausibility.problems(result.estimate.geometry, mode, result.estimate.corrections)
     if found:
+        poses = len(result.residual_norms_after)
+        # Measured: on 40 poses 8 of 20 arms 4x off nominal ended there (on 300 poses none).
+        few = (f" Or {poses} poses are too few to hold an arm this far from nominal: record more (a few hundred, "
+               "spread over the workspace: swiftpro_calibrate plan)." if poses < FEW_POSES else "")
         raise CalibrationError(f"the fit cannot be this arm, nothing written: {found[0]}"
                                + (f" (and {len(found) - 1} more)" if len(found) > 1 else "")
-                               + "; are the data's units right (degrees, mm)?")
+                               + "; are the data's units right (degrees, mm)?" + few)
 
 
 def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NORMAL,

@@ -126,3 +126,23 @@ def test_a_fold_that_did_not_converge_makes_the_figure_untrusted():
 
     assert "not to be trusted" in Validation(5, 1.0, 2.0, 0.1, 0.2, unconverged_folds=1).line()
     assert "not to be trusted" not in Validation(5, 1.0, 2.0, 0.1, 0.2).line()
+
+
+def test_a_far_arm_refused_on_few_poses_is_told_to_record_more_and_calibrates_on_many(tmp_path):
+    from swiftpro_calibration.data import PoseData
+    from swiftpro_calibration.pipeline import calibrate
+    from swiftpro_ros.sim.dataset import measured_points
+    from swiftpro_ros.sim.truth import perturbed_geometry
+    from swiftpro_ros.sim.unmodelled import drawn
+
+    truth = perturbed_geometry(10, scale=4.0)  # about four times as far off as a usual arm (its loops close)
+
+    def data(count: int) -> PoseData:
+        angles = candidate_poses(count, seed=10)
+        return PoseData(angles, measured_points(truth, angles, 0.02, seed=10, errors=drawn(10)))
+
+    with pytest.raises(CalibrationError, match="40 poses are too few to hold an arm this far from nominal"):
+        calibrate(data(40), FitOptions(), tmp_path / "few.yaml")
+    assert not (tmp_path / "few.yaml").exists()
+    done = calibrate(data(300), FitOptions(), tmp_path / "many.yaml")
+    assert done.path.exists() and done.validation.rms_after_mm < 0.1
