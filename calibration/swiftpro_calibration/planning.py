@@ -100,25 +100,40 @@ def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0) -
             a = np.radians(rng.uniform(-75.0, 75.0, len(r)))
             xy = np.column_stack([r * np.cos(a), r * np.sin(a)])
             for block in blocks.values():
-                x0, y0, x1, y1 = block.region_mm
-                xy = xy[~((xy[:, 0] > x0 - 10) & (xy[:, 0] < x1 + 10) & (xy[:, 1] > y0 - 10) & (xy[:, 1] < y1 + 10))]
+                xy = xy[~_inside(xy, block.region_mm, -10.0)]
         else:
             x0, y0, x1, y1 = spec.region_mm
             xy = np.column_stack([rng.uniform(x0 + 5, x1 - 5, 10 * contacts), rng.uniform(y0 + 5, y1 - 5, 10 * contacts)])
         add(np.column_stack([xy, np.full(len(xy), z)]), name, None, "")
     layout = setups.template
     if holes:
-        gx, gy = np.meshgrid(np.arange(layout.holes[0]) * layout.pitch_mm, np.arange(layout.holes[1]) * layout.pitch_mm)
-        grid = np.column_stack([gx.ravel(), gy.ravel()])
         for name, (surface, near) in layout.placements.items():
             z = height_of(setups, surface)
             if z is None:
                 raise CalibrationError(f"template placement {name}: its surface {surface} has no z_mm to plan with")
-            add(np.column_stack([grid + np.array(near), np.full(len(grid), z)]), surface, grid, name)
+            nx, ny = layout.holes_of(name)
+            gx, gy = np.meshgrid(np.arange(nx) * layout.pitch_mm, np.arange(ny) * layout.pitch_mm)
+            grid = np.column_stack([gx.ravel(), gy.ravel()])
+            xy = grid + np.array(near)
+            # Only holes a tip can be seated in: on a block's top, not beyond it; on the table, not
+            # under a block standing on the template.
+            region = setups.surface(surface).region_mm
+            keep = _inside(xy, region, 5.0) if region is not None else \
+                ~np.any([_inside(xy, b.region_mm, -10.0) for b in blocks.values()], axis=0) if blocks else \
+                np.ones(len(xy), dtype=bool)
+            add(np.column_stack([xy[keep], np.full(int(keep.sum()), z)]), surface, grid[keep], name)
     if not angles or not sum(len(a) for a in angles):
         raise CalibrationError("the surfaces file places nothing to plan for: give surfaces a z_mm (blocks a "
                                "region_mm) and the template its placements")
     return PoseData(np.vstack(angles), None, tuple(surfaces), np.vstack(grids), tuple(templates))
+
+
+def _inside(xy: np.ndarray, region: tuple[float, float, float, float], margin_mm: float) -> np.ndarray:
+    """Which points lie inside the region (x0, y0, x1, y1) by at least ``margin_mm`` (negative: within
+    that much outside it too)."""
+    x0, y0, x1, y1 = region
+    return ((xy[:, 0] >= x0 + margin_mm) & (xy[:, 0] <= x1 - margin_mm)
+            & (xy[:, 1] >= y0 + margin_mm) & (xy[:, 1] <= y1 - margin_mm))
 
 
 def height_of(setups: Setups, name: str) -> float | None:

@@ -47,6 +47,14 @@ class Surface:
     region_mm: tuple[float, float, float, float] | None = None  # x0, y0, x1, y1 of its top (a block)
 
 
+def _hole_count(value: object) -> tuple[int, int]:
+    """[nx, ny]: two whole numbers of at least one hole (``ValueError`` otherwise)."""
+    nx, ny = (int(v) for v in value)  # type: ignore[union-attr]
+    if nx < 1 or ny < 1:
+        raise ValueError("no holes")
+    return nx, ny
+
+
 @dataclass(frozen=True)
 class TemplateLayout:
     """For planning: the template's holes and about where each placement's origin is."""
@@ -54,6 +62,12 @@ class TemplateLayout:
     pitch_mm: float = 8.0
     holes: tuple[int, int] = (12, 12)  # along its x and y
     placements: dict[str, tuple[str, tuple[float, float]]] = field(default_factory=dict)  # name: (surface, near)
+    # A placement's own hole count where it differs (a large baseplate on the table, a small
+    # template of the same holes on a block); the others have ``holes``.
+    placement_holes: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+    def holes_of(self, placement: str) -> tuple[int, int]:
+        return self.placement_holes.get(placement, self.holes)
 
 
 @dataclass(frozen=True)
@@ -112,13 +126,18 @@ class Setups:
             raise CalibrationError(f"{source}: template: expected seat_mm, and for planning pitch_mm, holes, placements")
         seat = template.get("seat_mm")
         try:
+            specs = dict(template.get("placements") or {})
+            if any(set(p) - {"surface", "near_mm", "holes"} for p in specs.values()):
+                raise ValueError("unknown key")
             placements = {str(n): (str(p["surface"]), (float(p["near_mm"][0]), float(p["near_mm"][1])))
-                          for n, p in (template.get("placements") or {}).items()}
-            layout = TemplateLayout(float(template.get("pitch_mm", 8.0)),
-                                    tuple(int(v) for v in template.get("holes", (12, 12))), placements)
-        except (KeyError, TypeError, ValueError, IndexError):
-            raise CalibrationError(f"{source}: template: placements are {{name: {{surface: S, near_mm: [x, y]}}}}, "
-                                   "holes [nx, ny], pitch_mm a number") from None
+                          for n, p in specs.items()}
+            own = {str(n): _hole_count(p["holes"]) for n, p in specs.items() if "holes" in p}
+            layout = TemplateLayout(float(template.get("pitch_mm", 8.0)), _hole_count(template.get("holes", (12, 12))),
+                                    placements, own)
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError):
+            raise CalibrationError(f"{source}: template: placements are {{name: {{surface: S, near_mm: [x, y], and "
+                                   "optionally holes: [nx, ny]}}}}, holes [nx, ny] (two whole numbers), pitch_mm a "
+                                   "number") from None
         setups = cls(surfaces, None if seat is None else float(seat), layout)
         for name in surfaces:
             setups.root(name)  # refuses cycles and unknown parents

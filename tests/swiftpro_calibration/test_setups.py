@@ -326,3 +326,38 @@ def test_the_report_says_where_in_the_covered_volume_the_held_out_error_holds(tm
     assert "by radius: " in text
     saved = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["validation"]
     assert "held_out_mm" not in saved and saved["poses"] == len(data)
+
+
+BASEPLATE_LAYOUT = {
+    "surfaces": {"table": {"z_mm": -95.0},
+                 "block": {"above": "table", "height_mm": 25.0, "region_mm": [155.0, -40.0, 275.0, 120.0]}},
+    "template": {"pitch_mm": 8.0, "holes": [12, 12],
+                 "placements": {"baseplate": {"surface": "table", "near_mm": [60.0, -250.0], "holes": [48, 48]},
+                                "on_block": {"surface": "block", "near_mm": [170.0, -20.0]}}}}
+
+
+def test_a_baseplate_under_the_reach_and_a_small_template_on_the_block_are_planned_where_a_tip_can_sit(tmp_path):
+    from swiftpro_calibration.collecting import read_plan_rows
+    from swiftpro_calibration.planning import plan_setup_visits, setup_candidates
+
+    layout = Setups.from_dict(BASEPLATE_LAYOUT)
+    assert layout.template.holes_of("baseplate") == (48, 48) and layout.template.holes_of("on_block") == (12, 12)
+    candidates = setup_candidates(layout, 0, 100, seed=2)
+    grid = {name: candidates.grid_mm[np.array(candidates.template) == name] for name in ("baseplate", "on_block")}
+    assert grid["baseplate"].max() > 11 * 8.0 and grid["on_block"].max() <= 11 * 8.0  # each its own size
+    path = tmp_path / "plan.csv"
+    path.write_text(plan_setup_visits(layout, 40, 100, seed=2))
+    holes = [r for r in read_plan_rows(path) if r.kind == "hole"]
+    assert {r.template for r in holes} == {"baseplate", "on_block"}
+    for r in holes:
+        x, y = np.array(BASEPLATE_LAYOUT["template"]["placements"][r.template]["near_mm"]) + r.grid_mm
+        on_block = 155.0 <= x <= 275.0 and -40.0 <= y <= 120.0
+        assert on_block == (r.template == "on_block")  # a block's holes on its top; none of the table's under it
+
+
+@pytest.mark.parametrize("holes", [[0, 12], ["a", 3], [12], 7])
+def test_a_placement_s_hole_count_that_is_no_count_is_refused_in_one_line(holes):
+    document = {"surfaces": {"table": {}},
+                "template": {"placements": {"p": {"surface": "table", "near_mm": [0, 0], "holes": holes}}}}
+    with pytest.raises(CalibrationError, match="optionally holes"):
+        Setups.from_dict(document)
