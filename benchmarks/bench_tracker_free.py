@@ -39,7 +39,7 @@ POSES = 160
 # small template still goes on the block.
 BASEPLATE = "baseplate"
 BASEPLATE_STUDS = 48
-WIDE_SCENE = sc.Scene(placements={**SCENE.placements, BASEPLATE: sc.Placement("table", 60.0, -250.0, 20.0)})
+WIDE_SCENE = SCENE  # the simulator's scene has the baseplate too
 
 
 def seated(truth: Geometry, errors, scene: sc.Scene, template: str, grid: np.ndarray, seed: int) -> sc.Visits | None:

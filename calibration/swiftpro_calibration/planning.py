@@ -69,6 +69,9 @@ CONTACT_START_MM = 15.0  # a contact's descent starts this far above its surface
 MARGIN_DEG = 3.0  # candidates' drive angles stay this far inside the firmware's joint limits
 
 
+TABLE_RADII_MM = (150.0, 260.0)  # where on the table contacts and holes are planned: inside the reach
+
+
 def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0) -> PoseData:
     """Candidate contacts spread over each surface the layout places (the table over the arm's reach
     but the blocks' tops; each block's top) and every hole of each template placement, as pose data
@@ -96,7 +99,7 @@ def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0) -
         if z is None or not contacts:
             continue
         if spec.region_mm is None:  # a table: over the reach, where no block stands
-            r = np.sqrt(rng.uniform(150.0 ** 2, 260.0 ** 2, 20 * contacts))
+            r = np.sqrt(rng.uniform(TABLE_RADII_MM[0] ** 2, TABLE_RADII_MM[1] ** 2, 20 * contacts))
             a = np.radians(rng.uniform(-75.0, 75.0, len(r)))
             xy = np.column_stack([r * np.cos(a), r * np.sin(a)])
             for block in blocks.values():
@@ -114,13 +117,18 @@ def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0) -
             nx, ny = layout.holes_of(name)
             gx, gy = np.meshgrid(np.arange(nx) * layout.pitch_mm, np.arange(ny) * layout.pitch_mm)
             grid = np.column_stack([gx.ravel(), gy.ravel()])
-            xy = grid + np.array(near)
+            yaw = np.radians(layout.placement_yaw_deg.get(name, 0.0))
+            xy = grid @ np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]]) + np.array(near)
             # Only holes a tip can be seated in: on a block's top, not beyond it; on the table, not
-            # under a block standing on the template.
+            # under a block standing on the template, and within the radii contacts are planned at.
             region = setups.surface(surface).region_mm
-            keep = _inside(xy, region, 5.0) if region is not None else \
-                ~np.any([_inside(xy, b.region_mm, -10.0) for b in blocks.values()], axis=0) if blocks else \
-                np.ones(len(xy), dtype=bool)
+            if region is not None:
+                keep = _inside(xy, region, 5.0)
+            else:
+                radius = np.hypot(xy[:, 0], xy[:, 1])
+                keep = (radius >= TABLE_RADII_MM[0]) & (radius <= TABLE_RADII_MM[1])
+                for block in blocks.values():
+                    keep &= ~_inside(xy, block.region_mm, -10.0)
             add(np.column_stack([xy[keep], np.full(int(keep.sum()), z)]), surface, grid[keep], name)
     if not angles or not sum(len(a) for a in angles):
         raise CalibrationError("the surfaces file places nothing to plan for: give surfaces a z_mm (blocks a "

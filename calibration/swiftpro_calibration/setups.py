@@ -65,6 +65,9 @@ class TemplateLayout:
     # A placement's own hole count where it differs (a large baseplate on the table, a small
     # template of the same holes on a block); the others have ``holes``.
     placement_holes: dict[str, tuple[int, int]] = field(default_factory=dict)
+    # About how a placement's x axis is turned from the firmware's x (deg; 0 where not said): on a
+    # large plate a few degrees move its far holes by centimetres.
+    placement_yaw_deg: dict[str, float] = field(default_factory=dict)
 
     def holes_of(self, placement: str) -> tuple[int, int]:
         return self.placement_holes.get(placement, self.holes)
@@ -127,17 +130,18 @@ class Setups:
         seat = template.get("seat_mm")
         try:
             specs = dict(template.get("placements") or {})
-            if any(set(p) - {"surface", "near_mm", "holes"} for p in specs.values()):
+            if any(set(p) - {"surface", "near_mm", "holes", "yaw_deg"} for p in specs.values()):
                 raise ValueError("unknown key")
             placements = {str(n): (str(p["surface"]), (float(p["near_mm"][0]), float(p["near_mm"][1])))
                           for n, p in specs.items()}
             own = {str(n): _hole_count(p["holes"]) for n, p in specs.items() if "holes" in p}
+            yaws = {str(n): float(p["yaw_deg"]) for n, p in specs.items() if "yaw_deg" in p}
             layout = TemplateLayout(float(template.get("pitch_mm", 8.0)), _hole_count(template.get("holes", (12, 12))),
-                                    placements, own)
+                                    placements, own, yaws)
         except (KeyError, TypeError, ValueError, IndexError, AttributeError):
             raise CalibrationError(f"{source}: template: placements are {{name: {{surface: S, near_mm: [x, y], and "
-                                   "optionally holes: [nx, ny]}}}}, holes [nx, ny] (two whole numbers), pitch_mm a "
-                                   "number") from None
+                                   "optionally holes: [nx, ny], yaw_deg: a}}}}, holes [nx, ny] (two whole numbers), "
+                                   "pitch_mm a number") from None
         setups = cls(surfaces, None if seat is None else float(seat), layout)
         for name in surfaces:
             setups.root(name)  # refuses cycles and unknown parents

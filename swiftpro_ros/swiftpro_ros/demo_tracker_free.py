@@ -1,6 +1,7 @@
 """`make demo-tracker-free`: calibrating the simulated arm with no tracker, as an owner would with
-what is on the table: the suction cup's tip switch on a table and a 25 mm gauge block, and a
-template with 8 mm holes (a LEGO baseplate) on each.
+what is on the table: the suction cup's tip switch on a table and a 25 mm gauge block, a 48 x 48
+LEGO baseplate (8 mm holes, 384 mm) under the reach and a small template of the same holes on the
+block.
 
 1. a simulated arm off nominal in a scene (table not quite level, block, templates placed where
    nobody measured); 2. the driver; 3. the positioning error before, at test targets between the
@@ -35,8 +36,8 @@ template:
   pitch_mm: 8
   holes: [12, 12]
   placements:
-    on_table: {surface: table, near_mm: [140, -150]}
-    on_block: {surface: block, near_mm: [170, -20]}
+    baseplate: {surface: table, near_mm: [65, -245], yaw_deg: 15, holes: [48, 48]}   # 48 x 48 under the reach, by eye
+    on_block: {surface: block, near_mm: [170, -20]}                     # a small template on the block
 """
 
 
@@ -101,8 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     started = time.monotonic()
     with ChildProcesses() as children:
         print(f"{STEP}1. simulated arm ({args.scale:g}x realistic deviations, seed {args.seed}, its unmodelled errors; "
-              f"time {args.time_scale:g}x faster) on a table with a 25 mm block and two templates; its tracker only "
-              "scores", flush=True)
+              f"time {args.time_scale:g}x faster) on a table with a 25 mm block, a baseplate under the reach and a "
+              "small template on the block; its tracker only scores", flush=True)
         sim = children.start([executable("swiftpro_sim"), "--geometry", str(out / "true_geometry.yaml"), "--unmodelled",
                               "all", "--seed", str(args.seed), "--scene", "--tracker", "--link", str(link),
                               "--time-scale", str(args.time_scale)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)

@@ -332,7 +332,8 @@ BASEPLATE_LAYOUT = {
     "surfaces": {"table": {"z_mm": -95.0},
                  "block": {"above": "table", "height_mm": 25.0, "region_mm": [155.0, -40.0, 275.0, 120.0]}},
     "template": {"pitch_mm": 8.0, "holes": [12, 12],
-                 "placements": {"baseplate": {"surface": "table", "near_mm": [60.0, -250.0], "holes": [48, 48]},
+                 "placements": {"baseplate": {"surface": "table", "near_mm": [60.0, -250.0], "holes": [48, 48],
+                                              "yaw_deg": 20.0},
                                 "on_block": {"surface": "block", "near_mm": [170.0, -20.0]}}}}
 
 
@@ -350,9 +351,13 @@ def test_a_baseplate_under_the_reach_and_a_small_template_on_the_block_are_plann
     holes = [r for r in read_plan_rows(path) if r.kind == "hole"]
     assert {r.template for r in holes} == {"baseplate", "on_block"}
     for r in holes:
-        x, y = np.array(BASEPLATE_LAYOUT["template"]["placements"][r.template]["near_mm"]) + r.grid_mm
+        spec = BASEPLATE_LAYOUT["template"]["placements"][r.template]
+        yaw = np.radians(spec.get("yaw_deg", 0.0))
+        x, y = np.array(spec["near_mm"]) + r.grid_mm[0] * np.array([np.cos(yaw), np.sin(yaw)]) \
+            + r.grid_mm[1] * np.array([-np.sin(yaw), np.cos(yaw)])  # the holes turned with the plate
         on_block = 155.0 <= x <= 275.0 and -40.0 <= y <= 120.0
         assert on_block == (r.template == "on_block")  # a block's holes on its top; none of the table's under it
+        assert r.template == "on_block" or 150.0 <= np.hypot(x, y) <= 260.0  # the table's within the reach
 
 
 @pytest.mark.parametrize("holes", [[0, 12], ["a", 3], [12], 7])

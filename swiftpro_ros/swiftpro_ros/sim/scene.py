@@ -81,9 +81,12 @@ class Scene:
     trigger_noise_mm: float = 0.01  # the switch's repeatability, 1 sigma
     switch_hysteresis_mm: float = 0.2  # the spring must come back this far before the switch opens
     seating_noise_mm: float = 0.02  # a tip seated by hand: off the hole's centre, 1 sigma per axis
+    # Templates have no thickness here (a seated tip sits ``seat_mm`` above the surface): a small one
+    # on the table and on the block, and a 48 x 48 baseplate (384 mm) under the whole reach.
     placements: dict[str, Placement] = field(default_factory=lambda: {
         "on_table": Placement("table", 140.0, -150.0, 12.0),
-        "on_block": Placement("block", 170.0, -20.0, 3.0)})
+        "on_block": Placement("block", 170.0, -20.0, 3.0),
+        "baseplate": Placement("table", 60.0, -250.0, 20.0)})
 
     def surface(self, name: str) -> Plane:
         if name == "table":
