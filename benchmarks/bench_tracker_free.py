@@ -27,7 +27,7 @@ from swiftpro_calibration.planning import plan_setup_visits
 from swiftpro_calibration.problem import Estimate, Problem, kabsch
 from swiftpro_calibration.setups import Setups
 from swiftpro_calibration.solver import FitOptions, fit
-from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics import firmware, plausibility
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 from swiftpro_ros.sim import scene as sc
 from swiftpro_ros.sim.unmodelled import drawn
@@ -171,11 +171,15 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
     print("tracker-free with a 48 x 48 baseplate over the reach: 80 contacts (table, block), 100 baseplate holes, "
           "20 holes of the small template on the block; the error from exact angles (12-bit readings of the test "
           "poses in brackets), after the best rigid alignment")
-    gains, refused = [], 0
+    gains, refused, jammed = [], 0, 0
     for kind_of_arm, scale in arms:
         line = f"  {kind_of_arm} x{scale:g}:"
         for seed in seeds:
             truth, errors = arm(kind_of_arm, seed, scale), drawn(seed)
+            if plausibility.problems(truth):  # the drawn truth would jam in its own workspace: no arm
+                jammed += 1
+                line += f"  seed {seed}: jams (left out)"
+                continue
             exact, truth_points = working_volume(truth, errors, seed, exact=True)
             readings, _ = working_volume(truth, errors, seed)
             before = aligned_rms(Estimate(Geometry.nominal()), exact, truth_points)
@@ -194,7 +198,8 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
         sys.stdout.flush()
     gains = np.array(gains)
     print(f"  gain from exact angles: median {np.median(gains):.0f}x, worst {gains.min():.1f}x; >= 10x on "
-          f"{np.sum(gains >= 10)} of {len(gains)} arms; {refused} refused as no arm")
+          f"{np.sum(gains >= 10)} of {len(gains)} arms; {refused} refused as no arm; {jammed} drawn arms that would "
+          "jam in their own workspace left out")
 
 
 def main() -> None:
