@@ -95,8 +95,8 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
     if data.is_point.any():
         parts.append("tracker points " + rms(data.is_point))
     edges = np.arange(np.floor(radius.min() / RADIUS_BAND_MM), np.ceil(radius.max() / RADIUS_BAND_MM) + 1) * RADIUS_BAND_MM
-    bands = [f"{low:.0f}..{high:.0f} mm " + rms((radius >= low) & (radius < high))
-             for low, high in zip(edges[:-1], edges[1:]) if np.any((radius >= low) & (radius < high))]
+    within = [(low, high, (radius >= low) & (radius < high)) for low, high in zip(edges[:-1], edges[1:])]
+    bands = [f"{low:.0f}..{high:.0f} mm " + rms(mask) for low, high, mask in within if mask.any()]
     return (text + "\n  held-out error (a contact's height, a hole's distance; poses in brackets) by surface: "
             + ", ".join(parts) + "; by radius: " + ", ".join(bands))
 

@@ -151,28 +151,29 @@ def probed_joints(truth: Geometry, scene: Scene, surface: str, targets_xy: np.nd
     plane = scene.surface(surface)
     depth = scene.spring_travel_mm + rng.normal(0.0, scene.trigger_noise_mm, len(xy))
 
-    def joints_at(z: np.ndarray) -> np.ndarray:
-        angles = np.column_stack(firmware.ik(xy[:, 0], xy[:, 1], z))
-        going = angles - np.column_stack(firmware.ik(xy[:, 0], xy[:, 1], z + 0.5))  # direction of a descent
+    def joints_at(z: np.ndarray, rows: slice | np.ndarray = slice(None)) -> np.ndarray:
+        x, y = xy[rows, 0], xy[rows, 1]
+        angles = np.column_stack(firmware.ik(x, y, z))
+        going = angles - np.column_stack(firmware.ik(x, y, z + 0.5))  # direction of a descent
         return angles + errors.backlash_lag_deg(going) if errors.any else angles
 
-    def gap(z: np.ndarray) -> np.ndarray:
-        """The true tool's height above the surface less the spring's travel; NaN where the true
-        linkage cannot close at that commanded height."""
-        try:
-            tool = true_tool(truth, errors, joints_at(z))
-        except LoopClosureError:  # one pose's failure fails the batch: find which
-            return np.array([one(k, z[k]) for k in range(len(z))])
-        return tool[:, 2] - plane.z(tool[:, 0], tool[:, 1]) + depth
+    def height(z: np.ndarray, rows: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """The true tool's height above the surface less the spring's travel."""
+        tool = true_tool(truth, errors, joints_at(z, rows))
+        return tool[:, 2] - plane.z(tool[:, 0], tool[:, 1]) + depth[rows]
 
-    def one(k: int, z: float) -> float:
-        angles = np.column_stack(firmware.ik(xy[k:k + 1, 0], xy[k:k + 1, 1], np.array([z])))
-        going = angles - np.column_stack(firmware.ik(xy[k:k + 1, 0], xy[k:k + 1, 1], np.array([z + 0.5])))
+    def gap(z: np.ndarray) -> np.ndarray:
+        """``height``; NaN where the true linkage cannot close at that commanded height."""
         try:
-            tool = true_tool(truth, errors, angles + errors.backlash_lag_deg(going) if errors.any else angles)[0]
-        except LoopClosureError:
-            return float("nan")
-        return float(tool[2] - plane.z(tool[0], tool[1]) + depth[k])
+            return height(z)
+        except LoopClosureError:  # one pose's failure fails the batch: find which
+            out = np.full(len(z), np.nan)
+            for k in range(len(z)):
+                try:
+                    out[k] = height(z[k:k + 1], slice(k, k + 1))[0]
+                except LoopClosureError:
+                    pass
+            return out
 
     # Within 10 mm of the surface first (farther down a target could be where the true linkage no
     # longer closes), then wider for the targets not bracketed: an arm far from its firmware model
@@ -181,13 +182,14 @@ def probed_joints(truth: Geometry, scene: Scene, surface: str, targets_xy: np.nd
     # switch does is no contact (the driver's probe refuses it): left out.
     surface_z = plane.z(xy[:, 0], xy[:, 1])
     low, high = surface_z - BRACKET_STEP_MM, surface_z + BRACKET_STEP_MM
+    at_low, at_high = gap(low), gap(high)
     for _ in range(MAX_BRACKET_STEPS):
-        short = gap(low) > 0  # the switch still open at the bottom of the bracket
-        long = gap(high) <= 0  # already closed at its top
+        short = at_low > 0  # the switch still open at the bottom of the bracket
+        long = at_high <= 0  # already closed at its top
         if not short.any() and not long.any():
             break
         low, high = low - BRACKET_STEP_MM * short, high + BRACKET_STEP_MM * long
-    at_low, at_high = gap(low), gap(high)
+        at_low, at_high = gap(low), gap(high)
     touched = (at_low <= 0) & (at_high > 0)  # NaN compares False: those are left out
     if not touched.any():
         raise ValueError(f"the tip switch closes at none of these targets on the {surface}: the arm cannot reach it")
