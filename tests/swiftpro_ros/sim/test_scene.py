@@ -46,6 +46,18 @@ def test_an_arm_whose_tool_is_far_above_its_firmware_model_still_touches_the_tab
     assert tool[:, 2] - SCENE.table.z(tool[:, 0], tool[:, 1]) == pytest.approx(-SCENE.spring_travel_mm, abs=1e-6)
 
 
+def test_a_target_where_the_true_linkage_stops_closing_before_the_switch_is_left_out_and_the_others_touch():
+    from swiftpro_ros.kinematics.geometry import Geometry
+
+    far = Geometry.nominal().with_values(shoulder_height_mm=Geometry.nominal()["shoulder_height_mm"] + 14.0)
+    xy = np.array([[200.0, -150.0], [310.0, -150.0], [180.0, 60.0]])  # the middle one beyond the true reach
+    joints = sc.probed_joints(far, SCENE, "table", xy)
+    assert len(joints) == 2
+    tool = sc.true_tool(far, sc.NONE, joints)
+    assert tool[:, 2] - SCENE.table.z(tool[:, 0], tool[:, 1]) == pytest.approx(-SCENE.spring_travel_mm, abs=1e-6)
+    assert tool[:, :2] == pytest.approx(xy[[0, 2]], abs=6.0)
+
+
 def test_a_seated_tip_is_at_the_hole_and_the_holes_keep_their_spacing():
     grid = np.array([[0.0, 0.0], [8.0, 0.0], [0.0, 8.0], [80.0, 40.0]])
     holes = SCENE.hole("on_table", grid)
