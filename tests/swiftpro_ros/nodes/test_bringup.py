@@ -1,9 +1,9 @@
 """`swiftpro_bringup` in its own process, driving the simulated arm over a pty: every topic and service."""
 import subprocess
-import sys
 
 import numpy as np
 import pytest
+from helpers.bringup import BRINGUP, bringup
 from helpers.ros import Inbox, ros_node, spin_until, wait_future
 
 from swiftpro_ros.kinematics import firmware
@@ -13,27 +13,15 @@ from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry
 
-BRINGUP = [sys.executable, "-m", "swiftpro_ros.nodes.bringup"]
-
 
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("bringup")
     arm = SimulatedArm(perturbed_geometry(7), time_scale=10.0)
-    with SimulatedPort(arm, tmp / "ttySwiftPro") as port:
-        process = subprocess.Popen(
-            [*BRINGUP, "--ros-args", "-p", f"port:={port.link_path}", "-p", "report_rate:=50.0",
-             "-p", "reconnect_period:=0.2", "-p", "rate:=20.0"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        try:
-            with ros_node("bringup_tester") as (node, executor):
-                yield arm, port, node, executor, tmp
-        finally:
-            process.terminate()
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
+    with SimulatedPort(arm, tmp / "ttySwiftPro") as port, \
+            bringup(port.link_path, tmp / "bringup.log", "report_rate:=50.0", "reconnect_period:=0.2", "rate:=20.0"), \
+            ros_node("bringup_tester") as (node, executor):
+        yield arm, port, node, executor, tmp
 
 
 def call(rig, srv_type, name, request, timeout_s=30.0):
