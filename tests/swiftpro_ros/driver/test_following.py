@@ -86,15 +86,22 @@ def test_on_3x_a_path_through_the_minimum_radius_is_refused_before_anything_move
         assert arm.commanded_angles() == pytest.approx(before)
 
 
-def test_a_new_path_replaces_the_running_one_where_its_sent_moves_end(rig):
-    _, arm, driver, follower = rig
+def replace_a_running_arc(rig, after_s: float, rise_mm: float, period_s: float):
+    """Start a quarter arc, and ``after_s`` into it a path from where the tool is to ``rise_mm``
+    above, taking ``period_s``: the two jobs and the second path's goal."""
+    _, _, driver, follower = rig
     points, times = arc(60.0, 40.0, np.pi / 2)
     driver.move_to(*points[0], wait=True)
     first = follower.follow(cartesian_path(driver.model, points, times, points[0]))
-    time.sleep(0.8)
+    time.sleep(after_s)
     here = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
-    goal = here + [0.0, 0.0, 30.0]
-    second = follower.follow(cartesian_path(driver.model, [goal], [1.5], here))
+    goal = here + [0.0, 0.0, rise_mm]
+    return first, follower.follow(cartesian_path(driver.model, [goal], [period_s], here)), goal
+
+
+def test_a_new_path_replaces_the_running_one_where_its_sent_moves_end(rig):
+    _, arm, driver, _ = rig
+    first, second, goal = replace_a_running_arc(rig, 0.8, 30.0, 1.5)
     assert first.wait(5.0) is Outcome.REPLACED
     assert second.wait(15.0) is Outcome.SUCCEEDED, second.message
     wait_for(lambda: not arm.is_moving(), 5.0, "the arm at rest")
@@ -120,13 +127,8 @@ def test_a_stop_ends_the_path_and_the_arm_stands(rig):
 
 
 def test_a_move_after_a_replaced_path_lands_where_it_was_sent(rig):
-    _, arm, driver, follower = rig
-    points, times = arc(60.0, 40.0, np.pi / 2)
-    driver.move_to(*points[0], wait=True)
-    first = follower.follow(cartesian_path(driver.model, points, times, points[0]))
-    time.sleep(0.6)
-    here = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
-    second = follower.follow(cartesian_path(driver.model, [here + [0.0, 0.0, 20.0]], [1.0], here))
+    _, arm, driver, _ = rig
+    first, second, _ = replace_a_running_arc(rig, 0.6, 20.0, 1.0)
     assert first.wait(5.0) is Outcome.REPLACED and second.wait(15.0) is Outcome.SUCCEEDED, second.message
     target = np.array([180.0, -40.0, 80.0])
     driver.move_to(*target, wait=True)
