@@ -57,9 +57,10 @@ def seated(truth: Geometry, errors, scene: sc.Scene, template: str, grid: np.nda
 
 
 def baseplate_visits(truth: Geometry, errors, seed: int, contacts: tuple[int, int] = (50, 30),
-                     holes: int = 100, block_holes: int = 20) -> sc.Visits:
+                     holes: int = 100, block_holes: int = 60) -> sc.Visits:
     """Table and block contacts, holes of the baseplate spread over the reach, holes of the small
-    template on the block (two heights: one plane of holes cannot tell the arm's joints apart)."""
+    template on the block (two heights: one plane of holes cannot tell the arm's joints apart; with
+    20 holes up there instead of 60 the horizontal error just above the block was 2x on some arms)."""
     rng = np.random.default_rng(seed)
     block = WIDE_SCENE.blocks["block"]
     parts = [sc.contact_visits(truth, WIDE_SCENE, "table", sc.table_targets(contacts[0], rng, avoid=(block,)),
@@ -169,9 +170,10 @@ def tracked(truth: Geometry, errors, v: sc.Visits, seed: int) -> PoseData:
 def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1, 8)) -> None:
     """The baseplate over the reach: the setup that carries the most (see the README)."""
     print("tracker-free with a 48 x 48 baseplate over the reach: 80 contacts (table, block), 100 baseplate holes, "
-          "20 holes of the small template on the block; the error from exact angles (12-bit readings of the test "
-          "poses in brackets), after the best rigid alignment")
-    gains, refused, jammed = [], 0, 0
+          "60 holes of the small template on the block; the error from exact angles (12-bit readings of the test "
+          "poses in brackets), after the best rigid alignment; the verdict: the k-fold's 3D figure (the holes') "
+          "over the true error from 12-bit readings, the predicted (covariance) over the true from exact angles")
+    gains, refused, jammed, verdicts, predicted = [], 0, 0, [], []
     for kind_of_arm, scale in arms:
         line = f"  {kind_of_arm} x{scale:g}:"
         for seed in seeds:
@@ -193,13 +195,20 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
             after = aligned_rms(done.result.estimate, exact, truth_points)
             reading = aligned_rms(done.result.estimate, readings, truth_points)
             gains.append(before / after)
-            line += f"  seed {seed}: {before:.2f} -> {after:.3f} ({reading:.3f}) mm {before / after:.0f}x"
+            verdicts.append(done.validation.tool_point_rms_mm / reading)
+            predicted.append(float(np.sqrt(np.mean(done.accuracy.recorded_mm ** 2))) / after)
+            line += (f"  seed {seed}: {before:.2f} -> {after:.3f} ({reading:.3f}) mm {before / after:.0f}x, "
+                     f"verdict {verdicts[-1]:.2f}, predicted {predicted[-1]:.2f}")
         print(line)
         sys.stdout.flush()
     gains = np.array(gains)
     print(f"  gain from exact angles: median {np.median(gains):.0f}x, worst {gains.min():.1f}x; >= 10x on "
           f"{np.sum(gains >= 10)} of {len(gains)} arms; {refused} refused as no arm; {jammed} drawn arms that would "
           "jam in their own workspace left out")
+    verdicts, predicted = np.array(verdicts), np.array(predicted)
+    print(f"  verdict (3D k-fold / true): within 25 % on {np.sum(np.abs(verdicts - 1) <= 0.25)} of {len(verdicts)} "
+          f"arms, {verdicts.min():.2f}..{verdicts.max():.2f}; predicted / true from exact angles "
+          f"{predicted.min():.2f}..{predicted.max():.2f} (the noise's part alone: what the model does not hold is not in it)")
 
 
 def main() -> None:
@@ -219,8 +228,10 @@ def main() -> None:
                 after = aligned_rms(done.result.estimate, readings, truth_points)
                 worst_gain = min(worst_gain, before / after) if kind == "both" else worst_gain
                 verdict = done.validation.rms_after_mm if done.validation else float("nan")
+                in_3d = done.validation.tool_point_rms_mm if done.validation else float("nan")
                 predicted = float(np.sqrt(np.mean(done.accuracy.recorded_mm ** 2)))
-                figures.append(f"{kind} {after:.3f} mm (k-fold residual {verdict:.3f}, predicted {predicted:.3f})")
+                figures.append(f"{kind} {after:.3f} mm (k-fold residual {verdict:.3f}, 3D {in_3d:.3f}, "
+                               f"predicted {predicted:.3f})")
                 if kind == "both":
                     model = aligned_rms(done.result.estimate, exact, truth_points)
                     unmodelled = aligned_rms(Estimate(Geometry.nominal()), exact, truth_points)

@@ -20,6 +20,13 @@ from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import NAMES, kind_of
 
 
+def validation_fields(validation: Validation) -> dict:
+    """What the calibration file keeps of a validation: not the per-pose errors, nor a 3D figure
+    that no pose measured."""
+    skipped = {"held_out_mm"} | ({"tool_point_rms_mm", "tool_point_se_mm"} if not validation.tool_point_poses else set())
+    return {k: v for k, v in validation.__dict__.items() if k not in skipped}
+
+
 def report_lines(result: FitResult, validation: Validation | None = None,
                  accuracy: Accuracy | None = None, terms: TermChoice | None = None) -> list[str]:
     lines = [f"calibration of {len(result.residual_norms_after)} poses: {result.iterations} iterations, "
@@ -104,7 +111,7 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
         },
     }
     if validation is not None:
-        document["calibration"]["validation"] = {k: v for k, v in validation.__dict__.items() if k != "held_out_mm"}
+        document["calibration"]["validation"] = validation_fields(validation)
     if terms is not None:
         document["calibration"]["terms"] = {
             v.term: {"kept": v.kept, "held_out_rms_with_mm": v.with_mm, "held_out_rms_without_mm": v.without_mm,

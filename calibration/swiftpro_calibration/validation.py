@@ -55,6 +55,13 @@ class Validation:
     rms_after_se_mm: float = 0.0  # standard error of rms_after_mm, from the spread of the poses' errors
     poses: int = 0  # poses validated (0: not said)
     held_out_mm: tuple[float, ...] = ()  # per pose, its held-out error (RMS over the partitions); not in the file
+    # Of the poses that measure the whole tool point (tracker points, holes): the tool's error in 3D.
+    # A contact's error is its height alone, so where contacts are in the data the figure above
+    # mixes heights with distances; this one is what to expect of the tool. NaN: no such poses.
+    tool_point_rms_mm: float = float("nan")
+    tool_point_se_mm: float = 0.0
+    tool_point_poses: int = 0
+    contacts: int = 0  # poses whose error is a height (contacts)
 
     def line(self) -> str:
         runs = f"{self.folds}-fold" + (f", {self.repeats} partitions" if self.repeats > 1 else "")
@@ -62,6 +69,12 @@ class Validation:
                 f"max {self.max_before_mm:.3f} mm; after RMS {self.rms_after_mm:.3f} mm "
                 f"(+-{self.rms_after_se_mm:.4f}), max {self.max_after_mm:.3f} mm "
                 f"({self.rms_before_mm / self.rms_after_mm:.0f}x lower)")
+        if self.contacts and self.tool_point_poses:
+            text += (f"; the tool point in 3D (the {self.tool_point_poses} holes and points; a contact's error is its "
+                     f"height alone): RMS {self.tool_point_rms_mm:.3f} mm (+-{self.tool_point_se_mm:.4f})")
+        elif self.contacts:
+            text += ("; contacts measure heights alone: the tool's horizontal error is not in this figure (seat the "
+                     "tip in a template's holes to see it)")
         if self.unconverged_folds:
             text += (f"; {self.unconverged_folds} of {self.folds * self.repeats} folds did not converge: the "
                      f"figure is not to be trusted")
@@ -119,9 +132,19 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None
             held_before, held_after = held_out_errors(result, train, test, options)
             before[test_index] = held_before
             after[test_index] += held_after ** 2 / repeats
-    rms = float(np.sqrt(np.mean(after)))
-    # The mean of n poses' squared errors has the standard error std / sqrt(n); the RMS half its share.
-    se = float(np.std(after, ddof=1) / np.sqrt(len(data)) / (2.0 * rms)) if rms > 0 else 0.0
+    rms, se = rms_and_se(after)
+    whole = data.is_point | data.is_hole
+    point_rms, point_se = rms_and_se(after[whole]) if whole.any() else (float("nan"), 0.0)
     return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()), rms,
                       float(np.sqrt(after.max())), unconverged, repeats, se, len(data),
-                      tuple(float(v) for v in np.sqrt(after)))
+                      tuple(float(v) for v in np.sqrt(after)), point_rms, point_se, int(whole.sum()),
+                      int(data.is_contact.sum()))
+
+
+def rms_and_se(squared: np.ndarray) -> tuple[float, float]:
+    """The RMS of per-pose squared errors and its standard error (the mean's, std / sqrt(n); the RMS
+    has half its relative share)."""
+    rms = float(np.sqrt(np.mean(squared)))
+    if rms == 0 or len(squared) < 2:
+        return rms, 0.0
+    return rms, float(np.std(squared, ddof=1) / np.sqrt(len(squared)) / (2.0 * rms))

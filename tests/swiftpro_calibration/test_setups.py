@@ -328,6 +328,42 @@ def test_the_report_says_where_in_the_covered_volume_the_held_out_error_holds(tm
     assert "held_out_mm" not in saved and saved["poses"] == len(data)
 
 
+def test_the_verdict_of_contact_and_hole_data_gives_the_holes_3d_error_apart(tmp_path, data):
+    import re
+
+    import yaml
+
+    from swiftpro_calibration.pipeline import calibrate
+
+    done = calibrate(data, FitOptions(setups=SETUPS), tmp_path / "cal.yaml", folds=5)
+    validation, holes = done.validation, data.is_hole
+    held = np.array(validation.held_out_mm)
+    assert validation.tool_point_poses == holes.sum() > 0 and validation.contacts == data.is_contact.sum() > 0
+    assert validation.tool_point_rms_mm == pytest.approx(np.sqrt(np.mean(held[holes] ** 2)))
+    # a contact's error is one coordinate, a hole's three: the 3D figure is not the mixed one
+    assert validation.tool_point_rms_mm > validation.rms_after_mm
+    figure = re.search(r"the tool point in 3D \(the (\d+) holes and points; .*?RMS ([\d.]+) mm \(\+-([\d.]+)\)",
+                       validation.line())
+    assert figure and int(figure[1]) == holes.sum()
+    assert float(figure[2]) == pytest.approx(validation.tool_point_rms_mm, abs=1e-3)
+    assert 0 < float(figure[3]) < validation.tool_point_rms_mm
+    saved = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["validation"]
+    assert saved["tool_point_rms_mm"] == pytest.approx(validation.tool_point_rms_mm)
+
+
+def test_the_verdict_of_contacts_alone_says_it_is_of_heights(tmp_path, data):
+    import yaml
+
+    from swiftpro_calibration.pipeline import calibrate
+
+    contacts = data.subset(np.flatnonzero(data.is_contact))
+    done = calibrate(contacts, FitOptions(setups=SETUPS), tmp_path / "cal.yaml", folds=5)
+    assert done.validation.tool_point_poses == 0
+    assert "contacts measure heights alone" in done.validation.line()
+    saved = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["validation"]
+    assert "tool_point_rms_mm" not in saved
+
+
 BASEPLATE_LAYOUT = {
     "surfaces": {"table": {"z_mm": -95.0},
                  "block": {"above": "table", "height_mm": 25.0, "region_mm": [155.0, -40.0, 275.0, 120.0]}},
