@@ -149,11 +149,20 @@ def working_volume(truth: Geometry, errors, seed: int, count: int = 2000,
     return readings, sc.true_tool(truth, errors, joints)
 
 
-def aligned_rms(estimate: Estimate, readings: np.ndarray, truth_points: np.ndarray) -> float:
+def aligned_errors(estimate: Estimate, readings: np.ndarray, truth_points: np.ndarray) -> np.ndarray:
+    """Per pose, the model's tool-point error after the best rigid alignment of all of them."""
     model, _ = Problem(PoseData(readings, np.zeros_like(readings))).predict(
         Estimate(estimate.geometry, corrections=estimate.corrections))
     rotation, translation = kabsch(model, truth_points)
-    return float(np.sqrt(np.mean(np.sum((model @ rotation.T + translation - truth_points) ** 2, axis=1))))
+    return np.linalg.norm(model @ rotation.T + translation - truth_points, axis=1)
+
+
+def aligned_rms(estimate: Estimate, readings: np.ndarray, truth_points: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(aligned_errors(estimate, readings, truth_points) ** 2)))
+
+
+def heading_deg(points: np.ndarray) -> np.ndarray:
+    return np.degrees(np.arctan2(points[:, 1], points[:, 0]))
 
 
 def run(data: PoseData, options: FitOptions, terms: tuple[str, ...] | None = None):
@@ -172,7 +181,8 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
     print("tracker-free with a 48 x 48 baseplate over the reach: 80 contacts (table, block), 100 baseplate holes, "
           "60 holes of the small template on the block; the error from exact angles (12-bit readings of the test "
           "poses in brackets), after the best rigid alignment; the verdict: the k-fold's 3D figure (the holes') "
-          "over the true error from 12-bit readings, the predicted (covariance) over the true from exact angles")
+          "over the true error from 12-bit readings where holes were seated (their headings), the predicted "
+          "(covariance) over the true from exact angles")
     gains, refused, jammed, verdicts, predicted = [], 0, 0, [], []
     for kind_of_arm, scale in arms:
         line = f"  {kind_of_arm} x{scale:g}:"
@@ -195,7 +205,12 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
             after = aligned_rms(done.result.estimate, exact, truth_points)
             reading = aligned_rms(done.result.estimate, readings, truth_points)
             gains.append(before / after)
-            verdicts.append(done.validation.tool_point_rms_mm / reading)
+            # The verdict is of where holes were seated: elsewhere contacts saw heights alone.
+            holes = heading_deg(sc.true_tool(truth, errors, v.joints_deg[as_data(v).is_hole]))
+            test = heading_deg(truth_points)
+            seen = (test >= holes.min()) & (test <= holes.max())
+            where_seen = float(np.sqrt(np.mean(aligned_errors(done.result.estimate, readings, truth_points)[seen] ** 2)))
+            verdicts.append(done.validation.tool_point_rms_mm / where_seen)
             predicted.append(float(np.sqrt(np.mean(done.accuracy.recorded_mm ** 2))) / after)
             line += (f"  seed {seed}: {before:.2f} -> {after:.3f} ({reading:.3f}) mm {before / after:.0f}x, "
                      f"verdict {verdicts[-1]:.2f}, predicted {predicted[-1]:.2f}")

@@ -79,9 +79,18 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
     tool, _ = Problem(PoseData(data.angles_deg, np.zeros_like(data.angles_deg))).predict(
         Estimate(result.estimate.geometry, corrections=result.estimate.corrections))
     radius = np.hypot(tool[:, 0], tool[:, 1])
-    text = (f"the data cover heights {tool[:, 2].min():.0f}..{tool[:, 2].max():.0f} mm and radii {radius.min():.0f}.."
-            f"{radius.max():.0f} mm (model frame): the calibration is for that volume; above or beyond it the model "
-            "extrapolates from a slab of poses, and the predicted uncertainty over the workspace does not say so")
+    heading = np.degrees(np.arctan2(tool[:, 1], tool[:, 0]))
+    text = (f"the data cover heights {tool[:, 2].min():.0f}..{tool[:, 2].max():.0f} mm, radii {radius.min():.0f}.."
+            f"{radius.max():.0f} mm and headings {heading.min():.0f}..{heading.max():.0f} deg (model frame): the "
+            "calibration is for that volume; above or beyond it the model extrapolates from a slab of poses, and the "
+            "predicted uncertainty over the workspace does not say so")
+    whole = data.is_hole | data.is_point
+    if whole.any() and not whole.all():
+        # Contacts see heights alone: where no hole was seated the horizontal error went unmeasured
+        # (on the simulated arms it was 3x the holes' figure there).
+        text += (f"; the tool's horizontal error was measured (holes, points) at headings {heading[whole].min():.0f}.."
+                 f"{heading[whole].max():.0f} deg and radii {radius[whole].min():.0f}..{radius[whole].max():.0f} mm "
+                 "only: elsewhere only heights were")
     if validation is None or len(validation.held_out_mm) != len(data):
         return text
     held = np.array(validation.held_out_mm)

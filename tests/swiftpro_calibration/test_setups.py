@@ -402,3 +402,25 @@ def test_a_placement_s_hole_count_that_is_no_count_is_refused_in_one_line(holes)
                 "template": {"placements": {"p": {"surface": "table", "near_mm": [0, 0], "holes": holes}}}}
     with pytest.raises(CalibrationError, match="optionally holes"):
         Setups.from_dict(document)
+
+
+def test_the_covered_volume_says_where_the_horizontal_error_was_measured(data):
+    import re
+
+    from swiftpro_calibration.pipeline import covered_volume
+
+    nominal = Estimate(Geometry.nominal())
+    tool, _ = Problem(PoseData(data.angles_deg, np.zeros_like(data.angles_deg))).predict(nominal)
+    heading = np.degrees(np.arctan2(tool[:, 1], tool[:, 0]))
+    # the holes kept only on one side: contacts reach farther round than the holes
+    keep = data.is_contact | (data.is_hole & (heading < np.median(heading[data.is_hole])))
+    some = data.subset(np.flatnonzero(keep))
+    result = fit(some, FitOptions(setups=SETUPS))
+    text = covered_volume(result, some)
+    spans = re.findall(r"headings (-?\d+)\.\.(-?\d+) deg", text)
+    assert len(spans) == 2, text
+    (all_low, all_high), (hole_low, hole_high) = [(int(a), int(b)) for a, b in spans]
+    assert all_low <= hole_low and hole_high < all_high
+    assert "elsewhere only heights were" in text
+    # with no contacts, nothing is measured by heights alone
+    assert "only heights" not in covered_volume(result, some.subset(np.flatnonzero(some.is_hole)))
