@@ -9,7 +9,8 @@ import numpy as np
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_STD, analyze
 from swiftpro_calibration.pipeline import calibrate
-from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses, plan_setup_visits
+from swiftpro_calibration.planning import (candidate_poses, choose_setup_visits, next_lines, next_measurements,
+                                           plan_csv, plan_poses, setup_plan_csv)
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.recording import load_poses
 from swiftpro_calibration.setups import Setups
@@ -58,12 +59,26 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    if args.contacts or args.holes:
+    ranking: list[str] = []
+    if args.contacts or args.holes or args.recorded:
         if not args.surfaces:
             raise CalibrationError("a plan of contacts or holes needs --surfaces (where the surfaces and the "
                                    "template's placements are)")
-        text = plan_setup_visits(Setups.load(args.surfaces), args.contacts, args.holes, args.seed)
-        what = f"{args.contacts} contacts and {args.holes} holes"
+        setups = Setups.load(args.surfaces)
+        recorded = load_poses(args.recorded) if args.recorded else None
+        known, text = recorded, ""
+        if args.contacts or args.holes:
+            candidates, chosen = choose_setup_visits(setups, args.contacts, args.holes, args.seed, recorded)
+            text, planned = setup_plan_csv(candidates, chosen), candidates.subset(chosen)
+            known = planned if recorded is None else recorded.joined(planned)
+        basis = ("with this plan" if recorded is None
+                 else f"with the {len(recorded)} recorded" + (" and this plan" if text else ""))
+        ranking = next_lines(*next_measurements(setups, known, args.seed), basis=basis)
+        if not text:  # only the ranking was asked for
+            print("\n".join(ranking))
+            return 0
+        what = f"{args.contacts} contacts and {args.holes} holes" + (f" to add to {len(recorded)} recorded"
+                                                                      if recorded is not None else "")
     else:
         geometry = Geometry.load(args.geometry) if args.geometry else None
         candidates = candidate_poses(args.candidates, seed=args.seed)
@@ -72,8 +87,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
         what = f"{len(chosen)} poses chosen from {len(candidates)} candidates"
     if args.out:
         print(f"wrote {write_atomic(args.out, text)}: {what}")
-    else:
+        if ranking:
+            print("\n".join(ranking))
+    else:  # the plan is stdout: the ranking goes beside it
         sys.stdout.write(text)
+        if ranking:
+            print("\n".join(ranking), file=sys.stderr)
     return 0
 
 
@@ -139,6 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="without a tracker: N template holes to seat the tip in, over the placements of --surfaces")
     pl.add_argument("--surfaces", metavar="FILE",
                     help="the surfaces file, with where they are for planning (z_mm, region_mm, template placements)")
+    pl.add_argument("--recorded", metavar="DATA",
+                    help="without a tracker: contacts and holes recorded already (CSV, collect folder or recording); "
+                         "the plan adds to them, and the ranking of what adds most next starts from them")
     pl.set_defaults(run=cmd_plan)
     a = sub.add_parser("analyze", help="identifiability of the data only (no fit)")
     a.add_argument("data")

@@ -85,6 +85,20 @@ class PoseData:
         return PoseData(self.angles_deg[index], pick(self.points_mm), pick(self.surface), pick(self.grid_mm),
                         pick(self.template))
 
+    def joined(self, other: PoseData) -> PoseData:
+        """These poses, then ``other``'s (a column one of them lacks: none for its poses)."""
+        n, m = len(self), len(other)
+
+        def points(d: PoseData, k: int) -> np.ndarray:
+            return d.points_mm if d.points_mm is not None else np.full((k, 3), np.nan)
+        return PoseData(np.vstack([self.angles_deg, other.angles_deg]),
+                        None if self.points_mm is None and other.points_mm is None
+                        else np.vstack([points(self, n), points(other, m)]),
+                        tuple(self.surface or ("",) * n) + tuple(other.surface or ("",) * m),
+                        np.vstack([self.grid_mm if self.grid_mm is not None else np.full((n, 2), np.nan),
+                                   other.grid_mm if other.grid_mm is not None else np.full((m, 2), np.nan)]),
+                        tuple(self.template or ("",) * n) + tuple(other.template or ("",) * m))
+
     def to_csv(self) -> str:
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")

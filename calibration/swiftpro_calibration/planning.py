@@ -6,12 +6,15 @@ so planning costs O(K * candidates * P^2).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import choose_free, scaled
-from swiftpro_calibration.problem import Problem
+from swiftpro_calibration.accuracy import without_rigid_motion
+from swiftpro_calibration.problem import PRIOR_SCALE_MM, Estimate, Problem
 from swiftpro_calibration.setups import Setups
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
@@ -46,10 +49,11 @@ def plan_poses(count: int, candidates: np.ndarray, geometry: Geometry | None = N
     return greedy_d_optimal(js.reshape(len(candidates), 3, len(columns)), count)
 
 
-def greedy_d_optimal(blocks: np.ndarray, count: int) -> np.ndarray:
+def greedy_d_optimal(blocks: np.ndarray, count: int, information: np.ndarray | None = None) -> np.ndarray:
     """Indices of ``count`` of the candidates' (C, 3, P) Jacobian blocks, each step the one that raises
-    log det of the information matrix the most (a contact's block has one nonzero row)."""
-    information = 1e-6 * np.eye(blocks.shape[2])
+    log det of the information matrix the most (a contact's block has one nonzero row), starting
+    from ``information`` (what is known already; None: nothing)."""
+    information = 1e-6 * np.eye(blocks.shape[2]) if information is None else information.copy()
     chosen: list[int] = []
     available = np.ones(len(blocks), dtype=bool)
     for _ in range(count):
@@ -155,15 +159,23 @@ def height_of(setups: Setups, name: str) -> float | None:
     return None
 
 
-def plan_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0) -> str:
-    """A tracker-free plan: the ``contacts`` and ``holes`` of the candidates that make the arm's
-    parameters (and the setup's) most observable together, greedily D-optimal; CSV rows as
-    ``swiftpro collect`` runs them (contacts: where their descent starts)."""
+def choose_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0,
+                        recorded: PoseData | None = None) -> tuple[PoseData, np.ndarray]:
+    """The candidates and, of them, the ``contacts`` and ``holes`` that make the arm's parameters
+    (and the setup's) most observable together, greedily D-optimal (contacts first, then holes).
+    With ``recorded`` contacts and holes, the candidates follow them and are chosen to add most to
+    what they hold (the indices are of the candidates after the recorded poses)."""
+    known = 0 if recorded is None else len(recorded)
+    if recorded is not None and (not recorded.has_setups or (recorded.is_point.any())):
+        raise CalibrationError("recorded data to plan on must be contacts and holes only (no tracker points)")
     candidates = setup_candidates(setups, contacts, holes, seed)
     is_hole = candidates.is_hole
     if contacts > int((~is_hole).sum()) or holes > int(is_hole.sum()):
         raise CalibrationError(f"cannot choose {contacts} contacts and {holes} holes from {int((~is_hole).sum())} and "
                                f"{int(is_hole.sum())} candidates")
+    if recorded is not None:
+        candidates = recorded.joined(candidates)
+        is_hole = candidates.is_hole
     problem = Problem(candidates, setups=setups, prior=False)
     _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
     per_pose = jac.per_pose()
@@ -171,21 +183,97 @@ def plan_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0) 
     columns = [problem.names.index(n) for n in free]
     flat, _ = scaled(per_pose[:, :, columns].reshape(-1, len(columns)))
     blocks = flat.reshape(len(candidates), 3, len(columns))
-    chosen = []
-    for wanted, mask in ((contacts, ~is_hole), (holes, is_hole)):
+    information = 1e-6 * np.eye(len(columns)) + np.einsum("cip,ciq->pq", blocks[:known], blocks[:known])
+    chosen: list[int] = []
+    fresh = np.arange(len(candidates)) >= known
+    for wanted, mask in ((contacts, ~is_hole & fresh), (holes, is_hole & fresh)):
         if wanted:
             index = np.flatnonzero(mask)
-            chosen += list(index[greedy_d_optimal(blocks[index], wanted)])
-    chosen = sorted(chosen, key=lambda k: (bool(is_hole[k]), k))
+            more = index[greedy_d_optimal(blocks[index], wanted, information=information)]
+            information += np.einsum("cip,ciq->pq", blocks[more], blocks[more])
+            chosen += list(more)
+    return candidates, np.array(sorted(chosen, key=lambda k: (bool(is_hole[k]), k)), dtype=int)
+
+
+def setup_plan_csv(candidates: PoseData, chosen: np.ndarray) -> str:
+    """CSV rows as ``swiftpro collect`` runs them (contacts: where their descent starts)."""
     lines = ["x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template"]
     for k in chosen:
-        if is_hole[k]:
+        if candidates.is_hole[k]:
             gx, gy = candidates.grid_mm[k]
             lines.append(f",,,{candidates.surface[k]},{gx:g},{gy:g},{candidates.template[k]}")
         else:
             x, y, z = np.ravel(firmware.fk(*candidates.angles_deg[k]))
             lines.append(f"{x:.2f},{y:.2f},{z + CONTACT_START_MM:.2f},{candidates.surface[k]},,,")
     return "\n".join(lines) + "\n"
+
+
+def plan_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0) -> str:
+    """A tracker-free plan (``choose_setup_visits``) as ``swiftpro collect`` runs it."""
+    return setup_plan_csv(*choose_setup_visits(setups, contacts, holes, seed))
+
+
+NEXT_BATCH = 10  # the next measurements are ranked in batches of this many of one kind
+# The readings' scatter per coordinate the ranking assumes (the prior is weighed against the same).
+NEXT_SIGMA_MM = PRIOR_SCALE_MM
+UNSEEN_SETUP_INFORMATION = 1e-12  # on each setup unknown's diagonal: no prior, only not singular
+
+
+@dataclass(frozen=True)
+class NextStep:
+    what: str  # e.g. "10 holes of on_block (on block)"
+    uncertainty_mm: float  # predicted RMS tool uncertainty over the candidates after adding them
+
+
+def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
+                      batch: int = NEXT_BATCH) -> tuple[float, list[NextStep]]:
+    """Which measurement adds most next: the predicted tool-position uncertainty (1 sigma, up to a
+    rigid motion of the whole, over the known poses and every candidate: the volume the setups
+    cover) with the ``known`` contacts and holes (planned or recorded), and after adding to them the
+    ``batch`` best of each kind (contacts on one surface, holes of one placement), best first.
+    First order, at nominal, with the fit's prior."""
+    candidates = known.joined(setup_candidates(setups, 3 * batch, 1, seed))
+    chosen = np.arange(len(known))
+    problem = Problem(candidates, setups=setups, prior=True)
+    estimate = problem.initial_estimate()
+    _, jac = problem.residuals(estimate, derivatives=True)
+    blocks = jac.per_pose()  # (C, 3, P): the residuals' derivatives, a contact's one row
+    start = jac.normal() - jac.normal(data_only=True)  # the prior's information (of the arm's parameters)
+    # A surface or placement nothing has measured yet: free (a sigma of kilometres), not singular.
+    setup = [problem.names.index(n) for n in problem.setup_names]
+    start[setup, setup] += UNSEEN_SETUP_INFORMATION
+    arm = [problem.names.index(n) for n in NAMES]
+    tool, tool_jac = Problem(PoseData(candidates.angles_deg, np.zeros_like(candidates.angles_deg))).predict(
+        Estimate(estimate.geometry), derivatives=True)
+    tool_j = without_rigid_motion(tool_jac.per_pose()[:, :, :len(NAMES)], tool)
+
+    def uncertainty(information: np.ndarray) -> float:
+        covariance = NEXT_SIGMA_MM ** 2 * np.linalg.inv(information)[np.ix_(arm, arm)]
+        return float(np.sqrt(np.mean(np.einsum("pin,nm,pim->p", tool_j, covariance, tool_j))))
+
+    now = start + np.einsum("cip,ciq->pq", blocks[chosen], blocks[chosen])
+    taken = np.zeros(len(candidates), dtype=bool)
+    taken[chosen] = True
+    kinds: dict[str, np.ndarray] = {}
+    for k in np.flatnonzero(~taken):
+        if candidates.is_hole[k]:
+            what = f"holes of {candidates.template[k]} (on {candidates.surface[k]})"
+        else:
+            what = f"contacts on {candidates.surface[k]}"
+        kinds.setdefault(what, np.zeros(len(candidates), dtype=bool))[k] = True
+    steps = []
+    for what, mask in kinds.items():
+        index = np.flatnonzero(mask)
+        more = index[greedy_d_optimal(blocks[index], min(batch, len(index)), information=now)]
+        added = now + np.einsum("cip,ciq->pq", blocks[more], blocks[more])
+        steps.append(NextStep(f"{len(more)} {what}", uncertainty(added)))
+    return uncertainty(now), sorted(steps, key=lambda step: step.uncertainty_mm)
+
+
+def next_lines(now_mm: float, steps: list[NextStep], basis: str = "with this plan") -> list[str]:
+    lines = [f"what adds most next (predicted tool uncertainty over the covered volume, 1 sigma, up to a rigid "
+             f"motion; {now_mm:.4f} mm {basis}):"]
+    return lines + [f"  {step.what}: {step.uncertainty_mm:.4f} mm" for step in steps]
 
 
 def plan_csv(angles_deg: np.ndarray) -> str:

@@ -168,12 +168,13 @@ def test_the_command_line_fits_contacts_and_holes_with_a_surfaces_file(tmp_path,
     assert not (tmp_path / "other.yaml").exists()
 
 
-LAYOUT = Setups.from_dict({
+LAYOUT_FILE = {
     "surfaces": {"table": {"z_mm": -95.0},
                  "block": {"above": "table", "height_mm": 25.0, "region_mm": [155.0, -40.0, 275.0, 120.0]}},
     "template": {"pitch_mm": 8.0, "holes": [12, 12],
                  "placements": {"on_table": {"surface": "table", "near_mm": [140.0, -150.0]},
-                                "on_block": {"surface": "block", "near_mm": [170.0, -20.0]}}}})
+                                "on_block": {"surface": "block", "near_mm": [170.0, -20.0]}}}}
+LAYOUT = Setups.from_dict(LAYOUT_FILE)
 
 
 def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_random_ones(tmp_path):
@@ -207,6 +208,72 @@ def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_rand
     randoms = [np.concatenate([rng.choice(contacts, 30, replace=False), rng.choice(holes, 20, replace=False)])
                for _ in range(10)]
     assert logdet(chosen) > max(logdet(r) for r in randoms)
+
+
+def test_what_adds_most_next_is_ranked_and_each_step_lowers_the_uncertainty():
+    from swiftpro_calibration.planning import NEXT_BATCH, choose_setup_visits, next_lines, next_measurements
+
+    candidates, chosen = choose_setup_visits(LAYOUT, 30, 20, seed=1)
+    now, steps = next_measurements(LAYOUT, candidates.subset(chosen), seed=1)
+    kinds = {step.what.split(" ", 1)[1] for step in steps}
+    assert kinds == {"contacts on table", "contacts on block", "holes of on_table (on table)",
+                     "holes of on_block (on block)"}
+    assert all(step.what.startswith(f"{NEXT_BATCH} ") for step in steps)
+    figures = [step.uncertainty_mm for step in steps]
+    assert figures == sorted(figures) and all(0 < f < now for f in figures)
+    lines = next_lines(now, steps)
+    assert f"{now:.4f} mm with this plan" in lines[0] and steps[0].what in lines[1]
+
+
+def test_what_adds_most_next_is_the_height_the_data_lack():
+    from swiftpro_calibration.planning import next_measurements, setup_candidates
+
+    # contacts on both surfaces, but holes on the table alone: one plane of holes cannot tell the
+    # joints apart, so holes up on the block add most
+    candidates = setup_candidates(LAYOUT, 30, 20, seed=3)
+    on_table = np.array([t == "on_table" for t in candidates.template])
+    rng = np.random.default_rng(3)
+    known = np.concatenate([rng.choice(np.flatnonzero(candidates.is_contact), 40, replace=False),
+                            rng.choice(np.flatnonzero(on_table), 40, replace=False)])
+    _, steps = next_measurements(LAYOUT, candidates.subset(known), seed=3)
+    assert steps[0].what.endswith("holes of on_block (on block)")
+
+
+def test_a_plan_on_recorded_data_adds_to_them(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    from swiftpro_calibration.planning import choose_setup_visits, next_measurements, setup_candidates
+
+    pool = setup_candidates(LAYOUT, 30, 20, seed=5)
+    recorded = pool.subset(np.flatnonzero(pool.is_contact)[:30])  # contacts only, so far
+    candidates, chosen = choose_setup_visits(LAYOUT, 0, 10, seed=5, recorded=recorded)
+    assert len(chosen) == 10 and chosen.min() >= len(recorded) and candidates.is_hole[chosen].all()
+    alone, _ = next_measurements(LAYOUT, recorded, seed=5)
+    added, _ = next_measurements(LAYOUT, recorded.joined(candidates.subset(chosen)), seed=5)
+    assert added < alone
+
+    (tmp_path / "recorded.csv").write_text(recorded.to_csv())
+    layout = tmp_path / "surfaces.yaml"
+    layout.write_text(yaml.safe_dump(LAYOUT_FILE))
+    command = [str(Path(sys.executable).parent / "swiftpro_calibrate"), "plan", "--surfaces", str(layout),
+               "--recorded", str(tmp_path / "recorded.csv")]
+    ranking = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert ranking.returncode == 0, ranking.stderr
+    assert "mm with the 30 recorded):" in ranking.stdout and "holes of on_block" in ranking.stdout
+    planned = subprocess.run(command + ["--holes", "10", "--out", str(tmp_path / "plan.csv")], capture_output=True,
+                             text=True, timeout=120)
+    assert planned.returncode == 0, planned.stderr
+    assert "10 holes to add to 30 recorded" in planned.stdout and "with the 30 recorded and this plan" in planned.stdout
+    assert (tmp_path / "plan.csv").read_text().count("\n") == 11
+    # tracker points are no contacts or holes to plan on
+    (tmp_path / "points.csv").write_text("base_deg,left_deg,right_deg,x_mm,y_mm,z_mm\n90,60,40,200,0,10\n")
+    refused = subprocess.run(command[:-1] + [str(tmp_path / "points.csv"), "--holes", "5"], capture_output=True,
+                             text=True, timeout=120)
+    assert refused.returncode == 2 and "contacts and holes only" in refused.stderr
 
 
 def test_a_plan_of_contacts_needs_the_surfaces_placed():
