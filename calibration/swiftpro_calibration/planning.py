@@ -162,7 +162,7 @@ def height_of(setups: Setups, name: str) -> float | None:
 def choose_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0,
                         recorded: PoseData | None = None) -> tuple[PoseData, np.ndarray]:
     """The candidates and, of them, the ``contacts`` and ``holes`` that make the arm's parameters
-    (and the setup's) most observable together, greedily D-optimal (contacts first, then holes).
+    (and the setup's) most observable, greedily D-optimal (each kind on its own).
     With ``recorded`` contacts and holes, the candidates follow them and are chosen to add most to
     what they hold (the indices are of the candidates after the recorded poses)."""
     known = 0 if recorded is None else len(recorded)
@@ -186,12 +186,13 @@ def choose_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0
     information = 1e-6 * np.eye(len(columns)) + np.einsum("cip,ciq->pq", blocks[:known], blocks[:known])
     chosen: list[int] = []
     fresh = np.arange(len(candidates)) >= known
+    # Each kind from what was recorded, not from the other kind's choice: holes chosen to complement
+    # the contacts went to the edge of the reach, where an arm 4x off nominal with a template placed
+    # by eye could not be seated (the demo's plan, 2 of 40 holes).
     for wanted, mask in ((contacts, ~is_hole & fresh), (holes, is_hole & fresh)):
         if wanted:
             index = np.flatnonzero(mask)
-            more = index[greedy_d_optimal(blocks[index], wanted, information=information)]
-            information += np.einsum("cip,ciq->pq", blocks[more], blocks[more])
-            chosen += list(more)
+            chosen += list(index[greedy_d_optimal(blocks[index], wanted, information=information)])
     return candidates, np.array(sorted(chosen, key=lambda k: (bool(is_hole[k]), k)), dtype=int)
 
 
