@@ -68,6 +68,10 @@ class Calibration:
 
 
 RADIUS_BAND_MM = 50.0  # the held-out error of contact and hole data is said per band of this width
+# Holes that reach this close to the data's edges (heading, radius) measured the horizontal error
+# over the whole covered volume.
+SPAN_MARGIN_DEG = 5.0
+SPAN_MARGIN_MM = 10.0
 
 
 def covered_volume(result: FitResult, data: PoseData, validation: Validation | None = None) -> str:
@@ -88,9 +92,11 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
     if whole.any() and not whole.all():
         # Contacts see heights alone: where no hole was seated the horizontal error went unmeasured
         # (on the simulated arms it was 3x the holes' figure there).
+        short = max(heading[whole].min() - heading.min(), heading.max() - heading[whole].max()) > SPAN_MARGIN_DEG \
+            or max(radius[whole].min() - radius.min(), radius.max() - radius[whole].max()) > SPAN_MARGIN_MM
         text += (f"; the tool's horizontal error was measured (holes, points) at headings {heading[whole].min():.0f}.."
-                 f"{heading[whole].max():.0f} deg and radii {radius[whole].min():.0f}..{radius[whole].max():.0f} mm "
-                 "only: elsewhere only heights were")
+                 f"{heading[whole].max():.0f} deg and radii {radius[whole].min():.0f}..{radius[whole].max():.0f} mm"
+                 + (" only: elsewhere only heights were" if short else ""))
     if validation is None or len(validation.held_out_mm) != len(data):
         return text
     held = np.array(validation.held_out_mm)

@@ -490,4 +490,9 @@ def test_the_covered_volume_says_where_the_horizontal_error_was_measured(data):
     assert all_low <= hole_low and hole_high < all_high
     assert "elsewhere only heights were" in text
     # with no contacts, nothing is measured by heights alone
-    assert "only heights" not in covered_volume(result, some.subset(np.flatnonzero(some.is_hole)))
+    holes = some.subset(np.flatnonzero(some.is_hole))
+    assert "only heights" not in covered_volume(result, holes)
+    # nor with contacts where the holes are (the same poses, touched)
+    touched = PoseData(holes.angles_deg, None, holes.surface, np.full((len(holes), 2), np.nan), ("",) * len(holes))
+    text = covered_volume(result, holes.joined(touched))
+    assert "measured (holes, points)" in text and "only heights" not in text
