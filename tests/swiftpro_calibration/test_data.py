@@ -44,3 +44,15 @@ def test_bad_csv_is_refused_with_a_one_line_reason(tmp_path, text, message):
 def test_missing_file_is_said_plainly(tmp_path):
     with pytest.raises(CalibrationError, match="cannot read .*absent.csv"):
         read_csv(tmp_path / "absent.csv")
+
+
+def test_joined_pose_data_keep_each_poses_columns_and_leave_the_others_empty():
+    points = PoseData(np.array([[90.0, 60.0, 40.0]]), np.array([[200.0, 0.0, 10.0]]))
+    holes = PoseData(np.array([[80.0, 50.0, 30.0], [100.0, 55.0, 35.0]]), None, ("table", "block"),
+                     np.array([[8.0, 16.0], [np.nan, np.nan]]), ("plate", ""))
+    both = points.joined(holes)
+    assert len(both) == 3 and both.angles_deg[2, 0] == 100.0
+    assert both.is_point.tolist() == [True, False, False]
+    assert both.is_hole.tolist() == [False, True, False] and both.is_contact.tolist() == [False, False, True]
+    assert both.surface == ("", "table", "block") and both.template == ("", "plate", "")
+    assert np.isnan(both.grid_mm[0]).all() and both.grid_mm[1].tolist() == [8.0, 16.0]
