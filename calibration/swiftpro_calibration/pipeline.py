@@ -94,7 +94,7 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
         # (on the simulated arms it was 3x the holes' figure there).
         short = max(heading[whole].min() - heading.min(), heading.max() - heading[whole].max()) > SPAN_MARGIN_DEG \
             or max(radius[whole].min() - radius.min(), radius.max() - radius[whole].max()) > SPAN_MARGIN_MM
-        text += (f"; the tool's horizontal error was measured (holes, points) at headings {heading[whole].min():.0f}.."
+        text += (f"; the tool's horizontal error was measured (holes, points) within headings {heading[whole].min():.0f}.."
                  f"{heading[whole].max():.0f} deg and radii {radius[whole].min():.0f}..{radius[whole].max():.0f} mm"
                  + (" only: elsewhere only heights were" if short else ""))
     if validation is None or len(validation.held_out_mm) != len(data):

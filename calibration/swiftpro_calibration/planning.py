@@ -6,7 +6,7 @@ so planning costs O(K * candidates * P^2).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,7 +66,7 @@ def greedy_d_optimal(blocks: np.ndarray, count: int, information: np.ndarray | N
         chosen.append(best)
         available[best] = False
         information += blocks[best].T @ blocks[best]
-    return np.array(chosen)
+    return np.array(chosen, dtype=int)
 
 
 CONTACT_START_MM = 15.0  # a contact's descent starts this far above its surface
@@ -76,11 +76,12 @@ MARGIN_DEG = 3.0  # candidates' drive angles stay this far inside the firmware's
 TABLE_RADII_MM = (150.0, 260.0)  # where on the table contacts and holes are planned: inside the reach
 
 
-def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0) -> PoseData:
+def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0, strict: bool = True) -> PoseData:
     """Candidate contacts spread over each surface the layout places (the table over the arm's reach
     but the blocks' tops; each block's top) and every hole of each template placement, as pose data
     at the drive angles the firmware's model gives for them (``z_mm``, ``region_mm``, the template's
-    ``placements`` in the surfaces file)."""
+    ``placements`` in the surfaces file); ``strict`` False: a placement whose height is not given is
+    left out instead of refused."""
     rng = np.random.default_rng(seed)
     angles, surfaces, grids, templates = [], [], [], []
 
@@ -117,6 +118,8 @@ def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0) -
         for name, (surface, near) in layout.placements.items():
             z = height_of(setups, surface)
             if z is None:
+                if not strict:
+                    continue
                 raise CalibrationError(f"template placement {name}: its surface {surface} has no z_mm to plan with")
             nx, ny = layout.holes_of(name)
             gx, gy = np.meshgrid(np.arange(nx) * layout.pitch_mm, np.arange(ny) * layout.pitch_mm)
@@ -166,8 +169,8 @@ def choose_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0
     With ``recorded`` contacts and holes, the candidates follow them and are chosen to add most to
     what they hold (the indices are of the candidates after the recorded poses)."""
     known = 0 if recorded is None else len(recorded)
-    if recorded is not None and (not recorded.has_setups or (recorded.is_point.any())):
-        raise CalibrationError("recorded data to plan on must be contacts and holes only (no tracker points)")
+    if recorded is not None:
+        require_setup_data(recorded)
     candidates = setup_candidates(setups, contacts, holes, seed)
     is_hole = candidates.is_hole
     if contacts > int((~is_hole).sum()) or holes > int(is_hole.sum()):
@@ -214,6 +217,12 @@ def plan_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0) 
     return setup_plan_csv(*choose_setup_visits(setups, contacts, holes, seed))
 
 
+def require_setup_data(data: PoseData) -> None:
+    """Recorded data to plan on: contacts and holes (a tracker's points are in no frame the plan knows)."""
+    if not data.has_setups or data.is_point.any():
+        raise CalibrationError("recorded data to plan on must be contacts and holes only (no tracker points)")
+
+
 NEXT_BATCH = 10  # the next measurements are ranked in batches of this many of one kind
 # The readings' scatter per coordinate the ranking assumes (the prior is weighed against the same).
 NEXT_SIGMA_MM = PRIOR_SCALE_MM
@@ -224,16 +233,18 @@ UNSEEN_SETUP_INFORMATION = 1e-12  # on each setup unknown's diagonal: no prior, 
 class NextStep:
     what: str  # e.g. "10 holes of on_block (on block)"
     uncertainty_mm: float  # predicted RMS tool uncertainty over the candidates after adding them
+    added: PoseData = field(compare=False, repr=False)  # the poses that would be added
 
 
 def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
                       batch: int = NEXT_BATCH) -> tuple[float, list[NextStep]]:
     """Which measurement adds most next: the predicted tool-position uncertainty (1 sigma, up to a
-    rigid motion of the whole, over the known poses and every candidate: the volume the setups
-    cover) with the ``known`` contacts and holes (planned or recorded), and after adding to them the
+    rigid motion of the whole, over candidates spread over the volume the setups cover) with the ``known`` contacts and holes (planned or recorded), and after adding to them the
     ``batch`` best of each kind (contacts on one surface, holes of one placement), best first.
     First order, at nominal, with the fit's prior."""
-    candidates = known.joined(setup_candidates(setups, 3 * batch, 1, seed))
+    require_setup_data(known)
+    # Placements the layout gives no height cannot be planned for: ranked without them.
+    candidates = known.joined(setup_candidates(setups, 3 * batch, 1, seed, strict=False))
     chosen = np.arange(len(known))
     problem = Problem(candidates, setups=setups, prior=True)
     estimate = problem.initial_estimate()
@@ -244,8 +255,11 @@ def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
     setup = [problem.names.index(n) for n in problem.setup_names]
     start[setup, setup] += UNSEEN_SETUP_INFORMATION
     arm = [problem.names.index(n) for n in NAMES]
-    tool, tool_jac = Problem(PoseData(candidates.angles_deg, np.zeros_like(candidates.angles_deg))).predict(
-        Estimate(estimate.geometry), derivatives=True)
+    # The volume: the candidates alone (the known poses lie in it; counted again they would weigh
+    # the figure toward themselves).
+    volume = candidates.angles_deg[len(known):]
+    tool, tool_jac = Problem(PoseData(volume, np.zeros_like(volume))).predict(Estimate(estimate.geometry),
+                                                                               derivatives=True)
     tool_j = without_rigid_motion(tool_jac.per_pose()[:, :, :len(NAMES)], tool)
 
     def uncertainty(information: np.ndarray) -> float:
@@ -267,7 +281,7 @@ def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
         index = np.flatnonzero(mask)
         more = index[greedy_d_optimal(blocks[index], min(batch, len(index)), information=now)]
         added = now + np.einsum("cip,ciq->pq", blocks[more], blocks[more])
-        steps.append(NextStep(f"{len(more)} {what}", uncertainty(added)))
+        steps.append(NextStep(f"{len(more)} {what}", uncertainty(added), candidates.subset(more)))
     return uncertainty(now), sorted(steps, key=lambda step: step.uncertainty_mm)
 
 

@@ -177,9 +177,25 @@ LAYOUT_FILE = {
 LAYOUT = Setups.from_dict(LAYOUT_FILE)
 
 
+def planner_blocks(candidates: PoseData) -> np.ndarray:
+    """The candidates' (C, 3, P) residual derivatives in the columns the planner weighs (its free set, scaled)."""
+    from swiftpro_calibration.identifiability import choose_free, scaled
+
+    problem = Problem(candidates, setups=LAYOUT, prior=False)
+    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
+    free, _ = choose_free(jac.normal(), problem.names, first=problem.setup_names)
+    columns = [problem.names.index(n) for n in free]
+    flat, _ = scaled(jac.per_pose()[:, :, columns].reshape(-1, len(columns)))
+    return flat.reshape(len(candidates), 3, len(columns))
+
+
+def information_of(blocks: np.ndarray, index: np.ndarray) -> float:
+    b = blocks[index].reshape(-1, blocks.shape[2])
+    return float(np.linalg.slogdet(b.T @ b + 1e-9 * np.eye(blocks.shape[2]))[1])
+
+
 def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_random_ones(tmp_path):
     from swiftpro_calibration.collecting import read_plan_rows
-    from swiftpro_calibration.identifiability import choose_free, scaled
     from swiftpro_calibration.planning import greedy_d_optimal, plan_setup_visits, setup_candidates
 
     path = tmp_path / "plan.csv"
@@ -192,22 +208,13 @@ def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_rand
 
     # The greedy choice's information (log det over the well-posed parameters) against random sets
     candidates = setup_candidates(LAYOUT, 30, 20, seed=1)
-    problem = Problem(candidates, setups=LAYOUT, prior=False)
-    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
-    free, _ = choose_free(jac.normal(), problem.names, first=problem.setup_names)
-    columns = [problem.names.index(n) for n in free]
-    flat, _ = scaled(jac.per_pose()[:, :, columns].reshape(-1, len(columns)))
-    blocks = flat.reshape(len(candidates), 3, len(columns))
-
-    def logdet(index: np.ndarray) -> float:
-        b = blocks[index].reshape(-1, len(columns))
-        return np.linalg.slogdet(b.T @ b + 1e-9 * np.eye(len(columns)))[1]
+    blocks = planner_blocks(candidates)
     contacts, holes = np.flatnonzero(~candidates.is_hole), np.flatnonzero(candidates.is_hole)
     chosen = np.concatenate([contacts[greedy_d_optimal(blocks[contacts], 30)], holes[greedy_d_optimal(blocks[holes], 20)]])
     rng = np.random.default_rng(0)
     randoms = [np.concatenate([rng.choice(contacts, 30, replace=False), rng.choice(holes, 20, replace=False)])
                for _ in range(10)]
-    assert logdet(chosen) > max(logdet(r) for r in randoms)
+    assert information_of(blocks, chosen) > max(information_of(blocks, r) for r in randoms)
 
 
 def test_what_adds_most_next_is_ranked_and_each_step_lowers_the_uncertainty():
@@ -218,9 +225,12 @@ def test_what_adds_most_next_is_ranked_and_each_step_lowers_the_uncertainty():
     kinds = {step.what.split(" ", 1)[1] for step in steps}
     assert kinds == {"contacts on table", "contacts on block", "holes of on_table (on table)",
                      "holes of on_block (on block)"}
-    assert all(step.what.startswith(f"{NEXT_BATCH} ") for step in steps)
-    figures = [step.uncertainty_mm for step in steps]
-    assert figures == sorted(figures) and all(0 < f < now for f in figures)
+    assert all(step.what.startswith(f"{NEXT_BATCH} ") and len(step.added) == NEXT_BATCH for step in steps)
+    assert all(0 < step.uncertainty_mm < now for step in steps)
+    # each figure is what the poses it would add give, taken as known
+    for step in steps:
+        with_them, _ = next_measurements(LAYOUT, candidates.subset(chosen).joined(step.added), seed=1)
+        assert with_them == pytest.approx(step.uncertainty_mm, rel=1e-6)
     lines = next_lines(now, steps)
     assert f"{now:.4f} mm with this plan" in lines[0] and steps[0].what in lines[1]
 
@@ -255,6 +265,14 @@ def test_a_plan_on_recorded_data_adds_to_them(tmp_path):
     alone, _ = next_measurements(LAYOUT, recorded, seed=5)
     added, _ = next_measurements(LAYOUT, recorded.joined(candidates.subset(chosen)), seed=5)
     assert added < alone
+    # chosen for what the recorded contacts lack: more information with them than the plan that
+    # ignores them (the same candidates, after the recorded poses) gives
+    _, blind = choose_setup_visits(LAYOUT, 0, 10, seed=5)
+    known = np.arange(len(recorded))
+    blocks = planner_blocks(candidates)
+    assert information_of(blocks, np.concatenate([known, chosen])) > \
+        information_of(blocks, np.concatenate([known, blind + len(recorded)]))
+    assert set(chosen) != set(blind + len(recorded))
 
     (tmp_path / "recorded.csv").write_text(recorded.to_csv())
     layout = tmp_path / "surfaces.yaml"
@@ -263,7 +281,8 @@ def test_a_plan_on_recorded_data_adds_to_them(tmp_path):
                "--recorded", str(tmp_path / "recorded.csv")]
     ranking = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert ranking.returncode == 0, ranking.stderr
-    assert "mm with the 30 recorded):" in ranking.stdout and "holes of on_block" in ranking.stdout
+    lines = ranking.stdout.splitlines()
+    assert "mm with the 30 recorded):" in lines[0] and "holes of" in lines[1]  # contacts alone: holes first
     planned = subprocess.run(command + ["--holes", "10", "--out", str(tmp_path / "plan.csv")], capture_output=True,
                              text=True, timeout=120)
     assert planned.returncode == 0, planned.stderr
@@ -271,9 +290,30 @@ def test_a_plan_on_recorded_data_adds_to_them(tmp_path):
     assert (tmp_path / "plan.csv").read_text().count("\n") == 11
     # tracker points are no contacts or holes to plan on
     (tmp_path / "points.csv").write_text("base_deg,left_deg,right_deg,x_mm,y_mm,z_mm\n90,60,40,200,0,10\n")
-    refused = subprocess.run(command[:-1] + [str(tmp_path / "points.csv"), "--holes", "5"], capture_output=True,
-                             text=True, timeout=120)
-    assert refused.returncode == 2 and "contacts and holes only" in refused.stderr
+    for extra in (["--holes", "5"], []):  # planning on them, or only ranking
+        refused = subprocess.run(command[:-1] + [str(tmp_path / "points.csv")] + extra, capture_output=True,
+                                 text=True, timeout=120)
+        assert refused.returncode == 2 and "contacts and holes only" in refused.stderr
+
+
+def test_a_contact_plan_needs_no_height_for_a_placement(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    layout = {"surfaces": {"table": {"z_mm": -95.0}, "shelf": {}},
+              "template": {"pitch_mm": 8.0, "holes": [12, 12],
+                           "placements": {"on_shelf": {"surface": "shelf", "near_mm": [170.0, -20.0]}}}}
+    (tmp_path / "surfaces.yaml").write_text(yaml.safe_dump(layout))
+    done = subprocess.run([str(Path(sys.executable).parent / "swiftpro_calibrate"), "plan", "--surfaces",
+                           str(tmp_path / "surfaces.yaml"), "--contacts", "10", "--out", str(tmp_path / "plan.csv")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "plan.csv").read_text().count("\n") == 11
+    ranked = [line for line in done.stdout.splitlines() if line.startswith("  ")]
+    assert ranked == ["  10 contacts on table: " + ranked[0].rsplit(": ", 1)[1]]  # the shelf's holes unplaceable
 
 
 def test_a_plan_of_contacts_needs_the_surfaces_placed():
