@@ -161,8 +161,16 @@ def aligned_rms(estimate: Estimate, readings: np.ndarray, truth_points: np.ndarr
     return float(np.sqrt(np.mean(aligned_errors(estimate, readings, truth_points) ** 2)))
 
 
-def heading_deg(points: np.ndarray) -> np.ndarray:
-    return np.degrees(np.arctan2(points[:, 1], points[:, 0]))
+def where_holes_were(truth: Geometry, errors, v: sc.Visits, truth_points: np.ndarray) -> np.ndarray:
+    """Which test points lie within the headings and radii the seated holes span (truly): where the
+    report says the tool's horizontal error was measured."""
+    holes = sc.true_tool(truth, errors, v.joints_deg[as_data(v).is_hole])
+
+    def polar(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.degrees(np.arctan2(points[:, 1], points[:, 0])), np.hypot(points[:, 0], points[:, 1])
+    (heading, radius), (hole_heading, hole_radius) = polar(truth_points), polar(holes)
+    return ((heading >= hole_heading.min()) & (heading <= hole_heading.max())
+            & (radius >= hole_radius.min()) & (radius <= hole_radius.max()))
 
 
 def run(data: PoseData, options: FitOptions, terms: tuple[str, ...] | None = None):
@@ -181,7 +189,7 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
     print("tracker-free with a 48 x 48 baseplate over the reach: 80 contacts (table, block), 100 baseplate holes, "
           "60 holes of the small template on the block; the error from exact angles (12-bit readings of the test "
           "poses in brackets), after the best rigid alignment; the verdict: the k-fold's 3D figure (the holes') "
-          "over the true error from 12-bit readings where holes were seated (their headings), the predicted "
+          "over the true error from 12-bit readings where holes were seated (their headings and radii), the predicted "
           "(covariance) over the true from exact angles")
     gains, refused, jammed, verdicts, predicted = [], 0, 0, [], []
     for kind_of_arm, scale in arms:
@@ -206,9 +214,7 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
             reading = aligned_rms(done.result.estimate, readings, truth_points)
             gains.append(before / after)
             # The verdict is of where holes were seated: elsewhere contacts saw heights alone.
-            holes = heading_deg(sc.true_tool(truth, errors, v.joints_deg[as_data(v).is_hole]))
-            test = heading_deg(truth_points)
-            seen = (test >= holes.min()) & (test <= holes.max())
+            seen = where_holes_were(truth, errors, v, truth_points)
             where_seen = float(np.sqrt(np.mean(aligned_errors(done.result.estimate, readings, truth_points)[seen] ** 2)))
             verdicts.append(done.validation.tool_point_rms_mm / where_seen)
             predicted.append(float(np.sqrt(np.mean(done.accuracy.recorded_mm ** 2))) / after)
@@ -238,7 +244,8 @@ def main() -> None:
             before = aligned_rms(Estimate(Geometry.nominal()), readings, truth_points)
             figures = []
             for kind in ("contacts", "template", "both"):
-                data = as_data(visits(truth, errors, kind, seed))
+                v = visits(truth, errors, kind, seed)
+                data = as_data(v)
                 done = run(data, FitOptions(setups=SETUPS))
                 after = aligned_rms(done.result.estimate, readings, truth_points)
                 worst_gain = min(worst_gain, before / after) if kind == "both" else worst_gain
@@ -248,6 +255,9 @@ def main() -> None:
                 figures.append(f"{kind} {after:.3f} mm (k-fold residual {verdict:.3f}, 3D {in_3d:.3f}, "
                                f"predicted {predicted:.3f})")
                 if kind == "both":
+                    seen = where_holes_were(truth, errors, v, truth_points)
+                    there = np.sqrt(np.mean(aligned_errors(done.result.estimate, readings, truth_points)[seen] ** 2))
+                    figures.append(f"both where holes were {there:.3f} mm ({100 * seen.mean():.0f} % of the volume)")
                     model = aligned_rms(done.result.estimate, exact, truth_points)
                     unmodelled = aligned_rms(Estimate(Geometry.nominal()), exact, truth_points)
                     figures.append(f"both from exact angles {model:.3f} mm (uncalibrated {unmodelled:.3f})")

@@ -74,6 +74,32 @@ SPAN_MARGIN_DEG = 5.0
 SPAN_MARGIN_MM = 10.0
 
 
+# A hole's held-out error is relative to its placement, fitted to the other holes of it: errors
+# smooth over a placement are taken up by where it is fitted. With a 12 x 12 template (88 mm) in two
+# corners of a 400 mm volume the 3D figure was 0.4-0.7 of the true error where the holes were, with a
+# baseplate under the reach 0.75-1.1 (benchmarks/bench_tracker_free.py).
+SMALL_PLACEMENT_SHARE = 0.5  # a largest placement spanning less than this share of the data is small
+
+
+def placement_extent(data: PoseData, tool: np.ndarray) -> str:
+    """A warning when every template placement spans a small part of the data (empty otherwise, and
+    with tracker points, whose own held-out error needs no placement)."""
+    holes = data.is_hole
+    if not holes.any() or data.is_point.any():
+        return ""
+
+    def extent(xy: np.ndarray) -> float:
+        return float(np.hypot(*(xy.max(axis=0) - xy.min(axis=0))))
+    templates = np.array(data.template, dtype=object)
+    largest = max(extent(data.grid_mm[holes & (templates == name)]) for name in set(templates[holes]))
+    whole = extent(tool[:, :2])
+    if largest >= SMALL_PLACEMENT_SHARE * whole:
+        return ""
+    return (f"; the largest template placement spans {largest:.0f} mm of the {whole:.0f} mm the data span: errors "
+            "smooth over a placement are taken up by where it is fitted, so the holes' 3D figure can be half the "
+            "true error; a template under the whole reach gives one to trust")
+
+
 def covered_volume(result: FitResult, data: PoseData, validation: Validation | None = None) -> str:
     """Where contact and hole data were taken (the model's frame): heights and radii, the volume the
     calibration is for; outside it the model extrapolates from a slab of poses. With a validation,
@@ -97,6 +123,7 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
         text += (f"; the tool's horizontal error was measured (holes, points) within headings {heading[whole].min():.0f}.."
                  f"{heading[whole].max():.0f} deg and radii {radius[whole].min():.0f}..{radius[whole].max():.0f} mm"
                  + (" only: elsewhere only heights were" if short else ""))
+    text += placement_extent(data, tool)
     if validation is None or len(validation.held_out_mm) != len(data):
         return text
     held = np.array(validation.held_out_mm)

@@ -536,3 +536,15 @@ def test_the_covered_volume_says_where_the_horizontal_error_was_measured(data):
     touched = PoseData(holes.angles_deg, None, holes.surface, np.full((len(holes), 2), np.nan), ("",) * len(holes))
     text = covered_volume(result, holes.joined(touched))
     assert "measured (holes, points)" in text and "only heights" not in text
+
+
+def test_the_covered_volume_warns_when_every_template_placement_is_small(data):
+    from dataclasses import replace as changed
+
+    from swiftpro_calibration.pipeline import covered_volume
+
+    result = fit(data, FitOptions(setups=SETUPS))
+    small = covered_volume(result, data)  # 12 x 12 holes of 8 mm in corners of the reach
+    assert "the largest template placement spans" in small and "can be half the true error" in small
+    wide = changed(data, grid_mm=data.grid_mm * 5.0)  # the same holes as if 40 mm apart: a plate under the reach
+    assert "the largest template placement spans" not in covered_volume(result, wide)
