@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -211,7 +212,7 @@ def numbers_in(row: list[str], index: list[int], where: str, required: bool) -> 
         values = [float(c) for c in cells]
     except ValueError:
         raise CalibrationError(f"{where}: a value is not a number") from None
-    if not np.isfinite(values).all():
+    if not all(math.isfinite(v) for v in values):  # (per row: numpy's per-call cost was a quarter of a 1e4-pose fit)
         raise CalibrationError(f"{where}: NaN or infinite value")
     return values
 
