@@ -109,14 +109,31 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
-def positive_int(text: str) -> int:
-    """argparse type: a whole number of at least 1 (argparse says which option, in one line)."""
+def whole_number(text: str, least: int) -> int:
+    """argparse type: a whole number of at least ``least`` (argparse says which option, in one line)."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
+    if value < least:
+        raise argparse.ArgumentTypeError(f"{value} is not at least {least}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    return whole_number(text, 1)
+
+
+def count(text: str) -> int:
+    """argparse type: a whole number of at least 0."""
+    return whole_number(text, 0)
+
+
+def fold_count(text: str) -> int:
+    """argparse type: k of a k-fold, at least 2, or 0 for none."""
+    value = whole_number(text, 0)
+    if value == 1:
+        raise argparse.ArgumentTypeError("1 fold validates nothing: give 0 (none) or at least 2")
     return value
 
 
@@ -138,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "alone), or a comma-separated list of: " + ", ".join(TERMS))
     f.add_argument("--surfaces", metavar="FILE", help="what is known of the surfaces and templates of contact and "
                    "hole poses (YAML: blocks' heights, the seat); default every surface an unknown plane")
-    f.add_argument("--folds", type=int, default=None,
+    f.add_argument("--folds", type=fold_count, default=None,
                    help="k of the k-fold validation (0 = none; default 10 below 1000 poses, else 5; repeated on "
                    "fresh partitions below 1000 poses)")
     f.add_argument("--mode", type=int, default=0, choices=range(4), help="end-effector mode of the data")
@@ -155,9 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--seed", type=int, default=0)
     pl.add_argument("--geometry", help="geometry to plan for (default nominal)")
     pl.add_argument("--out", help="plan CSV to write (default stdout)")
-    pl.add_argument("--contacts", type=int, default=0, metavar="N",
+    pl.add_argument("--contacts", type=count, default=0, metavar="N",
                     help="without a tracker: N tip-switch contacts over the surfaces of --surfaces")
-    pl.add_argument("--holes", type=int, default=0, metavar="N",
+    pl.add_argument("--holes", type=count, default=0, metavar="N",
                     help="without a tracker: N template holes to seat the tip in, over the placements of --surfaces")
     pl.add_argument("--surfaces", metavar="FILE",
                     help="the surfaces file, with where they are for planning (z_mm, region_mm, template placements)")

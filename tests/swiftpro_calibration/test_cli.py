@@ -137,6 +137,21 @@ def test_plan_refuses_counts_below_one_in_one_line(args):
     assert args[0] in result.stderr
 
 
+@pytest.mark.parametrize("args", [("--contacts", "-3"), ("--holes", "-1"), ("--holes", "x")])
+def test_plan_refuses_negative_contacts_and_holes_in_one_line(args):
+    result = run("plan", *args)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert f"argument {args[0]}: " in result.stderr.strip().splitlines()[-1]  # after argparse's usage
+
+
+@pytest.mark.parametrize("folds", ["1", "-2", "two"])
+def test_fit_refuses_a_fold_count_that_validates_nothing_and_writes_nothing(tmp_path, data_csv, folds):
+    out = tmp_path / "cal.yaml"
+    result = run("fit", str(data_csv), "--out", str(out), "--folds", folds)
+    assert result.returncode == 2 and "--folds" in result.stderr and "Traceback" not in result.stderr
+    assert not out.exists()
+
+
 def test_predict_refuses_angles_no_arm_can_take(tmp_path):
     path = tmp_path / "angles.csv"
     path.write_text("base_deg,left_deg,right_deg\n90,40,30\n90,170,170\n")
