@@ -219,6 +219,13 @@ def seated_joints(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndar
             joints = joints - np.linalg.solve(jac, (tool - goal)[:, :, None])[:, :, 0]
     except LoopClosureError:
         raise ValueError(f"the arm cannot reach a hole of {template} there: its linkage would not close") from None
+    # As the simulated arm refuses a pose by hand outside the joints' limits (``move_by_hand``), and
+    # ``swiftpro collect`` with it: a hole beyond them is no visit.
+    codes = firmware.joint_reach(*joints.T)
+    if np.any(codes != firmware.Reach.OK):
+        first = int(np.flatnonzero(codes != firmware.Reach.OK)[0])
+        raise ValueError(f"the arm cannot be put in a hole of {template} there by hand: "
+                         f"{firmware.describe(int(codes[first]))}")
     return joints
 
 

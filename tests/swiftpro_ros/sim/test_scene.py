@@ -67,6 +67,18 @@ def test_a_seated_tip_is_at_the_hole_and_the_holes_keep_their_spacing():
     assert sc.true_tool(TRUTH, drawn(5), joints) == pytest.approx(holes, abs=1e-6)
 
 
+def test_a_hole_only_seated_beyond_the_joints_limits_is_refused_as_the_arm_refuses_it_by_hand():
+    from dataclasses import replace
+
+    # far out on the table the shoulder leans forward past its limit (L < 0) before the linkage stops
+    # closing; 20 mm closer in it is within
+    far = replace(SCENE, placements={"far": sc.Placement("table", 315.0, 0.0, 0.0)})
+    with pytest.raises(ValueError, match="cannot be put in a hole of far there by hand: left motor"):
+        sc.hole_visits(TRUTH, far, "far", np.array([[0.0, 0.0]]), drawn(5))
+    within = replace(SCENE, placements={"within": sc.Placement("table", 295.0, 0.0, 0.0)})
+    assert len(sc.hole_visits(TRUTH, within, "within", np.array([[0.0, 0.0]]), drawn(5)).angles_deg) == 1
+
+
 def test_readings_are_whole_encoder_counts_of_the_joints_with_their_error():
     joints = np.array([[90.0, 60.0, 40.0], [10.0, 20.0, 30.0]])
     readings = sc.readings_of(joints, drawn(5))
