@@ -39,6 +39,9 @@ class CalibrationNode(Node):
                                 "(in this node's namespace unless absolute)")
         self.folds = declare(self, "folds", -1, "k of the k-fold held-out validation (0 = none; -1 = 10 below 1000 poses, "
                              "else 5; repeated on fresh partitions below 1000 poses)", -1, 20)
+        if self.folds == 1:  # (the command line refuses it the same way)
+            raise SystemExit("swiftpro_calibration_node: parameter folds: 1 fold validates nothing: give 0 (none), "
+                             "-1 (auto) or at least 2")
         self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
         self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
         self.fixed = declare(self, "fixed", "", "parameters held at nominal, comma-separated (empty = none)")

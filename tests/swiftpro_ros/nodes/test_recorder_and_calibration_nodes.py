@@ -78,6 +78,12 @@ def call_calibrate(tmp_path, data: PoseData, terms: str):
     return response, bad
 
 
+def test_the_calibration_node_refuses_one_fold_at_start_up():
+    with ros_node("folds_tester") as (node, _):
+        with pytest.raises(SystemExit, match="parameter folds: 1 fold validates nothing"):
+            CalibrationNode(context=node.context, parameter_overrides=[Parameter("folds", value=1)])
+
+
 def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
     truth = perturbed_geometry(3)
     angles = candidate_poses(120, seed=8)
