@@ -80,24 +80,34 @@ def without_rigid_motion(j: np.ndarray, points: np.ndarray) -> np.ndarray:
     return (flat_j - flat_motion @ coefficients).reshape(j.shape)
 
 
+def tool_derivatives(estimate: Estimate, poses: np.ndarray, terms: tuple[str, ...] = (),
+                     rigid_motion_removed: bool = False) -> tuple[np.ndarray, tuple[str, ...]]:
+    """(N, 3, n) the tool points' derivatives at ``poses`` by the arm model's parameters (geometry and
+    ``terms``; not a tracker's frame, which is not the arm's), and their names; ``rigid_motion_removed``:
+    of the poses' tool points up to a rigid motion of them all (``without_rigid_motion``)."""
+    problem = Problem(PoseData(poses, np.zeros((len(poses), 3))), terms=terms)
+    points, jac = problem.predict(Estimate(estimate.geometry, corrections=estimate.corrections), derivatives=True)
+    j = jac.per_pose()
+    if rigid_motion_removed and len(poses) > 2:
+        j = without_rigid_motion(j, points)
+    return j, problem.names
+
+
+def sigma_mm(j: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+    """Per pose, sqrt(trace(J C J^T)) of its (3, n) derivatives J and the parameters' covariance C."""
+    return np.sqrt(np.maximum(np.einsum("pin,nm,pim->p", j, covariance, j), 0.0))
+
+
 def uncertainty_mm(result: FitResult, poses: np.ndarray, rigid_motion_removed: bool = False) -> np.ndarray:
-    """1-sigma tool-position uncertainty at each pose: sqrt(trace(J C J^T)), J the tool point's
-    derivatives by the free parameters of the arm's model (geometry and terms; not the tracker's
-    frame, which is not the arm's), C their covariance; ``rigid_motion_removed``: of the poses' tool
-    points up to a rigid motion of them all (``without_rigid_motion``)."""
-    problem = Problem(PoseData(poses, np.zeros((len(poses), 3))), terms=result.terms)
-    free = [name for name in result.free if name in problem.names]
+    """1-sigma tool-position uncertainty at each pose (``sigma_mm``) from the free parameters of the
+    arm's model and their covariance; ``rigid_motion_removed`` as for ``tool_derivatives``."""
+    j, names = tool_derivatives(result.estimate, poses, result.terms, rigid_motion_removed)
+    free = [name for name in result.free if name in names]
     if result.covariance is None or not free:
         return np.zeros(len(poses))
     index = [result.free.index(name) for name in free]
-    covariance = result.covariance[np.ix_(index, index)]
-    estimate = Estimate(result.estimate.geometry, corrections=result.estimate.corrections)
-    points, jac = problem.predict(estimate, derivatives=True)
-    columns = [problem.names.index(name) for name in free]
-    j = jac.per_pose()[:, :, columns]  # (N, 3, n)
-    if rigid_motion_removed and len(poses) > 2:
-        j = without_rigid_motion(j, points)
-    return np.sqrt(np.maximum(np.einsum("pin,pin->p", j @ covariance, j), 0.0))
+    # The projection off rigid motions is column by column: taking the columns after it is the same.
+    return sigma_mm(j[:, :, [names.index(name) for name in free]], result.covariance[np.ix_(index, index)])
 
 
 def predicted_accuracy(result: FitResult, recorded: np.ndarray, rigid_motion_removed: bool = False) -> Accuracy:

@@ -73,13 +73,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
             known = planned if recorded is None else recorded.joined(planned)
         basis = ("with this plan" if recorded is None
                  else f"with the {len(recorded)} recorded" + (" and this plan" if text else ""))
-        if not text:  # only the ranking was asked for
-            print("\n".join(next_lines(*next_measurements(setups, known, args.seed), basis=basis)))
-            return 0
         try:
             ranking = next_lines(*next_measurements(setups, known, args.seed), basis=basis)
-        except CalibrationError as error:  # the plan stands without it
-            ranking = [f"no ranking of what adds most next: {error}"]
+        except CalibrationError as error:
+            if not text:  # only the ranking was asked for
+                raise
+            ranking = [f"no ranking of what adds most next: {error}"]  # the plan stands without it
+        if not text:
+            print("\n".join(ranking))
+            return 0
         what = f"{args.contacts} contacts and {args.holes} holes" + (f" to add to {len(recorded)} recorded"
                                                                       if recorded is not None else "")
     else:

@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swiftpro_calibration.accuracy import sigma_mm, tool_derivatives
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import choose_free, scaled
-from swiftpro_calibration.accuracy import without_rigid_motion
-from swiftpro_calibration.problem import PRIOR_SCALE_MM, Estimate, Problem
+from swiftpro_calibration.problem import PRIOR_SCALE_MM, Problem
 from swiftpro_calibration.setups import Setups
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
@@ -168,7 +168,6 @@ def choose_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0
     (and the setup's) most observable, greedily D-optimal (each kind on its own).
     With ``recorded`` contacts and holes, the candidates follow them and are chosen to add most to
     what they hold (the indices are of the candidates after the recorded poses)."""
-    known = 0 if recorded is None else len(recorded)
     if recorded is not None:
         require_setup_data(recorded)
     candidates = setup_candidates(setups, contacts, holes, seed)
@@ -176,17 +175,12 @@ def choose_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0
     if contacts > int((~is_hole).sum()) or holes > int(is_hole.sum()):
         raise CalibrationError(f"cannot choose {contacts} contacts and {holes} holes from {int((~is_hole).sum())} and "
                                f"{int(is_hole.sum())} candidates")
+    known = 0
     if recorded is not None:
-        candidates = recorded.joined(candidates)
+        candidates, known = recorded.joined(candidates), len(recorded)
         is_hole = candidates.is_hole
-    problem = Problem(candidates, setups=setups, prior=False)
-    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
-    per_pose = jac.per_pose()
-    free, _ = choose_free(jac.normal(), problem.names, first=problem.setup_names)
-    columns = [problem.names.index(n) for n in free]
-    flat, _ = scaled(per_pose[:, :, columns].reshape(-1, len(columns)))
-    blocks = flat.reshape(len(candidates), 3, len(columns))
-    information = 1e-6 * np.eye(len(columns)) + np.einsum("cip,ciq->pq", blocks[:known], blocks[:known])
+    blocks = weighed_blocks(setups, candidates)
+    information = 1e-6 * np.eye(blocks.shape[2]) + information_of(blocks[:known])
     chosen: list[int] = []
     fresh = np.arange(len(candidates)) >= known
     # Each kind from what was recorded, not from the other kind's choice: holes chosen to complement
@@ -197,6 +191,22 @@ def choose_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0
             index = np.flatnonzero(mask)
             chosen += list(index[greedy_d_optimal(blocks[index], wanted, information=information)])
     return candidates, np.array(sorted(chosen, key=lambda k: (bool(is_hole[k]), k)), dtype=int)
+
+
+def weighed_blocks(setups: Setups, candidates: PoseData) -> np.ndarray:
+    """(C, 3, P) the candidates' residual derivatives in the columns the planner weighs: the
+    parameters (arm and setup) the candidates can see, scaled (at nominal, no prior)."""
+    problem = Problem(candidates, setups=setups, prior=False)
+    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
+    free, _ = choose_free(jac.normal(), problem.names, first=problem.setup_names)
+    columns = [problem.names.index(n) for n in free]
+    flat, _ = scaled(jac.per_pose()[:, :, columns].reshape(-1, len(columns)))
+    return flat.reshape(len(candidates), 3, len(columns))
+
+
+def information_of(blocks: np.ndarray) -> np.ndarray:
+    """The information matrix (P, P) of poses' (C, 3, P) derivative blocks: the sum of B^T B."""
+    return np.einsum("cip,ciq->pq", blocks, blocks)
 
 
 def setup_plan_csv(candidates: PoseData, chosen: np.ndarray) -> str:
@@ -239,13 +249,12 @@ class NextStep:
 def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
                       batch: int = NEXT_BATCH) -> tuple[float, list[NextStep]]:
     """Which measurement adds most next: the predicted tool-position uncertainty (1 sigma, up to a
-    rigid motion of the whole, over candidates spread over the volume the setups cover) with the ``known`` contacts and holes (planned or recorded), and after adding to them the
-    ``batch`` best of each kind (contacts on one surface, holes of one placement), best first.
+    rigid motion of the whole, over candidates spread over the volume the setups cover) with the
+    ``known`` contacts and holes (planned or recorded), and after adding to them the ``batch`` best of each kind (contacts on one surface, holes of one placement), best first.
     First order, at nominal, with the fit's prior."""
     require_setup_data(known)
     # Placements the layout gives no height cannot be planned for: ranked without them.
     candidates = known.joined(setup_candidates(setups, 3 * batch, 1, seed, strict=False))
-    chosen = np.arange(len(known))
     problem = Problem(candidates, setups=setups, prior=True)
     estimate = problem.initial_estimate()
     _, jac = problem.residuals(estimate, derivatives=True)
@@ -257,30 +266,25 @@ def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
     arm = [problem.names.index(n) for n in NAMES]
     # The volume: the candidates alone (the known poses lie in it; counted again they would weigh
     # the figure toward themselves).
-    volume = candidates.angles_deg[len(known):]
-    tool, tool_jac = Problem(PoseData(volume, np.zeros_like(volume))).predict(Estimate(estimate.geometry),
-                                                                               derivatives=True)
-    tool_j = without_rigid_motion(tool_jac.per_pose()[:, :, :len(NAMES)], tool)
+    tool_j, _ = tool_derivatives(estimate, candidates.angles_deg[len(known):], rigid_motion_removed=True)
 
     def uncertainty(information: np.ndarray) -> float:
         covariance = NEXT_SIGMA_MM ** 2 * np.linalg.inv(information)[np.ix_(arm, arm)]
-        return float(np.sqrt(np.mean(np.einsum("pin,nm,pim->p", tool_j, covariance, tool_j))))
+        return float(np.sqrt(np.mean(sigma_mm(tool_j, covariance) ** 2)))
 
-    now = start + np.einsum("cip,ciq->pq", blocks[chosen], blocks[chosen])
-    taken = np.zeros(len(candidates), dtype=bool)
-    taken[chosen] = True
-    kinds: dict[str, np.ndarray] = {}
-    for k in np.flatnonzero(~taken):
+    now = start + information_of(blocks[:len(known)])
+    kinds: dict[str, list[int]] = {}  # the candidates after the known poses, by kind
+    for k in range(len(known), len(candidates)):
         if candidates.is_hole[k]:
             what = f"holes of {candidates.template[k]} (on {candidates.surface[k]})"
         else:
             what = f"contacts on {candidates.surface[k]}"
-        kinds.setdefault(what, np.zeros(len(candidates), dtype=bool))[k] = True
+        kinds.setdefault(what, []).append(k)
     steps = []
-    for what, mask in kinds.items():
-        index = np.flatnonzero(mask)
+    for what, members in kinds.items():
+        index = np.array(members)
         more = index[greedy_d_optimal(blocks[index], min(batch, len(index)), information=now)]
-        added = now + np.einsum("cip,ciq->pq", blocks[more], blocks[more])
+        added = now + information_of(blocks[more])
         steps.append(NextStep(f"{len(more)} {what}", uncertainty(added), candidates.subset(more)))
     return uncertainty(now), sorted(steps, key=lambda step: step.uncertainty_mm)
 

@@ -177,26 +177,16 @@ LAYOUT_FILE = {
 LAYOUT = Setups.from_dict(LAYOUT_FILE)
 
 
-def planner_blocks(candidates: PoseData) -> np.ndarray:
-    """The candidates' (C, 3, P) residual derivatives in the columns the planner weighs (its free set, scaled)."""
-    from swiftpro_calibration.identifiability import choose_free, scaled
+def log_det(blocks: np.ndarray, index: np.ndarray) -> float:
+    """The planner's criterion: log det of the information of the poses ``index``."""
+    from swiftpro_calibration.planning import information_of
 
-    problem = Problem(candidates, setups=LAYOUT, prior=False)
-    _, jac = problem.residuals(problem.initial_estimate(), derivatives=True)
-    free, _ = choose_free(jac.normal(), problem.names, first=problem.setup_names)
-    columns = [problem.names.index(n) for n in free]
-    flat, _ = scaled(jac.per_pose()[:, :, columns].reshape(-1, len(columns)))
-    return flat.reshape(len(candidates), 3, len(columns))
-
-
-def information_of(blocks: np.ndarray, index: np.ndarray) -> float:
-    b = blocks[index].reshape(-1, blocks.shape[2])
-    return float(np.linalg.slogdet(b.T @ b + 1e-9 * np.eye(blocks.shape[2]))[1])
+    return float(np.linalg.slogdet(information_of(blocks[index]) + 1e-9 * np.eye(blocks.shape[2]))[1])
 
 
 def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_random_ones(tmp_path):
     from swiftpro_calibration.collecting import read_plan_rows
-    from swiftpro_calibration.planning import greedy_d_optimal, plan_setup_visits, setup_candidates
+    from swiftpro_calibration.planning import greedy_d_optimal, plan_setup_visits, setup_candidates, weighed_blocks
 
     path = tmp_path / "plan.csv"
     path.write_text(plan_setup_visits(LAYOUT, 30, 20, seed=1))
@@ -208,13 +198,13 @@ def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_rand
 
     # The greedy choice's information (log det over the well-posed parameters) against random sets
     candidates = setup_candidates(LAYOUT, 30, 20, seed=1)
-    blocks = planner_blocks(candidates)
+    blocks = weighed_blocks(LAYOUT, candidates)
     contacts, holes = np.flatnonzero(~candidates.is_hole), np.flatnonzero(candidates.is_hole)
     chosen = np.concatenate([contacts[greedy_d_optimal(blocks[contacts], 30)], holes[greedy_d_optimal(blocks[holes], 20)]])
     rng = np.random.default_rng(0)
     randoms = [np.concatenate([rng.choice(contacts, 30, replace=False), rng.choice(holes, 20, replace=False)])
                for _ in range(10)]
-    assert information_of(blocks, chosen) > max(information_of(blocks, r) for r in randoms)
+    assert log_det(blocks, chosen) > max(log_det(blocks, r) for r in randoms)
 
 
 def test_what_adds_most_next_is_ranked_and_each_step_lowers_the_uncertainty():
@@ -256,7 +246,7 @@ def test_a_plan_on_recorded_data_adds_to_them(tmp_path):
 
     import yaml
 
-    from swiftpro_calibration.planning import choose_setup_visits, next_measurements, setup_candidates
+    from swiftpro_calibration.planning import choose_setup_visits, next_measurements, setup_candidates, weighed_blocks
 
     pool = setup_candidates(LAYOUT, 30, 20, seed=5)
     recorded = pool.subset(np.flatnonzero(pool.is_contact)[:30])  # contacts only, so far
@@ -269,9 +259,9 @@ def test_a_plan_on_recorded_data_adds_to_them(tmp_path):
     # ignores them (the same candidates, after the recorded poses) gives
     _, blind = choose_setup_visits(LAYOUT, 0, 10, seed=5)
     known = np.arange(len(recorded))
-    blocks = planner_blocks(candidates)
-    assert information_of(blocks, np.concatenate([known, chosen])) > \
-        information_of(blocks, np.concatenate([known, blind + len(recorded)]))
+    blocks = weighed_blocks(LAYOUT, candidates)
+    assert log_det(blocks, np.concatenate([known, chosen])) > \
+        log_det(blocks, np.concatenate([known, blind + len(recorded)]))
     assert set(chosen) != set(blind + len(recorded))
 
     (tmp_path / "recorded.csv").write_text(recorded.to_csv())

@@ -220,7 +220,9 @@ def seated_joints(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndar
     except LoopClosureError:
         raise ValueError(f"the arm cannot reach a hole of {template} there: its linkage would not close") from None
     # As the simulated arm refuses a pose by hand outside the joints' limits (``move_by_hand``), and
-    # ``swiftpro collect`` with it: a hole beyond them is no visit.
+    # ``swiftpro collect`` with it: a hole beyond them is no visit. The limits are the firmware's
+    # (3.2.0 lib/Marlin/uArmParams.h LOWER_ARM_MAX_ANGLE 135.6, UPPER_ARM_MAX_ANGLE 119.9, checked in
+    # Marlin_main.cpp), as ``firmware.joint_reach`` holds them.
     codes = firmware.joint_reach(*joints.T)
     if np.any(codes != firmware.Reach.OK):
         first = int(np.flatnonzero(codes != firmware.Reach.OK)[0])
