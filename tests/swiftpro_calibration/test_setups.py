@@ -209,6 +209,7 @@ def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_rand
 
 def test_what_adds_most_next_is_ranked_and_each_step_lowers_the_uncertainty():
     from swiftpro_calibration.planning import NEXT_BATCH, choose_setup_visits, next_lines, next_measurements
+    from swiftpro_calibration.problem import PRIOR_SIGMA
 
     candidates, chosen = choose_setup_visits(LAYOUT, 30, 20, seed=1)
     now, steps = next_measurements(LAYOUT, candidates.subset(chosen), seed=1)
@@ -217,6 +218,9 @@ def test_what_adds_most_next_is_ranked_and_each_step_lowers_the_uncertainty():
                      "holes of on_block (on block)"}
     assert all(step.what.startswith(f"{NEXT_BATCH} ") and len(step.added) == NEXT_BATCH for step in steps)
     assert all(0 < step.uncertainty_mm < now for step in steps)
+    # of the tool relative to the table (up to a rigid motion): not the frame, which the prior alone
+    # holds to millimetres (18 mm with the frame in, on this plan)
+    assert now < PRIOR_SIGMA["length"] / 4
     # each figure is what the poses it would add give, taken as known
     for step in steps:
         with_them, _ = next_measurements(LAYOUT, candidates.subset(chosen).joined(step.added), seed=1)
