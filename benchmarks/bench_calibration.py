@@ -4,10 +4,12 @@ unmodelled errors (encoders, compliance, tilt: sim/unmodelled.py) and tracker no
 - accuracy: held-out RMS within 1.2x of a fit that knows the true structure (the simulator's own
   error model with its true values, the geometry started at the truth: the oracle), and at least
   20x lower than the uncalibrated (firmware) error;
-- verdict: the k-fold figure the report prints within 25 % of the true error on new poses, on
-  every data set: several seeds, 40 to 1e4 poses, arms near nominal and up to 10 mm off, the
-  deviations drawn two ways (--perturb's normal deviations, and a shape of our own: uniform, larger,
-  on half the parameters);
+- verdict: the k-fold figure the report prints within 25 % of the true error on new poses in the
+  sampled region (where the report says the figure holds: ``region.SampledRegion`` of the training
+  poses; the error of the new poses beyond it, and their share, are printed beside), on every data
+  set: several seeds, 40 to 1e4 poses, arms near nominal and up to 10 mm off, the deviations drawn
+  two ways (--perturb's normal deviations, and a shape of our own: uniform, larger, on half the
+  parameters);
 - speed: the whole ``swiftpro_calibrate fit`` process (start-up, reading, term choice, fit, 5-fold
   validation, writing) on 1e4 poses under 1 s, on 1e6 under 60 s; and the solver against
   scipy.optimize.least_squares with finite differences on the same (rigid) problem.
@@ -28,6 +30,7 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import Estimate, Problem
+from swiftpro_calibration.region import SampledRegion
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import plausibility
@@ -63,6 +66,14 @@ def rms(points: np.ndarray, measured: np.ndarray) -> float:
 
 def held_out_rms(estimate: Estimate, test: PoseData) -> float:
     return rms(Problem(test).predict(estimate)[0], test.points_mm)
+
+
+def true_error(estimate: Estimate, train: PoseData, test: PoseData) -> tuple[float, float, float]:
+    """The RMS error on the new poses in the training poses' sampled region, beyond it (NaN: none
+    there), and the share of new poses beyond it."""
+    inside = SampledRegion.of(train.angles_deg).contains(test.angles_deg)
+    beyond = held_out_rms(estimate, test.subset(np.flatnonzero(~inside))) if not inside.all() else float("nan")
+    return held_out_rms(estimate, test.subset(np.flatnonzero(inside))), beyond, float(np.mean(~inside))
 
 
 def true_structure(data: PoseData, truth: Geometry, errors: UnmodelledErrors) -> PoseData:
@@ -112,7 +123,8 @@ def accuracy(seeds=(3, 7, 42), poses: int = 300) -> None:
 
 def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
     print("verdict: the k-fold held-out RMS the report prints (10 folds, repeated on fresh partitions, below 1000 "
-          "poses; else 5) vs the true RMS on 2000 new poses")
+          "poses; else 5; in the sampled region) vs the true RMS on the new poses (of 2000) in the training poses' "
+          "sampled region; [the share of new poses beyond it: their RMS]")
     worst, worst_from_300, refused = 0.0, 0.0, 0
     for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
         for n in sizes:
@@ -126,27 +138,29 @@ def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
                     refused += 1
                     line += f"  seed {seed}: refused ({str(error)[:90]}...)"
                     continue
-                true = held_out_rms(done.result.estimate, test)
+                true, beyond, share = true_error(done.result.estimate, train, test)
                 figure = done.validation.rms_after_mm
                 worst = max(worst, abs(figure / true - 1.0))
                 if n >= 300:
                     worst_from_300 = max(worst_from_300, abs(figure / true - 1.0))
                 line += (f"  seed {seed}: {figure:.4f} (+-{done.validation.rms_after_se_mm:.4f}) vs {true:.4f} mm "
                          f"({100 * (figure / true - 1):+.0f} %, "
-                         f"{done.result.iterations} it{'' if done.result.converged else ' NOT converged'})")
+                         f"{done.result.iterations} it{'' if done.result.converged else ' NOT converged'}"
+                         + (f"; [{100 * share:.0f} %: {beyond:.3f}]" if share else "") + ")")
             print(line)
             sys.stdout.flush()
-    print(f"  worst: {100 * worst:.0f} % off the true held-out error (target <= 25 %); from 300 poses up "
-          f"{100 * worst_from_300:.0f} %; {refused} data sets refused as no arm")
+    print(f"  worst: {100 * worst:.0f} % off the true held-out error in the sampled region (target <= 25 %); from "
+          f"300 poses up {100 * worst_from_300:.0f} %; {refused} data sets refused as no arm")
 
 
 def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
     """The figure's spread where it is widest: many arms of few poses each (the three kinds of arm,
     ``arms`` seeds of each, seeds the benchmark's other parts do not use)."""
     print(f"verdict on {poses} poses, {arms} arms of each kind (seeds 100..): how often the figure is within 25 % of "
-          "the true error, and within two of its standard errors")
+          "the true error in the sampled region (and of the true error on all new poses), and the true error within "
+          "two of its standard errors")
     for kind, scale in (("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)):
-        off, covered, refused, jammed = [], 0, 0, 0
+        off, off_all, covered, refused, jammed = [], [], 0, 0, 0
         for seed in range(100, 100 + arms):
             truth, errors = arm(kind, seed, scale), drawn(seed)
             if plausibility.problems(truth):  # the drawn truth would jam in its own workspace: no arm
@@ -158,15 +172,17 @@ def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
             except (CalibrationError, LoopClosureError):  # refused as no arm (the command's refusal): no verdict
                 refused += 1
                 continue
-            true = held_out_rms(done.result.estimate, test)
+            true = true_error(done.result.estimate, train, test)[0]
             off.append(done.validation.rms_after_mm / true - 1.0)
+            off_all.append(done.validation.rms_after_mm / held_out_rms(done.result.estimate, test) - 1.0)
             covered += abs(done.validation.rms_after_mm - true) <= 2 * done.validation.rms_after_se_mm
-        off = np.array(off)
+        off, off_all = np.array(off), np.array(off_all)
         print(f"  {kind} x{scale:g}: {len(off)} arms ({refused} refused as no arm, {jammed} drawn arms that would jam "
               f"in their own workspace left out): within 25 % on "
               f"{100 * np.mean(np.abs(off) <= 0.25):.0f} %, mean {100 * off.mean():+.0f} %, spread (sd) "
-              f"{100 * off.std():.0f} %, worst {100 * np.abs(off).max():.0f} %; true error within two standard errors "
-              f"on {100 * covered / len(off):.0f} %")
+              f"{100 * off.std():.0f} %, worst {100 * np.abs(off).max():.0f} % (of the error on all new poses: within "
+              f"25 % on {100 * np.mean(np.abs(off_all) <= 0.25):.0f} %, worst {100 * np.abs(off_all).max():.0f} %); "
+              f"true error within two standard errors on {100 * covered / len(off):.0f} %")
         sys.stdout.flush()
 
 

@@ -1,6 +1,6 @@
 """What accuracy to expect from a calibration, and where: the tool position's uncertainty predicted
 from the parameters' covariance (first order), over the poses the data had and over everything the
-firmware lets the arm reach; and where the calibration extrapolates (far from every recorded pose).
+firmware lets the arm reach; and where the calibration extrapolates (outside the sampled region: ``region.py``).
 
 It is the part of the error the noise leaves in the parameters; what the model does not hold (a
 real arm's unmodelled errors) comes on top and shows in the held-out figure instead.
@@ -18,13 +18,9 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.problem import Estimate, Problem
+from swiftpro_calibration.region import EXTRAPOLATION_DEG, SampledRegion
 from swiftpro_calibration.solver import FitResult
 from swiftpro_ros.kinematics import firmware
-
-# A pose whose arm angles (L, R) are farther than this from every recorded pose's is outside the
-# sampled region. The base angle does not count: it turns the arm's plane as a whole, and the
-# mechanism's errors turn with it.
-EXTRAPOLATION_DEG = 15.0
 
 
 @dataclass(frozen=True)
@@ -32,7 +28,8 @@ class Accuracy:
     recorded_mm: np.ndarray  # 1-sigma tool-position uncertainty at each recorded pose
     workspace_poses: np.ndarray  # (N, 3) drive angles over the reachable workspace
     workspace_mm: np.ndarray  # 1-sigma uncertainty at each of them
-    outside: np.ndarray  # (N,) bool: farther than EXTRAPOLATION_DEG from every recorded pose
+    outside: np.ndarray  # (N,) bool: outside the recorded poses' sampled region (``region.SampledRegion``)
+    region: SampledRegion
     rigid_motion_removed: bool = False  # up to a rigid motion of the whole (data without an external frame)
 
     def lines(self) -> list[str]:
@@ -46,9 +43,10 @@ class Accuracy:
                 f"{self.workspace_mm.max():.4f} mm (at B {worst[0]:.0f} L {worst[1]:.0f} R {worst[2]:.0f} deg)"]
         share = float(np.mean(self.outside))
         if share > 0:
-            text.append(f"  {100 * share:.0f} % of the reachable workspace is farther than {EXTRAPOLATION_DEG:g} deg "
-                        f"(arm angles L, R) from every recorded pose: there the calibration extrapolates (RMS "
-                        f"{_rms(self.workspace_mm[self.outside]):.4f} mm predicted there, "
+            text.append(f"  {100 * share:.0f} % of the reachable workspace lies outside the sampled region (arm angles "
+                        f"beyond the recorded span, {self.region.span()}, or farther than {EXTRAPOLATION_DEG:g} deg "
+                        f"from every recorded pose): there the calibration extrapolates and the held-out figure does "
+                        f"not hold (RMS {_rms(self.workspace_mm[self.outside]):.4f} mm predicted there, "
                         f"{_rms(inside) if inside.size else float('nan'):.4f} mm inside); record poses there to trust it")
         return text
 
@@ -114,11 +112,7 @@ def predicted_accuracy(result: FitResult, recorded: np.ndarray, rigid_motion_rem
     """At the recorded poses and over the reachable workspace; ``rigid_motion_removed`` for data
     that define no external frame (contacts and holes only)."""
     workspace = reachable_poses()
-    # The base angle does not count, so only the grid's few (L, R) pairs need a distance.
-    arms, which = np.unique(workspace[:, 1:], axis=0, return_inverse=True)
-    sample = recorded[::max(1, len(recorded) // 5000), 1:]
-    nearest = np.array([np.sqrt(np.min(np.sum((sample - arm) ** 2, axis=1))) for arm in arms])
-    distance = nearest[np.ravel(which)]
+    region = SampledRegion.of(recorded)
     return Accuracy(uncertainty_mm(result, recorded, rigid_motion_removed), workspace,
-                    uncertainty_mm(result, workspace, rigid_motion_removed), distance > EXTRAPOLATION_DEG,
+                    uncertainty_mm(result, workspace, rigid_motion_removed), ~region.contains(workspace), region,
                     rigid_motion_removed)

@@ -129,7 +129,8 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
     held = np.array(validation.held_out_mm)
 
     def rms(mask: np.ndarray) -> str:
-        return f"{np.sqrt(np.mean(held[mask] ** 2)):.3f} mm ({int(mask.sum())})"
+        mask = mask & np.isfinite(held)  # a pose never held out in its fold's sampled region has no figure
+        return f"{np.sqrt(np.mean(held[mask] ** 2)) if mask.any() else float('nan'):.3f} mm ({int(mask.sum())})"
 
     surfaces = np.array(data.surface, dtype=object)
     names = sorted({str(n) for n in surfaces if n})

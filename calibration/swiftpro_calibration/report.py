@@ -9,6 +9,7 @@ import yaml
 from swiftpro_calibration.accuracy import Accuracy
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import PRIOR_SIGMA, rotation_to_vector
+from swiftpro_calibration.region import EXTRAPOLATION_DEG
 from swiftpro_calibration.setups import unseen_lines
 from swiftpro_calibration.solver import FitResult
 from swiftpro_calibration.terms import TermChoice
@@ -22,8 +23,9 @@ from swiftpro_ros.kinematics.geometry import NAMES, kind_of
 
 def validation_fields(validation: Validation) -> dict:
     """What the calibration file keeps of a validation: not the per-pose errors, nor a 3D figure
-    that no pose measured."""
-    skipped = {"held_out_mm"} | ({"tool_point_rms_mm", "tool_point_se_mm"} if not validation.tool_point_poses else set())
+    that no pose measured, nor the error of extrapolations there were none of."""
+    skipped = {"held_out_mm"} | ({"tool_point_rms_mm", "tool_point_se_mm"} if not validation.tool_point_poses else set()) \
+        | ({"extrapolated_rms_mm"} if not validation.extrapolated_share else set())
     return {k: v for k, v in validation.__dict__.items() if k not in skipped}
 
 
@@ -122,6 +124,11 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
             "workspace_max": float(accuracy.workspace_mm.max()),
             "workspace_share_extrapolated": float(np.mean(accuracy.outside)),
             "up_to_rigid_motion": accuracy.rigid_motion_removed}
+        region = accuracy.region  # where the held-out figure holds (``region.SampledRegion``)
+        document["calibration"]["sampled_region"] = {
+            "left_deg": [float(region.low_deg[0]), float(region.high_deg[0])],
+            "right_deg": [float(region.low_deg[1]), float(region.high_deg[1])],
+            "within_deg_of_a_recorded_pose": EXTRAPOLATION_DEG}
     if result.estimate.setup:  # the surfaces and template placements, in the model's frame
         document["setup"] = {name: float(v) for name, v in result.estimate.setup.items()}
     if "tracker_x_mm" in result.names:

@@ -3,13 +3,19 @@
 On small data sets one partition into folds is itself a noisy draw: which poses happen to be held
 out together moves the figure by tens of percent. So the k-fold is repeated on fresh partitions
 until about ``HELD_OUT_PREDICTIONS`` predictions were made (at most ``MAX_REPEATS`` times), and each
-pose's squared error is the mean over its repeats. Measured on 40-pose data sets of the simulated
-arm (57 arms, near and far from nominal, benchmarks/bench_calibration.py): one 5-fold partition put
-the figure within 25 % of the true error on new poses on 71-82 % of them, 10 folds repeated 5 times
-on 87 %. What remains is no partition's doing: a k-fold estimates the error that fits of this many
-poses make, not this fit's own (Bates, Hastie & Tibshirani 2023, "Cross-validation: what does it
-estimate and how well does it do it?"), and on 40 poses those differ by ~20 %; the figure's standard
-error says how far it can be off."""
+pose's squared error is the mean over its repeats.
+
+The figure is of the sampled region (``region.SampledRegion``): a held-out prediction counts where
+the pose lies in the region of its fold's poses; the report says how many lay beyond it and their
+error. What a calibration does beyond the whole data's region no held-out pose can show (every one
+lies where the data are), and on few poses that is most of the error on new poses: on 40 poses of
+the simulated arm the arm angles' unreached extremes held errors 2-10x the rest. Measured on
+40-pose data sets (48 arms near and far from nominal, benchmarks/bench_calibration.py): the figure
+within 25 % of the true error on new poses in the sampled region on all of them (sd 9 %, worst
+21 %); against the error on all new poses, extrapolations included, on 75-84 % (worst 61 %). So the
+report says how much of the workspace lies outside the region (``accuracy``): there the
+calibration is not to be trusted.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -19,6 +25,7 @@ import numpy as np
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Problem
+from swiftpro_calibration.region import SampledRegion
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
 from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
@@ -27,9 +34,9 @@ from swiftpro_ros.kinematics.geometry import Geometry
 HELD_OUT_PREDICTIONS = 1000
 MAX_REPEATS = 5
 SMALL_DATA_POSES = 1000  # below this, 10 folds by default (each fit then sees 90 % of the poses), else 5
-# Below this many poses the figure is what fits of that size make on average, and this fit's own error
-# was 20-40 % off it on a quarter of the simulated arms (benchmarks/bench_calibration.py); from 300 poses
-# up within a few percent.
+# Below this many poses the figure was within about 10 % (one sd; 20 % at worst) of this fit's own error
+# in the sampled region on the simulated arms (benchmarks/bench_calibration.py); from 300 poses up
+# within a few percent.
 TRUSTED_FIGURE_POSES = 300
 
 
@@ -48,13 +55,15 @@ class Validation:
     folds: int
     rms_before_mm: float  # held-out error of the nominal (firmware) model
     max_before_mm: float
-    rms_after_mm: float  # held-out error of the calibrated model
+    rms_after_mm: float  # held-out error of the calibrated model, in the sampled region of each fold's poses
     max_after_mm: float
     unconverged_folds: int = 0  # folds whose refit did not reach its minimum (over all repeats)
     repeats: int = 1  # partitions into folds, each a full k-fold
     rms_after_se_mm: float = 0.0  # standard error of rms_after_mm, from the spread of the poses' errors
     poses: int = 0  # poses validated (0: not said)
-    held_out_mm: tuple[float, ...] = ()  # per pose, its held-out error (RMS over the partitions); not in the file
+    # per pose, its held-out error (RMS over the partitions where it lay in its fold's sampled region;
+    # NaN: it never did); not in the file
+    held_out_mm: tuple[float, ...] = ()
     # Of the poses that measure the whole tool point (tracker points, holes): the tool's error in 3D.
     # A contact's error is its height alone, so where contacts are in the data the figure above
     # mixes heights with distances; this one is what to expect of the tool. NaN: no such poses.
@@ -62,13 +71,20 @@ class Validation:
     tool_point_se_mm: float = 0.0
     tool_point_poses: int = 0
     contacts: int = 0  # poses whose error is a height (contacts)
+    # Held-out predictions beyond their fold's sampled region (extrapolations): their share of all
+    # predictions and their RMS error (NaN: none); not in the figure above.
+    extrapolated_share: float = 0.0
+    extrapolated_rms_mm: float = float("nan")
 
     def line(self) -> str:
         runs = f"{self.folds}-fold" + (f", {self.repeats} partitions" if self.repeats > 1 else "")
         text = (f"held-out ({runs}) position error: before RMS {self.rms_before_mm:.3f} mm, "
                 f"max {self.max_before_mm:.3f} mm; after RMS {self.rms_after_mm:.3f} mm "
                 f"(+-{self.rms_after_se_mm:.4f}), max {self.max_after_mm:.3f} mm "
-                f"({self.rms_before_mm / self.rms_after_mm:.0f}x lower)")
+                f"({self.rms_before_mm / self.rms_after_mm:.0f}x lower), in the sampled region")
+        if self.extrapolated_share:
+            text += (f" ({100 * self.extrapolated_share:.0f} % of the held-out predictions lay beyond their fold's "
+                     f"sampled region: RMS {self.extrapolated_rms_mm:.3f} mm there, not in the figure)")
         if self.contacts and self.tool_point_poses:
             text += (f"; the tool point in 3D (the {self.tool_point_poses} holes and points; a contact's error is its "
                      f"height alone): RMS {self.tool_point_rms_mm:.3f} mm (+-{self.tool_point_se_mm:.4f})")
@@ -79,8 +95,8 @@ class Validation:
             text += (f"; {self.unconverged_folds} of {self.folds * self.repeats} folds did not converge: the "
                      f"figure is not to be trusted")
         elif 0 < self.poses < TRUSTED_FIGURE_POSES:
-            text += (f"; from {self.poses} poses this is the error fits of that many poses make, this fit's own can "
-                     f"be 20-40 % off it: {TRUSTED_FIGURE_POSES} poses make the figure good to a few percent")
+            text += (f"; from {self.poses} poses the figure is good to about 10 % (20 % at worst on simulated arms): "
+                     f"{TRUSTED_FIGURE_POSES} poses make it good to a few percent")
         return text
 
 
@@ -113,7 +129,9 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None
         raise CalibrationError("cross-validation needs at least one partition into folds")
     if len(data) < 2 * folds:
         raise CalibrationError(f"{len(data)} poses are too few for {folds}-fold validation")
-    before, after = np.empty(len(data)), np.zeros(len(data))
+    before = np.empty(len(data))
+    squares, counted = np.zeros(len(data)), np.zeros(len(data))  # of predictions in their fold's sampled region
+    beyond: list[np.ndarray] = []  # squared errors of the predictions beyond it
     fold_options = replace(options, analyse=False) if free is None else replace(options, free=tuple(free), analyse=False)
     unconverged = 0
     rng = np.random.default_rng(seed)
@@ -130,15 +148,28 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None
             unconverged += not result.converged
             # The nominal model has nothing fitted but the frame: one partition says what it does.
             held_before, held_after = held_out_errors(result, train, test, options)
+            inside = SampledRegion.of(train.angles_deg).contains(test.angles_deg)
             before[test_index] = held_before
-            after[test_index] += held_after ** 2 / repeats
-    rms, se = rms_and_se(after)
-    whole = data.is_point | data.is_hole
+            squares[test_index] += np.where(inside, held_after ** 2, 0.0)
+            counted[test_index] += inside
+            beyond.append(held_after[~inside] ** 2)
+    seen = counted > 0
+    if not seen.any():
+        raise CalibrationError(f"no held-out pose lay in the sampled region of its fold's poses (arm angles within "
+                               f"their span and near one of them): {len(data)} poses are too few or too scattered "
+                               "to validate")
+    after = np.full(len(data), np.nan)
+    after[seen] = squares[seen] / counted[seen]
+    rms, se = rms_and_se(after[seen])
+    whole = (data.is_point | data.is_hole) & seen
     point_rms, point_se = rms_and_se(after[whole]) if whole.any() else (float("nan"), 0.0)
-    return Validation(folds, float(np.sqrt(np.mean(before ** 2))), float(before.max()), rms,
-                      float(np.sqrt(after.max())), unconverged, repeats, se, len(data),
+    outside = np.concatenate(beyond)
+    share = len(outside) / (len(outside) + counted.sum())
+    return Validation(folds, float(np.sqrt(np.mean(before[seen] ** 2))), float(before[seen].max()), rms,
+                      float(np.sqrt(after[seen].max())), unconverged, repeats, se, len(data),
                       tuple(float(v) for v in np.sqrt(after)), point_rms, point_se, int(whole.sum()),
-                      int(data.is_contact.sum()))
+                      int(data.is_contact.sum()), float(share),
+                      float(np.sqrt(np.mean(outside))) if len(outside) else float("nan"))
 
 
 def rms_and_se(squared: np.ndarray) -> tuple[float, float]:

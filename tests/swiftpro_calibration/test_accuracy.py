@@ -43,7 +43,10 @@ def test_poses_from_one_corner_leave_the_rest_of_the_workspace_extrapolated():
     accuracy = predicted_accuracy(result, corner)
     assert accuracy.outside.mean() > 0.4
     assert np.median(accuracy.workspace_mm[accuracy.outside]) > np.median(accuracy.workspace_mm[~accuracy.outside])
-    assert f"farther than {EXTRAPOLATION_DEG:g} deg" in "\n".join(accuracy.lines())
+    text = "\n".join(accuracy.lines())
+    assert f"farther than {EXTRAPOLATION_DEG:g} deg" in text and f"beyond the recorded span, {accuracy.region.span()}" in text
+    # the region's own test of each workspace pose
+    assert np.array_equal(accuracy.outside, ~accuracy.region.contains(accuracy.workspace_poses))
 
 
 def test_what_a_rigid_motion_of_all_points_does_is_removed_and_a_stretch_is_not():

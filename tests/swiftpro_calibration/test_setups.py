@@ -420,9 +420,11 @@ def test_the_report_says_where_in_the_covered_volume_the_held_out_error_holds(tm
     text = "\n".join(done.report())
     per_surface = dict(re.findall(r"on (\w+) ([\d.]+) mm \(\d+\)", text))
     counts = {name: int(n) for name, n in re.findall(r"on (\w+) [\d.]+ mm \((\d+)\)", text)}
-    assert set(per_surface) == {"table", "block"} and sum(counts.values()) == len(data)
+    # every pose held out in its fold's sampled region is counted once
+    figured = int(np.isfinite(done.validation.held_out_mm).sum())
+    assert set(per_surface) == {"table", "block"} and sum(counts.values()) == figured > 0.8 * len(data)
     # the surfaces' figures make up the whole held-out figure
-    whole = np.sqrt(sum(counts[s] * float(per_surface[s]) ** 2 for s in counts) / len(data))
+    whole = np.sqrt(sum(counts[s] * float(per_surface[s]) ** 2 for s in counts) / figured)
     assert whole == pytest.approx(done.validation.rms_after_mm, abs=2e-3)
     assert "by radius: " in text
     saved = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["validation"]
@@ -439,13 +441,13 @@ def test_the_verdict_of_contact_and_hole_data_gives_the_holes_3d_error_apart(tmp
     done = calibrate(data, FitOptions(setups=SETUPS), tmp_path / "cal.yaml", folds=5)
     validation, holes = done.validation, data.is_hole
     held = np.array(validation.held_out_mm)
-    assert validation.tool_point_poses == holes.sum() > 0 and validation.contacts == data.is_contact.sum() > 0
-    assert validation.tool_point_rms_mm == pytest.approx(np.sqrt(np.mean(held[holes] ** 2)))
+    assert validation.tool_point_poses == (holes & np.isfinite(held)).sum() > 0 and validation.contacts == data.is_contact.sum() > 0
+    assert validation.tool_point_rms_mm == pytest.approx(np.sqrt(np.nanmean(held[holes] ** 2)))
     # a contact's error is one coordinate, a hole's three: the 3D figure is not the mixed one
     assert validation.tool_point_rms_mm > validation.rms_after_mm
     figure = re.search(r"the tool point in 3D \(the (\d+) holes and points; .*?RMS ([\d.]+) mm \(\+-([\d.]+)\)",
                        validation.line())
-    assert figure and int(figure[1]) == holes.sum()
+    assert figure and int(figure[1]) == validation.tool_point_poses
     assert float(figure[2]) == pytest.approx(validation.tool_point_rms_mm, abs=1e-3)
     assert 0 < float(figure[3]) < validation.tool_point_rms_mm
     saved = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["validation"]

@@ -57,8 +57,49 @@ def test_the_figure_s_standard_error_shrinks_with_more_poses_and_is_printed(real
     assert 0 < many.rms_after_se_mm < few.rms_after_se_mm
     assert few.rms_after_se_mm < few.rms_after_mm  # a standard error, not the spread of single poses
     assert f"(+-{few.rms_after_se_mm:.4f})" in few.line()
-    assert "from 40 poses this is the error fits of that many poses make" in few.line()
-    assert "fits of that many" not in many.line()
+    assert "from 40 poses the figure is good to about 10 %" in few.line()
+    assert "good to about" not in many.line()
+
+
+def test_a_held_out_pose_beyond_its_fold_s_sampled_region_is_left_out_of_the_figure_and_said(realistic_poses):
+    angles = realistic_poses.angles_deg
+    middle = np.flatnonzero((angles[:, 1] > 20) & (angles[:, 1] < 95))[:39]
+    lone = np.flatnonzero(angles[:, 1] > 118)[:1]  # the only pose that reaches so far: held out, it is extrapolated
+    data = realistic_poses.subset(np.concatenate([middle, lone]))
+    result = fit(data)
+    validation = cross_validate(data, FitOptions(), 10, free=result.free, start=result.estimate.geometry)
+    held = np.array(validation.held_out_mm)
+    assert np.isnan(held[-1]) and np.isfinite(held[:-1]).sum() > 30
+    assert validation.rms_after_mm == pytest.approx(np.sqrt(np.nanmean(held ** 2)))
+    assert 0 < validation.extrapolated_share < 0.2 and validation.extrapolated_rms_mm > 0
+    assert "lay beyond their fold's sampled region" in validation.line()
+
+
+@pytest.mark.parametrize("seed", [501, 502, 503])
+def test_on_40_poses_of_an_arm_with_unmodelled_errors_the_figure_holds_in_the_sampled_region(tmp_path, seed):
+    from swiftpro_calibration.data import PoseData
+    from swiftpro_calibration.pipeline import calibrate
+    from swiftpro_calibration.problem import Problem
+    from swiftpro_calibration.region import SampledRegion
+    from swiftpro_ros.sim.dataset import measured_points
+    from swiftpro_ros.sim.truth import perturbed_geometry
+    from swiftpro_ros.sim.unmodelled import drawn
+
+    truth, errors = perturbed_geometry(seed, scale=2.0), drawn(seed)
+    angles = candidate_poses(40, seed=seed)
+    data = PoseData(angles, measured_points(truth, angles, 0.02, seed=seed, errors=errors))
+    done = calibrate(data, FitOptions(), tmp_path / "cal.yaml")
+    new = candidate_poses(2000, seed=seed + 1000)
+    new = new[SampledRegion.of(angles).contains(new)]
+    error = Problem(PoseData(new, np.zeros_like(new))).predict(done.result.estimate)[0] \
+        - measured_points(truth, new, 0.02, seed=seed + 7, errors=errors)
+    true_rms = float(np.sqrt(np.mean(np.sum(error ** 2, axis=1))))
+    assert abs(done.validation.rms_after_mm / true_rms - 1.0) < 0.25
+    # the file says where the figure holds
+    import yaml
+    region = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["sampled_region"]
+    assert region["left_deg"] == pytest.approx([angles[:, 1].min(), angles[:, 1].max()])
+    assert region["right_deg"] == pytest.approx([angles[:, 2].min(), angles[:, 2].max()])
 
 
 def test_candidates_are_reachable_with_a_margin():

@@ -1,0 +1,79 @@
+"""The sampled region: where recorded poses sampled the arm, so where a calibration's held-out
+figure holds; beyond it the calibration extrapolates.
+
+A pose is in the region when its arm angles (L, R) lie within the span of the recorded poses' and
+within ``EXTRAPOLATION_DEG`` of one of them. The base angle does not count: it turns the arm's
+plane as a whole, and the mechanism's errors turn with it. Both conditions matter. Measured on
+40-pose data sets of the simulated arm (benchmarks/bench_calibration.py): the largest errors on
+new poses were at the arm angles' extremes the 40 poses had not reached (L of 127-130 deg where
+the poses stopped at 117: 0.2-0.5 mm against 0.05 mm elsewhere), errors no held-out pose can show,
+since every held-out pose lies where the data are; scored in the region the held-out figure was
+within 25 % of the true error on every one of 48 arms (sd 9 %), on all new poses on 75-95 %.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# A pose whose arm angles (L, R) are farther than this from every recorded pose's is outside the
+# sampled region.
+EXTRAPOLATION_DEG = 15.0
+CELL_DEG = 1.0  # distances are between cells of this size (to about a degree): any number of poses costs the same
+
+
+@dataclass(frozen=True)
+class SampledRegion:
+    low_deg: np.ndarray  # (2,) the recorded poses' least L and R
+    high_deg: np.ndarray  # (2,) ... and greatest
+    near: np.ndarray  # (cells L, cells R) bool over the span: within EXTRAPOLATION_DEG of a recorded pose
+
+    @classmethod
+    def of(cls, recorded_deg: np.ndarray) -> SampledRegion:
+        """The region of recorded drive angles (N, 3) (base, left, right)."""
+        arms = np.asarray(recorded_deg, dtype=float)[:, 1:]
+        if not len(arms):
+            return cls(np.full(2, np.inf), np.full(2, -np.inf), np.zeros((0, 0), dtype=bool))
+        low, high = arms.min(axis=0), arms.max(axis=0)
+        shape = tuple(int(n) for n in np.rint((high - low) / CELL_DEG).astype(int) + 1)
+        occupied = np.zeros(shape, dtype=bool)
+        occupied[tuple(_cells(arms, low, shape).T)] = True
+        return cls(low, high, _near_cells(occupied, EXTRAPOLATION_DEG / CELL_DEG))
+
+    def contains(self, poses_deg: np.ndarray) -> np.ndarray:
+        """(N,) bool: which of the drive angles (N, 3) lie in the region."""
+        arms = np.asarray(poses_deg, dtype=float)[:, 1:]
+        inside = np.all((arms >= self.low_deg) & (arms <= self.high_deg), axis=1)
+        cells = _cells(arms[inside], self.low_deg, self.near.shape)
+        inside[inside] = self.near[cells[:, 0], cells[:, 1]]
+        return inside
+
+    def span(self) -> str:
+        return (f"L {self.low_deg[0]:.0f}..{self.high_deg[0]:.0f} deg, R {self.low_deg[1]:.0f}.."
+                f"{self.high_deg[1]:.0f} deg")
+
+
+def _cells(arms: np.ndarray, low: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """(N, 2) the cells of arm angles within the span starting at ``low``."""
+    return np.clip(np.rint((arms - low) / CELL_DEG).astype(int), 0, np.array(shape) - 1)
+
+
+def _near_cells(occupied: np.ndarray, radius: float) -> np.ndarray:
+    """Cells whose centre is within ``radius`` cells of an occupied one's: per row offset, a run of
+    columns found by prefix sums (a disk as a stack of runs)."""
+    rows, columns = occupied.shape
+    prefix = np.zeros((rows, columns + 1), dtype=np.int64)
+    np.cumsum(occupied, axis=1, out=prefix[:, 1:])
+    column = np.arange(columns)
+    near = np.zeros_like(occupied)
+    reach = int(np.floor(radius))
+    for dy in range(-reach, reach + 1):
+        if abs(dy) >= rows:
+            continue
+        half = int(np.floor(np.sqrt(radius ** 2 - dy ** 2)))
+        hit = prefix[:, np.minimum(column + half + 1, columns)] - prefix[:, np.maximum(column - half, 0)] > 0
+        if dy >= 0:  # cell (i, j) is near when row i + dy has an occupied cell within ``half`` columns of j
+            near[:rows - dy] |= hit[dy:]
+        else:
+            near[-dy:] |= hit[:rows + dy]
+    return near

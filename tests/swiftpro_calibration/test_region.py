@@ -1,0 +1,46 @@
+"""The sampled region: within the recorded arm angles' span and near a recorded pose."""
+import numpy as np
+
+from swiftpro_calibration.region import EXTRAPOLATION_DEG, SampledRegion
+
+
+def poses(*arms: tuple[float, float], base: float = 90.0) -> np.ndarray:
+    return np.array([[base, left, right] for left, right in arms])
+
+
+def test_a_pose_beyond_the_recorded_span_is_outside_even_next_to_a_recorded_pose():
+    region = SampledRegion.of(poses((40.0, 30.0), (60.0, 50.0), (80.0, 40.0)))
+    assert region.contains(poses((78.0, 40.0)))[0]
+    assert not region.contains(poses((83.0, 40.0)))[0]  # 3 deg from a recorded pose, but past the greatest L
+    assert not region.contains(poses((60.0, 52.0)))[0]  # past the greatest R
+
+
+def test_a_pose_in_a_gap_of_the_span_far_from_every_recorded_pose_is_outside():
+    region = SampledRegion.of(poses((10.0, 10.0), (100.0, 100.0)))
+    assert not region.contains(poses((55.0, 55.0)))[0]  # within the span, 64 deg from either
+    assert region.contains(poses((20.0, 15.0), (92.0, 95.0))).all()
+
+
+def test_the_base_angle_does_not_count():
+    region = SampledRegion.of(poses((40.0, 30.0), (60.0, 50.0), base=20.0))
+    assert region.contains(poses((50.0, 40.0), base=160.0))[0]
+
+
+def test_the_region_agrees_with_exact_distances_but_within_a_degree_of_its_edge():
+    rng = np.random.default_rng(5)
+    recorded = np.column_stack([rng.uniform(15, 165, 60), rng.uniform(0, 130, 60), rng.uniform(0, 115, 60)])
+    queries = np.column_stack([rng.uniform(15, 165, 4000), rng.uniform(-5, 140, 4000), rng.uniform(-5, 125, 4000)])
+    distance = np.sqrt(np.min(np.sum((queries[:, None, 1:] - recorded[None, :, 1:]) ** 2, axis=2), axis=1))
+    span = np.all((queries[:, 1:] >= recorded[:, 1:].min(axis=0)) & (queries[:, 1:] <= recorded[:, 1:].max(axis=0)),
+                  axis=1)
+    clear = np.abs(distance - EXTRAPOLATION_DEG) > 1.0
+    inside = SampledRegion.of(recorded).contains(queries)
+    assert 0.2 < inside.mean() < 0.95  # both kinds were asked about
+    assert np.array_equal(inside[clear], (span & (distance <= EXTRAPOLATION_DEG))[clear])
+
+
+def test_no_recorded_pose_samples_nothing_and_one_samples_its_own_angles():
+    assert not SampledRegion.of(np.zeros((0, 3))).contains(poses((50.0, 50.0))).any()
+    one = SampledRegion.of(poses((50.0, 40.0)))
+    assert one.contains(poses((50.0, 40.0)))[0] and not one.contains(poses((51.0, 40.0)))[0]
+    assert one.span() == "L 50..50 deg, R 40..40 deg"
