@@ -83,7 +83,7 @@ class Validation:
                 f"(+-{self.rms_after_se_mm:.4f}), max {self.max_after_mm:.3f} mm "
                 f"({self.rms_before_mm / self.rms_after_mm:.0f}x lower), in the sampled region")
         if self.extrapolated_share:
-            text += (f" ({100 * self.extrapolated_share:.0f} % of the held-out predictions lay beyond their fold's "
+            text += (f" ({100 * self.extrapolated_share:.2g} % of the held-out predictions lay beyond their fold's "
                      f"sampled region: RMS {self.extrapolated_rms_mm:.3f} mm there, not in the figure)")
         if self.contacts and self.tool_point_poses:
             text += (f"; the tool point in 3D (the {self.tool_point_poses} holes and points; a contact's error is its "
