@@ -94,7 +94,9 @@ def visits(truth: Geometry, errors, kind: str, seed: int) -> sc.Visits:
     for placement, count in zip(("on_table", "on_block"), holes):
         if count:
             grid = rng.integers(0, 12, (count, 2)) * SCENE.pitch_mm
-            parts.append(sc.hole_visits(truth, SCENE, placement, grid.astype(float), errors, seed + 2))
+            part = seated(truth, errors, SCENE, placement, grid.astype(float), seed + 2)
+            if part is not None:
+                parts.append(part)
     out = parts[0]
     for part in parts[1:]:
         out = out + part
