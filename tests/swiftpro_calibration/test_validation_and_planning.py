@@ -75,6 +75,19 @@ def test_a_held_out_pose_beyond_its_fold_s_sampled_region_is_left_out_of_the_fig
     assert "lay beyond their fold's sampled region" in validation.line()
 
 
+def test_poses_too_scattered_for_any_held_out_pose_to_lie_in_its_fold_s_sampled_region_are_not_validated(truth):
+    from swiftpro_calibration.data import PoseData
+    from swiftpro_ros.sim.dataset import measured_points
+
+    left, right = np.meshgrid(np.arange(10.0, 131.0, 20.0), np.arange(5.0, 116.0, 20.0))  # 20 deg apart: none near
+    angles = np.column_stack([np.linspace(30.0, 150.0, left.size), left.ravel(), right.ravel()])
+    angles = angles[(firmware.joint_reach(*angles.T) == 0) & (firmware.reach(*firmware.fk(*angles.T)) == 0)]
+    data = PoseData(angles, measured_points(truth, angles, 0.02, seed=1))
+    result = fit(data)
+    with pytest.raises(CalibrationError, match="too few or too scattered to validate"):
+        cross_validate(data, FitOptions(), 2, free=result.free, start=result.estimate.geometry)
+
+
 @pytest.mark.parametrize("seed", [501, 502, 503])
 def test_on_40_poses_of_an_arm_with_unmodelled_errors_the_figure_holds_in_the_sampled_region(tmp_path, seed):
     from swiftpro_calibration.data import PoseData
