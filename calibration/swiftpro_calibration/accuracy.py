@@ -18,7 +18,7 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.problem import Estimate, Problem
-from swiftpro_calibration.region import EXTRAPOLATION_DEG, SampledRegion
+from swiftpro_calibration.region import EXTRAPOLATION_DEG, LIMIT_MARGIN_DEG, SampledRegion
 from swiftpro_calibration.solver import FitResult
 from swiftpro_ros.kinematics import firmware
 
@@ -55,12 +55,17 @@ def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values ** 2))) if values.size else float("nan")
 
 
-def reachable_poses(step_deg: float = 10.0) -> np.ndarray:
-    """Drive angles on a grid over what the firmware lets the arm reach (base, left, right)."""
-    b, l, r = np.meshgrid(np.arange(0.0, 180.0 + 1e-9, 2 * step_deg), np.arange(0.0, 136.0, step_deg),
-                          np.arange(0.0, 120.0, step_deg), indexing="ij")
+def reachable_poses(step_deg: float = 10.0, margin_deg: float = LIMIT_MARGIN_DEG) -> np.ndarray:
+    """Drive angles over what the firmware lets the arm reach (base, left, right), the planner's
+    margin inside the joints' limits (``region.LIMIT_MARGIN_DEG``): the arm angles at the centres
+    of ``step_deg`` cells from there (a row on the margin itself would lie just beyond every data
+    set's span), the base every 2 ``step_deg``."""
+    b, l, r = np.meshgrid(np.arange(0.0, 180.0 + 1e-9, 2 * step_deg),
+                          np.arange(margin_deg + step_deg / 2, firmware.LEFT_MAX_DEG - margin_deg, step_deg),
+                          np.arange(margin_deg + step_deg / 2, firmware.RIGHT_MAX_DEG - margin_deg, step_deg),
+                          indexing="ij")
     poses = np.stack([b.ravel(), l.ravel(), r.ravel()], axis=1)
-    return poses[firmware.joint_reach(*poses.T) == firmware.Reach.OK]
+    return poses[firmware.within_limits(*poses.T, margin_deg)]
 
 
 def without_rigid_motion(j: np.ndarray, points: np.ndarray) -> np.ndarray:

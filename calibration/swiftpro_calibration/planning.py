@@ -15,12 +15,13 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import choose_free, scaled
 from swiftpro_calibration.problem import PRIOR_SCALE_MM, Problem
+from swiftpro_calibration.region import LIMIT_MARGIN_DEG
 from swiftpro_calibration.setups import Setups
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 
 
-def candidate_poses(count: int, seed: int = 0, margin_deg: float = 3.0) -> np.ndarray:
+def candidate_poses(count: int, seed: int = 0, margin_deg: float = LIMIT_MARGIN_DEG) -> np.ndarray:
     """Random drive angles (N, 3) that the firmware accepts, a margin inside every joint limit."""
     rng = np.random.default_rng(seed)
     out: list[np.ndarray] = []
@@ -28,11 +29,7 @@ def candidate_poses(count: int, seed: int = 0, margin_deg: float = 3.0) -> np.nd
         b = rng.uniform(15.0, 165.0, 4 * count)
         l = rng.uniform(margin_deg, firmware.LEFT_MAX_DEG - margin_deg, 4 * count)
         r = rng.uniform(margin_deg, firmware.RIGHT_MAX_DEG - margin_deg, 4 * count)
-        ok = (firmware.joint_reach(b, l, r) == 0) & (firmware.joint_reach(b, l + margin_deg, r + margin_deg) == 0) \
-            & (firmware.joint_reach(b, l - margin_deg, r - margin_deg) == 0)
-        x, y, z = firmware.fk(b, l, r)
-        ok &= firmware.reach(x, y, z) == 0
-        out.append(np.stack([b, l, r], axis=1)[ok])
+        out.append(np.stack([b, l, r], axis=1)[firmware.within_limits(b, l, r, margin_deg)])
     return np.concatenate(out)[:count]
 
 

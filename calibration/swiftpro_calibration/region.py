@@ -19,6 +19,10 @@ import numpy as np
 # A pose whose arm angles (L, R) are farther than this from every recorded pose's is outside the
 # sampled region.
 EXTRAPOLATION_DEG = 15.0
+# Planned poses (``planning.candidate_poses``) and the workspace the accuracy is mapped over
+# (``accuracy.reachable_poses``) keep this from the joints' limits: no recorded pose reaches a limit,
+# so a map that did would have its rows at the limits outside the region for every data set.
+LIMIT_MARGIN_DEG = 3.0
 CELL_DEG = 1.0  # distances are between cells of this size (to about a degree): any number of poses costs the same
 
 

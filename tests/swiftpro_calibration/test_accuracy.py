@@ -58,3 +58,13 @@ def test_what_a_rigid_motion_of_all_points_does_is_removed_and_a_stretch_is_not(
     left = without_rigid_motion(j, points)
     assert np.abs(left[:, :, 0]).max() < 1e-9 * np.abs(j[:, :, 0]).max()
     assert np.linalg.norm(left[:, :, 1]) == pytest.approx(np.linalg.norm(stretch), rel=1e-9)
+
+
+def test_the_workspace_map_keeps_the_planner_s_margin_so_many_planned_poses_leave_none_of_it_outside():
+    from swiftpro_calibration.accuracy import reachable_poses
+    from swiftpro_calibration.region import LIMIT_MARGIN_DEG, SampledRegion
+    from swiftpro_ros.kinematics import firmware
+
+    workspace = reachable_poses()
+    assert firmware.within_limits(*workspace.T, LIMIT_MARGIN_DEG).all()
+    assert SampledRegion.of(candidate_poses(2000, seed=1)).contains(workspace).all()

@@ -218,6 +218,17 @@ def reach(x: ArrayLike, y: ArrayLike, z: ArrayLike, mode: Tool = Mode.NORMAL) ->
     return code
 
 
+def within_limits(base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
+                  margin_deg: float = 0.0) -> NDArray[np.bool_]:
+    """Per pose, whether the firmware accepts the drive angles with ``margin_deg`` to spare (the arm
+    angles moved together by it either way still allowed) and their tool point as a target."""
+    base, left, right = _arrays(base_deg, left_deg, right_deg)
+    ok = joint_reach(base, left, right) == Reach.OK
+    for shift in (margin_deg, -margin_deg):
+        ok &= joint_reach(base, left + shift, right + shift) == Reach.OK
+    return ok & (reach(*fk(base, left, right)) == Reach.OK)
+
+
 WRIST_TOP_MM = 215.87  # the wrist height where the upper circle of the minimum radius is widest
 PATH_RADIUS_AT_TOP_MM = 158.8 - 44.5
 

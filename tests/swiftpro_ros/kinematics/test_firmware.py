@@ -87,3 +87,13 @@ def test_joint_feed_stays_finite_when_part_of_the_straight_line_has_no_angles():
     assert not np.all(np.isfinite(np.stack(firmware.ik(*line.T), axis=1)))
     feed = firmware.joint_feed(start, target, 3000.0)
     assert np.isfinite(feed) and feed > 0.0
+
+
+def test_within_limits_keeps_the_margin_from_the_joint_limits():
+    from swiftpro_ros.kinematics.firmware import within_limits
+
+    assert within_limits(90.0, 2.0, 40.0)  # allowed, with no margin asked
+    assert not within_limits(90.0, 2.0, 40.0, margin_deg=3.0)  # 2 deg from the lower arm's limit
+    assert within_limits(90.0, 4.0, 40.0, margin_deg=3.0)
+    # the joints allow it, the tool point is out of the firmware's reach as a target
+    assert not within_limits(90.0, 131.6, 20.0) and within_limits(90.0, 120.0, 20.0)
