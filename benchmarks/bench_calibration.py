@@ -72,6 +72,8 @@ def true_error(estimate: Estimate, train: PoseData, test: PoseData) -> tuple[flo
     """The RMS error on the new poses in the training poses' sampled region, beyond it (NaN: none
     there), and the share of new poses beyond it."""
     inside = SampledRegion.of(train.angles_deg).contains(test.angles_deg)
+    if not inside.any():
+        raise CalibrationError("no new pose lies in the training poses' sampled region: no verdict")
     beyond = held_out_rms(estimate, test.subset(np.flatnonzero(~inside))) if not inside.all() else float("nan")
     return held_out_rms(estimate, test.subset(np.flatnonzero(inside))), beyond, float(np.mean(~inside))
 
@@ -134,11 +136,11 @@ def verdict(sizes=(40, 300, 2000, 10_000), seeds=(3, 7, 42)) -> None:
                 train, test = data_set(truth, errors, n, seed + n)
                 try:
                     done = ours(train)
+                    true, beyond, share = true_error(done.result.estimate, train, test)
                 except CalibrationError as error:  # refused, as the command would: said, not hidden
                     refused += 1
                     line += f"  seed {seed}: refused ({str(error)[:90]}...)"
                     continue
-                true, beyond, share = true_error(done.result.estimate, train, test)
                 figure = done.validation.rms_after_mm
                 worst = max(worst, abs(figure / true - 1.0))
                 if n >= 300:
@@ -169,10 +171,10 @@ def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
             try:
                 train, test = data_set(truth, errors, poses, seed)
                 done = ours(train)
+                true = true_error(done.result.estimate, train, test)[0]
             except (CalibrationError, LoopClosureError):  # refused as no arm (the command's refusal): no verdict
                 refused += 1
                 continue
-            true = true_error(done.result.estimate, train, test)[0]
             off.append(done.validation.rms_after_mm / true - 1.0)
             off_all.append(done.validation.rms_after_mm / held_out_rms(done.result.estimate, test) - 1.0)
             covered += abs(done.validation.rms_after_mm - true) <= 2 * done.validation.rms_after_se_mm

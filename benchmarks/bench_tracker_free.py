@@ -218,6 +218,9 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
             # The verdict is of where holes were seated: elsewhere contacts saw heights alone.
             seen = where_holes_were(truth, errors, v, truth_points)
             where_seen = float(np.sqrt(np.mean(aligned_errors(done.result.estimate, readings, truth_points)[seen] ** 2)))
+            if done.validation is None or not np.isfinite(done.validation.tool_point_rms_mm):
+                line += f"  seed {seed}: no 3D verdict ({'no validation' if done.validation is None else 'no hole in the sampled region'})"
+                continue
             verdicts.append(done.validation.tool_point_rms_mm / where_seen)
             predicted.append(float(np.sqrt(np.mean(done.accuracy.recorded_mm ** 2))) / after)
             line += (f"  seed {seed}: {before:.2f} -> {after:.3f} ({reading:.3f}) mm {before / after:.0f}x, "

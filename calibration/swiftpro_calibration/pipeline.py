@@ -130,7 +130,7 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
 
     def rms(mask: np.ndarray) -> str:
         mask = mask & np.isfinite(held)  # a pose never held out in its fold's sampled region has no figure
-        return f"{np.sqrt(np.mean(held[mask] ** 2)) if mask.any() else float('nan'):.3f} mm ({int(mask.sum())})"
+        return f"{np.sqrt(np.mean(held[mask] ** 2)):.3f} mm ({int(mask.sum())})" if mask.any() else "no figure (0)"
 
     surfaces = np.array(data.surface, dtype=object)
     names = sorted({str(n) for n in surfaces if n})

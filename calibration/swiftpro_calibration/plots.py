@@ -98,7 +98,7 @@ def accuracy_plot(accuracy: Accuracy, recorded_deg: np.ndarray, path: Path) -> P
     fig.colorbar(shown, ax=ax, label="predicted 1-sigma tool-position uncertainty (mm)")
     outside = accuracy.outside
     ax.scatter(reach[outside], height[outside], s=40, facecolors="none", edgecolors="tab:red", linewidths=0.6,
-               label="extrapolated (far from every recorded pose)")
+               label="extrapolated (outside the sampled region)")
     r_reach, r_height = plane(recorded_deg)
     ax.plot(r_reach, r_height, "k+", ms=5, label="recorded poses")
     ax.set_xlabel("reach from the base axis (mm)")

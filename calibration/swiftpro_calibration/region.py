@@ -8,13 +8,15 @@ plane as a whole, and the mechanism's errors turn with it. Both conditions matte
 new poses were at the arm angles' extremes the 40 poses had not reached (L of 127-130 deg where
 the poses stopped at 117: 0.2-0.5 mm against 0.05 mm elsewhere), errors no held-out pose can show,
 since every held-out pose lies where the data are; scored in the region the held-out figure was
-within 25 % of the true error on every one of 48 arms (sd 9 %), on all new poses on 75-95 %.
+within 25 % of the true error on every one of 48 arms (sd 9 %), on all new poses on 75-84 %.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+from swiftpro_calibration.errors import CalibrationError
 
 # A pose whose arm angles (L, R) are farther than this from every recorded pose's is outside the
 # sampled region.
@@ -23,7 +25,10 @@ EXTRAPOLATION_DEG = 15.0
 # (``accuracy.reachable_poses``) keep this from the joints' limits: no recorded pose reaches a limit,
 # so a map that did would have its rows at the limits outside the region for every data set.
 LIMIT_MARGIN_DEG = 3.0
-CELL_DEG = 1.0  # distances are between cells of this size (to about a degree): any number of poses costs the same
+# Distances are between cells of this size, recorded and asked poses each rounded to theirs (so the
+# edge is sharp to about 1.4 cells): any number of poses costs the same.
+CELL_DEG = 1.0
+SPAN_LIMIT_DEG = 360.0  # arm angles spread wider than this are no drive angles (radians or garbage)
 
 
 @dataclass(frozen=True)
@@ -35,10 +40,14 @@ class SampledRegion:
     @classmethod
     def of(cls, recorded_deg: np.ndarray) -> SampledRegion:
         """The region of recorded drive angles (N, 3) (base, left, right)."""
-        arms = np.asarray(recorded_deg, dtype=float)[:, 1:]
+        arms = np.atleast_2d(np.asarray(recorded_deg, dtype=float))[:, 1:]
         if not len(arms):
             return cls(np.full(2, np.inf), np.full(2, -np.inf), np.zeros((0, 0), dtype=bool))
+        if not np.all(np.isfinite(arms)):
+            raise CalibrationError("a recorded arm angle is not a number: no sampled region")
         low, high = arms.min(axis=0), arms.max(axis=0)
+        if np.any(high - low > SPAN_LIMIT_DEG):
+            raise CalibrationError(f"recorded arm angles span {np.max(high - low):.0f} deg: no drive angles in degrees")
         shape = tuple(int(n) for n in np.rint((high - low) / CELL_DEG).astype(int) + 1)
         occupied = np.zeros(shape, dtype=bool)
         occupied[tuple(_cells(arms, low, shape).T)] = True
@@ -46,7 +55,7 @@ class SampledRegion:
 
     def contains(self, poses_deg: np.ndarray) -> np.ndarray:
         """(N,) bool: which of the drive angles (N, 3) lie in the region."""
-        arms = np.asarray(poses_deg, dtype=float)[:, 1:]
+        arms = np.atleast_2d(np.asarray(poses_deg, dtype=float))[:, 1:]
         inside = np.all((arms >= self.low_deg) & (arms <= self.high_deg), axis=1)
         cells = _cells(arms[inside], self.low_deg, self.near.shape)
         inside[inside] = self.near[cells[:, 0], cells[:, 1]]

@@ -12,7 +12,7 @@ lies where the data are), and on few poses that is most of the error on new pose
 the simulated arm the arm angles' unreached extremes held errors 2-10x the rest. Measured on
 40-pose data sets (48 arms near and far from nominal, benchmarks/bench_calibration.py): the figure
 within 25 % of the true error on new poses in the sampled region on all of them (sd 9 %, worst
-21 %); against the error on all new poses, extrapolations included, on 75-84 % (worst 61 %). So the
+21 %; 23 % on the benchmark's own nine); against the error on all new poses, extrapolations included, on 75-84 % (worst 61 %). So the
 report says how much of the workspace lies outside the region (``accuracy``): there the
 calibration is not to be trusted.
 """
@@ -34,7 +34,7 @@ from swiftpro_ros.kinematics.geometry import Geometry
 HELD_OUT_PREDICTIONS = 1000
 MAX_REPEATS = 5
 SMALL_DATA_POSES = 1000  # below this, 10 folds by default (each fit then sees 90 % of the poses), else 5
-# Below this many poses the figure was within about 10 % (one sd; 20 % at worst) of this fit's own error
+# Below this many poses the figure was within about 10 % (one sd; 23 % at worst) of this fit's own error
 # in the sampled region on the simulated arms (benchmarks/bench_calibration.py); from 300 poses up
 # within a few percent.
 TRUSTED_FIGURE_POSES = 300
@@ -53,7 +53,7 @@ def repeats_for(poses: int) -> int:
 @dataclass(frozen=True)
 class Validation:
     folds: int
-    rms_before_mm: float  # held-out error of the nominal (firmware) model
+    rms_before_mm: float  # held-out error of the nominal (firmware) model, of the poses in the figure below
     max_before_mm: float
     rms_after_mm: float  # held-out error of the calibrated model, in the sampled region of each fold's poses
     max_after_mm: float
@@ -83,19 +83,19 @@ class Validation:
                 f"(+-{self.rms_after_se_mm:.4f}), max {self.max_after_mm:.3f} mm "
                 f"({self.rms_before_mm / self.rms_after_mm:.0f}x lower), in the sampled region")
         if self.extrapolated_share:
-            text += (f" ({100 * self.extrapolated_share:.2g} % of the held-out predictions lay beyond their fold's "
+            text += (f" ({100 * self.extrapolated_share:.3g} % of the held-out predictions lay beyond their fold's "
                      f"sampled region: RMS {self.extrapolated_rms_mm:.3f} mm there, not in the figure)")
         if self.contacts and self.tool_point_poses:
             text += (f"; the tool point in 3D (the {self.tool_point_poses} holes and points; a contact's error is its "
                      f"height alone): RMS {self.tool_point_rms_mm:.3f} mm (+-{self.tool_point_se_mm:.4f})")
         elif self.contacts:
-            text += ("; contacts measure heights alone: the tool's horizontal error is not in this figure (seat the "
-                     "tip in a template's holes to see it)")
+            text += ("; contacts measure heights alone: the tool's horizontal error is in no figure here (seat the "
+                     "tip in a template's holes, where the contacts are, to see it)")
         if self.unconverged_folds:
             text += (f"; {self.unconverged_folds} of {self.folds * self.repeats} folds did not converge: the "
                      f"figure is not to be trusted")
         elif 0 < self.poses < TRUSTED_FIGURE_POSES:
-            text += (f"; from {self.poses} poses the figure is good to about 10 % (20 % at worst on simulated arms): "
+            text += (f"; from {self.poses} poses the figure is good to about 10 % (23 % at worst on simulated arms): "
                      f"{TRUSTED_FIGURE_POSES} poses make it good to a few percent")
         return text
 

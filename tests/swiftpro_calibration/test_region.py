@@ -1,5 +1,8 @@
 """The sampled region: within the recorded arm angles' span and near a recorded pose."""
 import numpy as np
+import pytest
+
+from swiftpro_calibration.errors import CalibrationError
 
 from swiftpro_calibration.region import EXTRAPOLATION_DEG, SampledRegion
 
@@ -26,14 +29,14 @@ def test_the_base_angle_does_not_count():
     assert region.contains(poses((50.0, 40.0), base=160.0))[0]
 
 
-def test_the_region_agrees_with_exact_distances_but_within_a_degree_of_its_edge():
+def test_the_region_agrees_with_exact_distances_but_within_one_and_a_half_degrees_of_its_edge():
     rng = np.random.default_rng(5)
     recorded = np.column_stack([rng.uniform(15, 165, 60), rng.uniform(0, 130, 60), rng.uniform(0, 115, 60)])
     queries = np.column_stack([rng.uniform(15, 165, 4000), rng.uniform(-5, 140, 4000), rng.uniform(-5, 125, 4000)])
     distance = np.sqrt(np.min(np.sum((queries[:, None, 1:] - recorded[None, :, 1:]) ** 2, axis=2), axis=1))
     span = np.all((queries[:, 1:] >= recorded[:, 1:].min(axis=0)) & (queries[:, 1:] <= recorded[:, 1:].max(axis=0)),
                   axis=1)
-    clear = np.abs(distance - EXTRAPOLATION_DEG) > 1.0
+    clear = np.abs(distance - EXTRAPOLATION_DEG) > 1.5  # each side rounded to its 1-degree cell: sqrt(2) at most
     inside = SampledRegion.of(recorded).contains(queries)
     assert 0.2 < inside.mean() < 0.95  # both kinds were asked about
     assert np.array_equal(inside[clear], (span & (distance <= EXTRAPOLATION_DEG))[clear])
@@ -44,3 +47,14 @@ def test_no_recorded_pose_samples_nothing_and_one_samples_its_own_angles():
     one = SampledRegion.of(poses((50.0, 40.0)))
     assert one.contains(poses((50.0, 40.0)))[0] and not one.contains(poses((51.0, 40.0)))[0]
     assert one.span() == "L 50..50 deg, R 40..40 deg"
+
+
+def test_angles_that_are_no_drive_angles_in_degrees_are_refused_in_one_line():
+    with pytest.raises(CalibrationError, match="not a number"):
+        SampledRegion.of(poses((50.0, float("nan"))))
+    with pytest.raises(CalibrationError, match="no drive angles in degrees"):
+        SampledRegion.of(poses((0.0, 10.0), (1e5, 10.0)))
+
+
+def test_one_pose_may_be_asked_about_as_a_single_row():
+    assert SampledRegion.of(poses((50.0, 40.0))).contains(np.array([90.0, 50.0, 40.0])).tolist() == [True]

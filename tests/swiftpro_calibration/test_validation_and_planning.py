@@ -61,18 +61,44 @@ def test_the_figure_s_standard_error_shrinks_with_more_poses_and_is_printed(real
     assert "good to about" not in many.line()
 
 
-def test_a_held_out_pose_beyond_its_fold_s_sampled_region_is_left_out_of_the_figure_and_said(realistic_poses):
+def test_a_held_out_pose_beyond_its_fold_s_sampled_region_is_left_out_of_the_figure_and_said(realistic_poses,
+                                                                                               monkeypatch):
+    import swiftpro_calibration.validation as validation_module
+
     angles = realistic_poses.angles_deg
     middle = np.flatnonzero((angles[:, 1] > 20) & (angles[:, 1] < 95))[:39]
     lone = np.flatnonzero(angles[:, 1] > 118)[:1]  # the only pose that reaches so far: held out, it is extrapolated
     data = realistic_poses.subset(np.concatenate([middle, lone]))
     result = fit(data)
-    validation = cross_validate(data, FitOptions(), 10, free=result.free, start=result.estimate.geometry)
+
+    def validated(repeats: int):
+        return cross_validate(data, FitOptions(), 10, free=result.free, start=result.estimate.geometry, repeats=repeats)
+
+    validation = validated(5)
     held = np.array(validation.held_out_mm)
     assert np.isnan(held[-1]) and np.isfinite(held[:-1]).sum() > 30
     assert validation.rms_after_mm == pytest.approx(np.sqrt(np.nanmean(held ** 2)))
-    assert 0 < validation.extrapolated_share < 0.2 and validation.extrapolated_rms_mm > 0
+    assert 5 / 200 <= validation.extrapolated_share < 0.5  # the lone pose's 5 predictions at least
     assert "lay beyond their fold's sampled region" in validation.line()
+    # One partition: each pose predicted once, inside or beyond. The figure and the extrapolations'
+    # RMS make up the RMS of every prediction, which a region that holds everything gives.
+    once = validated(1)
+
+    class Everywhere:
+        @staticmethod
+        def of(_recorded):
+            return Everywhere()
+
+        def contains(self, poses):
+            return np.ones(len(poses), dtype=bool)
+
+    monkeypatch.setattr(validation_module, "SampledRegion", Everywhere)
+    every = validated(1)
+    assert every.extrapolated_share == 0 and np.isfinite(every.held_out_mm).all()
+    beyond = once.extrapolated_share * len(data)
+    assert beyond >= 1
+    mixed = ((len(data) - beyond) * once.rms_after_mm ** 2 + beyond * once.extrapolated_rms_mm ** 2) / len(data)
+    assert np.sqrt(mixed) == pytest.approx(every.rms_after_mm, rel=1e-9)
 
 
 def test_poses_too_scattered_for_any_held_out_pose_to_lie_in_its_fold_s_sampled_region_are_not_validated(truth):

@@ -95,5 +95,8 @@ def test_within_limits_keeps_the_margin_from_the_joint_limits():
     assert within_limits(90.0, 2.0, 40.0)  # allowed, with no margin asked
     assert not within_limits(90.0, 2.0, 40.0, margin_deg=3.0)  # 2 deg from the lower arm's limit
     assert within_limits(90.0, 4.0, 40.0, margin_deg=3.0)
+    # ... and from the upper rules: L + R 2 deg below its maximum, the arm angles moved up by the margin
+    assert within_limits(90.0, 110.0, 58.0) and not within_limits(90.0, 110.0, 58.0, margin_deg=3.0)
+    assert within_limits(90.0, 108.0, 56.0, margin_deg=3.0)
     # the joints allow it, the tool point is out of the firmware's reach as a target
     assert not within_limits(90.0, 131.6, 20.0) and within_limits(90.0, 120.0, 20.0)
