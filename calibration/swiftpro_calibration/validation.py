@@ -10,10 +10,10 @@ the pose lies in the region of its fold's poses; the report says how many lay be
 error. What a calibration does beyond the whole data's region no held-out pose can show (every one
 lies where the data are), and on few poses that is most of the error on new poses: on 40 poses of
 the simulated arm the arm angles' unreached extremes held errors 2-10x the rest. Measured on
-40-pose data sets (48 arms near and far from nominal, benchmarks/bench_calibration.py): the figure
-within 25 % of the true error on new poses in the sampled region on all of them (sd 9 %, worst
-21 %; 23 % on the benchmark's own nine); against the error on all new poses, extrapolations included, on 75-84 % (worst 61 %). So the
-report says how much of the workspace lies outside the region (``accuracy``): there the
+40-pose data sets (51 arms near and far from nominal, benchmarks/bench_calibration.py): the figure
+within 25 % of the true error on new poses in the sampled region on all of them (sd 8-9 %, worst
+21 %; 23 % on the benchmark's own nine); against the error on all new poses, extrapolations
+included, on 77-84 % (worst 61 %). So the report says how much of the workspace lies outside the region (``accuracy``): there the
 calibration is not to be trusted.
 """
 from __future__ import annotations
