@@ -13,8 +13,8 @@ the simulated arm the arm angles' unreached extremes held errors 2-10x the rest.
 40-pose data sets (51 arms near and far from nominal, benchmarks/bench_calibration.py): the figure
 within 25 % of the true error on new poses in the sampled region on all of them (sd 8-9 %, worst
 21 %; 23 % on the benchmark's own nine); against the error on all new poses, extrapolations
-included, on 77-84 % (worst 61 %). So the report says how much of the workspace lies outside the region (``accuracy``): there the
-calibration is not to be trusted.
+included, on 77-84 % (worst 61 %). So the report says how much of the workspace lies outside the
+region (``accuracy``): there the calibration is not to be trusted.
 """
 from __future__ import annotations
 
