@@ -75,6 +75,7 @@ class Validation:
     # predictions and their RMS error (NaN: none); not in the figure above.
     extrapolated_share: float = 0.0
     extrapolated_rms_mm: float = float("nan")
+    tracker_points: bool = True  # every pose a tracker point: what the small-data sentence was measured on
 
     def line(self) -> str:
         runs = f"{self.folds}-fold" + (f", {self.repeats} partitions" if self.repeats > 1 else "")
@@ -94,7 +95,7 @@ class Validation:
         if self.unconverged_folds:
             text += (f"; {self.unconverged_folds} of {self.folds * self.repeats} folds did not converge: the "
                      f"figure is not to be trusted")
-        elif 0 < self.poses < TRUSTED_FIGURE_POSES:
+        elif 0 < self.poses < TRUSTED_FIGURE_POSES and self.tracker_points:
             text += (f"; from {self.poses} poses the figure is good to about 10 % (23 % at worst on simulated arms): "
                      f"{TRUSTED_FIGURE_POSES} poses make it good to a few percent")
         return text
@@ -169,7 +170,7 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None
                       float(np.sqrt(after[seen].max())), unconverged, repeats, se, len(data),
                       tuple(float(v) for v in np.sqrt(after)), point_rms, point_se, int(whole.sum()),
                       int(data.is_contact.sum()), float(share),
-                      float(np.sqrt(np.mean(outside))) if len(outside) else float("nan"))
+                      float(np.sqrt(np.mean(outside))) if len(outside) else float("nan"), bool(data.is_point.all()))
 
 
 def rms_and_se(squared: np.ndarray) -> tuple[float, float]:

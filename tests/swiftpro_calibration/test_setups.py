@@ -448,6 +448,7 @@ def test_the_verdict_of_contact_and_hole_data_gives_the_holes_3d_error_apart(tmp
     figure = re.search(r"the tool point in 3D \(the (\d+) holes and points; .*?RMS ([\d.]+) mm \(\+-([\d.]+)\)",
                        validation.line())
     assert figure and int(figure[1]) == validation.tool_point_poses
+    assert "good to about" not in validation.line()  # measured on tracker points, not said of contacts and holes
     assert float(figure[2]) == pytest.approx(validation.tool_point_rms_mm, abs=1e-3)
     assert 0 < float(figure[3]) < validation.tool_point_rms_mm
     saved = yaml.safe_load((tmp_path / "cal.yaml").read_text())["calibration"]["validation"]
