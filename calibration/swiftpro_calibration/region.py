@@ -8,7 +8,7 @@ plane as a whole, and the mechanism's errors turn with it. Both conditions matte
 new poses were at the arm angles' extremes the 40 poses had not reached (L of 127-130 deg where
 the poses stopped at 117: 0.2-0.5 mm against 0.05 mm elsewhere), errors no held-out pose can show,
 since every held-out pose lies where the data are; scored in the region the held-out figure was
-within 25 % of the true error on every one of 51 arms (sd 8-9 %), on all new poses on 77-84 %.
+within 25 % of the true error on 96-97 % of 153 arms (sd 9-10 %), on all new poses on 78-86 %.
 """
 from __future__ import annotations
 

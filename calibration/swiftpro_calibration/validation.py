@@ -10,10 +10,10 @@ the pose lies in the region of its fold's poses; the report says how many lay be
 error. What a calibration does beyond the whole data's region no held-out pose can show (every one
 lies where the data are), and on few poses that is most of the error on new poses: on 40 poses of
 the simulated arm the arm angles' unreached extremes held errors 2-10x the rest. Measured on
-40-pose data sets (51 arms near and far from nominal, benchmarks/bench_calibration.py): the figure
-within 25 % of the true error on new poses in the sampled region on all of them (sd 8-9 %, worst
-21 %; 23 % on the benchmark's own nine); against the error on all new poses, extrapolations
-included, on 77-84 % (worst 61 %). So the report says how much of the workspace lies outside the
+40-pose data sets (153 arms near and far from nominal, benchmarks/bench_calibration.py): the figure
+within 25 % of the true error on new poses in the sampled region on 96-97 % of them (sd 9-10 %,
+worst 40 %; 23 % on the benchmark's own nine); against the error on all new poses, extrapolations
+included, on 78-86 % (worst 73 %). So the report says how much of the workspace lies outside the
 region (``accuracy``): there the calibration is not to be trusted.
 """
 from __future__ import annotations
@@ -34,7 +34,7 @@ from swiftpro_ros.kinematics.geometry import Geometry
 HELD_OUT_PREDICTIONS = 1000
 MAX_REPEATS = 5
 SMALL_DATA_POSES = 1000  # below this, 10 folds by default (each fit then sees 90 % of the poses), else 5
-# Below this many poses the figure was within about 10 % (one sd; 23 % at worst) of this fit's own error
+# Below this many poses the figure was within about 10 % (one sd; 25 % on 96 % of arms) of this fit's own error
 # in the sampled region on the simulated arms (benchmarks/bench_calibration.py); from 300 poses up
 # within a few percent.
 TRUSTED_FIGURE_POSES = 300
@@ -96,7 +96,7 @@ class Validation:
             text += (f"; {self.unconverged_folds} of {self.folds * self.repeats} folds did not converge: the "
                      f"figure is not to be trusted")
         elif 0 < self.poses < TRUSTED_FIGURE_POSES and self.tracker_points:
-            text += (f"; from {self.poses} poses the figure is good to about 10 % (23 % at worst on simulated arms): "
+            text += (f"; from {self.poses} poses the figure is good to about 10 % (25 % on 96 % of simulated arms): "
                      f"{TRUSTED_FIGURE_POSES} poses make it good to a few percent")
         return text
 
