@@ -30,7 +30,7 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import Estimate, Problem
-from swiftpro_calibration.region import SampledRegion
+from swiftpro_ros.kinematics.region import SampledRegion
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import plausibility

@@ -18,7 +18,7 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.problem import Estimate, Problem
-from swiftpro_calibration.region import EXTRAPOLATION_DEG, LIMIT_MARGIN_DEG, SampledRegion
+from swiftpro_ros.kinematics.region import EXTRAPOLATION_DEG, LIMIT_MARGIN_DEG, SampledRegion
 from swiftpro_calibration.solver import FitResult
 from swiftpro_ros.kinematics import firmware
 

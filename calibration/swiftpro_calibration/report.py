@@ -9,7 +9,6 @@ import yaml
 from swiftpro_calibration.accuracy import Accuracy
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import PRIOR_SIGMA, rotation_to_vector
-from swiftpro_calibration.region import EXTRAPOLATION_DEG
 from swiftpro_calibration.setups import unseen_lines
 from swiftpro_calibration.solver import FitResult
 from swiftpro_calibration.terms import TermChoice
@@ -124,11 +123,8 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
             "workspace_max": float(accuracy.workspace_mm.max()),
             "workspace_share_extrapolated": float(np.mean(accuracy.outside)),
             "up_to_rigid_motion": accuracy.rigid_motion_removed}
-        region = accuracy.region  # where the held-out figure holds (``region.SampledRegion``)
-        document["calibration"]["sampled_region"] = {
-            "left_deg": [float(region.low_deg[0]), float(region.high_deg[0])],
-            "right_deg": [float(region.low_deg[1]), float(region.high_deg[1])],
-            "within_deg_of_a_recorded_pose": EXTRAPOLATION_DEG}
+        # where the held-out figure holds (``kinematics/region.py``): the driver says when a move leaves it
+        document["calibration"]["sampled_region"] = accuracy.region.to_dict()
     if result.estimate.setup:  # the surfaces and template placements, in the model's frame
         document["setup"] = {name: float(v) for name, v in result.estimate.setup.items()}
     if "tracker_x_mm" in result.names:

@@ -25,7 +25,7 @@ import numpy as np
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Problem
-from swiftpro_calibration.region import SampledRegion
+from swiftpro_ros.kinematics.region import SampledRegion
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
 from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry

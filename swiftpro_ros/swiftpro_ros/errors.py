@@ -22,6 +22,10 @@ class GeometryFileError(SwiftproError, ValueError):
     """A geometry or calibration file is missing, malformed or names unknown parameters."""
 
 
+class RegionError(SwiftproError, ValueError):
+    """Angles that cannot make a sampled region (not numbers, or no degrees), or a stored region that is none."""
+
+
 class SimulatorError(SwiftproError):
     """The simulated arm cannot be served as asked (its link's place is taken or missing)."""
 

@@ -62,7 +62,7 @@ def test_what_a_rigid_motion_of_all_points_does_is_removed_and_a_stretch_is_not(
 
 def test_the_workspace_map_keeps_the_planner_s_margin_so_many_planned_poses_leave_none_of_it_outside():
     from swiftpro_calibration.accuracy import reachable_poses
-    from swiftpro_calibration.region import LIMIT_MARGIN_DEG, SampledRegion
+    from swiftpro_ros.kinematics.region import LIMIT_MARGIN_DEG, SampledRegion
     from swiftpro_ros.kinematics import firmware
 
     workspace = reachable_poses()

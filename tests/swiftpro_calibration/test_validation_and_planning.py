@@ -119,7 +119,7 @@ def test_on_40_poses_of_an_arm_with_unmodelled_errors_the_figure_holds_in_the_sa
     from swiftpro_calibration.data import PoseData
     from swiftpro_calibration.pipeline import calibrate
     from swiftpro_calibration.problem import Problem
-    from swiftpro_calibration.region import SampledRegion
+    from swiftpro_ros.kinematics.region import SampledRegion
     from swiftpro_ros.sim.dataset import measured_points
     from swiftpro_ros.sim.truth import perturbed_geometry
     from swiftpro_ros.sim.unmodelled import drawn

@@ -25,6 +25,8 @@ SETTLE_TIMEOUT_S = 60.0
 READY_TIMEOUT_S = 20.0  # a command waits this long for the start-up to end before it fails
 STOP_LATENCY_S = 0.4  # 3.x moves are sent in pieces this long at most, so a stop acts within about that
 APPROACH_DEG = 0.5  # more than half the largest backlash of hobby-grade drives (0.1-0.5 deg dead band)
+# A move beyond the calibration's sampled region is said at most this often (a trajectory would say it per point).
+REGION_WARNING_PERIOD_S = 60.0
 MOVE_ATTEMPTS = 3  # a move whose command may or may not have run is planned again from where the arm is
 PROBE_DEPTH_MM = 40.0  # how far below its start a probe looks for a surface, by default
 MAX_PROBE_DEPTH_MM = 150.0
@@ -152,6 +154,7 @@ class SwiftproDriver:
         """A new model (a calibration loaded) speaks the connected firmware's kinematics too."""
         model.kinematics = self._kinematics
         self._model = model
+        self._region_warned_at: float | None = None  # a new calibration's region is said anew
 
     # ---- state ----
     @property
@@ -302,6 +305,8 @@ class SwiftproDriver:
         """
         self.wait_ready()  # the firmware's kinematics are known from then on
         self.model.firmware_target(x, y, z)  # refused before anything is sent or asked
+        if self.model.outside_sampled_region(x, y, z):
+            self._say_outside_region(x, y, z)
         for callback in self._target_callbacks:
             callback(np.array([x, y, z], dtype=float))
         timeout = timeout_s or self.move_timeout_s
@@ -332,6 +337,16 @@ class SwiftproDriver:
                 self._wait_motion_end(timeout)  # whatever did run ends first
                 self.read_angles()
         raise AssertionError("unreachable")  # the loop returns or raises
+
+    def _say_outside_region(self, x: float, y: float, z: float) -> None:
+        now = time.monotonic()
+        if self._region_warned_at is not None and now - self._region_warned_at < REGION_WARNING_PERIOD_S:
+            return
+        self._region_warned_at = now
+        region = self.model.region
+        log.warning("move to (%.2f, %.2f, %.2f) mm: beyond the region the calibration's poses sampled (%s, and near "
+                    "one of them): its held-out figure does not hold there; record poses there to trust it (said at "
+                    "most every %.0f s)", x, y, z, region.span() if region else "", REGION_WARNING_PERIOD_S)
 
     def _target(self, x: float, y: float, z: float, measure: bool) -> np.ndarray:
         """The point to send for (x, y, z). With a corrected calibration and the arm at rest after

@@ -6,12 +6,14 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+import yaml
 
-from swiftpro_ros.errors import GeometryFileError, UnreachableError
+from swiftpro_ros.errors import GeometryFileError, RegionError, UnreachableError
 from swiftpro_ros.kinematics import firmware, plausibility, vector_loop
 from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.kinematics.region import SampledRegion
 
 
 class ArmModel:
@@ -27,10 +29,12 @@ class ArmModel:
 
     def __init__(self, mode: Mode = Mode.NORMAL, calibration: Geometry | None = None,
                  calibration_file: str | None = None, kinematics: ModuleType = firmware,
-                 corrections: Corrections = NONE) -> None:
+                 corrections: Corrections = NONE, region: SampledRegion | None = None) -> None:
         self.mode = Mode(mode)
         self.calibration = calibration
         self.corrections = corrections
+        # Where the calibration's poses sampled the arm (its file's ``sampled_region``; None: not said)
+        self.region = region
         self.calibration_file = calibration_file
         # The firmware generation's own kinematics (kinematics.firmware: 3.x; firmware_v4: 4.x):
         # what its reports mean and where its targets go. The driver sets it from P2203.
@@ -49,7 +53,7 @@ class ArmModel:
         if found:
             more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
             raise GeometryFileError(f"{calibration_file} cannot be this arm's calibration: {found[0]}{more}")
-        return cls(mode, geometry, str(calibration_file), corrections=corrections)
+        return cls(mode, geometry, str(calibration_file), corrections=corrections, region=_region_in(calibration_file))
 
     @property
     def calibrated(self) -> bool:
@@ -85,12 +89,36 @@ class ArmModel:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm is unreachable: {kin.describe(code)}")
         if self.calibration is None:
             return np.array([x, y, z], dtype=float)
-        rigid = self.corrections.undeform(np.array([[x, y, z]], dtype=float))
-        joints = vector_loop.drive_angles_for(self.calibration, rigid, mode=self.mode)[0]
-        readings = self.corrections.readings(joints)
+        readings = self._readings(self.calibration, x, y, z)
         angles = readings if command_for is None else command_for(readings)
         rule = int(kin.joint_reach(*angles))
         if rule != firmware.Reach.OK:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "
                                    f"{np.round(angles, 2).tolist()} deg: {kin.describe(rule)}")
         return np.array(kin.fk(*angles, self.mode), dtype=float).ravel()
+
+    def _readings(self, calibration: Geometry, x: float, y: float, z: float) -> np.ndarray:
+        """The encoder readings (B, L, R), degrees, with the tool at (x, y, z) by the calibration."""
+        rigid = self.corrections.undeform(np.array([[x, y, z]], dtype=float))
+        return self.corrections.readings(vector_loop.drive_angles_for(calibration, rigid, mode=self.mode)[0])
+
+    def outside_sampled_region(self, x: float, y: float, z: float) -> bool:
+        """Whether the tool at (x, y, z) puts the arm outside the region its calibration's poses
+        sampled, where the calibration's held-out figure does not hold (False without a calibration
+        or a region in its file). Ask of a target ``firmware_target`` accepted."""
+        if self.calibration is None or self.region is None:
+            return False
+        return not bool(self.region.contains(self._readings(self.calibration, x, y, z))[0])
+
+
+def _region_in(calibration_file: str | Path) -> SampledRegion | None:
+    """The file's ``calibration: sampled_region:`` (None: an older file without one)."""
+    try:
+        document = yaml.safe_load(Path(calibration_file).read_text())
+        values = document["calibration"]["sampled_region"]
+    except (OSError, yaml.YAMLError, TypeError, KeyError):
+        return None  # the geometry and corrections were read from it already: their errors were said
+    try:
+        return SampledRegion.from_dict(values)
+    except RegionError as error:
+        raise GeometryFileError(f"{calibration_file}: {error}") from None

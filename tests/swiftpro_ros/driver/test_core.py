@@ -138,3 +138,28 @@ def test_path_around_min_radius_is_the_target_alone_when_the_line_is_clear():
 
     start, target = np.array([200.0, -50.0, 100.0]), np.array([220.0, 60.0, 80.0])
     assert [p.tolist() for p in path_around_min_radius(start, target, Mode.NORMAL)] == [target.tolist()]
+
+
+def test_a_move_beyond_the_calibration_s_sampled_region_is_said_once_a_while(rig, tmp_path, caplog):
+    import logging
+
+    import yaml
+
+    from swiftpro_ros.kinematics.region import SampledRegion
+
+    arm, driver, port = rig
+    left, right = np.meshgrid(np.arange(40.0, 81.0, 5.0), np.arange(20.0, 61.0, 5.0))  # poses recorded here only
+    recorded = np.column_stack([np.full(left.size, 90.0), left.ravel(), right.ravel()])
+    path = tmp_path / "calibration.yaml"
+    path.write_text(yaml.safe_dump({"mode": 0, "geometry": perturbed_geometry(7).as_dict(),
+                                    "calibration": {"sampled_region": SampledRegion.of(recorded).to_dict()}}))
+    driver.model = ArmModel.from_file(Mode.NORMAL, str(path))
+    inside, beyond = firmware.fk(90.0, 60.0, 40.0), firmware.fk(100.0, 110.0, 30.0)
+    with caplog.at_level(logging.WARNING, logger="swiftpro_ros.driver"):
+        driver.move_to(*np.ravel(inside), wait=True)
+        assert "beyond the region the calibration's poses sampled" not in caplog.text
+        driver.move_to(*np.ravel(beyond), wait=True)
+        assert caplog.text.count("beyond the region the calibration's poses sampled") == 1
+        assert "L 40..80 deg, R 20..60 deg" in caplog.text
+        driver.move_to(*np.ravel(firmware.fk(110.0, 112.0, 28.0)), wait=True)  # beyond again, within the minute
+        assert caplog.text.count("beyond the region the calibration's poses sampled") == 1

@@ -42,3 +42,31 @@ def test_a_target_that_is_not_a_number_is_refused_as_such(tmp_path):
     for model in (ArmModel(Mode.NORMAL), ArmModel.from_file(Mode.NORMAL, calibration_file(tmp_path, CORRECTIONS))):
         with pytest.raises(UnreachableError, match="not a number"):
             model.firmware_target(float("nan"), 0.0, 100.0)
+
+
+def region_file(tmp_path, region) -> str:
+    path = tmp_path / "calibration.yaml"
+    path.write_text(yaml.safe_dump({"mode": 0, "geometry": perturbed_geometry(5).as_dict(),
+                                    "calibration": {"sampled_region": region}}))
+    return str(path)
+
+
+def test_the_model_says_when_a_target_lies_beyond_its_calibration_s_sampled_region(tmp_path):
+    from swiftpro_ros.kinematics.region import SampledRegion
+
+    # poses recorded with the arm angles around L 40..80, R 20..60 only
+    left, right = np.meshgrid(np.arange(40.0, 81.0, 5.0), np.arange(20.0, 61.0, 5.0))
+    recorded = np.column_stack([np.full(left.size, 90.0), left.ravel(), right.ravel()])
+    model = ArmModel.from_file(Mode.NORMAL, region_file(tmp_path, SampledRegion.of(recorded).to_dict()))
+    inside = np.ravel(firmware.fk(90.0, 60.0, 40.0))  # the firmware's point: about the arm angles asked
+    beyond = np.ravel(firmware.fk(90.0, 110.0, 30.0))
+    assert not model.outside_sampled_region(*inside) and model.outside_sampled_region(*beyond)
+    # no region in the file (an older one), or no calibration: nothing to say
+    old = ArmModel.from_file(Mode.NORMAL, calibration_file(tmp_path, CORRECTIONS))
+    assert old.region is None and not old.outside_sampled_region(*beyond)
+    assert not ArmModel(Mode.NORMAL).outside_sampled_region(*beyond)
+
+
+def test_a_calibration_file_whose_region_is_none_is_refused(tmp_path):
+    with pytest.raises(GeometryFileError, match="sampled_region"):
+        ArmModel.from_file(Mode.NORMAL, region_file(tmp_path, {"left_deg": [10.0, 20.0]}))

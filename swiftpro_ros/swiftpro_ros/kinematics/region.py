@@ -1,5 +1,6 @@
 """The sampled region: where recorded poses sampled the arm, so where a calibration's held-out
-figure holds; beyond it the calibration extrapolates.
+figure holds; beyond it the calibration extrapolates. The calibration file keeps it
+(``to_dict``), and the driver says when a move goes beyond it.
 
 A pose is in the region when its arm angles (L, R) lie within the span of the recorded poses' and
 within ``EXTRAPOLATION_DEG`` of one of them. The base angle does not count: it turns the arm's
@@ -16,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swiftpro_calibration.errors import CalibrationError
+from swiftpro_ros.errors import RegionError
 
 # A pose whose arm angles (L, R) are farther than this from every recorded pose's is outside the
 # sampled region.
@@ -44,10 +45,10 @@ class SampledRegion:
         if not len(arms):
             return cls(np.full(2, np.inf), np.full(2, -np.inf), np.zeros((0, 0), dtype=bool))
         if not np.all(np.isfinite(arms)):
-            raise CalibrationError("a recorded arm angle is not a number: no sampled region")
+            raise RegionError("a recorded arm angle is not a number: no sampled region")
         low, high = arms.min(axis=0), arms.max(axis=0)
         if np.any(high - low > SPAN_LIMIT_DEG):
-            raise CalibrationError(f"recorded arm angles span {np.max(high - low):.0f} deg: no drive angles in degrees")
+            raise RegionError(f"recorded arm angles span {np.max(high - low):.0f} deg: no drive angles in degrees")
         shape = tuple(int(n) for n in np.rint((high - low) / CELL_DEG).astype(int) + 1)
         occupied = np.zeros(shape, dtype=bool)
         occupied[tuple(_cells(arms, low, shape).T)] = True
@@ -60,6 +61,42 @@ class SampledRegion:
         cells = _cells(arms[inside], self.low_deg, self.near.shape)
         inside[inside] = self.near[cells[:, 0], cells[:, 1]]
         return inside
+
+    def to_dict(self) -> dict:
+        """The region as the calibration file keeps it: the span, and per row of L cells the runs
+        of R cells near a recorded pose ([row, first, last], cells of ``CELL_DEG`` from the span's
+        least angles)."""
+        runs = []
+        for row, cells in enumerate(self.near):
+            edges = np.flatnonzero(np.diff(np.concatenate([[False], cells, [False]]).astype(np.int8)))
+            runs += [[row, int(first), int(last) - 1] for first, last in zip(edges[::2], edges[1::2])]
+        return {"left_deg": [float(self.low_deg[0]), float(self.high_deg[0])],
+                "right_deg": [float(self.low_deg[1]), float(self.high_deg[1])],
+                "within_deg_of_a_recorded_pose": EXTRAPOLATION_DEG, "cell_deg": CELL_DEG, "near_runs": runs}
+
+    @classmethod
+    def from_dict(cls, values: object) -> SampledRegion:
+        """The region ``to_dict`` wrote; ``RegionError`` for anything else."""
+        try:
+            low = np.array([values["left_deg"][0], values["right_deg"][0]], dtype=float)
+            high = np.array([values["left_deg"][1], values["right_deg"][1]], dtype=float)
+            runs = np.array(values["near_runs"], dtype=int).reshape(-1, 3)
+            cell = float(values["cell_deg"])
+        except (TypeError, KeyError, IndexError, ValueError) as error:
+            raise RegionError(f"'sampled_region:' is not a region ({type(error).__name__}: {error})") from None
+        if cell != CELL_DEG or not np.all(np.isfinite(low) & np.isfinite(high)) or np.any(high < low) \
+                or np.any(high - low > SPAN_LIMIT_DEG):
+            raise RegionError(f"'sampled_region:' spans L {low[0]}..{high[0]}, R {low[1]}..{high[1]} deg in cells of "
+                              f"{cell} deg: no region of drive angles")
+        shape = tuple(int(n) for n in np.rint((high - low) / CELL_DEG).astype(int) + 1)
+        near = np.zeros(shape, dtype=bool)
+        inside = (runs[:, 0] >= 0) & (runs[:, 0] < shape[0]) & (runs[:, 1] >= 0) & (runs[:, 1] <= runs[:, 2]) \
+            & (runs[:, 2] < shape[1])
+        if not inside.all():
+            raise RegionError(f"'sampled_region:' has a run of cells beyond its span: {runs[~inside][0].tolist()}")
+        for row, first, last in runs:
+            near[row, first:last + 1] = True
+        return cls(low, high, near)
 
     def span(self) -> str:
         return (f"L {self.low_deg[0]:.0f}..{self.high_deg[0]:.0f} deg, R {self.low_deg[1]:.0f}.."

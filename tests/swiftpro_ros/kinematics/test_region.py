@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from swiftpro_calibration.errors import CalibrationError
+from swiftpro_ros.errors import RegionError
 
-from swiftpro_calibration.region import EXTRAPOLATION_DEG, SampledRegion
+from swiftpro_ros.kinematics.region import EXTRAPOLATION_DEG, SampledRegion
 
 
 def poses(*arms: tuple[float, float], base: float = 90.0) -> np.ndarray:
@@ -50,11 +50,32 @@ def test_no_recorded_pose_samples_nothing_and_one_samples_its_own_angles():
 
 
 def test_angles_that_are_no_drive_angles_in_degrees_are_refused_in_one_line():
-    with pytest.raises(CalibrationError, match="not a number"):
+    with pytest.raises(RegionError, match="not a number"):
         SampledRegion.of(poses((50.0, float("nan"))))
-    with pytest.raises(CalibrationError, match="no drive angles in degrees"):
+    with pytest.raises(RegionError, match="no drive angles in degrees"):
         SampledRegion.of(poses((0.0, 10.0), (1e5, 10.0)))
 
 
 def test_one_pose_may_be_asked_about_as_a_single_row():
     assert SampledRegion.of(poses((50.0, 40.0))).contains(np.array([90.0, 50.0, 40.0])).tolist() == [True]
+
+
+def test_the_region_the_file_keeps_is_the_region():
+    rng = np.random.default_rng(2)
+    recorded = np.column_stack([rng.uniform(15, 165, 40), rng.uniform(0, 130, 40), rng.uniform(0, 115, 40)])
+    region = SampledRegion.of(recorded)
+    again = SampledRegion.from_dict(region.to_dict())
+    assert np.array_equal(again.near, region.near) and np.array_equal(again.low_deg, region.low_deg)
+    queries = np.column_stack([rng.uniform(15, 165, 2000), rng.uniform(0, 135, 2000), rng.uniform(0, 120, 2000)])
+    assert np.array_equal(again.contains(queries), region.contains(queries))
+
+
+@pytest.mark.parametrize("broken", [
+    None, {"left_deg": [10.0, 20.0]},
+    {"left_deg": [10.0, 20.0], "right_deg": [5.0, 9.0], "cell_deg": 1.0, "near_runs": [[0, 0, 30]]},  # beyond the span
+    {"left_deg": [20.0, 10.0], "right_deg": [5.0, 9.0], "cell_deg": 1.0, "near_runs": []},
+    {"left_deg": [0.0, 1e5], "right_deg": [5.0, 9.0], "cell_deg": 1.0, "near_runs": []},
+])
+def test_a_stored_region_that_is_none_is_refused(broken):
+    with pytest.raises(RegionError, match="'sampled_region:'"):
+        SampledRegion.from_dict(broken)
