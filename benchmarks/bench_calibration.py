@@ -30,11 +30,11 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import Estimate, Problem
-from swiftpro_ros.kinematics.region import SampledRegion
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.kinematics.region import SampledRegion
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.truth import SIGMAS, perturbed_geometry
 from swiftpro_ros.sim.unmodelled import UnmodelledErrors, _rotation, drawn

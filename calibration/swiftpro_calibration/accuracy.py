@@ -1,6 +1,7 @@
 """What accuracy to expect from a calibration, and where: the tool position's uncertainty predicted
 from the parameters' covariance (first order), over the poses the data had and over everything the
-firmware lets the arm reach; and where the calibration extrapolates (outside the sampled region: ``region.py``).
+firmware lets the arm reach; and where the calibration extrapolates (outside the sampled region:
+``kinematics/region.py``).
 
 It is the part of the error the noise leaves in the parameters; what the model does not hold (a
 real arm's unmodelled errors) comes on top and shows in the held-out figure instead.
@@ -18,9 +19,9 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.problem import Estimate, Problem
-from swiftpro_ros.kinematics.region import EXTRAPOLATION_DEG, LIMIT_MARGIN_DEG, SampledRegion
 from swiftpro_calibration.solver import FitResult
 from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.region import EXTRAPOLATION_DEG, LIMIT_MARGIN_DEG, SampledRegion
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import choose_free, scaled
 from swiftpro_calibration.problem import PRIOR_SCALE_MM, Problem
-from swiftpro_ros.kinematics.region import LIMIT_MARGIN_DEG
 from swiftpro_calibration.setups import Setups
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.kinematics.region import LIMIT_MARGIN_DEG
 
 
 def candidate_poses(count: int, seed: int = 0, margin_deg: float = LIMIT_MARGIN_DEG) -> np.ndarray:

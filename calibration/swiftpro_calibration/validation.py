@@ -25,10 +25,10 @@ import numpy as np
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Problem
-from swiftpro_ros.kinematics.region import SampledRegion
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
 from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.kinematics.region import SampledRegion
 
 
 HELD_OUT_PREDICTIONS = 1000
@@ -167,10 +167,12 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None
     outside = np.concatenate(beyond)
     share = len(outside) / (len(outside) + counted.sum())
     return Validation(folds, float(np.sqrt(np.mean(before[seen] ** 2))), float(before[seen].max()), rms,
-                      float(np.sqrt(after[seen].max())), unconverged, repeats, se, len(data),
-                      tuple(float(v) for v in np.sqrt(after)), point_rms, point_se, int(whole.sum()),
-                      int(data.is_contact.sum()), float(share),
-                      float(np.sqrt(np.mean(outside))) if len(outside) else float("nan"), bool(data.is_point.all()))
+                      float(np.sqrt(after[seen].max())), unconverged_folds=unconverged, repeats=repeats,
+                      rms_after_se_mm=se, poses=len(data), held_out_mm=tuple(float(v) for v in np.sqrt(after)),
+                      tool_point_rms_mm=point_rms, tool_point_se_mm=point_se, tool_point_poses=int(whole.sum()),
+                      contacts=int(data.is_contact.sum()), extrapolated_share=float(share),
+                      extrapolated_rms_mm=float(np.sqrt(np.mean(outside))) if len(outside) else float("nan"),
+                      tracker_points=bool(data.is_point.all()))
 
 
 def rms_and_se(squared: np.ndarray) -> tuple[float, float]:
