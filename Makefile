@@ -12,9 +12,18 @@ MSGS_STAMP := .build/msgs/.built
 MSGS_SOURCES := $(wildcard swiftpro_msgs/CMakeLists.txt swiftpro_msgs/package.xml swiftpro_msgs/msg/*.msg swiftpro_msgs/srv/*.srv \
   tools/control_msgs_subset/CMakeLists.txt tools/control_msgs_subset/package.xml tools/control_msgs_subset/*/*)
 
+# The emulated board (emulator/, for running the maker's firmware itself): built where simavr's
+# headers are (Debian: simavr libsimavr-dev); its tests say so and skip elsewhere.
+BOARD_LIB := .build/board/libswiftpro_board.so
+SIMAVR_HEADER := $(wildcard /usr/include/simavr/sim_avr.h)
+
 .PHONY: setup test demo demo-tracker-free benchmark clean
 
-setup: $(EDITABLE_STAMP) $(MSGS_STAMP)
+setup: $(EDITABLE_STAMP) $(MSGS_STAMP) $(if $(SIMAVR_HEADER),$(BOARD_LIB))
+
+$(BOARD_LIB): emulator/swiftpro_board.c
+	mkdir -p $(dir $@)
+	$(CC) -O2 -Wall -Wextra -shared -fPIC -o $@ $< -lsimavr
 
 $(VENV_STAMP): requirements.txt constraints.txt tools/patch_wheel_cmake.py
 	@echo "setup: creating $(VENV) and installing the pinned requirements"

@@ -27,9 +27,10 @@ from scipy.optimize import least_squares
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.pipeline import calibrate
+from swiftpro_calibration.pipeline import calibrate, fit_choosing_terms
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import Estimate, Problem
+from swiftpro_calibration.report import refusal
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import plausibility
@@ -37,7 +38,7 @@ from swiftpro_ros.kinematics.geometry import NAMES, Geometry
 from swiftpro_ros.kinematics.region import SampledRegion
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.truth import SIGMAS, perturbed_geometry
-from swiftpro_ros.sim.unmodelled import UnmodelledErrors, _rotation, drawn
+from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors, _rotation, drawn
 
 NOISE = 0.02
 CLI = Path(sys.executable).parent / "swiftpro_calibrate"
@@ -52,7 +53,7 @@ def shaped_geometry(seed: int, scale: float) -> Geometry:
         deviation = np.zeros(len(NAMES))
         deviation[chosen] = rng.uniform(-3.0, 3.0, len(chosen)) * SIGMAS[chosen] * scale
         geometry = Geometry(Geometry.nominal().values + deviation)
-        if not plausibility.problems(geometry):
+        if not plausibility.problems(geometry, toggle_slack_mm=0.0):
             return geometry
 
 
@@ -165,7 +166,7 @@ def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
         off, off_all, covered, refused, jammed = [], [], 0, 0, 0
         for seed in range(100, 100 + arms):
             truth, errors = arm(kind, seed, scale), drawn(seed)
-            if plausibility.problems(truth):  # the drawn truth would jam in its own workspace: no arm
+            if plausibility.problems(truth, toggle_slack_mm=0.0):  # the drawn truth would jam in its own workspace: no arm
                 jammed += 1
                 continue
             try:
@@ -186,6 +187,85 @@ def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
               f"25 % on {100 * np.mean(np.abs(off_all) <= 0.25):.0f} %, worst {100 * np.abs(off_all).max():.0f} %); "
               f"true error within two standard errors on {100 * covered / len(off):.0f} %")
         sys.stdout.flush()
+
+
+def decisions(train: PoseData, options: FitOptions = FitOptions()) -> tuple[object, tuple, str]:
+    """What the pipeline decides on ``train`` (no validation, no file): the fit, (terms, free set,
+    refused or not), and the refusal's text."""
+    result, _ = fit_choosing_terms(train, options, None)
+    reason = refusal(result)
+    return result, (result.terms, tuple(result.free), bool(reason)), reason
+
+
+def agreement(train: PoseData, result, decided: tuple, options: FitOptions = FitOptions()) -> tuple[bool, float]:
+    """The same data in two other row orders: the same decisions? and the largest parameter move
+    between them, in standard deviations."""
+    same, moved = True, 0.0
+    for seed in (1, 2):
+        again, again_decided, _ = decisions(train.subset(np.random.default_rng(seed).permutation(len(train))), options)
+        same &= again_decided == decided
+        moved = max(moved, max(abs(again.values[n] - result.values[n]) / result.std[n] for n in result.free))
+    return same, moved
+
+
+def ordinary_arms(seeds=(3, 7, 42), sizes=(40, 150, 600, 2000)) -> None:
+    """Drawn arms near nominal and 3x and 5x as far off, with and without unmodelled errors, 40 to 2000
+    tracker poses: how many are calibrated (the goal: all), their accuracy on new poses against the
+    oracle's (a fit that knows the true structure, from the same data), iterations, and whether two
+    other row orders give the same decisions and parameters."""
+    print("ordinary arms (tracker, noise 0.02 mm): calibrated / drawn; accuracy on 2000 new poses against the oracle; "
+          "iterations; the same decisions in two other row orders, and the largest parameter move between them")
+    worst_ratio, refused, total, differing, worst_move = 0.0, 0, 0, 0, 0.0
+    for scale in (1.0, 3.0, 5.0):
+        for with_errors in (True, False):
+            for n in sizes:
+                ratios, its, line_refused = [], [], 0
+                for seed in seeds:
+                    truth = perturbed_geometry(seed, scale=scale)
+                    errors = drawn(seed) if with_errors else NONE
+                    train, test = data_set(truth, errors, n, seed + n)
+                    result, decided, refusal = decisions(train)
+                    total += 1
+                    if refusal:
+                        refused += 1
+                        line_refused += 1
+                        print(f"    refused: x{scale:g} seed {seed} {n} poses: {refusal[:150]}")
+                        continue
+                    oracle = fit(true_structure(train, truth, errors), start=truth)
+                    ratio = held_out_rms(result.estimate, test) / held_out_rms(oracle.estimate,
+                                                                                true_structure(test, truth, errors))
+                    ratios.append(ratio)
+                    its.append(result.iterations)
+                    same, moved = agreement(train, result, decided)
+                    differing += not same
+                    worst_move = max(worst_move, moved)
+                worst_ratio = max([worst_ratio] + ratios)
+                print(f"  x{scale:g} {'with' if with_errors else 'without'} unmodelled errors, {n:>4} poses: "
+                      f"{len(seeds) - line_refused}/{len(seeds)} calibrated, {max(ratios, default=float('nan')):.3f}x the "
+                      f"oracle at worst, {min(its, default=0)}-{max(its, default=0)} iterations")
+                sys.stdout.flush()
+    print(f"  {total - refused}/{total} calibrated; worst {worst_ratio:.3f}x the oracle (goal <= 1.2); decisions differing "
+          f"across row orders on {differing}; parameters moved by at most {worst_move:.1e} std")
+
+
+def other_seeds(arms: int = 100, poses: int = 150) -> None:
+    """Arms the benchmark's other parts never draw (seeds 1000..), near and up to 5x as far off, with
+    their unmodelled errors: none may be refused."""
+    refused, worst = 0, 0.0
+    for k in range(arms):
+        seed, scale = 1000 + k, (1.0, 3.0, 5.0)[k % 3]
+        truth = perturbed_geometry(seed, scale=scale)
+        if plausibility.problems(truth, toggle_slack_mm=0.0):  # the drawn truth would jam in its own workspace: no arm
+            continue
+        train, test = data_set(truth, drawn(seed), poses, seed)
+        result, _, refusal = decisions(train)
+        if refusal:
+            refused += 1
+            print(f"    refused: seed {seed} x{scale:g}: {refusal[:150]}")
+            continue
+        worst = max(worst, held_out_rms(result.estimate, test))
+    print(f"{arms} arms of other seeds (x1, x3, x5 in turn; {poses} poses, unmodelled errors): {refused} refused; "
+          f"worst held-out RMS {worst:.4f} mm")
 
 
 def write_csv(path: Path, n: int, seed: int = 42, scale: float = 4.0) -> None:
@@ -221,8 +301,8 @@ def process(sizes=((10_000, 3), (1_000_000, 1))) -> None:
 def speed(sizes=(1_000, 10_000, 100_000, 1_000_000)) -> None:
     truth = perturbed_geometry(7)
     base = candidate_poses(20_000, seed=1)
-    print("speed of the fit alone (the geometry alone, rigid data, to convergence from the nominal geometry, all "
-          "stages, no validation):")
+    print("speed of the fit alone (the geometry alone, rigid data, to convergence from the nominal geometry, "
+          "identifiability included, no validation):")
     for n in sizes:
         angles = base[np.arange(n) % len(base)] + np.random.default_rng(n).normal(0, 0.01, (n, 3))
         data = PoseData(angles, measured_points(truth, angles, NOISE, seed=n))
@@ -265,50 +345,38 @@ def scipy_fits(problem: Problem, columns: list[int], methods) -> list[tuple[str,
         start = time.perf_counter()
         reference = least_squares(residuals, x0, jac="2-point", **options)
         elapsed = time.perf_counter() - start
-        rms = float(np.sqrt(np.mean(np.sum(reference.fun.reshape(-1, 3) ** 2, axis=1))))
+        rms = float(np.sqrt(np.mean(np.sum(reference.fun.reshape(-1, 3)[:n] ** 2, axis=1))))
         out.append((label, elapsed, rms, calls[0]))
     return out
 
 
 def versus_scipy(sizes=(2000, 10000), data_seeds=(2, 5, 8)) -> None:
-    """Side by side on the same data, model and start. Two ways to hand scipy the problem: as posed
-    (all 24 parameters, what one would write without an identifiability analysis), and as our fit
-    makes it well posed (only the parameters it chose to identify: a head start scipy cannot find
-    itself). scipy gets each of its methods; its fastest is the one compared. On the problem as
-    posed scipy's evaluation count swings widely with the data (the null directions), hence
-    several data sets."""
+    """Side by side on the same data, model (the prior's rows included) and start: every parameter
+    from nominal. scipy gets each of its methods; its fastest is the one compared. Its evaluation
+    count swings with the data (the weakly seen directions), hence several data sets."""
     truth = perturbed_geometry(7)
-    print("versus scipy.optimize.least_squares (2-point finite differences); ours = median of 3 fits, "
-          "choosing the free parameters included, no uncertainty bound (stage 3)")
+    print("versus scipy.optimize.least_squares (2-point finite differences) on the same problem (24 parameters, "
+          "the prior's rows); ours = median of 3 fits")
     for n in sizes:
         for data_seed in data_seeds:
             angles = candidate_poses(n, seed=data_seed)
             data = PoseData(angles, measured_points(truth, angles, NOISE, seed=data_seed + 1))
-            # The same least-squares problem for both: without stage 3's uncertainty bound, which
-            # changes the problem (fewer parameters, a higher minimum), not the solver.
-            options = FitOptions(max_std=None)
-            fit(data, options)  # warm-up (thread pool, caches)
-            t_ours, ours = median_seconds(lambda: fit(data, options))
+            fit(data)  # warm-up (thread pool, caches)
+            t_ours, ours = median_seconds(lambda: fit(data))
             problem = Problem(data)
-            line = f"  {n:>6} poses, data {data_seed}: ours {t_ours:.3f} s (RMS {ours.rms_after_mm:.5f} mm)"
-            setups = (
-                ("as posed (24 parameters)", list(range(len(problem.names))),
-                 (("trf", {"method": "trf"}), ("lm", {"method": "lm"}))),
-                (f"well posed ({len(ours.free)})", [problem.names.index(x) for x in ours.free],
-                 (("trf", {"method": "trf"}), ("trf x_scale=jac", {"method": "trf", "x_scale": "jac"}),
-                  ("lm", {"method": "lm"}))),
-            )
-            for title, columns, methods in setups:
-                runs = scipy_fits(problem, columns, methods)
-                best = min(runs, key=lambda r: r[1])
-                rms = max(r[2] for r in runs)
-                line += (f"; scipy {title}: {best[1]:.3f} s by {best[0]} ({best[3]} evaluations, RMS <= {rms:.5f} mm)"
-                         f" -> {best[1] / t_ours:.1f}x")
-            print(line)
+            runs = scipy_fits(problem, list(range(len(problem.names))),
+                              (("trf", {"method": "trf"}), ("trf x_scale=jac", {"method": "trf", "x_scale": "jac"}),
+                               ("lm", {"method": "lm"})))
+            best = min(runs, key=lambda r: r[1])
+            rms = max(r[2] for r in runs)
+            print(f"  {n:>6} poses, data {data_seed}: ours {t_ours:.3f} s (RMS {ours.rms_after_mm:.5f} mm); scipy "
+                  f"{best[1]:.3f} s by {best[0]} ({best[3]} evaluations, RMS <= {rms:.5f} mm) -> {best[1] / t_ours:.1f}x")
             sys.stdout.flush()
 
 
 if __name__ == "__main__":
+    ordinary_arms()
+    other_seeds()
     accuracy()
     verdict()
     small_data_verdict()

@@ -198,7 +198,7 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
         line = f"  {kind_of_arm} x{scale:g}:"
         for seed in seeds:
             truth, errors = arm(kind_of_arm, seed, scale), drawn(seed)
-            if plausibility.problems(truth):  # the drawn truth would jam in its own workspace: no arm
+            if plausibility.problems(truth, toggle_slack_mm=0.0):  # the drawn truth would jam in its own workspace: no arm
                 jammed += 1
                 line += f"  seed {seed}: jams (left out)"
                 continue

@@ -9,7 +9,7 @@
     reconnect_period: 1.0     # s between attempts to reopen a lost port
     max_in_flight: 2          # commands sent before their replies arrive
     speed: 6000.0             # default feed rate of moves, mm/min
-    move_timeout: 60.0        # s a move may take
+    move_timeout: 60.0        # s a move may take at most (each is stopped at its own duration x1.5 + 5 s)
     approach_deg: 0.5         # with a corrected calibration: every joint ends a move coming up by this, deg
     rate: 20.0                # SwiftproState_topic and /joint_states publishing rate, Hz
     frame_prefix: ""          # before every URDF link/joint name and joint_states name (several arms: arm1_)

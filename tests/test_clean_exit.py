@@ -1,6 +1,10 @@
-"""Ctrl-C and SIGTERM end every process the project ships with exit code 0 and no traceback from
-any thread, each while doing its normal work (drivers on a simulated arm, the simulator serving)."""
+"""Ctrl-C and SIGTERM end every process the project ships with exit code 0 (the `swiftpro` command:
+130, as documented) and no traceback from any thread, each while doing its normal work (drivers on a
+simulated arm, the simulator serving): 20 times each, half of them by SIGTERM, since a shutdown race
+shows only now and then."""
+import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -15,6 +19,7 @@ from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 
 BIN = Path(sys.executable).parent
+ROUNDS = 10  # per signal: 20 runs of each executable
 # console script -> the node it brings up (None: none of its own), and whether it drives an arm
 EXECUTABLES = {
     "swiftpro_bringup": ("swiftpro_driver", True),
@@ -25,27 +30,45 @@ EXECUTABLES = {
     "swiftpro_recorder": ("swiftpro_recorder", False),
     "swiftpro_calibration_node": ("swiftpro_calibration_node", False),
     "swiftpro_sim": ("swiftpro_tracker", False),
+    "swiftpro_view": ("swiftpro_view", False),
     "swiftpro_echo": (None, False),
+    "swiftpro": ("swiftpro_command", False),  # `swiftpro state` printing the arm's state
 }
+# What a clean end never prints: a traceback, or rcl's complaint that a log line came after shutdown.
+UNCLEAN = ("Traceback", "Failed to publish log message", "RCLError")
 
 
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("round_", range(ROUNDS))
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_every_executable_ends_cleanly_on_a_signal(tmp_path, sig):
+def test_every_executable_ends_cleanly_on_a_signal(tmp_path, sig, round_):
     with ExitStack() as stack:
         children = stack.enter_context(ChildProcesses())
         node, executor = stack.enter_context(ros_node("clean_exit_watcher"))
         started = {}
+        state_port = None
         for script, (name, drives_arm) in EXECUTABLES.items():
             args = []
             if drives_arm:  # each its own arm: a driver opens its port exclusively
                 port = stack.enter_context(SimulatedPort(SimulatedArm(), tmp_path / f"tty-{script}"))
                 args = ["--ros-args", "-p", f"port:={port.link_path}"]
+                state_port = state_port or port
             elif script == "swiftpro_sim":
                 args = ["--link", str(tmp_path / "tty-sim"), "--tracker"]
             elif script == "swiftpro_recorder":
                 args = ["--ros-args", "-p", f"output_dir:={tmp_path / 'recording'}"]
+            elif script == "swiftpro_view":
+                args = ["--ros-args", "-p", f"port:={_free_port()}"]
+            elif script == "swiftpro":
+                args = ["state", "--count", "1000000", "--timeout", "60"]
+            # faulthandler: a child that hangs is sent SIGABRT below and prints where each thread was
             started[script] = children.start([str(BIN / script), *args], stdout=subprocess.PIPE,
-                                             stderr=subprocess.PIPE)
+                                             stderr=subprocess.PIPE, env={**os.environ, "PYTHONFAULTHANDLER": "1"})
         wanted = {name for name, _ in EXECUTABLES.values() if name}
         deadline = time.monotonic() + 60
         while not wanted <= set(node.get_node_names()):
@@ -59,12 +82,18 @@ def test_every_executable_ends_cleanly_on_a_signal(tmp_path, sig):
             try:
                 out, err = child.communicate(timeout=20)
             except subprocess.TimeoutExpired:
-                child.kill()
-                out, err = child.communicate()
+                child.send_signal(signal.SIGABRT)
+                try:
+                    out, err = child.communicate(timeout=10)
+                except subprocess.TimeoutExpired:
+                    child.kill()
+                    out, err = child.communicate()
                 err += "\n(did not end within 20 s)"
             results[module] = (child.returncode, err)
-    failures = {m: (code, err[-800:]) for m, (code, err) in results.items() if code != 0 or "Traceback" in err}
-    assert failures == {}
+    expected = {m: 130 if m == "swiftpro" else 0 for m in results}
+    failures = [f"{m} exited {code}:\n{err[-4000:]}" for m, (code, err) in results.items()
+                if code != expected[m] or any(word in err for word in UNCLEAN)]
+    assert not failures, "\n\n".join(failures)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.identifiability import MAX_STD, analyze
+from swiftpro_calibration.identifiability import analyze
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import (candidate_poses, choose_setup_visits, next_lines, next_measurements,
                                            plan_csv, plan_poses, setup_plan_csv)
@@ -27,7 +27,7 @@ from swiftpro_ros.kinematics.geometry import Geometry
 def cmd_fit(args: argparse.Namespace) -> int:
     data = load_poses(args.data)
     options = FitOptions(identify_tracker=args.tracker_frame, robust=args.robust, fixed=tuple(args.fix),
-                         max_std=args.max_std or None, setups=Setups.load(args.surfaces))
+                         setups=Setups.load(args.surfaces))
     progress = (lambda line: print(line, file=sys.stderr, flush=True)) if not args.quiet else None
     done = calibrate(data, options, args.out, Mode(args.mode), args.folds, args.plots, str(args.data), progress,
                      terms=parse_terms(args.terms))
@@ -149,9 +149,6 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
     f.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's 6-DOF pose")
     f.add_argument("--fix", nargs="*", default=[], help="parameters to hold at nominal")
-    f.add_argument("--max-std", type=float, default=MAX_STD, metavar="S",
-                   help=f"hold fixed what the data would know only to worse than S (mm or deg, one sigma; "
-                        f"default {MAX_STD:g}; 0 = no such bound, only the calibrability bound)")
     f.add_argument("--terms", default="auto", metavar="TERMS",
                    help="non-geometric terms: auto (chosen by held-out error, the default), none (the geometry "
                         "alone), or a comma-separated list of: " + ", ".join(TERMS))

@@ -1,5 +1,5 @@
 """What the data can see: calibrability, singular values, named near-null combinations, O1-O4,
-and the automatic choice of parameters to hold fixed so the problem is well posed."""
+and the choice of a well-conditioned subset of parameters (for pose planning)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -8,10 +8,6 @@ import numpy as np
 
 # cond(J^T J) of the column-scaled Jacobian at most this ("good for a real mechanism", Sika et al.).
 MAX_CALIBRABILITY = 1e10
-# A parameter the data would fix only to worse than this (one sigma, mm or deg: several times a
-# real arm's deviations) is not identified by them. Freeing it lets the least-squares minimum wander
-# along a flat valley (tens of mm on 40 noisy poses) and predicts worse held-out poses, not better.
-MAX_STD = 1.0
 # (parameters, how many of them a direction must weigh heavily, what that direction means)
 INTERPRETATIONS = [
     # A turn of the effector's own frame moves its pivot vector (b12, b13) and the tool offset
@@ -112,23 +108,14 @@ def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = 
     return Identifiability(tuple(names), _cond_sq(s_raw), _cond_sq(s), s, nulls, observability, zero)
 
 
-def _largest_std(normal: np.ndarray, index: list[int], trial: list[int], norms: np.ndarray, sigma2: float) -> float:
-    """The largest standard deviation (units of the names) among the trial set, for noise sigma2."""
-    columns = [index[k] for k in trial]
-    covariance = sigma2 * np.linalg.inv(normal[np.ix_(columns, columns)])
-    return float(np.sqrt(np.max(np.diag(covariance))))
-
-
 def choose_free(normal: np.ndarray, names: tuple[str, ...], candidates: list[str] | None = None,
-                max_calibrability: float = MAX_CALIBRABILITY, sigma2: float | None = None,
-                max_std: float | None = None, first: tuple[str, ...] = ()) -> tuple[list[str], dict[str, str]]:
+                max_calibrability: float = MAX_CALIBRABILITY, first: tuple[str, ...] = ()) -> tuple[list[str], dict[str, str]]:
     """Pick the parameters to identify so that their calibrability stays within ``max_calibrability``;
     the rest are held fixed, each with the reason.
 
     Greedy, in the order of a pivoted Cholesky factorisation of the scaled normal matrix (the most
     independent column first, like QR with column pivoting on J), keeping a column only if the
-    chosen set stays well conditioned and, given the noise ``sigma2`` (mm^2 per coordinate), no
-    chosen parameter's standard deviation exceeds ``max_std``. Works on J^T J, so it costs O(P^3)
+    chosen set stays well conditioned. Works on J^T J, so it costs O(P^3)
     whatever the data size. The ``first`` names are taken before all others (in pivot order among
     themselves), so a trade between one of them and another name holds the other.
     """
@@ -155,9 +142,6 @@ def choose_free(normal: np.ndarray, names: tuple[str, ...], candidates: list[str
         eigenvalues = np.linalg.eigvalsh(ns[np.ix_(trial, trial)])
         if not (eigenvalues[0] > 0 and eigenvalues[-1] / eigenvalues[0] <= max_calibrability):
             fixed[candidates[j]] = "not identifiable from these poses (held at its current value)"
-        elif max_std is not None and sigma2 is not None and _largest_std(normal, index, trial, norms, sigma2) > max_std:
-            fixed[candidates[j]] = (f"the noise would leave it known only to worse than {max_std:g} (mm or deg, "
-                                    "one sigma): held at its value before the fit (stage 1's)")
         else:
             chosen = trial
     free = [candidates[j] for j in sorted(chosen)]

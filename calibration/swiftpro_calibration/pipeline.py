@@ -16,37 +16,25 @@ from swiftpro_calibration.report import check_plausible, report_lines, write_cal
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
 from swiftpro_calibration.terms import TermChoice, select_terms, start_of
 from swiftpro_calibration.validation import Validation, cross_validate, default_folds
-from swiftpro_ros.kinematics import plausibility
-from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
 
 Progress = Callable[[str], None]
 
 
 def fit_choosing_terms(data: PoseData, options: FitOptions, terms: tuple[str, ...] | None,
-                       progress: Progress | None = None,
-                       mode: Mode = Mode.NORMAL) -> tuple[FitResult, TermChoice | None]:
+                       progress: Progress | None = None) -> tuple[FitResult, TermChoice | None]:
     """The fit, with the terms chosen by held-out error (``terms`` None) or exactly ``terms``."""
     if terms is not None:
         return fit(data, replace(options, terms=tuple(terms)), progress=progress), None
     choice, full = select_terms(data, options, progress=progress)
     options = replace(options, terms=choice.chosen)
-    if (set(choice.chosen) == set(full.terms) and all(n in full.free for t in full.terms for n in TERMS[t])
-            and not plausibility.problems(full.estimate.geometry, mode, full.estimate.corrections)):
-        return full, choice  # every term kept, and identified: the full fit is the fit
-    # What the full fit made of the parameters, with terms it had and this fit has not, is no
-    # start for this one. From where the full fit started (the geometry alone, briefly), then, and
-    # from nominal if that ends where no arm can be: on arms mm off, nominal alone let the terms
-    # run away (5 deg); on 40 poses, the brief fit's start alone let a height run off (10 mm).
-    result = None
-    for start in (choice.start, None):
-        attempt = fit(data, options, start=start, start_corrections=start_of(full, choice.chosen), progress=progress)
-        if result is None or attempt.cost_history[-1] < result.cost_history[-1]:
-            result = attempt
-        if not plausibility.problems(attempt.estimate.geometry, mode, attempt.estimate.corrections):
-            result = attempt
-            break
-    # One fit in runs: "before" is the nominal model's, the cost all runs'.
+    if set(choice.chosen) == set(full.terms):
+        return full, choice  # every term kept: the full fit is the fit
+    # What the full fit made of the parameters, with terms it had and this fit has not, is no start
+    # for this one: from where the full fit started (the geometry alone, briefly), with the chosen
+    # terms' values.
+    result = fit(data, options, start=choice.start, start_corrections=start_of(full, choice.chosen), progress=progress)
+    # One fit in runs: "before" is the nominal model's, the cost both runs'.
     return replace(result, rms_before_mm=full.rms_before_mm, residual_norms_before=full.residual_norms_before,
                    iterations=full.iterations + result.iterations, seconds=full.seconds + result.seconds,
                    start=full.start), choice
@@ -153,7 +141,7 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
     small data sets (``validation.repeats_for``), predict the accuracy over the
     workspace, draw the figures, write the file atomically."""
     say = progress or (lambda _line: None)
-    result, choice = fit_choosing_terms(data, options, terms, progress, mode)
+    result, choice = fit_choosing_terms(data, options, terms, progress)
     if choice is not None:
         say(choice.lines()[0])
     options = replace(options, terms=result.terms)

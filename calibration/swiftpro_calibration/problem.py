@@ -30,6 +30,20 @@ PRIOR_SIGMA = {"length": 2.0, "axis": 2.0, "angle": 2.5, "tool": 15.0}
 # ... and of a non-geometric term's values (deg; toward 0: a quarter of plausibility's 3 deg).
 PRIOR_CORRECTION_DEG = 0.75
 PRIOR_SCALE_MM = 0.1
+CORRECTION_NAMES = frozenset(n for names in TERMS.values() for n in names)
+
+
+def prior_alone_std(name: str, sigma_mm: float) -> float | None:
+    """What the prior alone knows of ``name`` (one sigma, units of the name) in a fit whose residuals
+    scatter ``sigma_mm`` per coordinate; None for an unknown the prior does not hold (a setup's, the
+    tracker's)."""
+    if name in NAMES:
+        return sigma_mm * PRIOR_SIGMA[kind_of(name)] / PRIOR_SCALE_MM
+    if name in CORRECTION_NAMES:
+        return sigma_mm * PRIOR_CORRECTION_DEG / PRIOR_SCALE_MM
+    return None
+
+
 TRACKER_NAMES = ("tracker_x_mm", "tracker_y_mm", "tracker_z_mm", "tracker_rx_deg", "tracker_ry_deg", "tracker_rz_deg")
 DEG = np.pi / 180.0
 MAX_BLOCK_POSES = 8192  # poses per model evaluation: the derivatives' temporaries of a block fit in cache
@@ -143,20 +157,20 @@ class Jacobian:
         return sum(axis @ (w * r) for block, w, res in zip(self.blocks, self._split(weights), self._split(residual))
                    for axis, r in zip(block, res.T))
 
-    def triangle(self) -> np.ndarray:
+    def triangle(self, with_prior: bool = False) -> np.ndarray:
         """R of J = Q R (n_unknowns square): J's singular values, right singular vectors and column
         norms, from a QR of each axis of each block and one of their stacked R factors. The R of
         some of J's columns is that of the same columns of this R (Q is orthogonal). The data's
-        rows only: what the data see, not what the prior adds."""
-        blocks = self.blocks[:-1] if self.prior else self.blocks
+        rows only (what the data see), unless ``with_prior`` (the problem the fit solves)."""
+        blocks = self.blocks[:-1] if self.prior and not with_prior else self.blocks
         axes = [axis for block in blocks for axis in block]
         factors = list(_POOL.map(lambda axis: np.linalg.qr(axis.T, mode="r"), axes)) if len(axes) > 3 else \
             [np.linalg.qr(axis.T, mode="r") for axis in axes]
         return factors[0] if len(factors) == 1 else np.linalg.qr(np.vstack(factors), mode="r")
 
     def per_pose(self) -> np.ndarray:
-        """(N, 3, n_unknowns)."""
-        return np.concatenate([b.transpose(2, 0, 1) for b in self.blocks])
+        """(N, 3, n_unknowns), the data's rows (not the prior's)."""
+        return np.concatenate([b.transpose(2, 0, 1) for b in (self.blocks[:-1] if self.prior else self.blocks)])
 
     def per_pose_of(self, poses: np.ndarray) -> np.ndarray:
         """(len(poses), 3, n_unknowns) for some poses only (a sample of a large data set)."""
@@ -172,7 +186,7 @@ class Problem:
     """Residuals (predicted - measured, mm) and their Jacobian by every unknown, for a data set."""
 
     def __init__(self, data: PoseData, identify_tracker: bool = False, terms: tuple[str, ...] = (),
-                 setups: Setups | None = None, prior: bool | None = None) -> None:
+                 setups: Setups | None = None, prior: bool = True) -> None:
         if data.points_mm is None and not data.has_setups:
             raise CalibrationError("calibration needs measured points (x_mm,y_mm,z_mm), contacts or holes (surface)")
         if identify_tracker and not data.is_point.any():
@@ -194,9 +208,9 @@ class Problem:
         self.measured = np.zeros((len(data), 3)) if data.points_mm is None else np.nan_to_num(data.points_mm)
         self.measurements = data.measurements
         self.n_poses = len(data)
-        # A prior toward nominal (None: with setup data, whose thin slab near the table leaves whole
-        # families of mechanisms fitting it): residual rows after the poses', one per geometry name.
-        self.prior = data.has_setups if prior is None else prior
+        # The weak prior toward nominal: residual rows after the poses', one per geometry name and
+        # term (``prior=False``: the data's own information, for studies of what they see).
+        self.prior = prior
         self.prior_weights = PRIOR_SCALE_MM / np.array([PRIOR_SIGMA[kind_of(n)] for n in NAMES]
                                                        + [PRIOR_CORRECTION_DEG] * len(self.correction_names)) \
             if self.prior else None

@@ -8,7 +8,7 @@ import yaml
 
 from swiftpro_calibration.accuracy import Accuracy
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.problem import PRIOR_SIGMA, rotation_to_vector
+from swiftpro_calibration.problem import prior_alone_std, rotation_to_vector
 from swiftpro_calibration.setups import unseen_lines
 from swiftpro_calibration.solver import FitResult
 from swiftpro_calibration.terms import TermChoice
@@ -17,7 +17,7 @@ from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import plausibility
 from swiftpro_ros.kinematics.corrections import TERMS
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.kinematics.geometry import NAMES, kind_of
+from swiftpro_ros.kinematics.geometry import NAMES
 
 
 def validation_fields(validation: Validation) -> dict:
@@ -47,18 +47,23 @@ def report_lines(result: FitResult, validation: Validation | None = None,
     for name in result.free:
         lines.append(f"{name:26s} {result.values[name]:12.4f} {result.std[name]:10.4f}")
     lines.append("")
-    lines.append("held fixed (the data cannot see them, or asked):")
-    for name, why in result.fixed.items():
-        lines.append(f"  {name}: {why}")
+    if result.fixed:
+        lines.append("held fixed (asked):")
+        lines += [f"  {name}: {why}" for name, why in result.fixed.items()]
+    held = held_by_prior(result)
+    if held:
+        lines.append(f"held near nominal by the prior (the data see them little: known to over {PRIOR_HELD_SHARE:g} "
+                     "of what the prior alone knows):")
+        lines += [f"  {name}: std {result.std[name]:.3g}, the prior alone {prior:.3g}" for name, prior in held.items()]
     setup_fit = any(name.endswith(("_height_mm", "_yaw_deg")) for name in result.names[len(NAMES):])
-    unseen = unseen_lines(result.fixed, result.std, {n: PRIOR_SIGMA[kind_of(n)] for n in NAMES}) if setup_fit else []
+    unseen = unseen_lines(result.fixed, held) if setup_fit else []
     if unseen:
         lines.append("what these surfaces and templates cannot see (no external frame), and what would show it:")
         lines += unseen
     lines.append("")
     lines.append("identifiability at the start (nominal geometry, every parameter):")
     lines += ["  " + line for line in result.start.lines()]
-    lines.append("identifiability of the identified parameters at the solution:")
+    lines.append("identifiability of the estimate at the solution (the data with the prior):")
     lines += ["  " + line for line in result.final.lines()]
     if result.correlations:
         lines.append("correlations above 0.9:")
@@ -68,25 +73,59 @@ def report_lines(result: FitResult, validation: Validation | None = None,
     return lines
 
 
+PRIOR_HELD_SHARE = 0.5  # a parameter known to over this share of the prior's own std is the prior's
+
+
+def held_by_prior(result: FitResult) -> dict[str, float]:
+    """The free parameters the data barely see, each with what the prior alone knows of it."""
+    held = {}
+    for name in result.free:
+        prior = prior_alone_std(name, result.sigma_mm)
+        if prior is not None and result.std[name] > PRIOR_HELD_SHARE * prior:
+            held[name] = prior
+    return held
+
+
 def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values ** 2)))
 
 
-FEW_POSES = 100  # below this a refused fit may be the data's few poses, not their units
+# A fit that leaves more than this (RMS of the residuals' norms) has data no measuring setup of this
+# arm makes (docs/calibration.md): the readings' 12-bit steps leave 0.1-0.2 mm, a tip switch or a hole
+# a few tenths; mm-scale unmodelled errors were fitted to under 0.3 mm. What lies beyond is units,
+# columns or frames wrong, or rows mixed up (radians in degree columns: hundreds of mm; a tracker
+# 3 deg and 20 mm off its frame: 14 mm).
+MAX_RESIDUAL_RMS_MM = 1.0
 
 
 def check_plausible(result: FitResult, mode: Mode = Mode.NORMAL) -> None:
-    """``CalibrationError`` when the fitted geometry cannot be this arm (out of its tolerances, or its
-    loops unable to close where the firmware lets it go): the driver could not use it."""
+    """``CalibrationError`` with ``refusal``'s reason when the fit cannot be this arm."""
+    reason = refusal(result, mode)
+    if reason:
+        raise CalibrationError(reason)
+
+
+def refusal(result: FitResult, mode: Mode = Mode.NORMAL) -> str:
+    """Why the fit cannot be this arm (empty: it can): its residual beyond any measuring setup's
+    noise, or its geometry out of the arm's tolerances (or its loops unable to close where the
+    firmware lets it go): the driver could not use it."""
+    if not result.rms_after_mm <= MAX_RESIDUAL_RMS_MM:
+        return (f"the fit cannot be this arm, nothing written: it leaves an RMS residual of {result.rms_after_mm:.3g} mm "
+                f"(before the fit {result.rms_before_mm:.3g} mm), beyond any measuring setup's noise (at most "
+                f"{MAX_RESIDUAL_RMS_MM:g} mm); are the data's units right (degrees, mm), its columns in their order, the "
+                "tracker's points in the robot's frame (else --tracker-frame), and each row's angles and point from "
+                "the same pose?")
     found = plausibility.problems(result.estimate.geometry, mode, result.estimate.corrections)
-    if found:
-        poses = len(result.residual_norms_after)
-        # Measured: on 40 poses 8 of 20 arms 4x off nominal ended there (on 300 poses none).
-        few = (f" Or {poses} poses are too few to hold an arm this far from nominal: record more (a few hundred, "
-               "spread over the workspace: swiftpro_calibrate plan)." if poses < FEW_POSES else "")
-        raise CalibrationError(f"the fit cannot be this arm, nothing written: {found[0]}"
-                               + (f" (and {len(found) - 1} more)" if len(found) > 1 else "")
-                               + "; are the data's units right (degrees, mm)?" + few)
+    if not found:
+        return ""
+    # The prior holds what the data do not see near nominal: a parameter this far off is where
+    # the data themselves put it, and how firmly says they do.
+    name = found[0].split(" = ")[0]
+    held = f" (the data put it there to +-{result.std[name]:.2g})" if name in result.std else ""
+    return (f"the fit cannot be this arm, nothing written: {found[0]}{held}"
+            + (f" (and {len(found) - 1} more)" if len(found) > 1 else "")
+            + "; are the data's units right (degrees, mm), and the tracker's points in the robot's frame (else "
+            "--tracker-frame)?")
 
 
 def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NORMAL,
@@ -105,6 +144,8 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
             "poses": int(len(result.residual_norms_after)),
             "identified": {name: {"value": result.values[name], "std": result.std[name]} for name in result.free},
             "held_fixed": dict(result.fixed),
+            # mostly the prior's (the data see them little): name -> what the prior alone knows (1 sigma)
+            "held_by_prior": held_by_prior(result),
             "calibrability_scaled": result.final.calibrability_scaled,
             "rms_before_mm": result.rms_before_mm,
             "rms_after_mm": result.rms_after_mm,

@@ -223,13 +223,11 @@ UNSEEN = {
 }
 
 
-def unseen_lines(fixed: dict[str, str], std: dict[str, float], prior_sigma: dict[str, float]) -> list[str]:
-    """For a tracker-free fit: which arm parameters the setups could not see (held fixed, or known
-    little better than the prior alone knew them), and what would show each."""
-    lines = [f"  {name} (held fixed): {UNSEEN[name]}" for name in fixed if name in UNSEEN]
-    lines += [f"  {name} (std {std[name]:.2g}, the prior alone {prior_sigma[name]:.2g}): {UNSEEN[name]}"
-              for name in std if name in UNSEEN and name in prior_sigma and std[name] > 0.5 * prior_sigma[name]]
-    return lines
+def unseen_lines(fixed: dict[str, str], held: dict[str, float]) -> list[str]:
+    """For a tracker-free fit: which arm parameters the setups could not see (held fixed, or by the
+    prior), and what would show each."""
+    return [f"  {name} ({'held fixed' if name in fixed else 'held by the prior'}): {UNSEEN[name]}"
+            for name in (*fixed, *held) if name in UNSEEN]
 
 
 class SetupModel:

@@ -15,7 +15,7 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, MAX_STD, Identifiability, analyze, choose_free
+from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, Identifiability, analyze
 from swiftpro_calibration.problem import Estimate, Jacobian, Problem, blocks_in_parallel
 from swiftpro_calibration.setups import Setups
 from swiftpro_ros.kinematics.corrections import NONE, Corrections
@@ -30,13 +30,9 @@ class FitOptions:
     robust: bool = False  # soft-L1 weights on each pose's residual
     robust_scale_mm: float = 0.1  # residual size where soft-L1 starts to discount a pose
     max_iterations: int = 50
-    tolerance: float = 1e-10  # relative decrease of the cost that ends the iteration
     max_calibrability: float = MAX_CALIBRABILITY
     fixed: tuple[str, ...] = ()  # parameters the user holds fixed on purpose
     free: tuple[str, ...] | None = None  # identify exactly these (skips the automatic choice)
-    # In stage 2, also hold fixed what the noise would leave known to worse than this, one sigma, in
-    # the units of the names (mm or deg); None: only the calibrability bound.
-    max_std: float | None = MAX_STD
     # Non-geometric terms to identify besides the geometry (``kinematics.corrections.TERMS``); the
     # pipeline chooses them by held-out error (``terms.select_terms``).
     terms: tuple[str, ...] = ()
@@ -45,8 +41,9 @@ class FitOptions:
     analyse: bool = True
     # What a tracker-free data set's surfaces and templates are known to be (``setups.py``).
     setups: Setups | None = None
-    # A prior toward nominal (``problem.PRIOR_SIGMA``); None: with contacts or holes in the data.
-    prior: bool | None = None
+    # The weak prior toward nominal (``problem.PRIOR_SIGMA``) that holds what the data do not see;
+    # False only for studies of the data's own information (no fit is well posed without it).
+    prior: bool = True
 
 
 @dataclass
@@ -80,15 +77,19 @@ def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:
     return 1.0 / np.sqrt(1.0 + (norms / scale) ** 2)
 
 
-STEP_IN_SIGMAS = 0.01  # stop once no parameter moves by more than this share of its uncertainty
-CHI2_DECREASE = 0.1  # ... or once the step lowers chi-square (SSR / sigma^2) by less than this
+# The one stopping rule: converged when the full Gauss-Newton step would gain less than this in
+# chi-square (SSR / sigma^2), i.e. when the minimum is nearer than 1e-3 of the standard deviations
+# in every direction. Stopping where another step still moves the estimate by a noticeable share
+# of a sigma made the answer depend on whether rounding took one step more (0.13 sigma between
+# row orders, measured).
+CONVERGED_CHI2 = 1e-6
+CHI2_DECREASE = 0.1  # a chord correction that gains less than this in chi-square is the last one
 MAX_CORRECTIONS = 8  # chord corrections per Jacobian
-RESET_RMS_RISE = 2.0  # stage 3 puts released parameters back only if the RMS rises less than this
 
 
 @dataclass
 class _Run:
-    """The state of the iteration, shared by every stage."""
+    """The state of the iteration."""
 
     estimate: Estimate
     residual: np.ndarray
@@ -150,81 +151,17 @@ def _weights(residual: np.ndarray, options: FitOptions) -> np.ndarray | None:
     return _soft_l1_weights(np.linalg.norm(residual, axis=1), options.robust_scale_mm)
 
 
-def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max_calibrability: float) -> Identifiability:
-    triangle = run.jac.triangle()
+def _analysis(run: _Run, names: tuple[str, ...], columns: np.ndarray | None, max_calibrability: float,
+              with_prior: bool = False) -> Identifiability:
+    triangle = run.jac.triangle(with_prior)
     return analyze(triangle if columns is None else triangle[:, columns], names, max_calibrability,
                    measurements=run.measurements)
 
 
-def _choose(run: _Run, problem: Problem, unknown: list[str], options: FitOptions,
-            sigma2: float | None = None) -> tuple[list[str], dict[str, str]]:
-    """The parameters to identify at the run's estimate, and why each other one is held fixed."""
-    # The setup's unknowns first: where one trades with an arm parameter (a template's yaw with the
-    # base offset), the arm's is the one the data cannot see, and is held (and said so).
-    # With a prior, what the data alone can see decides (the prior would make everything look
-    # identifiable), and the prior, not the uncertainty bound, keeps the weakly seen near nominal.
-    normal = run.jac.normal(run.weights, data_only=True) if problem.prior else run.normal
-    max_std = options.max_std if sigma2 is not None and not problem.prior else None
-    free, fixed = choose_free(normal, problem.names, unknown, options.max_calibrability,
-                              sigma2=sigma2, max_std=max_std, first=problem.setup_names)
-    fixed.update({n: "held fixed by request" for n in options.fixed})
-    return free, fixed
-
-
-def _bound_uncertainty(problem: Problem, run: _Run, free: list[str], fixed: dict[str, str], unknown: list[str],
-                       restart: Estimate, start_values: np.ndarray, options: FitOptions,
-                       say: Progress) -> tuple[list[str], dict[str, str], np.ndarray]:
-    """Stage 3: with sigma^2 from the converged fit, hold fixed what it knows only to worse than
-    ``max_std``, and iterate again from ``restart`` (stage 1's solution, where those parameters
-    still have their starting values: the data cannot tell them from those).
-
-    A parameter known to +-10 mm lets the least-squares minimum wander along a flat valley: the
-    fit is no better on held-out poses (worse, measured), its values unphysical, and far outside
-    the data it may not close its loops at all.
-    """
-    sigma2 = _sigma2(run.cost, run.measurements, len(free))
-    bounded, reasons = _choose(run, problem, unknown, options, sigma2)
-    if set(bounded) == set(free):
-        return free, fixed, np.array([problem.names.index(n) for n in free])
-    released = [n for n in free if n not in bounded]
-    # Those stage 1 identified too go back to where the fit started: held at stage 1's values they
-    # would keep what the noise (or the model's misfit) made of them.
-    reset = np.zeros(len(problem.names))
-    for name in released:
-        k = problem.names.index(name)
-        reset[k] = start_values[k] - problem.vector(restart)[k]
-    if np.any(reset):
-        candidate = problem.step(restart, reset)
-        try:
-            moved, _ = problem.residuals(candidate)
-            # Only where that costs the fit little: what the data barely know moves the residuals
-            # little. A large rise means the others had adapted to those values, and iterating from
-            # far off crept (6 mm RMS, 50 damped iterations): then stage 1's values, as they were.
-            if np.sqrt(np.mean(np.sum(moved ** 2, axis=1))) <= RESET_RMS_RISE * np.sqrt(np.mean(
-                    np.sum(problem.residuals(restart)[0] ** 2, axis=1))):
-                restart = candidate
-        except CalibrationError:  # cannot close there: stage 1's values, as they were
-            pass
-    residual, jac = problem.residuals(restart, derivatives=True)  # it closed in stage 1
-    run.move_to(_Point.of(restart, residual, options, problem.n_poses), jac, problem)  # the restart is recorded
-    say(f"stage 3: identifying {len(bounded)} parameters, from stage 1's solution; held fixed as the data know "
-        f"them only to worse than {options.max_std:g}: {', '.join(released) or 'none'}")
-    columns = np.array([problem.names.index(n) for n in bounded])
-    _iterate(problem, run, columns, options, say)
-    return bounded, reasons, columns
-
-
-def _final_analysis(run: _Run, free: list[str], columns: np.ndarray, normal: np.ndarray,
-                    options: FitOptions) -> Identifiability:
-    """At the solution, over the free parameters. A set chosen here is well conditioned by
-    construction, so the Cholesky factor of its normal matrix serves as J's R (no QR of J)."""
-    if options.free is None and not run.jac.prior:  # with a prior, ``normal`` holds it: the data's own R below
-        try:
-            return analyze(np.linalg.cholesky(normal).T, tuple(free), options.max_calibrability,
-                           measurements=run.measurements)
-        except np.linalg.LinAlgError:
-            pass
-    return _analysis(run, tuple(free), columns, options.max_calibrability)
+def _final_analysis(run: _Run, free: list[str], columns: np.ndarray, options: FitOptions) -> Identifiability:
+    """At the solution, over the free parameters: the problem solved, the data with the prior (what
+    the data alone see is the analysis at the start)."""
+    return _analysis(run, tuple(free), columns, options.max_calibrability, with_prior=True)
 
 
 def _evaluate(problem: Problem, estimate: Estimate, options: FitOptions) -> _Point | None:
@@ -277,11 +214,9 @@ def _corrected_step(problem: Problem, run: _Run, columns: np.ndarray, normal: np
     return point
 
 
-def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress,
-             until_undamped: bool = False) -> None:
+def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptions, say: Progress) -> None:
     """Gauss-Newton with chord corrections while the cost decreases; damped (Levenberg-Marquardt)
-    when even the corrected full step does not lower it. With ``until_undamped``, stop after the
-    first full (undamped) step."""
+    when even the corrected full step does not lower it."""
     lam = 0.0
     run.converged = False
     m = run.measurements
@@ -292,9 +227,9 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         sigma2_now = _sigma2(run.cost, m, len(columns))
         try:
             gauss_newton = np.linalg.solve(a, -g)
-            # What the full Gauss-Newton step could still gain, in chi-square: nothing worth a step.
+            # What the full Gauss-Newton step could still gain, in chi-square.
             predicted = -(g @ gauss_newton + 0.5 * gauss_newton @ a @ gauss_newton) * 2.0 / max(sigma2_now, 1e-300)
-            if predicted < CHI2_DECREASE:
+            if predicted < CONVERGED_CHI2:
                 run.converged = True
                 return
         except np.linalg.LinAlgError:
@@ -316,9 +251,8 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         if point is None:
             run.converged = True  # no step lowers the cost: at the minimum (to rounding)
             return
-        damped = lam > 0.0 or fraction < 1.0  # a shortened step: its size says nothing of convergence
-        decrease = (run.cost - point.cost) / max(run.cost, 1e-300)
-        # How far the step moved each parameter, in its standard deviations.
+        damped = lam > 0.0 or fraction < 1.0
+        # How far the step moved each parameter, in its standard deviations (for the log).
         sigma2 = _sigma2(point.cost, m, len(columns))
         moved = problem.vector(point.estimate) - problem.vector(run.estimate)
         try:
@@ -332,27 +266,16 @@ def _iterate(problem: Problem, run: _Run, columns: np.ndarray, options: FitOptio
         say(f"iteration {run.iterations}: RMS {rms:.4f} mm, largest step {step_in_sigmas:.2g} sigma"
             + (f", damping {lam:.1e}" if lam > 0.0 else f", {fraction:g} of the step" if damped else ""))
         lam = lam / 10 if lam > 1e-9 else 0.0
-        chi2_decrease = 2.0 * (run.costs[-2] - run.cost) / max(sigma2, 1e-300)
-        # Converged: the cost stopped falling (a chi-square gain below CHI2_DECREASE is nothing the
-        # data can tell, damped or not: damping cycles after convergence only crept along before),
-        # or a full step moved nothing by a noticeable share of its uncertainty.
-        small = chi2_decrease < CHI2_DECREASE or (not damped and step_in_sigmas < STEP_IN_SIGMAS)
-        if decrease < options.tolerance or small:
-            run.converged = True
-            return
-        if until_undamped and not damped:
-            return
 
 
 def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | None = None,
         progress: Progress | None = None, start_corrections: Corrections = NONE) -> FitResult:
     """Identify the geometry (and optionally the tracker frame) from poses and measured points.
 
-    Stage 1 identifies what is visible at the start (near ideal parallelograms many directions are
-    exactly invisible to first order). Stage 2 analyses again at that solution, where the real
-    arm's deviations make more of them visible, frees what has become identifiable and iterates on.
-    Stage 3, when the noise leaves some of those known only to worse than ``options.max_std``,
-    holds them at stage 1's values and iterates on the rest from stage 1's solution.
+    Every unknown is free, and one Gauss-Newton iteration (chord corrections, damping when a step
+    fails) runs to one stopping rule. What the data do not see (near ideal parallelograms whole
+    directions are invisible to first order) the weak prior toward nominal holds, so the minimum
+    is unique and the same on every machine and in any row order.
     """
     with blocks_in_parallel():
         return _fit(data, options, start, start_corrections, progress or (lambda _line: None))
@@ -376,34 +299,17 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
     before = np.linalg.norm(residual[:problem.n_poses], axis=1)
     run = _Run.start(_Point.of(estimate, residual, options, problem.n_poses), jac, problem)
     start_analysis = _analysis(run, problem.names, None, options.max_calibrability) if options.analyse else None
-    free: list[str] = []
-    fixed: dict[str, str] = {}
-    columns = np.zeros(0, dtype=int)
-    after_stage_1 = run.estimate
-    for stage in (1, 2):
-        if options.free is not None:
-            new_free = list(options.free)
-            new_fixed = {n: "held fixed by request" for n in problem.names if n not in new_free}
-        else:
-            new_free, new_fixed = _choose(run, problem, unknown, options)
-        if stage == 2 and new_free == free:
-            if not run.converged:
-                _iterate(problem, run, columns, options, say)  # nothing new to free: finish stage 1
-            break
-        free, fixed = new_free, new_fixed
-        say(f"stage {stage}: {len(data)} poses, identifying {len(free)} of {len(problem.names)} parameters, "
-            f"holding {len(fixed)} fixed: {', '.join(fixed) or 'none'}")
-        columns = np.array([problem.names.index(n) for n in free])
-        # Stage 1 only has to bring the estimate where a full step works: stage 2 analyses again
-        # there and iterates on every parameter it frees, so converging stage 1 first buys nothing.
-        _iterate(problem, run, columns, options, say, until_undamped=stage == 1 and options.free is None)
-        if stage == 1:
-            after_stage_1 = run.estimate
-        if options.free is not None:
-            break
-    if options.free is None and options.max_std is not None and not problem.prior:
-        free, fixed, columns = _bound_uncertainty(problem, run, free, fixed, unknown, after_stage_1,
-                                                  run.history[0], options, say)
+    if options.free is not None:
+        free = list(options.free)
+        fixed = {n: "held fixed by request" for n in problem.names if n not in free}
+    else:
+        free = unknown
+        fixed = {n: "held fixed by request" for n in options.fixed}
+    say(f"{len(data)} poses, identifying {len(free)} of {len(problem.names)} parameters"
+        + (f", holding fixed: {', '.join(fixed)}" if fixed else "")
+        + (", with the prior toward nominal" if problem.prior else ""))
+    columns = np.array([problem.names.index(n) for n in free])
+    _iterate(problem, run, columns, options, say)
     estimate, residual = run.estimate, run.residual
     columns = np.array([problem.names.index(n) for n in free])
     after = np.linalg.norm(residual[:problem.n_poses], axis=1)
@@ -436,5 +342,5 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
         rms_before_mm=float(np.sqrt(np.mean(before ** 2))), rms_after_mm=float(np.sqrt(np.mean(after ** 2))),
         residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
         converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
-        final=_final_analysis(run, free, columns, normal, options) if options.analyse else None, outliers=outliers,
+        final=_final_analysis(run, free, columns, options) if options.analyse else None, outliers=outliers,
         weights=None if run.weights is None else run.weights[:problem.n_poses], seconds=time.perf_counter() - began, covariance=covariance, terms=problem.terms)

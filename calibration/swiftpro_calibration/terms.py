@@ -149,8 +149,7 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
     # A sample of the poses finds that basin as well as all of them would.
     sample = data if len(data) <= PREFIT_POSES else data.subset(np.linspace(0, len(data) - 1, PREFIT_POSES).astype(int))
     say(f"terms: the geometry alone first ({len(sample)} poses, a few iterations), to start from")
-    # (with the uncertainty bound: what the data barely know stays nominal, and is where the full
-    # fit puts back what it holds fixed)
+    # (what the data barely know the prior holds near nominal)
     rough = fit(sample, replace(options, terms=(), max_iterations=PREFIT_ITERATIONS, analyse=False))
     say(f"terms: fitting the geometry with every candidate term ({', '.join(candidates)})")
     full = fit(data, replace(options, terms=candidates), start=rough.estimate.geometry, progress=progress)

@@ -19,16 +19,21 @@ import numpy as np
 
 from swiftpro_calibration.collecting import Settling
 from swiftpro_ros.arguments import split_ros_args
-from swiftpro_ros.processes import stop_like_ctrl_c
+from swiftpro_ros.processes import ending_within, interruption_point, signals_held, stop_like_ctrl_c
 
 if TYPE_CHECKING:
     from swiftpro_calibration.collecting import CollectionFolder, PlanRow
 
-SERVICE_WAIT_S = 10.0
-PROBE_TIME_S = 120.0  # a probe's staircase can take this long beyond --timeout (150 mm at the slow feed)
+SERVICE_WAIT_S = 10.0  # s to find a node's service or topic: discovery takes a second or two
+NOTICE_AFTER_S = 3.0  # a wait that may last over 10 s says on stderr, after this long, what it waits for
+PROBE_TIME_S = 120.0  # a probe's staircase can take this long (150 mm at the slow feed)
+MOVE_ANSWER_S = 600.0 + 10.0  # the driver answers a move within its move_timeout (600 s at most)
+STOP_TIMEOUT_S = 5.0  # the stop on Ctrl-C: the driver answers it within a second
 SAME_POSE_DEG = 0.3  # a hole whose angles are this close to the last hole's was not seated anew
 GRAPH_QUIET_S = 2.5  # s without a new node, topic or service before the graph counts as discovered
 DRIVER = "swiftpro_driver"
+MOVING = ("move", "home", "probe", "path", "circle", "collect", "check")  # Ctrl-C stops the arm in these
+INTERRUPT_HELP = "Ctrl-C (or SIGTERM) stops the arm (swiftpro_driver/stop) and exits 130."
 
 
 class CommandFailed(Exception):
@@ -43,10 +48,21 @@ def _name(ns: str, name: str) -> str:
     return f"/{ns}/{name}" if ns else f"/{name}"
 
 
-class Session:
-    """One rclpy node for the command's life; every wait has a timeout."""
+def _runs_it(service: str) -> str:
+    """Which process serves ``service``, for a hint when nobody answers."""
+    if f"/{DRIVER}/" in service:
+        return "is the driver (swiftpro_bringup) running?"
+    if "/swiftpro_calibration_node/" in service:
+        return "is swiftpro_calibration_node running?"
+    node = service.rsplit("/", 2)[-2] if service.count("/") >= 2 else service
+    return f"is {node} running?"
 
-    def __init__(self, ros_args: list[str]) -> None:
+
+class Session:
+    """One rclpy node for the command's life; every wait has a timeout, and one that may last over
+    ``SERVICE_WAIT_S`` says on stderr what it waits for after ``NOTICE_AFTER_S`` (unless ``quiet``)."""
+
+    def __init__(self, ros_args: list[str], command: str = "") -> None:
         import rclpy
         from rclpy.node import Node
 
@@ -57,23 +73,38 @@ class Session:
         # would shut the context down under a running collection instead).
         rclpy.init(args=["swiftpro", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node("swiftpro_command")
+        self.command = command
+        self.quiet = False
 
-    def close(self) -> None:
-        self.node.destroy_node()
-        self.rclpy.try_shutdown()
+    def close(self, code: int = 0) -> None:
+        """Shut rclpy down; ``code``: the exit code should that hang (``processes.ending_within``)."""
+        with ending_within(f"swiftpro {self.command}".strip(), code=code):
+            self.node.destroy_node()
+            self.rclpy.try_shutdown()
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
+        start = time.monotonic()
+        deadline, noticed = start + timeout_s, self.quiet or timeout_s <= SERVICE_WAIT_S
         while not done():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 raise CommandFailed(f"no {what} within {timeout_s:g} s")
-            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            if not noticed and now - start > NOTICE_AFTER_S:
+                noticed = True
+                print(f"swiftpro {self.command}: waiting for {what} (up to {timeout_s:g} s in all)",
+                      file=sys.stderr, flush=True)
+            self.spin_once(0.05)
+
+    def spin_once(self, timeout_s: float) -> None:
+        """One turn of rclpy, and the place where Ctrl-C or SIGTERM is raised (see ``main``)."""
+        interruption_point()
+        self.rclpy.spin_once(self.node, timeout_sec=timeout_s)
 
     def call(self, kind: Any, name: str, request: Any, timeout_s: float) -> Any:
         client = self.node.create_client(kind, name)
         try:
             self.spin_until(client.service_is_ready, min(SERVICE_WAIT_S, timeout_s),
-                            f"service {name} (is the driver running?)")
+                            f"service {name} ({_runs_it(name)})")
             future = client.call_async(request)
             self.spin_until(future.done, timeout_s, f"reply from {name}")
             return future.result()
@@ -113,8 +144,8 @@ def cmd_move(session: Session, args: argparse.Namespace) -> None:
     from swiftpro_msgs.srv import MoveTo
 
     request = MoveTo.Request(x=args.x, y=args.y, z=args.z, speed_mm_per_min=args.speed or 0.0,
-                             timeout_s=args.timeout)
-    response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"), request, args.timeout + 10.0)
+                             timeout_s=args.timeout or 0.0)
+    response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"), request, _move_answer_s(args))
     _answered(response, f"move to ({args.x:g}, {args.y:g}, {args.z:g})")
     print(f"reached x={response.x:.2f} y={response.y:.2f} z={response.z:.2f} mm")
 
@@ -124,10 +155,16 @@ def cmd_probe(session: Session, args: argparse.Namespace) -> None:
 
     request = Probe.Request(x=args.x, y=args.y, z_start=args.z_start, max_depth_mm=args.depth,
                             speed_mm_per_min=args.speed or 0.0)
-    response = session.call(Probe, _name(args.ns, f"{DRIVER}/probe"), request, args.timeout + 10.0)
+    response = session.call(Probe, _name(args.ns, f"{DRIVER}/probe"), request, args.timeout)
     _answered(response, f"probe at ({args.x:g}, {args.y:g})")
     print(f"touched: angles B={response.base_deg:.2f} L={response.left_deg:.2f} R={response.right_deg:.2f} deg, "
           f"tool x={response.x_mm:.2f} y={response.y_mm:.2f} z={response.z_mm:.2f} mm ({response.message})")
+
+
+def _move_answer_s(args: argparse.Namespace) -> float:
+    """How long to wait for the driver's answer to a move: its --timeout and line time, or as long
+    as the driver may let a move run (it stops and fails it at its own deadline)."""
+    return args.timeout + 10.0 if args.timeout else MOVE_ANSWER_S
 
 
 def read_path_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
@@ -197,6 +234,12 @@ def follow_path(session: Session, args: argparse.Namespace, times: np.ndarray, p
     final = next(m for m in progress if m.state != "running")
     running = [m for m in progress if m.state == "running"]
     if final.state != "succeeded":
+        if "from the tool at time 0" in final.message:  # the driver's words are for a trajectory's author
+            x, y, z = points_mm[0]
+            first = "the circle starts at its +x point" if args.command == "circle" else "the path's first row (t_s 0) is"
+            raise CommandFailed(f"{first} ({x:g}, {y:g}, {z:g}) mm, {final.message.split('starts ')[1].split(' from')[0]} "
+                                f"from the tool: swiftpro move {x:g} {y:g} {z:g} first"
+                                + ("" if args.command == "circle" else ", or give that row a time to get there"))
         raise CommandFailed(f"the path {final.state}: {final.message}")
     if running:
         deviation = 1000.0 * np.sqrt(np.mean([m.path_deviation ** 2 for m in running]))
@@ -363,12 +406,13 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
     if folder.done:
         print(f"resuming: {len(folder.done)} of {total} poses recorded in {args.out} already")
     tracker_topic = _name(args.ns, args.tracker_topic)
+    session.quiet = True  # its progress line says what it is doing
     settling = Settling(window_s=args.window, drift_mm=args.drift)
     node, clock = session.node, session.node.get_clock()
     angles: list[tuple[float, float, float, float]] = []
     points: list[tuple[float, float, float, float]] = []
     if any(rows[k].kind == "point" for k in todo):
-        session.spin_until(lambda: node.count_publishers(tracker_topic) > 0, min(SERVICE_WAIT_S, args.timeout),
+        session.spin_until(lambda: node.count_publishers(tracker_topic) > 0, SERVICE_WAIT_S,
                            f"publisher of {tracker_topic} (is the tracker running?)")
     bag = folder.new_bag()
     writer = RecordingWriter(bag)
@@ -410,7 +454,7 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
         return None if still is None else Reading(still, None)
 
     def attach(on: bool) -> None:
-        _answered(session.call(SetBool, _name(args.ns, f"{DRIVER}/attach"), SetBool.Request(data=on), args.timeout),
+        _answered(session.call(SetBool, _name(args.ns, f"{DRIVER}/attach"), SetBool.Request(data=on), SERVICE_WAIT_S),
                   "attach" if on else "detach")
 
     failed: list[tuple[int, str]] = []
@@ -438,9 +482,13 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
             try:
                 if row.kind == "point":
                     x, y, z = row.target_mm
+                    # Collect: uncorrected, a plan's poses are the firmware's (its angles chosen for
+                    # what they show), whatever calibration the driver holds now. Check: corrected.
                     response = session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"),
                                             MoveTo.Request(x=x, y=y, z=z, speed_mm_per_min=args.speed or 0.0,
-                                                           timeout_s=args.timeout), args.timeout + 10.0)
+                                                           timeout_s=args.timeout or 0.0,
+                                                           uncorrected=not args.corrected),
+                                            _move_answer_s(args))
                     _answered(response, row.describe())
                     reading = wait_for(tracked, "still arm and settled measurement")
                 elif row.kind == "contact":
@@ -448,7 +496,7 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
                     # The driver's own move timeout bounds the probe; this one must not end first.
                     response = session.call(Probe, _name(args.ns, f"{DRIVER}/probe"),
                                             Probe.Request(x=x, y=y, z_start=z, max_depth_mm=args.depth),
-                                            args.timeout + PROBE_TIME_S)
+                                            (args.timeout or 0.0) + PROBE_TIME_S)
                     _answered(response, row.describe())
                     reading = Reading(np.array([response.base_deg, response.left_deg, response.right_deg]), None)
                 else:
@@ -460,7 +508,7 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
                     if args.seat_service:  # the simulator's hand
                         request = SeatTip.Request(placement=row.template, grid_x_mm=float(row.grid_mm[0]),
                                                   grid_y_mm=float(row.grid_mm[1]))
-                        _answered(session.call(SeatTip, args.seat_service, request, args.timeout), row.describe())
+                        _answered(session.call(SeatTip, args.seat_service, request, SERVICE_WAIT_S), row.describe())
                     else:
                         ask(f"seat the tip in {row.describe()}, hold it still, press Enter")
                     reading = wait_for(held, "the arm held still in the hole")
@@ -496,16 +544,87 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
     print(f"recorded {len(folder.done)} poses: {Path(args.out) / 'poses.csv'} (recording {bag})")
 
 
+def cmd_check(session: Session, args: argparse.Namespace) -> None:
+    import tempfile
+
+    from swiftpro_calibration.checking import CalibrationFrame, check_poses, rms_mm, summary
+    from swiftpro_calibration.collecting import CollectionFolder, PlanRow, read_plan_rows
+    from swiftpro_calibration.errors import CalibrationError
+    from swiftpro_calibration.setups import Setups
+    from swiftpro_ros.driver.model import ArmModel
+    from swiftpro_ros.errors import SwiftproError
+    from swiftpro_ros.kinematics.firmware import Mode
+
+    if bool(args.plan) == bool(args.target):
+        raise CommandFailed("give a plan CSV or --target X Y Z (one or more), not both")
+    calibration, mode = args.calibration, 0
+    if calibration is None or not args.plan:
+        calibration_parameter, mode = _driver_parameters(session, args.ns, ("calibration_file", "mode"))
+        calibration = calibration if calibration is not None else calibration_parameter
+    try:
+        if args.plan:
+            plan_text = Path(args.plan).read_text()
+            rows = read_plan_rows(args.plan)
+        else:
+            plan_text = "x_mm,y_mm,z_mm\n" + "".join(f"{x!r},{y!r},{z!r}\n" for x, y, z in args.target)
+            rows = [PlanRow("point", np.array(t, dtype=float)) for t in args.target]
+        model = ArmModel.from_file(Mode(int(mode)), calibration or None)
+        frame = CalibrationFrame.load(calibration)
+        setups = Setups.load(args.surfaces) if args.surfaces else None
+        if setups is None and any(r.kind != "point" for r in rows):
+            raise CommandFailed("contacts and holes are checked against their surfaces: give --surfaces")
+        out = args.out or tempfile.mkdtemp(prefix="swiftpro-check-")
+        folder = CollectionFolder(out, plan_text)
+    except (CalibrationError, SwiftproError) as error:
+        raise CommandFailed(str(error)) from None
+    except OSError as error:
+        raise CommandFailed(f"cannot read or write {error.filename}: {error.strerror}") from None
+    args.out = out
+    print(f"checking {'the calibration ' + calibration if calibration else 'the firmware model (no calibration)'} "
+          f"at {len(rows)} poses", flush=True)
+    failed: CommandFailed | None = None
+    with folder:
+        try:
+            _collect(session, args, rows, folder)
+        except CommandFailed as error:  # some poses failed: the others are still reported
+            failed = error
+        try:
+            checked = check_poses(rows, folder.rows, model.tool_point, frame, setups)
+        except CalibrationError as error:
+            raise CommandFailed(str(error)) from None
+    for pose in checked:
+        print(pose.line())
+    for line in summary(checked):
+        print(line)
+    if failed is not None:
+        raise failed
+    if args.max_error is not None:
+        worst = max((rms_mm(checked, kind) for kind in ("point", "contact", "hole")
+                     if any(c.kind == kind for c in checked)), default=0.0)
+        if worst > args.max_error:
+            raise CommandFailed(f"the calibration does not hold: RMS {worst:.3f} mm above --max-error {args.max_error:g} mm")
+
+
+def _driver_parameters(session: Session, ns: str, names: tuple[str, ...]) -> list[Any]:
+    from rcl_interfaces.srv import GetParameters
+
+    got = session.call(GetParameters, _name(ns, f"{DRIVER}/get_parameters"), GetParameters.Request(names=list(names)),
+                       SERVICE_WAIT_S)
+    if len(got.values) != len(names):
+        raise CommandFailed(f"the driver did not give its parameters {', '.join(names)}")
+    return [_parameter_value(v) for v in got.values]
+
+
 def cmd_graph(session: Session, args: argparse.Namespace) -> None:
     # Discovery takes a moment: until some other node shows, then until QUIET_S bring nothing new
     # (at most --wait in all). Under load another process's topics can show a second after its node.
     deadline = time.monotonic() + args.wait
     others = lambda: [n for n in session.node.get_node_names() if n != "swiftpro_command"]  # noqa: E731
     while time.monotonic() < deadline and not others():
-        session.rclpy.spin_once(session.node, timeout_sec=0.1)
+        session.spin_once(0.1)
     seen, quiet_since = None, time.monotonic()
     while time.monotonic() < deadline and time.monotonic() - quiet_since < GRAPH_QUIET_S:
-        session.rclpy.spin_once(session.node, timeout_sec=0.1)
+        session.spin_once(0.1)
         now = (len(session.node.get_node_names()), len(session.node.get_service_names_and_types()),
                len(session.node.get_topic_names_and_types()))
         if now != seen:
@@ -523,115 +642,224 @@ def cmd_graph(session: Session, args: argparse.Namespace) -> None:
           + "".join(f"  {n}\n" for n in services), end="")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swiftpro", description=__doc__.splitlines()[0])
+def _positive(what: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a number, not {text!r}") from None
+        if not (value > 0 and np.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"{what} must be positive, not {text}")
+        return value
+    return parse
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, not {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be 1 or more, not {value}")
+    return value
+
+
+def _speed(text: str) -> float:
+    from swiftpro_ros.driver.core import check_speed
+    from swiftpro_ros.errors import SpeedError
+
+    try:
+        return check_speed(float(text), "--speed")
+    except SpeedError as error:  # before ValueError, which it is too
+        raise argparse.ArgumentTypeError(str(error)) from None
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--speed must be a number, not {text!r}") from None
+
+
+def _common(timeout_s: float | None, meaning: str) -> argparse.ArgumentParser:
+    """--ns and --timeout, made anew for each subcommand: each has its own timeout default."""
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--ns", default="", help="the arm's namespace (e.g. /arm2); default none")
-    common.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the answer")
+    common.add_argument("--timeout", type=_positive("--timeout"), default=timeout_s, metavar="S", help=meaning)
+    return common
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swiftpro", description=__doc__.splitlines()[0],
+                                epilog="Each subcommand's --help gives its defaults. In move, home, probe, path, "
+                                       "circle, collect and check: " + INTERRUPT_HELP)
+    quick = _common(SERVICE_WAIT_S, f"seconds to wait for the answer (default {SERVICE_WAIT_S:g})")
+    moving = _common(None, "seconds the move may take before the driver stops it and fails (default: its own "
+                           "duration x1.5 + 5 s, within the driver's move_timeout)")
+    speed_help = "average speed of the tool, mm/min, 60..20000 (default the driver's speed parameter, 6000)"
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("state", parents=[common], help="the arm's state (SwiftproState_topic), once or several times")
-    s.add_argument("--count", type=int, default=1, help="messages to print")
+    s = sub.add_parser("state", parents=[_common(5.0, "seconds to wait for each state message (default 5)")],
+                       help="the arm's state (SwiftproState_topic), once or several times")
+    s.add_argument("--count", type=_count, default=1, help="messages to print (default 1)")
     s.add_argument("--json", action="store_true", help="one JSON object per line (deg, mm)")
     s.set_defaults(run=cmd_state)
-    m = sub.add_parser("move", parents=[common], help="move the tool to X Y Z mm; returns when the motion has finished")
+    m = sub.add_parser("move", parents=[moving], help="move the tool to X Y Z mm; returns when the motion has finished",
+                       epilog=INTERRUPT_HELP)
     for axis in ("x", "y", "z"):
         m.add_argument(axis, type=float, help=f"{axis} of the target, mm (firmware frame)")
-    m.add_argument("--speed", type=float, help="average speed of the tool, mm/min (default the driver's)")
+    m.add_argument("--speed", type=_speed, help=speed_help)
     m.set_defaults(run=cmd_move)
-    pa_ = sub.add_parser("path", parents=[common], help="follow a timed tool path: a CSV with t_s,x_mm,y_mm,z_mm "
-                         "(straight between the points); returns when it has ended")
+    path_timeout = _common(10.0, "seconds beyond the path's own duration to wait for its end (default 10)")
+    pa_ = sub.add_parser("path", parents=[path_timeout], help="follow a timed tool path: a CSV with t_s,x_mm,y_mm,z_mm "
+                         "(straight between the points); returns when it has ended", epilog=INTERRUPT_HELP)
     pa_.add_argument("file", help="the CSV (mm, seconds from the start, firmware frame)")
     pa_.set_defaults(run=cmd_path)
-    ci = sub.add_parser("circle", parents=[common], help="follow a horizontal circle round X Y Z mm, starting at its "
-                        "+x point (move there first)")
+    ci = sub.add_parser("circle", parents=[path_timeout], help="follow a horizontal circle round X Y Z mm, starting "
+                        "at its +x point (move there first)", epilog=INTERRUPT_HELP)
     for axis in ("x", "y", "z"):
         ci.add_argument(axis, type=float, help=f"{axis} of the centre, mm (firmware frame)")
-    ci.add_argument("--radius", type=float, default=60.0, help="mm")
-    ci.add_argument("--speed", type=float, default=50.0, help="tool speed along it, mm/s")
-    ci.add_argument("--turns", type=float, default=1.0, help="how many times round")
+    ci.add_argument("--radius", type=_positive("--radius"), default=60.0, help="mm (default 60)")
+    ci.add_argument("--speed", type=_positive("--speed"), default=50.0, help="tool speed along it, mm/s (default 50)")
+    ci.add_argument("--turns", type=_positive("--turns"), default=1.0, help="how many times round (default 1)")
     ci.set_defaults(run=cmd_path)
-    pr = sub.add_parser("probe", parents=[common],
+    pr = sub.add_parser("probe", parents=[_common(PROBE_TIME_S, f"seconds to wait for the probe's answer (default "
+                                                                f"{PROBE_TIME_S:g}: 150 mm at the slow feed)")],
                         help="touch the surface below X Y with the tip switch: down slowly from --z-start until it "
-                             "closes, then back up; prints the angles there")
+                             "closes, then back up; prints the angles there", epilog=INTERRUPT_HELP)
     pr.add_argument("x", type=float, help="x over the surface, mm (firmware frame)")
     pr.add_argument("y", type=float, help="y over the surface, mm (firmware frame)")
     pr.add_argument("--z-start", type=float, required=True, help="where the descent starts and ends, mm (firmware frame)")
-    pr.add_argument("--depth", type=float, default=40.0, help="how far below --z-start to look, mm")
-    pr.add_argument("--speed", type=float, help="the descent's feed, mm/min (default the driver's, slow)")
+    pr.add_argument("--depth", type=_positive("--depth"), default=40.0, help="how far below --z-start to look, mm "
+                                                                            "(default 40)")
+    pr.add_argument("--speed", type=_speed, help="the descent's feed, mm/min (default the driver's, 600: slow)")
     pr.set_defaults(run=cmd_probe)
-    for name, service, what in (("home", "home", "home"), ("stop", "stop", "stop")):
-        sub.add_parser(name, parents=[common], help=f"{what} (swiftpro_driver/{service})").set_defaults(
-            run=_trigger(service, what))
-    sub.add_parser("attach", parents=[common], help="motors on").set_defaults(run=_switch("attach", True, "attach"))
-    sub.add_parser("detach", parents=[common], help="motors off (move the arm by hand)").set_defaults(
+    sub.add_parser("home", parents=[_common(70.0, "seconds to wait for the arm to get there (default 70: the "
+                                                  "driver stops a move past its own duration x1.5 + 5 s)")],
+                   help="move to the home pose (swiftpro_driver/home)", epilog=INTERRUPT_HELP).set_defaults(
+        run=_trigger("home", "home"))
+    sub.add_parser("stop", parents=[quick], help="quick stop: ends any move, probe or path within half a second "
+                                                 "(swiftpro_driver/stop)").set_defaults(run=_trigger("stop", "stop"))
+    sub.add_parser("attach", parents=[quick], help="motors on").set_defaults(run=_switch("attach", True, "attach"))
+    sub.add_parser("detach", parents=[quick], help="motors off (move the arm by hand)").set_defaults(
         run=_switch("attach", False, "detach"))
-    pump = sub.add_parser("pump", parents=[common], help="suction pump on or off")
+    pump = sub.add_parser("pump", parents=[quick], help="suction pump on or off")
     pump.add_argument("state", choices=("on", "off"))
     pump.set_defaults(run=_switch("pump", None, "pump"))
-    gripper = sub.add_parser("gripper", parents=[common], help="gripper close or open")
+    gripper = sub.add_parser("gripper", parents=[quick], help="gripper close or open")
     gripper.add_argument("state", choices=("close", "open"))
     gripper.set_defaults(run=_switch("gripper", None, "gripper"))
-    w = sub.add_parser("wrist", parents=[common], help="the wrist servo's angle, degrees 0..180")
+    w = sub.add_parser("wrist", parents=[quick], help="the wrist servo's angle, degrees 0..180")
     w.add_argument("degrees", type=float)
     w.set_defaults(run=cmd_wrist)
-    pa = sub.add_parser("param", parents=[common], help="list, get, set or describe a node's parameters")
+    pa = sub.add_parser("param", parents=[quick], help="list, get, set or describe a node's parameters")
     pa.add_argument("action", choices=("list", "get", "set", "describe"))
     pa.add_argument("node", help="node name, e.g. swiftpro_driver (in --ns)")
     pa.add_argument("name", nargs="?")
     pa.add_argument("value", nargs="?")
     pa.set_defaults(run=cmd_param)
-    c = sub.add_parser("calibrate", parents=[common], help="call the calibration node; print its report")
+    c = sub.add_parser("calibrate", parents=[_common(300.0, "seconds to wait for the calibration (default 300)")],
+                       help="call the calibration node; print its report")
     c.add_argument("dataset", nargs="?", help="pose data (CSV or recording); default the recorder's last recording")
     c.add_argument("--out", help="calibration file to write; default the node's")
     c.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's frame")
     c.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
     c.set_defaults(run=cmd_calibrate)
-    co = sub.add_parser("collect", parents=[common],
+    co = sub.add_parser("collect", parents=[moving],
                         help="drive the arm through a plan (swiftpro_calibrate plan) and record each pose: a target "
                              "with the tracker's point once still, a contact by probing, a template hole seated by "
-                             "hand; Ctrl-C keeps what is recorded, running it again resumes")
+                             "hand; Ctrl-C stops the arm and keeps what is recorded, running it again resumes",
+                        epilog=INTERRUPT_HELP)
     co.add_argument("plan", help="the plan CSV: x_mm,y_mm,z_mm (targets), with surface (contacts), or "
                                  "surface,grid_x_mm,grid_y_mm,template (holes)")
     co.add_argument("--out", required=True, help="folder for poses.csv and the recordings (MCAP)")
-    co.add_argument("--speed", type=float, help="average speed of the tool between poses, mm/min (default the driver's)")
-    co.add_argument("--tracker-topic", default="tracker/point",
-                    help="the measuring device's geometry_msgs/PointStamped topic, metres (in --ns unless absolute)")
-    co.add_argument("--window", type=float, default=Settling().window_s,
-                    help="seconds the arm must be still and the measurement steady before a pose is taken")
-    co.add_argument("--drift", type=float, default=Settling().drift_mm,
-                    help="how much the measurement may still drift across the window beyond its noise, mm")
-    co.add_argument("--settle-timeout", type=float, default=10.0, help="seconds to wait for a pose to settle")
-    co.add_argument("--depth", type=float, default=40.0, help="a contact's probe looks this far below its start, mm")
-    co.add_argument("--seat-service", metavar="SERVICE",
-                    help="seat the tip in each hole through this swiftpro_msgs/SeatTip service (the simulator's "
-                         "hand, e.g. /swiftpro_scene/seat) instead of asking you to, by hand, and Enter")
-    co.set_defaults(run=cmd_collect)
-    g = sub.add_parser("graph", parents=[common], help="the nodes, topics and services on the graph (in --ns)")
-    g.add_argument("--wait", type=float, default=10.0, help="seconds to wait for discovery at most")
+    _add_visit_options(co, speed_help)
+    co.set_defaults(run=cmd_collect, corrected=False)
+    add_check_parser(sub, moving, speed_help)
+    g = sub.add_parser("graph", parents=[quick], help="the nodes, topics and services on the graph (in --ns)")
+    g.add_argument("--wait", type=_positive("--wait"), default=10.0, help="seconds to wait for discovery at most "
+                                                                           "(default 10)")
     g.set_defaults(run=cmd_graph)
-    for parser in sub.choices.values():  # calibrations take their time
-        if parser.prog.endswith("calibrate"):
-            parser.set_defaults(timeout=300.0)
     return p
+
+
+def _add_visit_options(parser: argparse.ArgumentParser, speed_help: str) -> None:
+    """How collect and check visit a plan's poses and take each one."""
+    parser.add_argument("--speed", type=_speed, help=speed_help)
+    parser.add_argument("--tracker-topic", default="tracker/point",
+                        help="the measuring device's geometry_msgs/PointStamped topic, metres (in --ns unless "
+                             "absolute; default tracker/point)")
+    parser.add_argument("--window", type=_positive("--window"), default=Settling().window_s,
+                        help=f"seconds the arm must be still and the measurement steady before a pose is taken "
+                             f"(default {Settling().window_s:g})")
+    parser.add_argument("--drift", type=_positive("--drift"), default=Settling().drift_mm,
+                        help=f"how much the measurement may still drift across the window beyond its noise, mm "
+                             f"(default {Settling().drift_mm:g})")
+    parser.add_argument("--settle-timeout", type=_positive("--settle-timeout"), default=10.0,
+                        help="seconds to wait for a pose to settle (default 10)")
+    parser.add_argument("--depth", type=_positive("--depth"), default=40.0,
+                        help="a contact's probe looks this far below its start, mm (default 40)")
+    parser.add_argument("--seat-service", metavar="SERVICE",
+                        help="seat the tip in each hole through this swiftpro_msgs/SeatTip service (the simulator's "
+                             "hand, e.g. /swiftpro_scene/seat) instead of asking you to, by hand, and Enter")
+
+
+def add_check_parser(sub: Any, moving: argparse.ArgumentParser, speed_help: str) -> None:
+    ch = sub.add_parser("check", parents=[moving],
+                        help="check the calibration on the arm: visit targets with the calibrated driver and print "
+                             "what the measuring device says there against each (tracker points; a contact's "
+                             "height above its surface; a seated hole's point), with the RMS",
+                        epilog=INTERRUPT_HELP)
+    ch.add_argument("plan", nargs="?", help="a plan CSV (swiftpro_calibrate plan), or --target")
+    ch.add_argument("--target", type=float, nargs=3, action="append", metavar=("X", "Y", "Z"),
+                    help="a tracked target, mm (firmware frame); again for more")
+    ch.add_argument("--out", help="folder for what was measured (poses.csv, the recording); default a new "
+                                  "temporary one")
+    ch.add_argument("--calibration", help="the calibration to check (its tracker frame, fitted surfaces and "
+                                          "templates); default the driver's calibration_file")
+    ch.add_argument("--surfaces", help="the surfaces file (contacts and holes: their planes and templates)")
+    ch.add_argument("--max-error", type=_positive("--max-error"), metavar="MM",
+                    help="exit 2 when the RMS of any kind is above this, mm (default: report only)")
+    _add_visit_options(ch, speed_help)
+    ch.set_defaults(run=cmd_check, corrected=True)
+
+
+def _stop_the_arm(session: Session, args: argparse.Namespace) -> None:
+    """After Ctrl-C in a command that moves the arm: the quick stop, and a line saying how it went."""
+    from std_srvs.srv import Trigger
+
+    session.quiet = True
+    try:
+        response = session.call(Trigger, _name(args.ns, f"{DRIVER}/stop"), Trigger.Request(), STOP_TIMEOUT_S)
+        said = "the arm was stopped" if response.success else f"the stop failed: {response.message}"
+    except (CommandFailed, KeyboardInterrupt) as error:
+        said = f"the arm may still be moving: {error or 'interrupted again'}; run swiftpro stop"
+    print(f"swiftpro {args.command}: interrupted: {said}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
     ours, ros_args = split_ros_args(argv)
     args = build_parser().parse_args(ours)
     signal.signal(signal.SIGTERM, stop_like_ctrl_c)
+    signal.signal(signal.SIGINT, stop_like_ctrl_c)
+    # Signals are raised only where the command waits (Session.spin_once), never inside rclpy.
+    with signals_held():
+        return _run(args, ros_args)
+
+
+def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
     session = None
+    code = 1  # an unexpected error's (its traceback follows)
     try:
-        session = Session(ros_args)
+        session = Session(ros_args, args.command)
         args.run(session, args)
-        return 0
+        interruption_point()  # a signal during a command that did not wait is still its end
+        code = 0
     except CommandFailed as error:
         print(f"swiftpro {args.command}: {error}", file=sys.stderr)
-        return 2
+        code = 2
     except KeyboardInterrupt:
-        return 130
+        if session is not None and args.command in MOVING:
+            _stop_the_arm(session, args)
+        code = 130
     finally:
         if session is not None:
-            session.close()
+            session.close(code)
+    return code
 
 
 if __name__ == "__main__":

@@ -120,14 +120,17 @@ class Session:
         if not response.success:
             raise SystemExit(f"demo: move_to {np.round(point, 2).tolist()} failed: {response.message}")
 
-    def measure(self, settle_s: float = 0.15, window_s: float = 0.3) -> np.ndarray:
-        """Mean tracker point over a short window once the arm stands still."""
+    def measure(self, settle_s: float = 0.15, count: int = 15, timeout_s: float = 10.0) -> np.ndarray:
+        """Mean of the first ``count`` tracker points once the arm stands still (``settle_s`` after
+        its move's reply)."""
+        # Discovery can take a moment after the start (under load, longer than the window).
+        self.spin_until(lambda: len(self.points) > 0, 15.0, "the tracker's first point (is it publishing?)")
         start = time.monotonic() + settle_s
-        self.spin_for(settle_s + window_s)
-        window = [p for t, p in self.points if start <= t <= start + window_s]
-        if len(window) < 3:
-            raise SystemExit("demo: too few tracker points; is the tracker publishing?")
-        return np.mean(window, axis=0)
+        # A count, not a time window: on a loaded machine the points came in bursts, and a window of
+        # 0.3 s once caught fewer than three.
+        self.spin_until(lambda: sum(t >= start for t, _ in self.points) >= count, settle_s + timeout_s,
+                        f"{count} tracker points of the arm at rest (is the tracker publishing?)")
+        return np.mean([p for t, p in self.points if t >= start][:count], axis=0)
 
     def close(self) -> None:
         self.node.destroy_node()

@@ -36,3 +36,7 @@ class ProbeError(SwiftproError):
 
 class TrajectoryError(SwiftproError, ValueError):
     """A trajectory the driver cannot follow: bad times or names, or a point out of reach."""
+
+
+class SpeedError(SwiftproError, ValueError):
+    """A speed outside the range a move may have, or too slow for the move to end within its timeout."""

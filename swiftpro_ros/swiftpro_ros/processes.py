@@ -5,15 +5,74 @@ import os
 import signal
 import subprocess
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from types import TracebackType
 
 
+_pending: list[int] = []  # signals taken while held and not raised yet (a list: appending takes no lock)
+_held: list[bool] = []  # non-empty inside signals_held()
+
+
 def stop_like_ctrl_c(signum: int, frame: object) -> None:
-    """A SIGTERM handler: the process ends as on Ctrl-C, through its ``except KeyboardInterrupt``."""
+    """A SIGINT/SIGTERM handler: the process ends as on Ctrl-C, through its ``except KeyboardInterrupt``
+    (inside ``signals_held()``, at the next ``interruption_point()``)."""
     # Raise, do not set an Event: Event.set() takes a lock that the interrupted main thread may
     # hold (inside Event.wait), and then never returns; that hung a SIGTERM'd simulator now and then.
+    if _held:
+        _pending.append(signum)
+        return
     raise KeyboardInterrupt
+
+
+@contextmanager
+def signals_held(raise_at_end: bool = False) -> Iterator[None]:
+    """Inside, a signal taken by ``stop_like_ctrl_c`` is raised only at an ``interruption_point()``
+    (and, with ``raise_at_end``, when the block ends)."""
+    # A KeyboardInterrupt raised anywhere may leave a library half-way through (rclpy's executor
+    # and futures between a lock and its release); a client that then shuts rclpy down can hang.
+    _held.append(True)
+    try:
+        yield
+    finally:
+        _held.pop()
+        taken = bool(_pending) and not _held
+        if not _held:
+            _pending.clear()
+    if taken and raise_at_end:
+        raise KeyboardInterrupt
+
+
+def interruption_point() -> None:
+    """Raise ``KeyboardInterrupt`` if a signal was taken while held and not raised yet."""
+    if _pending:
+        _pending.clear()
+        raise KeyboardInterrupt
+
+
+SHUTDOWN_WITHIN_S = 10.0  # a process's last teardown (the ROS 2 middleware's) may take this long
+
+
+@contextmanager
+def ending_within(who: str, code: int = 0, seconds: float = SHUTDOWN_WITHIN_S) -> Iterator[None]:
+    """A process's last teardown: if it has not returned within ``seconds``, the process says so
+    on stderr and exits with ``code`` all the same."""
+    # Seen once in some hundred signalled ends: the DDS participant's teardown inside rclpy's
+    # destroy_node never returned. Whoever pressed Ctrl-C expects the process to end.
+    timer = threading.Timer(seconds, _give_up, args=(who, code, seconds))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
+def _give_up(who: str, code: int, seconds: float) -> None:
+    sys.stderr.write(f"{who}: the ROS 2 shutdown did not end within {seconds:g} s (its middleware hung); exiting\n")
+    sys.stderr.flush()
+    os._exit(code)
 
 
 class ChildProcesses:

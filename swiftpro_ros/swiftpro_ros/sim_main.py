@@ -11,7 +11,7 @@ from pathlib import Path
 from swiftpro_ros.arguments import split_ros_args
 from swiftpro_ros.errors import GeometryFileError, SimulatorError
 from swiftpro_ros.kinematics.geometry import Geometry
-from swiftpro_ros.processes import stop_like_ctrl_c
+from swiftpro_ros.processes import ending_within, signals_held, stop_like_ctrl_c
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE, Faults, SimulatedPort, firmware_for
 from swiftpro_ros.sim.scene import Scene
@@ -36,6 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--firmware", default=DEFAULT_FIRMWARE, metavar="VERSION",
                    help=f"firmware generation to speak: 3.2.0 (Marlin based, what most arms in the field run) "
                         f"or 4.10.0 (Grbl based); default {DEFAULT_FIRMWARE}")
+    p.add_argument("--emulate", action="store_true",
+                   help="run the maker's firmware image itself (--firmware's) on an emulated board (simavr) that "
+                        "moves the simulated body, instead of the simulator's own reading of the firmware; the "
+                        "images are read from SWIFTPRO_FIRMWARE_DIR (default ../shared/firmware)")
+    p.add_argument("--image", type=Path, metavar="FILE", help="with --emulate: this image (.hex or .elf) instead")
     p.add_argument("--no-power", action="store_true", help="the arm's power supply is unplugged (E24)")
     p.add_argument("--tracker", action="store_true", help="host the simulated laser tracker node (ROS 2)")
     p.add_argument("--tracker-rate", type=float, default=50.0, help="tracker measurements per second")
@@ -74,6 +79,20 @@ def main(argv: list[str] | None = None) -> int:
         for name in ("garble", "drop"):
             if not 0.0 <= getattr(args, name) <= 1.0:
                 raise ValueError(f"--{name} is a probability between 0 and 1")
+        if args.image and not args.emulate:
+            raise ValueError("--image is the emulated board's: add --emulate")
+        if args.emulate:
+            simulated_only = [f"--{name.replace('_', '-')}" for name in ("line_timing", "garble", "drop", "reply_delay",
+                                                                          "disconnect_after", "disconnect_every")
+                              if getattr(args, name)]
+            if simulated_only:
+                raise ValueError(f"{', '.join(simulated_only)}: the simulator's own, not the emulated board's (its "
+                                 "UART keeps its own 115200-baud time)")
+            from swiftpro_ros.sim import board
+
+            lacking = board.missing(()) or ("" if args.image else board.missing((args.firmware,)))
+            if lacking:
+                raise ValueError(f"--emulate: {lacking}")
     except (GeometryFileError, ValueError) as error:
         print(f"swiftpro_sim: {error}", file=sys.stderr)
         return 2
@@ -84,7 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     arm.power = not args.no_power
     faults = Faults(args.garble, args.drop, args.reply_delay, args.disconnect_after, args.reconnect_after, args.seed,
                     args.disconnect_every)
-    link = SimulatedPort(arm, args.link, line_timing=args.line_timing, faults=faults, firmware=args.firmware)
+    if args.emulate:
+        from swiftpro_ros.sim.emulated import EmulatedPort
+
+        link = EmulatedPort(arm, args.link, firmware=args.firmware, time_scale=args.time_scale, image=args.image)
+    else:
+        link = SimulatedPort(arm, args.link, line_timing=args.line_timing, faults=faults, firmware=args.firmware)
     signal.signal(signal.SIGTERM, stop_like_ctrl_c)
     try:
         device = link.start()
@@ -93,7 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         where = f"{device} (link {args.link})" if args.link else device
-        print(f"swiftpro_sim: serving a simulated Swift Pro (firmware {args.firmware}) on {where}", flush=True)
+        what = f"the maker's firmware {link.image.name} on an emulated board" if args.emulate else \
+            f"a simulated Swift Pro (firmware {args.firmware})"
+        print(f"swiftpro_sim: serving {what} on {where}", flush=True)
         if args.perturb is not None:
             print(f"swiftpro_sim: true geometry drawn from seed {args.perturb}", flush=True)
         if errors.any:
@@ -111,9 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         link.stop()
-        st = link.stats
-        print(f"swiftpro_sim: stopped; {st.lines_received} lines received, {st.bytes_dropped} bytes dropped "
-              f"(receive buffer full), {st.lines_sent} lines sent", flush=True)
+        print(f"swiftpro_sim: stopped; {link.summary()}", flush=True)
     return 0
 
 
@@ -134,7 +158,36 @@ def _run_ros(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str], s
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    rclpy.init(args=[sys.argv[0], *ros_args])
+    from swiftpro_ros.nodes.runner import hand_signals_to_rclpy, init_holding_signals
+
+    init_holding_signals([sys.argv[0], *ros_args])
+    from swiftpro_ros.nodes import edge
+
+    nodes: list = []
+    executor = None
+    try:
+        with signals_held(raise_at_end=True):  # a signal while the nodes are made: their end once made
+            nodes = _make_ros_nodes(arm, args, scene)
+            executor = SingleThreadedExecutor()
+            for node in nodes:
+                executor.add_node(node)
+        hand_signals_to_rclpy()
+        # rclpy's own SIGINT/SIGTERM handlers shut the context down; a callback's failure is logged
+        # and spinning goes on (a timer caught by the shutdown must not end the process with a traceback).
+        edge.spin(executor, nodes[0].get_logger())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        with ending_within("swiftpro_sim"):
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            for node in nodes:
+                node.destroy_node()
+            rclpy.try_shutdown()
+    return 0
+
+
+def _make_ros_nodes(arm: SimulatedArm, args: argparse.Namespace, scene: Scene | None) -> list:
     nodes = []
     if args.tracker:
         from swiftpro_ros.nodes.tracker_node import TOPIC, TrackerNode
@@ -149,20 +202,7 @@ def _run_ros(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str], s
 
         nodes.append(SceneNode(arm, scene, seed=args.seed))
         print("swiftpro_sim: the scene's hand: swiftpro_scene/seat", flush=True)
-    executor = SingleThreadedExecutor()
-    for node in nodes:
-        executor.add_node(node)
-    try:
-        while rclpy.ok():  # rclpy's own SIGINT/SIGTERM handlers shut the context down
-            executor.spin_once(timeout_sec=0.1)
-    except ExternalShutdownException:
-        pass
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return nodes
 
 
 if __name__ == "__main__":

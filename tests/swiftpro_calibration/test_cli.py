@@ -34,7 +34,9 @@ def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_c
     assert "held-out (10-fold, 5 partitions) position error" in result.stdout  # 200 poses: small data
     assert "calibrability C = cond(J^T J)" in result.stdout and "near-null direction" in result.stdout
     calibration = yaml.safe_load(out.read_text())["calibration"]
-    assert set(calibration["held_fixed"])
+    # The effector frame's turn is invisible to any data (the thesis's b12/b13): the prior holds it.
+    assert {"effector_forward_mm", "effector_up_mm"} & set(calibration["held_by_prior"])
+    assert "held near nominal by the prior" in result.stdout
     calibrated = Geometry.load(out)
     # The poses it did not see (rows 200-399), predicted from the file: at the noise floor
     # (0.02 mm per axis: 0.035 mm RMS), where the firmware model is a millimetre and more off.
@@ -46,8 +48,9 @@ def test_fit_prints_the_report_writes_the_calibration_and_plots(tmp_path, data_c
     points = np.loadtxt(predicted.stdout.splitlines()[1:], delimiter=",")
     assert np.sqrt(np.mean(np.sum((points - held_out.points_mm) ** 2, axis=1))) < 0.05
     free = list(calibration["identified"])
+    # The calibrability of the problem solved: the data's rows with the prior's below them.
     assert calibration["calibrability_scaled"] == pytest.approx(
-        scaled_calibrability(calibrated, poses.angles_deg[:200], free, Corrections.load(out)), rel=1e-6)
+        scaled_calibrability(calibrated, poses.angles_deg[:200], free, Corrections.load(out), prior=True), rel=1e-6)
     # The simulated arm's encoders and tilt are outside the geometry: the fit chose terms for them.
     assert {"encoder_base", "tilt"} <= {t for t, v in calibration["terms"].items() if v["kept"]}
     assert "non-geometric terms chosen by held-out error" in result.stdout

@@ -29,7 +29,7 @@ def test_blocks_are_equal_and_bounded(poses):
 def test_jacobian_blocks_give_the_dense_normal_matrix_gradient_and_r_factor(many_poses, truth, monkeypatch):
     # Blocks of at most 1500 poses: several blocks on any machine, whatever its number of cores.
     monkeypatch.setattr(problem_module, "MAX_BLOCK_POSES", 1500)
-    problem = Problem(many_poses)
+    problem = Problem(many_poses, prior=False)  # the data's blocks alone
     residual, jac = problem.residuals(Estimate(truth), derivatives=True)
     assert len(jac.blocks) == 4  # 5000 poses in blocks of 1250
     dense = vector_loop.solve(truth, *many_poses.angles_deg.T, derivatives=True).d_tool_d_params.reshape(-1, jac.n_unknowns)
@@ -55,4 +55,5 @@ def test_tracker_columns_are_the_derivatives_of_the_measured_point(many_poses, t
         step[k] = h
         up, _ = problem.residuals(problem.step(estimate, step))
         down, _ = problem.residuals(problem.step(estimate, -step))
-        assert np.abs((up - down) / (2 * h) - analytic[:, :, k]).max() < 1e-5, problem.names[k]
+        poses = slice(0, problem.n_poses)  # the data's rows (the prior's follow)
+        assert np.abs((up[poses] - down[poses]) / (2 * h) - analytic[:, :, k]).max() < 1e-5, problem.names[k]

@@ -44,6 +44,6 @@ def test_fit_on_recorded_data_recovers_the_geometry_within_3_sigma(seed):
     truth = perturbed_geometry(seed)
     result = fit(data)
     assert result.rms_after_mm < result.rms_before_mm / 5
-    start, refit = refit_from_off_the_truth(data, truth, result)
+    start, refit = refit_from_off_the_truth(data, truth)
     assert min(abs(z) for z in start.values()) > 3.0  # a fit that barely moved would fail
     assert max(abs(z) for z in refit.values()) < 3.0, refit

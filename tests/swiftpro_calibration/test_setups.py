@@ -2,6 +2,8 @@
 setup's unknowns fitted with the arm, and what the data cannot see."""
 import numpy as np
 import pytest
+from helpers.calibration import SETUPS
+from helpers.calibration import tracker_free_session as session
 
 from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.errors import CalibrationError
@@ -14,21 +16,7 @@ from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim import scene as sc
 from swiftpro_ros.sim.truth import perturbed_geometry
 
-SETUPS = Setups.from_dict({"surfaces": {"table": {}, "block": {"above": "table", "height_mm": 25.0}}})
 SCENE = sc.Scene()
-
-
-def session(truth: Geometry, seed: int = 1, contacts: tuple[int, int] = (50, 30),
-            holes: tuple[int, int] = (40, 40)) -> PoseData:
-    """A tracker-free session on the simulated scene: table and block contacts, template holes."""
-    rng = np.random.default_rng(seed)
-    block = SCENE.blocks["block"]
-    visits = sc.contact_visits(truth, SCENE, "table", sc.table_targets(contacts[0], rng, avoid=(block,)), seed=seed)
-    visits = visits + sc.contact_visits(truth, SCENE, "block", block.random_points(contacts[1], rng), seed=seed + 1)
-    for placement, count in zip(("on_table", "on_block"), holes):
-        grid = (rng.integers(0, 12, (count, 2)) * SCENE.pitch_mm).astype(float)
-        visits = visits + sc.hole_visits(truth, SCENE, placement, grid, seed=seed + 2)
-    return PoseData(visits.angles_deg, None, visits.surface, visits.grid_mm, visits.template)
 
 
 @pytest.fixture(scope="module")

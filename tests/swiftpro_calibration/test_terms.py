@@ -44,7 +44,7 @@ def test_every_unknowns_derivative_matches_central_differences(tracker_frame):
         step[k] = 1e-6
         plus, _ = problem.residuals(problem.step(estimate, step))
         minus, _ = problem.residuals(problem.step(estimate, -step))
-        numeric = (plus - minus) / 2e-6
+        numeric = (plus - minus)[:problem.n_poses] / 2e-6  # the data's rows (the prior's follow)
         assert np.abs(numeric - analytic[:, :, k]).max() <= 1e-5 * max(np.abs(numeric).max(), 1e-9), name
 
 

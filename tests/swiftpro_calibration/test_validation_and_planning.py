@@ -208,21 +208,51 @@ def test_a_fold_that_did_not_converge_makes_the_figure_untrusted():
     assert "not to be trusted" not in Validation(5, 1.0, 2.0, 0.1, 0.2).line()
 
 
-def test_a_far_arm_refused_on_few_poses_is_told_to_record_more_and_calibrates_on_many(tmp_path):
+def test_a_far_arm_calibrates_on_few_poses_and_data_beyond_any_real_arm_are_refused_naming_the_parameter(tmp_path):
     from swiftpro_calibration.data import PoseData
     from swiftpro_calibration.pipeline import calibrate
+    from swiftpro_ros.kinematics.geometry import Geometry
     from swiftpro_ros.sim.dataset import measured_points
     from swiftpro_ros.sim.truth import perturbed_geometry
     from swiftpro_ros.sim.unmodelled import drawn
 
-    truth = perturbed_geometry(10, scale=4.0)  # about four times as far off as a usual arm (its loops close)
-
-    def data(count: int) -> PoseData:
+    def data(truth, count: int) -> PoseData:
         angles = candidate_poses(count, seed=10)
         return PoseData(angles, measured_points(truth, angles, 0.02, seed=10, errors=drawn(10)))
 
-    with pytest.raises(CalibrationError, match="40 poses are too few to hold an arm this far from nominal"):
-        calibrate(data(40), FitOptions(), tmp_path / "few.yaml")
-    assert not (tmp_path / "few.yaml").exists()
-    done = calibrate(data(300), FitOptions(), tmp_path / "many.yaml")
+    # About four times as far off as a usual arm (its loops close), on 40 poses: what the data do not
+    # see the prior holds, what they see they fix, and it calibrates (refused here once, when the
+    # unseen directions wandered).
+    far = perturbed_geometry(10, scale=4.0)
+    done = calibrate(data(far, 40), FitOptions(), tmp_path / "few.yaml")
     assert done.path.exists() and done.validation.rms_after_mm < 0.1
+    # An arm no Swift Pro can be: its base turned 25 deg (the tolerance is 10): the data, 300 poses,
+    # put it there to hundredths of a degree, far beyond any rounding.
+    turned = Geometry.nominal().with_values(base_offset_deg=25.0)
+    with pytest.raises(CalibrationError, match=r"base_offset_deg = 2[45]\.\d+ .*the data put it there to \+-0\.0"):
+        calibrate(data(turned, 300), FitOptions(), tmp_path / "turned.yaml")
+    assert not (tmp_path / "turned.yaml").exists()
+
+@pytest.mark.parametrize("offset_mm, yaw_deg", [(20.0, 3.0), (5.0, 0.0)])
+def test_a_tracker_in_another_frame_is_refused_by_the_residual_gate_with_the_hint(tmp_path, offset_mm, yaw_deg):
+    from swiftpro_calibration.data import PoseData
+    from swiftpro_calibration.pipeline import calibrate
+    from swiftpro_calibration.report import MAX_RESIDUAL_RMS_MM
+    from swiftpro_ros.sim.dataset import measured_points
+    from swiftpro_ros.sim.tracker import TrackerPose
+    from swiftpro_ros.sim.truth import perturbed_geometry
+
+    # A tracker standing a little off the robot's frame, its points taken as the robot's (no
+    # --tracker-frame). A turn about the base axis alone the base offset takes up, a small tilt the
+    # tilt term (both calibrate: the same arm in another frame); a shift across the base axis no
+    # parameter can: it leaves 5 and 14 mm here, several times the gate's 1 mm.
+    angles = candidate_poses(300, seed=4)
+    pose = TrackerPose.from_xyz_rpy((offset_mm, offset_mm, 0.0), (np.radians(yaw_deg), 0.0, 0.0))
+    data = PoseData(angles, measured_points(perturbed_geometry(4), angles, 0.02, seed=4, tracker=pose))
+    with pytest.raises(CalibrationError, match=r"RMS residual of \d.*--tracker-frame") as info:
+        calibrate(data, FitOptions(), tmp_path / "cal.yaml")
+    rms = float(str(info.value).split("RMS residual of ")[1].split(" mm")[0])
+    assert rms > 2 * MAX_RESIDUAL_RMS_MM  # far beyond the gate: no rounding decides it
+    assert not (tmp_path / "cal.yaml").exists()
+    done = calibrate(data, FitOptions(identify_tracker=True), tmp_path / "framed.yaml")  # as the hint says
+    assert done.path.exists() and done.result.rms_after_mm < 0.1

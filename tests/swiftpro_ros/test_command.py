@@ -3,6 +3,7 @@ import json
 import signal
 import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -70,18 +71,25 @@ def test_move_returns_when_there_and_prints_the_reached_point_and_an_unreachable
     one_line_failure(swiftpro("move", "900", "0", "0"), "unreachable")
 
 
-def test_a_second_motion_while_one_runs_is_refused_in_one_line_and_the_first_finishes(arm):
+@contextmanager
+def slow_move(simulated: SimulatedArm):
+    """`swiftpro move` of 170 mm at 300 mm/min (half a minute; 3.4 s at time scale 10), once under way."""
     assert swiftpro("move", "200", "0", "100").returncode == 0
-    slow = subprocess.Popen([str(BIN / "swiftpro"), "move", "150", "-150", "60", "--speed", "150"],
+    slow = subprocess.Popen([str(BIN / "swiftpro"), "move", "150", "-150", "60", "--speed", "300"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # under way: 170 mm at 150 mm/min, a minute, 7 s at time scale 10
-        wait_for(arm[0].is_moving, 30.0, "the slow move")
-        one_line_failure(swiftpro("move", "200", "0", "100"), "another move, probe or home is running")
-        out, err = slow.communicate(timeout=60)
+        wait_for(simulated.is_moving, 30.0, "the slow move")
+        yield slow
     finally:
         if slow.poll() is None:
             slow.kill()
+            slow.communicate()
+
+
+def test_a_second_motion_while_one_runs_is_refused_in_one_line_and_the_first_finishes(arm):
+    with slow_move(arm[0]) as slow:
+        one_line_failure(swiftpro("move", "200", "0", "100"), "another move, probe or home is running")
+        out, err = slow.communicate(timeout=60)
     assert slow.returncode == 0, err
     assert swiftpro("move", "200", "0", "100").returncode == 0  # free again
 
@@ -150,8 +158,54 @@ def test_collect_without_a_tracker_or_with_a_broken_plan_says_so_in_one_line(arm
 
 def test_without_a_driver_every_call_fails_in_one_line_within_its_timeout():
     one_line_failure(swiftpro("move", "200", "0", "100", "--ns", "/nobody", "--timeout", "2"),
-                     "is the driver running?")
+                     "is the driver (swiftpro_bringup) running?")
     one_line_failure(swiftpro("state", "--ns", "/nobody", "--timeout", "2"), "no SwiftproState_topic message")
+    one_line_failure(swiftpro("calibrate", "--ns", "/nobody", "--timeout", "2"), "is swiftpro_calibration_node running?")
+
+
+def test_state_with_nothing_running_answers_within_its_stated_default():
+    help_text = swiftpro("state", "--help").stdout
+    assert "(default 5)" in help_text
+    import time
+
+    started = time.monotonic()
+    result = swiftpro("state", "--ns", "/nobody")
+    elapsed = time.monotonic() - started
+    one_line_failure(result, "no SwiftproState_topic message within 5 s")
+    assert elapsed < 5.0 + 10.0, elapsed  # the default, and the process's start (not the 300 s it once was)
+
+
+@pytest.mark.parametrize("args, words", [(("state", "--count", "0"), "must be 1 or more"),
+                                         (("state", "--count", "-1"), "must be 1 or more"),
+                                         (("state", "--timeout", "-1"), "--timeout must be positive"),
+                                         (("move", "200", "0", "100", "--speed", "0"), "outside 60..20000"),
+                                         (("move", "200", "0", "100", "--speed", "-5"), "outside 60..20000"),
+                                         (("move", "200", "0", "100", "--speed", "1e9"), "outside 60..20000"),
+                                         (("circle", "200", "0", "100", "--radius", "0"), "--radius must be positive")])
+def test_a_count_timeout_or_speed_that_is_no_such_thing_is_refused_before_anything_runs(args, words):
+    result = swiftpro(*args)
+    assert result.returncode == 2 and words in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_every_subcommand_says_its_timeout_default_in_its_help():
+    from swiftpro_ros.command import build_parser
+
+    parser = build_parser()
+    subcommands = next(a for a in parser._actions if a.dest == "command").choices
+    for name, sub in subcommands.items():
+        timeout = next(a for a in sub._actions if a.dest == "timeout")
+        assert "default" in timeout.help, name
+    defaults = {name: sub.parse_args([*(["1", "2", "3"] if name in ("move", "circle") else []),
+                                      *(["f.csv"] if name == "path" else []),
+                                      *(["1", "2", "--z-start", "0"] if name == "probe" else []),
+                                      *(["on"] if name == "pump" else ["close"] if name == "gripper" else []),
+                                      *(["45"] if name == "wrist" else []), *(["list", "n"] if name == "param" else []),
+                                      *(["--out", "d", "p.csv"] if name == "collect" else []),
+                                      ]).timeout
+                for name, sub in subcommands.items() if name != "check"}
+    assert defaults["state"] == 5.0 and defaults["calibrate"] == 300.0 and defaults["move"] is None
+    assert defaults["stop"] <= 10.0  # one subcommand's default is no longer every subcommand's
 
 
 def test_a_circle_path_starts_at_its_plus_x_point_runs_at_the_speed_and_closes():
@@ -171,3 +225,33 @@ def test_a_path_csv_is_read_as_times_and_points(tmp_path):
     f.write_text("t_s,x_mm,y_mm,z_mm\n0,200,0,100\n1.5,210,5,90\n")
     times, points = read_path_csv(str(f))
     assert times.tolist() == [0.0, 1.5] and points[1].tolist() == [210.0, 5.0, 90.0]
+
+
+def test_a_circle_from_elsewhere_says_where_it_starts_and_how_to_get_there_then_runs_from_there(arm):
+    assert swiftpro("move", "200", "0", "100").returncode == 0
+    one_line_failure(swiftpro("circle", "200", "0", "100", "--radius", "40"), "swiftpro move 240 0 100 first")
+    assert swiftpro("move", "240", "0", "100").returncode == 0
+    result = swiftpro("circle", "200", "0", "100", "--radius", "40", "--speed", "200")
+    assert result.returncode == 0 and "RMS deviation from the path" in result.stdout, result.stderr
+
+
+def test_stop_ends_a_running_move_at_once_and_frees_the_driver_for_the_next(arm):
+    simulated, _ = arm
+    with slow_move(simulated) as slow:
+        stopped = swiftpro("stop", timeout=15.0)
+        assert stopped.returncode == 0, stopped.stderr
+        out, err = slow.communicate(timeout=15)  # the waiting move is answered with the stop
+    assert slow.returncode == 2 and "stopped" in err, err
+    wait_for(lambda: not simulated.is_moving(), 5.0, "the arm to stand")
+    assert swiftpro("move", "200", "0", "100").returncode == 0  # the one-motion lock is free again
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_on_a_move_stops_the_arm_says_so_and_the_next_move_goes(arm, sig):
+    simulated, _ = arm
+    with slow_move(simulated) as slow:
+        slow.send_signal(sig)
+        out, err = slow.communicate(timeout=15)
+    assert slow.returncode == 130 and "interrupted: the arm was stopped" in err, err
+    wait_for(lambda: not simulated.is_moving(), 5.0, "the arm to stand")
+    assert swiftpro("move", "200", "0", "100").returncode == 0

@@ -73,7 +73,8 @@ def test_collect_stops_on_ctrl_c_with_what_it_has_resumes_and_the_calibration_ta
         if first.poll() is None:
             first.kill()
     assert first.returncode == 130, stdout + stderr
-    assert len(stderr.strip().splitlines()) == 1 and "the same command resumes" in stderr
+    said = stderr.strip().splitlines()
+    assert len(said) == 2 and "the same command resumes" in said[0] and "the arm was stopped" in said[1]
     assert "Traceback" not in stderr
     kept = read_csv(out / "poses.csv")  # complete: every row whole
     assert 3 <= len(kept) < PLAN_POSES
@@ -102,6 +103,36 @@ def test_collect_stops_on_ctrl_c_with_what_it_has_resumes_and_the_calibration_ta
     calibrated = run("swiftpro", "calibrate", str(out), "--out", str(folder / "mine.yaml"), timeout=300)
     assert calibrated.returncode == 0, calibrated.stderr
     assert f"{PLAN_POSES} poses" in calibrated.stdout and "the driver now uses it" in calibrated.stdout
+
+
+def test_check_moves_to_targets_and_prints_what_the_tracker_measures_there_with_the_rms(tracked_arm, tmp_path):
+    targets = [(220.0, 40.0, 110.0), (180.0, -90.0, 60.0), (260.0, 20.0, 150.0)]
+    argv = ["swiftpro", "check", *[v for t in targets for v in ("--target", *map(str, t))], "--out", str(tmp_path / "c"),
+            "--window", "0.3"]
+    result = run(*argv, timeout=180)
+    assert result.returncode == 0, result.stdout + result.stderr
+    printed = [float(line.split("off by ")[1].split()[0]) for line in result.stdout.splitlines() if "off by" in line]
+    assert len(printed) == len(targets)
+    # Each error is the tracker's settled point less its target; that point is the simulator's true
+    # tool at the angles the arm stood at (its truth, not the model's), within backlash and noise.
+    data = read_csv(tmp_path / "c" / "poses.csv")
+    rows = [int(line.split(",")[0]) for line in (tmp_path / "c" / "poses.csv").read_text().splitlines()[1:]]
+    expected = np.linalg.norm(data.points_mm - np.array(targets)[rows], axis=1)
+    assert printed == pytest.approx(list(expected[np.argsort(rows)]), abs=1e-3)
+    rms = float(result.stdout.split("RMS ")[1].split()[0])
+    assert rms == pytest.approx(float(np.sqrt(np.mean(expected ** 2))), abs=1e-3)
+    errors = drawn(7)
+    truly = errors.tool_points(perturbed_geometry(7), errors.joint_from_reading(data.angles_deg))
+    assert np.linalg.norm(data.points_mm - truly, axis=1).max() < 0.6
+    strict = run(*argv[:-4], "--out", str(tmp_path / "d"), "--window", "0.3", "--max-error", "0.001", timeout=180)
+    assert strict.returncode == 2 and "does not hold" in strict.stderr
+
+
+def test_check_without_targets_or_with_both_is_refused_in_one_line(tmp_path):
+    for argv in (("swiftpro", "check"), ("swiftpro", "check", "plan.csv", "--target", "1", "2", "3")):
+        result = run(*argv)
+        assert result.returncode == 2 and "give a plan CSV or --target" in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.usefixtures("tracked_arm")

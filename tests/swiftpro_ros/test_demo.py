@@ -2,6 +2,7 @@
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,6 +37,10 @@ def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
                  "plots/residuals.png", "plots/parameters.png", "recording/poses.csv",
                  "recording/recording/recording.mcap"):
         assert (out / name).is_file(), name
+    # Every demo output the README names is one the demo writes (a user copies those commands).
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    named = set(re.findall(r"demo-output/([\w./-]*\w)", readme))
+    assert named and {name for name in named if not (out / name).exists()} == set()
     report = (out / "report.md").read_text()
     rms_before, rms_after = report_rms(report)
     assert rms_after < rms_before / 3

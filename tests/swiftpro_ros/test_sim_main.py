@@ -1,4 +1,5 @@
 """`swiftpro_sim` as a user runs it: a separate process, a pty behind a symlink, a tracker over DDS."""
+import os
 import signal
 import subprocess
 import sys
@@ -84,6 +85,8 @@ def test_firmware_4_is_served_when_asked_for(tmp_path):
     (["--perturbb", "7"], "unrecognized arguments: --perturbb"),  # a typo is no ROS argument
     (["--link", "/missing/dir/tty"], "no folder /missing/dir"),
     (["--unmodelled", "sag"], "unknown error(s) sag"),
+    (["--emulate", "--garble", "0.1", "--line-timing"], "--line-timing, --garble: the simulator's own"),
+    (["--image", "x.hex"], "--image is the emulated board's: add --emulate"),
 ])
 def test_bad_arguments_exit_2_with_a_clear_message(args, message):
     result = subprocess.run([*SIM, *args], capture_output=True, text=True, timeout=30)
@@ -119,3 +122,11 @@ def test_sigterm_handler_raises_rather_than_taking_a_lock():
     assert sim_main.stop_like_ctrl_c is stop_like_ctrl_c  # the one the simulator installs
     with pytest.raises(KeyboardInterrupt):
         stop_like_ctrl_c(signal.SIGTERM, None)
+
+
+def test_emulate_says_in_one_line_what_it_lacks(tmp_path):
+    env = {**os.environ, "SWIFTPRO_FIRMWARE_DIR": str(tmp_path / "none"), "SWIFTPRO_BOARD_LIB": str(tmp_path / "x.so")}
+    result = subprocess.run([*SIM, "--emulate"], capture_output=True, text=True, timeout=30, env=env)
+    assert result.returncode == 2
+    assert "--emulate: no emulated board library" in result.stderr and "simavr" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1

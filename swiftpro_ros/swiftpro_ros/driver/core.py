@@ -12,7 +12,7 @@ import numpy as np
 
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.driver.stepping import SteppingRelation
-from swiftpro_ros.errors import ProbeError, SwiftproError, UnreachableError
+from swiftpro_ros.errors import ProbeError, SpeedError, SwiftproError, UnreachableError
 from swiftpro_ros.kinematics import firmware, firmware_v4
 from swiftpro_ros.protocol.dialects import GRBL_4, dialect_for
 from swiftpro_ros.protocol.link import CommandError, Outcome, PendingCommand, SerialLink
@@ -23,7 +23,30 @@ HOME_XYZ_MM = (200.0, 0.0, 150.0)
 DEFAULT_SPEED_MM_MIN = 6000.0
 SETTLE_TIMEOUT_S = 60.0
 READY_TIMEOUT_S = 20.0  # a command waits this long for the start-up to end before it fails
-STOP_LATENCY_S = 0.4  # 3.x moves are sent in pieces this long at most, so a stop acts within about that
+# A quick stop ends any motion within this long. 3.x reads M2000 only after the moves it holds:
+# the one running (until its last segment is queued) and those read ahead (one per further slot in
+# flight), so its moves go in pieces of STOP_WITHIN_S / (max_in_flight + 1) at most.
+STOP_WITHIN_S = 0.5
+STOP_REPLY_TIMEOUT_S = 5.0  # the stop's own reply (both firmwares answer it at once once read)
+# Speeds a move may be given, mm/min (the tool's average along the move). The slowest: 1 mm/s,
+# where a 3.x piece of STOP_WITHIN_S / 3 is 0.17 mm, still some steps of every drive; slower
+# moves are no use on this arm and would stall behind the firmware's rounding of F.
+MIN_SPEED_MM_MIN = 60.0
+MAX_SPEED_MM_MIN = 20000.0  # 333 mm/s: beyond what either firmware's planner reaches on its accelerations
+# A waited move fails (and is stopped) if it has not ended this long after the time its length
+# and speed take: the ramps, the resync's second and line time on top.
+MOVE_TIME_FACTOR = 1.5
+MOVE_TIME_MARGIN_S = 5.0
+WAIT_SLICE_S = 0.05  # waits look this often whether a stop came
+# 4.x: the arm is at rest when its encoders read alike (less than a 12-bit count apart) twice, where
+# it was sent (within ARRIVED_DEG: two counts), or anywhere for STILL_S (slower than the slowest move
+# changes a reading: 60 mm/min turns a joint two counts in that time).
+AT_REST_DEG = 0.05
+ARRIVED_DEG = 0.2
+STILL_S = 0.5
+# A move's reply is awaited this long beyond the deadline its wait stops it at: the stop comes
+# first, and the link never sends the move again after it (the two at the same time raced).
+REPLY_GRACE_S = 2.0
 APPROACH_DEG = 0.5  # more than half the largest backlash of hobby-grade drives (0.1-0.5 deg dead band)
 # A move beyond the calibration's sampled region is said at most this often (a trajectory would say it per point).
 REGION_WARNING_PERIOD_S = 60.0
@@ -33,6 +56,13 @@ MAX_PROBE_DEPTH_MM = 150.0
 PROBE_SPEED_MM_MIN = 600.0  # the probe's steps: slow, so the cup meets the surface gently
 PROBE_COARSE_MM = 0.5  # step while looking for the surface
 PROBE_FINE_MM = 0.02  # step while closing in on the switch: below the encoders' 12-bit step at the tool
+
+
+class MotionStopped(CommandError):
+    """A waited motion ended by a quick stop (``SwiftproDriver.stop``)."""
+
+    def __init__(self, command_line: str) -> None:
+        super().__init__(command_line, Outcome.FAILED, "stopped: a quick stop came")
 
 
 @dataclass(frozen=True)
@@ -75,12 +105,26 @@ def path_around_min_radius(start: np.ndarray, target: np.ndarray, mode: firmware
     return [target]  # no arc found: let the firmware say E26
 
 
-def _in_pieces(chain: list[np.ndarray], speed_mm_min: float) -> list[np.ndarray]:
-    """The chain's legs cut into pieces of at most ``STOP_LATENCY_S`` at the speed (the end points
-    after its start). 3.2.0 reads nothing while a G0 runs until its last segment is queued, so a
-    quick stop acts only between moves: short pieces, which its planner joins without a halt, let
-    it act within about a piece."""
-    longest = max(speed_mm_min / 60.0 * STOP_LATENCY_S, 1.0)
+def check_speed(speed_mm_min: float, what: str = "speed") -> float:
+    """The speed as a float, or ``SpeedError`` saying the range it must lie in."""
+    if not isinstance(speed_mm_min, (int, float)) or isinstance(speed_mm_min, bool) or \
+            not MIN_SPEED_MM_MIN <= speed_mm_min <= MAX_SPEED_MM_MIN:
+        raise SpeedError(f"{what} {speed_mm_min!r} mm/min is outside {MIN_SPEED_MM_MIN:g}..{MAX_SPEED_MM_MIN:g} mm/min")
+    return float(speed_mm_min)
+
+
+def move_duration_s(chain: list[np.ndarray], speed_mm_min: float) -> float:
+    """How long the tool takes along the chain's straight legs at its average speed."""
+    length = sum(float(np.linalg.norm(b - a)) for a, b in zip(chain, chain[1:]))
+    return length / (speed_mm_min / 60.0)
+
+
+def _in_pieces(chain: list[np.ndarray], speed_mm_min: float, piece_s: float) -> list[np.ndarray]:
+    """The chain's legs cut into pieces of at most ``piece_s`` at the speed (the end points after
+    its start). 3.2.0 reads nothing while a G0 runs until its last segment is queued, so a quick
+    stop acts only between moves: short pieces, which its planner joins without a halt, let it act
+    within a few pieces."""
+    longest = speed_mm_min / 60.0 * piece_s
     pieces = []
     for a, b in zip(chain, chain[1:]):
         count = max(1, int(np.ceil(np.linalg.norm(b - a) / longest)))
@@ -154,6 +198,7 @@ class SwiftproDriver:
         """A new model (a calibration loaded) speaks the connected firmware's kinematics too."""
         model.kinematics = self._kinematics
         self._model = model
+        self._firmware_model = ArmModel(model.mode, kinematics=self._kinematics)  # for uncorrected moves
         self._region_warned_at: float | None = None  # a new calibration's region is said anew
 
     # ---- state ----
@@ -234,7 +279,7 @@ class SwiftproDriver:
                 dialect = dialect_for(self.firmware_version)
                 self.link.set_dialect(dialect)
                 self._kinematics = firmware_v4 if dialect is GRBL_4 else firmware
-                self._model.kinematics = self._kinematics
+                self._model.kinematics = self._firmware_model.kinematics = self._kinematics
                 self._restore_settings()
             except CommandError as error:
                 if not self.link.connected:
@@ -296,47 +341,135 @@ class SwiftproDriver:
 
     # ---- commands ----
     def move_to(self, x: float, y: float, z: float, speed_mm_min: float = DEFAULT_SPEED_MM_MIN,
-                wait: bool = False, timeout_s: float | None = None) -> PendingCommand:
-        """Send the tool to (x, y, z) mm; raises ``UnreachableError`` before sending a refused target.
+                wait: bool = False, timeout_s: float | None = None, uncorrected: bool = False) -> PendingCommand:
+        """Send the tool to (x, y, z) mm; raises ``UnreachableError`` before sending a refused target,
+        ``SpeedError`` for a speed outside the range or one at which the move could not end within
+        its timeout (``timeout_s``; by default its own duration and a margin, within ``move_timeout_s``).
 
         A straight path through the minimum radius (which the firmware refuses with E26) is replaced
         by an arc around the base (3.x). With ``wait`` it returns once the motion has finished
-        (3.x: ``G2203`` answered; 4.x: the move's own ok), not merely acknowledged.
+        (3.x: ``G2203`` answered; 4.x: the move's own ok), not merely acknowledged; a move that has
+        not ended by its deadline is stopped and fails, and a stop ends the wait at once
+        (``MotionStopped``). ``uncorrected``: (x, y, z) go to the firmware as they are, without the
+        calibration (a plan's poses are the firmware's).
         """
+        speed_mm_min = check_speed(speed_mm_min)
+        if timeout_s is not None and not timeout_s > 0:
+            raise ValueError(f"a move's timeout must be positive, not {timeout_s:g} s")
         self.wait_ready()  # the firmware's kinematics are known from then on
-        self.model.firmware_target(x, y, z)  # refused before anything is sent or asked
-        if self.model.outside_sampled_region(x, y, z):
+        model = self._firmware_model if uncorrected else self.model
+        # Refused before anything is sent or asked; the point sent is checked once the stepping
+        # relation has said what it is (a tenth of a degree moves it across the minimum radius).
+        model.firmware_target(x, y, z, point_rules=False)
+        if not uncorrected and self.model.outside_sampled_region(x, y, z):
             self._say_outside_region(x, y, z)
-        for callback in self._target_callbacks:
-            callback(np.array([x, y, z], dtype=float))
-        timeout = timeout_s or self.move_timeout_s
         if not self.state.power:
             # 3.2.0 answers a move without 12 V with ok and nothing turns: refuse it here, once the
             # arm itself says so again (its @5 comes only on a change, and could have been lost).
             if self.link.request("P2234").text_value() == "0":
                 raise CommandError("G0", Outcome.REJECTED, "the arm has no 12 V power (P2234 says so): plug it in")
             self._on_power(True)  # power is back: the resync below reads the encoders first
-        self._resync()
-        if not wait:
-            return self._send_path(self._target(x, y, z, measure=False), speed_mm_min, timeout)[-1]
+        stops = self._stops
         for attempt in range(1, MOVE_ATTEMPTS + 1):
-            sent = self._target(x, y, z, measure=True)
-            moves = self._send_path(sent, speed_mm_min, timeout)
-            try:
-                for command in moves:
-                    command.wait(timeout + 5.0)
-                self._wait_motion_end(timeout)
+            sent = model.firmware_target(x, y, z) if uncorrected else self._target(x, y, z, measure=wait)
+            chain, approached = self._plan_path(sent, speed_mm_min, not uncorrected)
+            limit_s = self._time_limit(chain, speed_mm_min, timeout_s, (x, y, z))
+            if attempt == 1:
+                for callback in self._target_callbacks:
+                    callback(np.array([x, y, z], dtype=float))
+                self._resync()
+                chain, approached = self._plan_path(sent, speed_mm_min, not uncorrected)  # from where the resync left it
+                limit_s = self._time_limit(chain, speed_mm_min, timeout_s, (x, y, z))
+            moves = self._send_chain(chain, sent, speed_mm_min, limit_s + REPLY_GRACE_S, approached)
+            if not wait:
                 return moves[-1]
+            deadline = time.monotonic() + limit_s
+            try:
+                self.wait_motion(moves, deadline, stops, limit_s)
+                return moves[-1]
+            except MotionStopped:
+                raise
             except CommandError as error:
                 # Only a command whose reply was lost is uncertain (it may have run); a refusal, a
                 # timeout with the arm busy or a lost link is the answer.
-                if attempt == MOVE_ATTEMPTS or not any(c.maybe_ran for c in moves):
+                if attempt == MOVE_ATTEMPTS or not any(c.maybe_ran for c in moves) or "did not end" in error.reason:
                     raise
                 log.warning("move to (%.2f, %.2f, %.2f): %s; planning it again from where the arm is",
                             x, y, z, error.reason)
-                self._wait_motion_end(timeout)  # whatever did run ends first
+                self.wait_motion([], deadline, stops, limit_s)  # whatever did run ends first
                 self.read_angles()
         raise AssertionError("unreachable")  # the loop returns or raises
+
+    def _time_limit(self, chain: list[np.ndarray], speed_mm_min: float, timeout_s: float | None,
+                    target: tuple[float, float, float]) -> float:
+        """How long the move may take before it is stopped and fails; ``SpeedError`` if it could
+        not end in time at this speed (saying the slowest speed that would)."""
+        duration = move_duration_s(chain, speed_mm_min)
+        own = duration * MOVE_TIME_FACTOR + MOVE_TIME_MARGIN_S
+        limit = timeout_s if timeout_s is not None else min(own, self.move_timeout_s)
+        fits = duration <= limit if timeout_s is not None else own <= self.move_timeout_s
+        if not fits:
+            available = limit if timeout_s is not None else (self.move_timeout_s - MOVE_TIME_MARGIN_S) / MOVE_TIME_FACTOR
+            length = duration * speed_mm_min / 60.0
+            slowest = length / max(available, 1e-3) * 60.0
+            which = f"its timeout of {limit:g} s" if timeout_s is not None else \
+                f"the driver's move_timeout of {self.move_timeout_s:g} s (with {MOVE_TIME_MARGIN_S:g} s and " \
+                f"{MOVE_TIME_FACTOR:g}x for the ramps)"
+            raise SpeedError(f"move to ({target[0]:.2f}, {target[1]:.2f}, {target[2]:.2f}) mm at {speed_mm_min:g} mm/min: "
+                             f"its {length:.0f} mm take about {duration:.0f} s, beyond {which}; "
+                             f"give it {max(slowest, MIN_SPEED_MM_MIN):.0f} mm/min at least, or a longer timeout")
+        return limit
+
+    def wait_motion(self, commands: list[PendingCommand], deadline: float, stops: int, limit_s: float) -> None:
+        """Wait for the commands' replies and then the motion's end (3.x: ``G2203`` answered; 4.x:
+        the encoders read twice alike). A stop since ``stops`` ends the wait at once
+        (``MotionStopped``); past ``deadline`` the arm is stopped and ``CommandError`` says the
+        motion did not end in time."""
+        self._wait_commands(commands, deadline, stops, limit_s)
+        query = self.link.dialect.end_of_motion_query
+        if query is not None:
+            self._wait_commands([self.link.send(query, max(deadline - time.monotonic(), 0.0) + 1.0)], deadline,
+                                stops, limit_s)
+        else:
+            self._wait_at_rest(commands[-1].line if commands else "G0", deadline, stops, limit_s)
+
+    def _wait_at_rest(self, what: str, deadline: float, stops: int, limit_s: float) -> None:
+        """Until the encoders read the same twice ``WAIT_SLICE_S`` apart where the firmware was sent
+        (within ``ARRIVED_DEG``), or the same for ``STILL_S`` wherever they are (a real arm's
+        encoders read off its commanded angles by their own error and the backlash)."""
+        still_since, last = time.monotonic(), None
+        end = self._firmware_angles
+        while True:
+            angles = np.array(self.read_angles())
+            if self._stops != stops:
+                raise MotionStopped(what)
+            now = time.monotonic()
+            if last is None or np.max(np.abs(angles - last)) >= AT_REST_DEG:
+                still_since = now
+            elif (end is not None and np.max(np.abs(angles - end)) < ARRIVED_DEG) or now - still_since >= STILL_S:
+                return
+            if now > deadline:
+                self.stop()
+                raise CommandError(what, Outcome.FAILED, f"the motion did not end within {limit_s:.1f} s: the arm was "
+                                   "stopped")
+            last = angles
+            time.sleep(WAIT_SLICE_S)
+
+    def _wait_commands(self, commands: list[PendingCommand], deadline: float, stops: int, limit_s: float) -> None:
+        for command in commands:
+            while True:
+                done = command.wait_done(WAIT_SLICE_S)
+                if self._stops != stops:  # before its outcome: a stop calls queued moves off
+                    raise MotionStopped(command.line)
+                if done:
+                    break
+                if time.monotonic() > deadline:
+                    self.stop()
+                    raise CommandError(command.line, Outcome.FAILED,
+                                       f"the motion did not end within {limit_s:.1f} s: the arm was stopped")
+            command.wait(0)  # its own failure or refusal (CommandError)
+        if self._stops != stops:
+            raise MotionStopped(commands[-1].line if commands else "G0")
 
     def _say_outside_region(self, x: float, y: float, z: float) -> None:
         now = time.monotonic()
@@ -363,12 +496,9 @@ class SwiftproDriver:
             self._stepping.add(self._firmware_angles, np.array(self.read_angles()))
         return model.firmware_target(x, y, z, self._stepping.command_for)
 
-    def _wait_motion_end(self, timeout: float) -> None:
-        """3.x acknowledges a move before it ends: G2203 answers when it has; 4.x's ok already means it."""
-        if not self.link.dialect.move_reply_means_done:
-            self.link.request("G2203", timeout)
-
-    def _send_path(self, sent: np.ndarray, speed_mm_min: float, timeout: float) -> list[PendingCommand]:
+    def _plan_path(self, sent: np.ndarray, speed_mm_min: float, approach: bool = True) -> tuple[list[np.ndarray], bool]:
+        """The firmware-frame points a move to ``sent`` goes through, its start first, and whether
+        it ends with the approach (``approach`` False: straight in, as an uncorrected move goes)."""
         state, kin, mode = self.state, self.model.kinematics, self.model.mode
         if any(not m.done() for m in self._last_path):
             start = self._last_path_end  # queued behind moves still on their way: starts where they end
@@ -382,20 +512,24 @@ class SwiftproDriver:
         else:
             start = sent
         dialect = self.link.dialect
-        before = self._approach_point(sent)
+        before = self._approach_point(sent) if approach else None
         end = sent if before is None else before
         # 3.x goes straight and refuses straight paths through its minimum radius: an arc goes
         # round; 4.x's G0 is one joint-space move and has no minimum radius.
-        points = [end] if dialect is GRBL_4 else path_around_min_radius(start, end, mode)
-        if dialect is not GRBL_4:
-            pieces = _in_pieces([start] + points, speed_mm_min)
+        points = [end] if not dialect.straight_moves else path_around_min_radius(start, end, mode)
+        if dialect.straight_moves:
+            pieces = _in_pieces([start] + points, speed_mm_min, STOP_WITHIN_S / (self.link.max_in_flight + 1))
             # A point the firmware would refuse (E22) is left out: between its neighbours the
             # firmware goes straight anyway, skipping what it cannot reach, as it did before.
             points = [p for p in pieces[:-1] if int(kin.reach(*p, mode)) == firmware.Reach.OK] + pieces[-1:]
         if before is not None:
             points.append(sent)
+        return [start] + points, before is not None
+
+    def _send_chain(self, chain: list[np.ndarray], sent: np.ndarray, speed_mm_min: float, timeout: float,
+                    approached: bool) -> list[PendingCommand]:
         self.sent_path([self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
-                        for a, p in zip([start] + points[:-1], points)], sent, approached=before is not None)
+                        for a, p in zip(chain, chain[1:])], sent, approached=approached)
         return self._last_path
 
     def sent_path(self, moves: list[PendingCommand], end: np.ndarray, approached: bool = False) -> None:
@@ -463,15 +597,21 @@ class SwiftproDriver:
         bottom = z_start - depths[max(first_out - 1, 0)]
         if bottom >= z_start:
             raise UnreachableError(f"probe over ({x:.2f}, {y:.2f}): the arm cannot go below z {z_start:.2f} mm there")
+        speed_mm_min = check_speed(speed_mm_min, "probe speed")
         self.wait_ready()
+        stops = self._stops
         self._resync()
         # To the start as any move goes (3.x: round the minimum radius, in pieces), in the firmware frame.
-        for command in self._send_path(np.array([x, y, z_start]), DEFAULT_SPEED_MM_MIN, self.move_timeout_s):
-            command.wait(self.move_timeout_s + 5.0)
-        self._wait_motion_end(self.move_timeout_s)
+        start = np.array([x, y, z_start])
+        chain, approached = self._plan_path(start, DEFAULT_SPEED_MM_MIN)
+        limit_s = self._time_limit(chain, DEFAULT_SPEED_MM_MIN, None, (x, y, z_start))
+        moves = self._send_chain(chain, start, DEFAULT_SPEED_MM_MIN, limit_s, approached)
+        try:
+            self.wait_motion(moves, time.monotonic() + limit_s, stops, limit_s)
+        except MotionStopped:
+            raise ProbeError("the probe was stopped on its way to the start") from None
         if self.tip_switch():
             raise ProbeError(f"the tip switch is closed already at ({x:.2f}, {y:.2f}, {z_start:.2f}) mm: start higher")
-        stops = self._stops
         try:
             z = self._descend(x, y, z_start, bottom, PROBE_COARSE_MM, speed_mm_min)
             if z is None:
@@ -480,14 +620,14 @@ class SwiftproDriver:
                                                          " (as deep as the arm reaches there)"))
             while self.tip_switch() and z < z_start:  # back up until it opens, then close in finely
                 z = min(z + PROBE_FINE_MM * 5, z_start)
-                self._firmware_step(np.array([x, y, z]), speed_mm_min, self.move_timeout_s)
+                self._firmware_step(np.array([x, y, z]), speed_mm_min, stops)
             z = self._descend(x, y, z, bottom, PROBE_FINE_MM, speed_mm_min)
             if z is None:
                 raise ProbeError(f"the tip switch opened and did not close again within {max_depth_mm:g} mm")
             angles = self.read_angles()
         finally:
             if self._stops == stops:  # after a stop the arm stays where it stopped
-                self._firmware_step(np.array([x, y, z_start]), speed_mm_min, self.move_timeout_s)
+                self._firmware_step(np.array([x, y, z_start]), speed_mm_min, stops)
         point = self.model.tool_point(*angles)
         return Probed(angles, tuple(float(v) for v in np.ravel(point)), z)
 
@@ -495,24 +635,28 @@ class SwiftproDriver:
         """Down from z in ``step`` mm moves until the switch closes (the z there) or ``bottom`` (None)."""
         stops = self._stops
         while z > bottom + 1e-9:
-            if self._stops != stops:
-                raise ProbeError("the probe was stopped")
             z = max(z - step, bottom)
-            self._firmware_step(np.array([x, y, z]), speed_mm_min, self.move_timeout_s)
+            self._firmware_step(np.array([x, y, z]), speed_mm_min, stops)
             if self.tip_switch():
                 return z
         return None
 
-    def _firmware_step(self, target: np.ndarray, speed_mm_min: float, timeout: float) -> None:
+    def _firmware_step(self, target: np.ndarray, speed_mm_min: float, stops: int) -> None:
         """One straight move to a firmware-frame point, waited for until the motion has ended (no
-        model, no pieces, no approach: a probe's steps are short and vertical)."""
+        model, no pieces, no approach: a probe's steps are short and vertical); ``ProbeError`` once
+        a stop came."""
+        if self._stops != stops:
+            raise ProbeError("the probe was stopped: the arm stays where it stopped")
         state, kin, mode = self.state, self.model.kinematics, self.model.mode
         start = np.array(kin.fk(state.base_deg, state.left_deg, state.right_deg, mode)).ravel() if state.valid \
             else target
-        self.sent_path([self.link.send("G0", timeout, X=target[0], Y=target[1], Z=target[2],
+        limit_s = self._time_limit([start, target], speed_mm_min, None, tuple(target))
+        self.sent_path([self.link.send("G0", limit_s + REPLY_GRACE_S, X=target[0], Y=target[1], Z=target[2],
                                        F=self._feed(start, target, speed_mm_min))], target)
-        self._last_path[0].wait(timeout + 5.0)
-        self._wait_motion_end(timeout)
+        try:
+            self.wait_motion(self._last_path, time.monotonic() + limit_s, stops, limit_s)
+        except MotionStopped:
+            raise ProbeError("the probe was stopped: the arm stays where it stopped") from None
 
     def reached_point(self) -> np.ndarray:
         """The tool point (mm) by the driver's model of the angles the encoders read now."""
@@ -563,9 +707,10 @@ class SwiftproDriver:
 
     def stop(self) -> PendingCommand:
         """Quick stop. The firmware drops what was queued behind it, and throws new moves away for
-        half a second while believing they ran: the next move re-reads the encoders first."""
+        half a second while believing they ran: the next move re-reads the encoders first. Every
+        waited motion (a move, a probe, a trajectory) ends at once with ``MotionStopped``."""
         self._resync_before_move = True
-        self._stops += 1  # a probe's staircase ends at its next step
+        self._stops += 1
         if "M2000" in self.link.dialect.unsupported:
             # 4.x: the reset byte stops at once and re-reads the encoders; a query answered at once
             # says the board took it (the moves in flight are answered as it turns idle).

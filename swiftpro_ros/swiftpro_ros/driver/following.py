@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swiftpro_ros.driver.core import ArmState, SwiftproDriver, crosses_min_radius
+from swiftpro_ros.driver.core import REPLY_GRACE_S, ArmState, SwiftproDriver, crosses_min_radius
 from swiftpro_ros.driver.trajectory import TimedPath
 from swiftpro_ros.errors import TrajectoryError
 from swiftpro_ros.protocol.dialects import GRBL_4
@@ -169,25 +169,24 @@ class Follower:
                 if untracked:
                     link.send_untracked("G0", X=b[0], Y=b[1], Z=b[2], F=feed)
                 else:
-                    sent.append(link.send("G0", remaining(), X=b[0], Y=b[1], Z=b[2], F=feed))
+                    sent.append(link.send("G0", remaining() + REPLY_GRACE_S, X=b[0], Y=b[1], Z=b[2], F=feed))
                 self._last_sent = b
                 self._queued_until = max(self._queued_until, begins, time.monotonic()) + dt
                 for command in [c for c in sent if c.done()]:
                     command.wait(0)  # a refused or failed move ends the path (CommandError)
                 sent = [c for c in sent if not c.done()]
             if untracked and self._last_sent is not None and not (job.cancelled or driver._stops != stops):
-                # A move to where the stream ends: its reply comes once the arm is idle, the path done.
+                # A move to where the stream ends: its reply comes once the arm is idle (at the end, or
+                # for a moment mid-path: wait_motion then waits for the arm at rest).
                 x, y, z = self._last_sent
-                sent.append(link.send("G0", remaining(), X=x, Y=y, Z=z, F=feed))
+                sent.append(link.send("G0", remaining() + REPLY_GRACE_S, X=x, Y=y, Z=z, F=feed))
             if self._last_sent is not None:  # where the firmware's planner stands once what was sent has run
                 driver.sent_path(sent, self._last_sent)
             if job.cancelled or driver._stops != stops:
                 self._end(job, Outcome.STOPPED if driver._stops != stops else Outcome.REPLACED,
                           "stopped" if driver._stops != stops else "replaced by a new trajectory")
                 return
-            for command in sent:
-                command.wait(remaining() + 5.0)
-            driver._wait_motion_end(remaining())
+            driver.wait_motion(sent, time.monotonic() + remaining(), stops, remaining())
             if driver._stops != stops:
                 self._end(job, Outcome.STOPPED, "stopped")
             else:

@@ -72,15 +72,19 @@ class ArmModel:
         if self.calibration is None:
             return np.array(self.kinematics.fk(base_deg, left_deg, right_deg, self.mode), dtype=float).ravel()
         joints = self.joint_angles(base_deg, left_deg, right_deg)
-        return self.corrections.deform(vector_loop.tool_point(self.calibration, *joints))[0]
+        return self.corrections.deform(vector_loop.tool_point(self.calibration, *joints,
+                                                             toggle_slack_mm=vector_loop.TOGGLE_SLACK_MM))[0]
 
     def firmware_target(self, x: float, y: float, z: float,
-                        command_for: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+                        command_for: Callable[[np.ndarray], np.ndarray] | None = None,
+                        point_rules: bool = True) -> np.ndarray:
         """The point to send in G0 so that the tool lands at (x, y, z); raises for unreachable targets.
 
         With a calibration: the readings that put the tool there by the calibrated model, and
         ``command_for`` (a ``SteppingRelation``'s) the command that gives those readings; None: the
-        readings themselves (the firmware's position is the encoders' reading after it reads them)."""
+        readings themselves (the firmware's position is the encoders' reading after it reads them).
+        ``point_rules``: the firmware's rules for the point sent too (False: the target's and the
+        joints' alone, a first check before the stepping relation says what will be sent)."""
         kin = self.kinematics
         if not np.all(np.isfinite([x, y, z])):
             raise UnreachableError(f"target ({x}, {y}, {z}) mm is not a number: give finite coordinates")
@@ -95,7 +99,15 @@ class ArmModel:
         if rule != firmware.Reach.OK:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "
                                    f"{np.round(angles, 2).tolist()} deg: {kin.describe(rule)}")
-        return np.array(kin.fk(*angles, self.mode), dtype=float).ravel()
+        sent = np.array(kin.fk(*angles, self.mode), dtype=float).ravel()
+        # The firmware checks the point it is sent, not the tool's: its Cartesian rules (3.x: the
+        # minimum radius, the endstops) can refuse it (E22) where the target itself passed them.
+        rule = int(kin.reach(*sent, self.mode)) if point_rules else firmware.Reach.OK
+        if rule != firmware.Reach.OK:
+            raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm needs drive angles "
+                                   f"{np.round(angles, 2).tolist()} deg, the firmware's point "
+                                   f"({sent[0]:.2f}, {sent[1]:.2f}, {sent[2]:.2f}) mm: {kin.describe(rule)}")
+        return sent
 
     def _readings(self, calibration: Geometry, x: float, y: float, z: float) -> np.ndarray:
         """The encoder readings (B, L, R), degrees, with the tool at (x, y, z) by the calibration."""

@@ -1,5 +1,5 @@
 """Whether a geometry can be this arm: within the mechanism's physical tolerances of nominal, and
-able to close its loops wherever the firmware lets the arm go. A calibration that is not (radians
+able to close its loops wherever the firmware lets the arm go (to ``vector_loop.TOGGLE_SLACK_MM``). A calibration that is not (radians
 read as degrees, a fit that ran away) is refused before anything uses it."""
 from __future__ import annotations
 
@@ -41,8 +41,10 @@ def workspace_poses(step_deg: float = 6.0) -> np.ndarray:
     return poses[firmware.joint_reach(*poses.T) == firmware.Reach.OK]
 
 
-def problems(geometry: Geometry, mode: Mode = Mode.NORMAL, corrections: Corrections = NONE) -> list[str]:
-    """Why ``geometry`` with ``corrections`` cannot be this arm (empty: it can)."""
+def problems(geometry: Geometry, mode: Mode = Mode.NORMAL, corrections: Corrections = NONE,
+             toggle_slack_mm: float = vector_loop.TOGGLE_SLACK_MM) -> list[str]:
+    """Why ``geometry`` with ``corrections`` cannot be this arm (empty: it can). A calibrated model
+    may extrapolate ``toggle_slack_mm`` past a toggle; a real arm (a drawn truth) 0: it would jam."""
     nominal = Geometry.nominal(mode)
     found = [f"{name} = {value:.3f} deg is beyond the {CORRECTION_TOLERANCE_DEG:g} deg a real arm's correction is "
              f"within" for name, value in corrections.values.items() if abs(value) > CORRECTION_TOLERANCE_DEG]
@@ -54,7 +56,7 @@ def problems(geometry: Geometry, mode: Mode = Mode.NORMAL, corrections: Correcti
         return found
     poses = workspace_poses()
     try:
-        vector_loop.tool_point(geometry, *corrections.joints(poses).T)
+        vector_loop.tool_point(geometry, *corrections.joints(poses).T, toggle_slack_mm=toggle_slack_mm)
     except LoopClosureError as error:
         first = poses[error.poses[0]] if error.poses else poses[0]
         found.append(f"its loops cannot close at {len(error.poses)} of {len(poses)} reachable poses "

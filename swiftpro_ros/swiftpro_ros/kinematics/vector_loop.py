@@ -41,6 +41,11 @@ N_PARAMS = len(NAMES)
 COL_BASE, COL_LEFT, COL_RIGHT = N_PARAMS, N_PARAMS + 1, N_PARAMS + 2
 N_TANGENT = N_PARAMS + 3
 DEPENDENT_ANGLES = ("upper_arm", "connecting_rod", "plate", "rear_rod", "effector_tilt", "front_rod")
+# How far past a dyad's toggle a calibrated model may put a pose it reports (the links then straight):
+# a calibration extrapolates into corners of the workspace no data reached, and near a toggle its
+# loops may miss closing there by what it does not know (3 and 76 um on two drawn arms); a fit gone
+# wrong misses by millimetres. Half the 12-bit readings' step at the tool.
+TOGGLE_SLACK_MM = 0.25
 SINGULAR_SINE = 1e-9  # |sin| of the angle between a dyad's links below which it counts as collinear
 
 
@@ -78,11 +83,17 @@ class Dyad:
         return l_a, l_b, l_a * self.from_a, l_b * self.from_b - x_bar
 
 
-def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, length_b: float) -> tuple[Complex, Dyad]:
-    """The joint X with |X - A| = length_a, |X - B| = length_b, left of the line A -> B, for N poses."""
+def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, length_b: float,
+               toggle_slack_mm: float = 0.0) -> tuple[Complex, Dyad]:
+    """The joint X with |X - A| = length_a, |X - B| = length_b, left of the line A -> B, for N poses.
+
+    Pivots up to ``toggle_slack_mm`` beyond what the links span put the links straight (at the
+    toggle, as far as they reach): a model used to report poses may extrapolate that far past a
+    toggle where no data held it (its derivatives are then singular: only without derivatives)."""
     span = pivot_b - pivot_a
     gap = np.abs(span)
-    outside = (gap > length_a + length_b + 1e-9) | (gap < abs(length_a - length_b) - 1e-9)
+    reach, inner = length_a + length_b, abs(length_a - length_b)
+    outside = (gap > reach + toggle_slack_mm + 1e-9) | (gap < inner - toggle_slack_mm - 1e-9)
     if np.any(outside):
         poses = np.flatnonzero(outside).tolist()
         raise LoopClosureError(
@@ -90,8 +101,9 @@ def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, l
             f"pivots are {gap[poses[0]]:.3f} mm apart but the two links span only "
             f"{abs(length_a - length_b):.3f}..{length_a + length_b:.3f} mm (outside the mechanism's range)",
             poses)
+    straight = np.clip(gap, inner, reach) if toggle_slack_mm > 0.0 else gap
     with np.errstate(divide="ignore", invalid="ignore"):
-        along = (length_a * length_a - length_b * length_b + gap * gap) / (2.0 * gap)
+        along = (length_a * length_a - length_b * length_b + straight * straight) / (2.0 * straight)
         height = np.sqrt(np.maximum(length_a * length_a - along * along, 0.0))
         # In the frame of A -> B the joint is at (along, height); its links' angle has sine
         # (A->B x A->X) / (length_a length_b) = gap height / (length_a length_b).
@@ -99,7 +111,7 @@ def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, l
         local = np.empty(len(gap), dtype=np.complex128)
         local.real, local.imag = along, height
         from_a = span * local / (gap * length_a)
-    singular = ~(sine >= SINGULAR_SINE)
+    singular = ~(sine >= SINGULAR_SINE) if toggle_slack_mm == 0.0 else ~(sine >= 0.0)
     if np.any(singular):
         poses = np.flatnonzero(singular).tolist()
         raise LoopClosureError(f"loop '{name}' is singular for {len(poses)} pose(s) (first: pose {poses[0]}): "
@@ -145,8 +157,11 @@ class LoopSolution:
 
 
 def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_deg: ArrayLike,
-          derivatives: bool = False) -> LoopSolution:
-    """Close the four loops for N poses of drive angles (firmware convention, degrees)."""
+          derivatives: bool = False, toggle_slack_mm: float = 0.0) -> LoopSolution:
+    """Close the four loops for N poses of drive angles (firmware convention, degrees); a model that
+    reports poses passes ``TOGGLE_SLACK_MM`` (see ``close_dyad``; not with derivatives)."""
+    if derivatives and toggle_slack_mm:
+        raise ValueError("a dyad at its toggle has no derivatives: toggle_slack_mm is for poses only")
     base_in, left_in, right_in = (np.atleast_1d(np.asarray(a, dtype=np.float64))
                                   for a in np.broadcast_arrays(base_deg, left_deg, right_deg))
     g = dict(zip(NAMES, geometry.values.tolist()))
@@ -160,20 +175,22 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
 
     # Loop 2: crank_end + rod e(rho) = elbow + lever e(theta_u + pi + bend).
     lever, plate_rear = g["lever_mm"], g["plate_rear_mm"]
-    lever_end, loop2 = close_dyad("crank-rod-lever", crank_end, elbow, g["connecting_rod_mm"], lever)
+    lever_end, loop2 = close_dyad("crank-rod-lever", crank_end, elbow, g["connecting_rod_mm"], lever, toggle_slack_mm)
     e_upper = -loop2.from_b * _cis(-g["lever_bend_deg"] * DEG)
     wrist = elbow + g["upper_arm_mm"] * e_upper
 
     # Loop 4: ground + rear_rod e(sigma) = elbow + plate_rear e(psi).
     ground = shoulder + complex(g["ground_link_forward_mm"], g["ground_link_up_mm"])
-    rear_end, loop4 = close_dyad("ground-rear rod-elbow plate", ground, elbow, g["rear_rod_mm"], plate_rear)
+    rear_end, loop4 = close_dyad("ground-rear rod-elbow plate", ground, elbow, g["rear_rod_mm"], plate_rear,
+                                       toggle_slack_mm)
     e_plate_front = loop4.from_b * _cis(g["plate_angle_deg"] * DEG)
     plate_pivot = elbow + g["plate_front_mm"] * e_plate_front
 
     # Loop 3: plate_pivot + front_rod e(tau) = wrist + e(eps) effector.
     effector = complex(g["effector_forward_mm"], g["effector_up_mm"])
     arm = abs(effector)
-    effector_pivot, loop3 = close_dyad("elbow plate-front rod-effector", plate_pivot, wrist, g["front_rod_mm"], arm)
+    effector_pivot, loop3 = close_dyad("elbow plate-front rod-effector", plate_pivot, wrist, g["front_rod_mm"], arm,
+                                          toggle_slack_mm)
     e_tilt = loop3.from_b * (effector.conjugate() / arm)
     tool_offset = complex(g["tool_forward_mm"], -g["tool_down_mm"])
     tool_plane = wrist + e_tilt * tool_offset
@@ -240,9 +257,9 @@ def solve(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike, right_de
 
 
 def tool_point(geometry: Geometry, base_deg: ArrayLike, left_deg: ArrayLike,
-               right_deg: ArrayLike) -> Array:
+               right_deg: ArrayLike, toggle_slack_mm: float = 0.0) -> Array:
     """Tool points (N, 3) in mm of the real mechanism for drive angles in degrees."""
-    return solve(geometry, base_deg, left_deg, right_deg).tool
+    return solve(geometry, base_deg, left_deg, right_deg, toggle_slack_mm=toggle_slack_mm).tool
 
 
 def drive_angles_for(geometry: Geometry, points_mm: ArrayLike, tol_mm: float = 1e-9,

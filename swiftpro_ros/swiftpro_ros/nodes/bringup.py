@@ -14,6 +14,9 @@ import threading
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 
+from swiftpro_ros.nodes.runner import hand_signals_to_rclpy, init_holding_signals
+from swiftpro_ros.processes import ending_within, signals_held
+
 
 def run(with_write: bool, with_state: bool) -> int:
     from swiftpro_ros.nodes import edge
@@ -21,25 +24,27 @@ def run(with_write: bool, with_state: bool) -> int:
     from swiftpro_ros.nodes.state_node import StateNode
     from swiftpro_ros.nodes.write_node import WriteNode
 
-    rclpy.init(args=sys.argv)
-    # rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down and wake the
-    # executor (ExternalShutdownException); a handler of our own would replace them.
+    init_holding_signals(sys.argv)
     nodes = []
     threads: list[threading.Thread] = []
     try:
-        driver_node = DriverNode()
-        nodes.append(driver_node)
-        if with_write:
-            nodes.append(WriteNode(driver_node.driver))
-        if with_state:
-            state_node = StateNode(driver_node.driver)
-            driver_node.on_model_change(state_node.publish_description)
-            nodes.append(state_node)
-        # One executor per node: a command topic wakes only the write node's executor (low latency),
-        # while the driver's blocking services (move_to waits for the motion) get their own threads.
-        executors = [MultiThreadedExecutor(num_threads=3)] + [SingleThreadedExecutor() for _ in nodes[1:]]
-        for executor, node in zip(executors, nodes):
-            executor.add_node(node)
+        with signals_held(raise_at_end=True):  # a signal while the nodes are made: their end once made
+            # One executor per node: a command topic wakes only the write node's executor (low
+            # latency), while the driver's blocking services (move_to waits for the motion) get
+            # their own threads.
+            executors = [MultiThreadedExecutor(num_threads=3)] + [SingleThreadedExecutor()
+                                                                    for _ in range(int(with_write) + int(with_state))]
+            driver_node = DriverNode()
+            nodes.append(driver_node)
+            if with_write:
+                nodes.append(WriteNode(driver_node.driver))
+            if with_state:
+                state_node = StateNode(driver_node.driver)
+                driver_node.on_model_change(state_node.publish_description)
+                nodes.append(state_node)
+            for executor, node in zip(executors, nodes):
+                executor.add_node(node)
+        hand_signals_to_rclpy()
         stop = threading.Event()
         threads = [threading.Thread(target=edge.spin, args=(e, n.get_logger(), stop), daemon=True)
                    for e, n in zip(executors[1:], nodes[1:])]
@@ -63,10 +68,17 @@ def run(with_write: bool, with_state: bool) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a signal shut the context down while the nodes were being made (rcl then refuses them)
+        if nodes:
+            nodes[0].link.close()
     finally:
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with ending_within(sys.argv[0].rsplit("/", 1)[-1]):
+            for node in reversed(nodes):
+                node.destroy_node()
+            rclpy.try_shutdown()
     return 0
 
 

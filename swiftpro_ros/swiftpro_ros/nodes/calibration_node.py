@@ -12,7 +12,6 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.identifiability import MAX_STD
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.recording import load_poses
 from swiftpro_calibration.setups import Setups
@@ -49,8 +48,6 @@ class CalibrationNode(Node):
                              "or comma-separated names (encoder_left, compliance, tilt, ...)")
         self.surfaces = declare(self, "surfaces", "", "surfaces file for data with contacts and template holes "
                                 "(YAML: blocks' heights, the seat; empty = every surface an unknown plane)")
-        self.max_std = declare(self, "max_std", MAX_STD, "hold fixed what the data knows only to worse than "
-                               "this, one sigma, mm or deg (0 = only the calibrability bound)", 0.0, 100.0)
         group = ReentrantCallbackGroup()
         self.set_parameters = self.create_client(SetParameters, f"{self.driver}/set_parameters", callback_group=group)
         self.get_recorder = self.create_client(GetParameters, f"{self.recorder}/get_parameters", callback_group=group)
@@ -96,7 +93,6 @@ class CalibrationNode(Node):
         fixed = tuple(name.strip() for name in self.fixed.split(",") if name.strip())
         try:
             options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust, fixed=fixed,
-                                 max_std=self.max_std or None,
                                  setups=Setups.load(self.surfaces) if self.surfaces else None)
             data = load_poses(dataset)
             done = calibrate(data, options, output, Mode(self.mode), None if self.folds < 0 else self.folds, self.plots_dir or None, dataset,

@@ -14,8 +14,9 @@ from trajectory_msgs.msg import JointTrajectory
 from swiftpro_msgs.msg import ButtonEvent, CartesianPath, TrajectoryProgress
 from swiftpro_ros.nodes import trajectory_action
 from swiftpro_msgs.srv import MoveTo, Probe
-from swiftpro_ros.driver.core import (APPROACH_DEG, DEFAULT_SPEED_MM_MIN, PROBE_DEPTH_MM, PROBE_SPEED_MM_MIN,
-                                      SwiftproDriver)
+from swiftpro_ros.driver.core import (APPROACH_DEG, DEFAULT_SPEED_MM_MIN, MAX_SPEED_MM_MIN, MIN_SPEED_MM_MIN,
+                                      MOVE_TIME_FACTOR, MOVE_TIME_MARGIN_S, PROBE_DEPTH_MM, PROBE_SPEED_MM_MIN,
+                                      STOP_REPLY_TIMEOUT_S, SwiftproDriver, check_speed)
 from swiftpro_ros.driver import trajectory
 from swiftpro_ros.driver.following import Follower, Outcome, Progress
 from swiftpro_ros.driver.model import ArmModel
@@ -40,8 +41,11 @@ class DriverNode(Node):
         in_flight = declare(self, "max_in_flight", 2, "commands sent before their replies arrive", 1, 4)
         self.speed = declare(self, "speed", DEFAULT_SPEED_MM_MIN,
                              "default average speed of the tool along a move, mm/min (sent as the "
-                             "firmware's joint-space F)", 1.0, 20000.0)
-        self.move_timeout = declare(self, "move_timeout", 60.0, "seconds a move may take before it fails", 1.0, 600.0)
+                             "firmware's joint-space F)", MIN_SPEED_MM_MIN, MAX_SPEED_MM_MIN)
+        move_timeout = declare(self, "move_timeout", 60.0,
+                               f"seconds a move may take at most: each is stopped and fails at its own "
+                               f"duration x{MOVE_TIME_FACTOR:g} + {MOVE_TIME_MARGIN_S:g} s (or its request's "
+                               "timeout), and one that could not end within this is refused", 10.0, 600.0)
         approach = declare(self, "approach_deg", APPROACH_DEG,
                            "with a calibration, every joint ends a move coming up by this much (deg), so the drives' "
                            "backlash is the same each time; 0 = straight in", 0.0, 5.0)
@@ -52,7 +56,7 @@ class DriverNode(Node):
         except SwiftproError as error:
             raise SystemExit(f"{name}: {error}") from None
         self.link = SerialLink(port, baud, max_in_flight=in_flight, retry_period_s=retry)
-        self.driver = SwiftproDriver(self.link, model, rate, self.move_timeout, approach)
+        self.driver = SwiftproDriver(self.link, model, rate, move_timeout, approach)
         self._model_callbacks: list = []
         self._motion = threading.Lock()  # one waited motion at a time (services run on several threads)
         self._diagnostics_threads: list[threading.Thread] = []
@@ -162,7 +166,15 @@ class DriverNode(Node):
                 value = parameter.value
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
                     return SetParametersResult(successful=False, reason=f"{parameter.name} must be a positive number")
-                setattr(self, parameter.name, float(value))
+                if parameter.name == "speed":
+                    try:
+                        check_speed(value)
+                    except SwiftproError as error:
+                        return SetParametersResult(successful=False, reason=str(error))
+                if parameter.name == "speed":
+                    self.speed = float(value)
+                else:  # the driver's own, the one its moves read
+                    self.driver.move_timeout_s = float(value)
             if parameter.name == "calibration_file":
                 try:
                     message = self.load_calibration(parameter.value)
@@ -220,7 +232,7 @@ class DriverNode(Node):
 
     def _stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.follower.stop()
-        return self._call(response, lambda: self.driver.stop().wait())
+        return self._call(response, lambda: self.driver.stop().wait(STOP_REPLY_TIMEOUT_S))
 
     # ---- trajectories ----
     def _on_joint_trajectory(self, msg: JointTrajectory) -> None:
@@ -287,8 +299,8 @@ class DriverNode(Node):
     def _move_to_alone(self, request: MoveTo.Request, response: MoveTo.Response) -> MoveTo.Response:
         speed = request.speed_mm_per_min or self.speed
         try:
-            self.driver.move_to(request.x, request.y, request.z, speed, wait=True,
-                                timeout_s=request.timeout_s or self.move_timeout)
+            self.driver.move_to(request.x, request.y, request.z, speed, wait=True, timeout_s=request.timeout_s or None,
+                                uncorrected=request.uncorrected)
             response.x, response.y, response.z = (float(v) for v in self.driver.reached_point())
             response.success, response.message = True, "motion finished"
         except (CommandError, SwiftproError, ValueError) as error:

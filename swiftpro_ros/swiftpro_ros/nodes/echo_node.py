@@ -8,6 +8,7 @@ from rclpy.node import Node
 
 from swiftpro_msgs.msg import SwiftproState
 from swiftpro_ros.arguments import split_ros_args
+from swiftpro_ros.processes import ending_within
 
 
 def format_state(msg: SwiftproState) -> str:
@@ -45,9 +46,14 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM through rclpy's handler
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # the signal's shutdown came between rclpy.ok() and the wait: the end all the same
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        with ending_within("swiftpro_echo"):
+            node.destroy_node()
+            rclpy.try_shutdown()
     return 0
 
 

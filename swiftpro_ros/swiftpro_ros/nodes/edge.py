@@ -23,6 +23,8 @@ def spin(executor: Executor, logger: Any, stop: threading.Event | None = None) -
         except ExternalShutdownException:  # Ctrl-C or SIGTERM shut the context down: the end
             return
         except Exception as error:  # the node's edge: anything else has been answered already
+            if not executor.context.ok():  # a callback caught by the shutdown: nobody is left to tell
+                return
             logger.error(f"a callback failed, the node carries on: {type(error).__name__}: {error}")
 
 

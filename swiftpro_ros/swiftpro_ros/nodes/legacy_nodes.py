@@ -67,7 +67,7 @@ class RvizNode(Node):
     def _on_state(self, msg: SwiftproState) -> None:
         b, l, r = (float(a) for a in firmware.ik(msg.x, msg.y, msg.z, self.mode))
         try:
-            solution = vector_loop.solve(self.geometry, b, l, r)
+            solution = vector_loop.solve(self.geometry, b, l, r, toggle_slack_mm=vector_loop.TOGGLE_SLACK_MM)
         except LoopClosureError as error:
             self.get_logger().warning(f"cannot show this state: {error}", throttle_duration_sec=5.0)
             return

@@ -60,7 +60,7 @@ class StateNode(Node):
         geometry = model.geometry
         b, l, r = model.joint_angles(state.base_deg, state.left_deg, state.right_deg)
         try:
-            solution = vector_loop.solve(geometry, b, l, r)
+            solution = vector_loop.solve(geometry, b, l, r, toggle_slack_mm=vector_loop.TOGGLE_SLACK_MM)
         except LoopClosureError as error:
             self.get_logger().warning(f"no joint states for this pose: {error}", throttle_duration_sec=5.0)
             return

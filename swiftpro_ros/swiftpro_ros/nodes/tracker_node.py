@@ -5,6 +5,7 @@ from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
+from swiftpro_ros.nodes.edge import quietly
 from swiftpro_ros.sim.tracker import LaserTracker
 
 TOPIC = "tracker/point"
@@ -35,4 +36,6 @@ class TrackerNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id
         msg.point.x, msg.point.y, msg.point.z = (float(v) / 1000.0 for v in measurement.point_mm)
-        self.publisher.publish(msg)
+        # Ctrl-C can shut the context down while this timer runs: then there is nobody to tell.
+        quietly(self.get_logger(), "publishing the tracker's point", lambda: self.publisher.publish(msg),
+                self.context.ok)

@@ -4,7 +4,7 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from swiftpro_msgs.msg import Angle4th, Position, Status
-from swiftpro_ros.driver.core import SwiftproDriver
+from swiftpro_ros.driver.core import DEFAULT_SPEED_MM_MIN, MAX_SPEED_MM_MIN, MIN_SPEED_MM_MIN, SwiftproDriver
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.nodes.params import declare
 
@@ -16,7 +16,8 @@ class WriteNode(Node):
     def __init__(self, driver: SwiftproDriver) -> None:
         super().__init__("swiftpro_write_node")
         self.driver = driver
-        self.speed = declare(self, "speed", 6000.0, "average tool speed of position_write_topic moves, mm/min", 1.0, 20000.0)
+        self.speed = declare(self, "speed", DEFAULT_SPEED_MM_MIN, "average tool speed of position_write_topic moves, mm/min",
+                             MIN_SPEED_MM_MIN, MAX_SPEED_MM_MIN)
         self.create_subscription(Position, "position_write_topic", self._position, 10)
         self.create_subscription(Angle4th, "angle4th_topic", self._angle4th, 10)
         self.create_subscription(Status, "swiftpro_status_topic", self._status, 10)

@@ -18,10 +18,16 @@ class Dialect:
     probe_code: str | None  # a query answered at once that shows what came before it (None: none)
     unsupported: frozenset[str]  # commands this firmware does not have (the host must not send them)
     degrees_per_feed_unit: float  # what one unit of F is, in joint degrees per minute
-    move_reply_means_done: bool  # a move's ok comes when the motion has ended
+    # What says the motion has ended: a command answered only then (3.x G2203), or None: the arm
+    # found at rest (4.x: a G0's ok leaves whenever the stepper idles, also for a moment mid-motion
+    # when the main loop starves its segment buffer: seen on the emulated 4.10.0 with @3 reports on).
+    end_of_motion_query: str | None
     boot_banner: str  # the line that says the board has (re)started
     rx_bytes: int  # the board's serial receive buffer: what may wait unread while a command runs
     reads_ahead: int = 0  # lines the board takes off the serial buffer into its own queue while moves run
+    # A G0 is a straight line of the tool, refused through the minimum radius, and holds the command
+    # loop until its last segment is queued (3.x); else one joint-space move (4.x).
+    straight_moves: bool = False
 
     def order_class(self, code: str) -> str:
         """Replies are in order within a class."""
@@ -37,13 +43,14 @@ class Dialect:
 
 
 MARLIN_3 = Dialect("3.x", split_classes=False, probe_code="M2200", unsupported=frozenset(),
-                   degrees_per_feed_unit=1.0, move_reply_means_done=False, boot_banner="start",
-                   rx_bytes=64)  # the Arduino core's ring; nothing reads it while a move waits
+                   degrees_per_feed_unit=1.0, end_of_motion_query="G2203", boot_banner="start",
+                   rx_bytes=64,  # the Arduino core's ring; nothing reads it while a move waits
+                   straight_moves=True)
 # 4.x: F is in planner units per minute, one unit being 80 joint degrees (settings: 6400 steps per
 # unit, 80 steps per degree); M2000, M2200 and G2203 answer E20; buttons are not reported.
 GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
                  unsupported=frozenset({"M2000", "M2200", "G2203", "M2213"}),
-                 degrees_per_feed_unit=80.0, move_reply_means_done=True, boot_banner="@1",
+                 degrees_per_feed_unit=80.0, end_of_motion_query=None, boot_banner="@1",
                  rx_bytes=128,  # serial.h RX_BUFFER_SIZE
                  # Lines go at once into the 20 slots of uarm_protocol.c's queue and each move into the
                  # planner; past its 17 free blocks mc_line waits and nothing more is read.

@@ -42,6 +42,7 @@ RESEND_BACKOFF_S = 0.02  # before the second send; doubles with each further one
 PROBE_AFTER_S = 0.25  # an unanswered command with nothing after it is probed after this long
 MAX_PROBES = 2  # a dozen bytes each: never enough to fill the firmware's receive buffer
 START_TIMEOUT_S = 15.0  # a freshly reset board answers within about 2 s (3.2.0: bootloader, swift_init)
+NO_ANSWER_SAID_EVERY_S = 5.0  # a board that does not answer is said this often: nobody waits unheard
 _REPLY_ID = re.compile(r"^\$(\d+)\b", re.ASCII)
 _EMPTY_REPLY = re.compile(r"^\$(\d+)$", re.ASCII)  # 4.x: a G-code error without a code
 _REPLY_INSIDE = re.compile(r"\$\d+ (?:ok|E\d+)\b", re.ASCII)
@@ -98,6 +99,10 @@ class PendingCommand:
 
     def done(self) -> bool:
         return self._done.is_set()
+
+    def wait_done(self, timeout: float) -> bool:
+        """Whether it has ended within ``timeout`` s (its outcome then says how)."""
+        return self._done.wait(timeout)
 
     def wait(self, timeout: float | None = None) -> Reply | None:
         limit = timeout if timeout is not None else self.timeout_s + 60.0
@@ -177,6 +182,7 @@ class SerialLink:
         self._connection_callbacks: list[Callable[[bool, str], None]] = []
         self._connect_hooks: list[Callable[[], None]] = []
         self._hooks_running = 0
+        self._boot_expected = False  # a start-up banner now would be the open's, not a restart
         self._hook_threads: list[threading.Thread] = []
         self.dialect: Dialect = MARLIN_3  # until the firmware says otherwise (set_dialect)
         self.stats = LinkStats()
@@ -238,6 +244,7 @@ class SerialLink:
             return False
         with self._lock:
             self._serial = port
+            self._boot_expected = True  # opening the port resets the board (DTR): its banner follows
             self._hooks_running += len(self._connect_hooks)  # before anything can see the port open
             self._connected.set()
         first = self.stats.reconnects == 0 and self.stats.disconnects == 0
@@ -278,7 +285,13 @@ class SerialLink:
     def _board_restarted(self) -> None:
         """The start-up banner: every command in flight is gone with the board's RAM, and the
         settings must be made again (unless the hooks are already at it: a port open resets)."""
-        log.warning("the arm's board restarted")
+        with self._lock:
+            expected, self._boot_expected = self._boot_expected, False  # the port's open resets the board once
+        if expected:
+            log.info("the arm's board started (opening its port resets it): its settings follow")
+        else:
+            log.warning("the arm's board restarted by itself (its reset button, or the power dipped): what was in "
+                        "flight fails, its settings are restored")
         with self._lock:
             self.stats.board_resets += 1
             self._untracked_unanswered = 0  # their replies went with the board's RAM
@@ -356,9 +369,13 @@ class SerialLink:
                 return command
             if urgent:
                 undone = set(command.spec.undoes) | {command.spec.kind}
-                for queued in [c for c in self._queue if c.spec.kind in undone]:
+                called_off = [c for c in self._queue if c.spec.kind in undone]
+                for queued in called_off:
                     self._forget(queued)
-                    self._finish(queued, Outcome.FAILED, f"called off before it was sent: {code} came first")
+                    self._finish(queued, Outcome.FAILED, f"called off before it was sent: {code} came first",
+                                 said=False)
+                if called_off:  # what the stop meant to do: one line, not one per move
+                    log.info("%s called off %d queued command(s)", code, len(called_off))
                 if self._serial is not None and self._fits(command):
                     self._transmit(command)
                 else:
@@ -405,9 +422,9 @@ class SerialLink:
     def wait_for_firmware(self, timeout_s: float | None = START_TIMEOUT_S) -> str:
         """The firmware's version (``P2203``), asked until the board answers: opening the port resets
         it, and what is sent while it boots is lost. ``None``: for as long as the port is open, saying
-        every ``START_TIMEOUT_S`` that it does not answer yet; else ``CommandError`` after the timeout."""
+        every ``NO_ANSWER_SAID_EVERY_S`` that it does not answer yet; else ``CommandError`` after the timeout."""
         start = time.monotonic()
-        warn_at = start + START_TIMEOUT_S
+        warn_at = start + NO_ANSWER_SAID_EVERY_S
         while True:
             try:
                 return self.request("P2203", 3.0).text_value()
@@ -416,7 +433,7 @@ class SerialLink:
                 if self._stop.is_set() or not self.connected or (timeout_s is not None and now - start > timeout_s):
                     raise
                 if now > warn_at:
-                    warn_at = now + START_TIMEOUT_S
+                    warn_at = now + NO_ANSWER_SAID_EVERY_S
                     log.warning("the arm on %s does not answer yet: %s", self.port, error.reason)
 
     def _write_loop(self) -> None:
@@ -743,7 +760,9 @@ class SerialLink:
             if self._fits(probe):
                 self._transmit(probe)
 
-    def _finish(self, command: PendingCommand, outcome: Outcome, reason: str, reply: Reply | None = None) -> None:
+    def _finish(self, command: PendingCommand, outcome: Outcome, reason: str, reply: Reply | None = None,
+                said: bool = True) -> None:
+        """End the command once; a rejection or failure is counted and (``said``) logged."""
         if command.done():
             return
         command.outcome, command.reason, command.reply = outcome, reason, reply
@@ -761,5 +780,6 @@ class SerialLink:
         else:
             self.stats.failed += 1
             self.stats.last_error = f"{command.line}: {reason}"
-            log.warning("%s failed: %s", command.line, reason)
+            if said:
+                log.warning("%s failed: %s", command.line, reason)
         command._done.set()

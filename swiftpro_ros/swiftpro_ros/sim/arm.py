@@ -259,6 +259,17 @@ class SimulatedArm:
             self._count_stop(self.now())
             return self._stop_count
 
+    def follow_motors(self, motor_deg: np.ndarray, enabled: tuple[bool, bool, bool]) -> None:
+        """The motors stand at ``motor_deg`` (B, L, R), driven by someone else's steps (an emulated
+        board's firmware), not this arm's own planner; a hand's displacement since stays on top."""
+        with self.lock:
+            motor_deg = np.asarray(motor_deg, dtype=float)
+            moved = np.sign(motor_deg - self._firmware_angles(self.now()))
+            self._last_direction = np.where(moved != 0, moved, self._last_direction)
+            self._queue.clear()
+            self._rest = motor_deg
+            self.motors_on[:3] = list(enabled)
+
     def is_moving(self) -> bool:
         with self.lock:
             t = self.now()

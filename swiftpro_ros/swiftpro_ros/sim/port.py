@@ -69,6 +69,40 @@ class PortStats:
     lines_dropped_by_stop: int = 0  # queued commands a quick stop threw away
 
 
+def check_link(link_path: Path | None) -> None:
+    """``SimulatorError`` when the link cannot be ours: its folder is missing, or it is another live
+    simulator's link or a file of some other kind."""
+    if not link_path:
+        return
+    if not link_path.parent.is_dir():
+        raise SimulatorError(f"no folder {link_path.parent} for the link {link_path}")
+    if link_path.is_symlink() and link_path.exists():
+        raise SimulatorError(f"{link_path} is the link of a port that is open ({os.readlink(link_path)}): another "
+                             "simulator? Choose another --link (or remove it if none runs)")
+    if link_path.exists() and not link_path.is_symlink():
+        raise SimulatorError(f"{link_path} exists and is no link: not replaced")
+
+
+def open_pty(link_path: Path | None) -> tuple[int, str]:
+    """A raw pty's master and its device's path, linked from ``link_path`` (atomically)."""
+    master, slave = pty.openpty()
+    tty.setraw(slave)  # a serial line: no echo, no line editing, no CR/LF translation
+    device_path = os.ttyname(slave)
+    os.close(slave)  # held only by the client, so that its open and close can be seen (POLLHUP)
+    if link_path:
+        tmp = link_path.with_name(f".{link_path.name}.tmp")
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(device_path)
+        os.replace(tmp, link_path)
+    return master, device_path
+
+
+def remove_link(link_path: Path | None, device_path: str) -> None:
+    """Our link only: another simulator may have taken the name since."""
+    if link_path and link_path.is_symlink() and os.readlink(link_path) == device_path:
+        link_path.unlink()
+
+
 class SimulatedPort:
     """Serves a ``SimulatedArm`` running ``firmware`` on a pty; ``device_path`` is what a client opens."""
 
@@ -110,15 +144,7 @@ class SimulatedPort:
     def start(self) -> str:
         """Open the pty (and make the link); ``SimulatorError`` when the link cannot be ours: its
         folder is missing, or it is another live simulator's link or a file of some other kind."""
-        if self.link_path:
-            if not self.link_path.parent.is_dir():
-                raise SimulatorError(f"no folder {self.link_path.parent} for the link {self.link_path}")
-            if self.link_path.is_symlink() and self.link_path.exists():
-                raise SimulatorError(f"{self.link_path} is the link of a port that is open "
-                                     f"({os.readlink(self.link_path)}): another simulator? Choose another --link (or "
-                                     "remove it if none runs)")
-            if self.link_path.exists() and not self.link_path.is_symlink():
-                raise SimulatorError(f"{self.link_path} exists and is no link: not replaced")
+        check_link(self.link_path)
         self._open_port()
         for target, name in ((self._read_loop, "sim-rx"), (self._firmware_loop, "sim-firmware"),
                              (self._report_loop, "sim-reports")):
@@ -137,9 +163,12 @@ class SimulatedPort:
         self._remove_link()
 
     def _remove_link(self) -> None:
-        """Our link only: another simulator may have taken the name since."""
-        if self.link_path and self.link_path.is_symlink() and os.readlink(self.link_path) == self.device_path:
-            self.link_path.unlink()
+        remove_link(self.link_path, self.device_path)
+
+    def summary(self) -> str:
+        st = self.stats
+        return (f"{st.lines_received} lines received, {st.bytes_dropped} bytes dropped (receive buffer full), "
+                f"{st.lines_sent} lines sent")
 
     def wait_started(self, timeout_s: float) -> None:
         """Block until a client has opened the port and the firmware has booted."""
@@ -154,16 +183,7 @@ class SimulatedPort:
         self.stop()
 
     def _open_port(self) -> None:
-        master, slave = pty.openpty()
-        tty.setraw(slave)  # a serial line: no echo, no line editing, no CR/LF translation
-        self.device_path = os.ttyname(slave)
-        os.close(slave)  # held only by the client, so that its open and close can be seen (POLLHUP)
-        self._master = master
-        if self.link_path:
-            tmp = self.link_path.with_name(f".{self.link_path.name}.tmp")
-            tmp.unlink(missing_ok=True)
-            tmp.symlink_to(self.device_path)
-            os.replace(tmp, self.link_path)
+        self._master, self.device_path = open_pty(self.link_path)
 
     def _close_port(self) -> None:
         self._connected.clear()

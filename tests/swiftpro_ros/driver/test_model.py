@@ -70,3 +70,15 @@ def test_the_model_says_when_a_target_lies_beyond_its_calibration_s_sampled_regi
 def test_a_calibration_file_whose_region_is_none_is_refused(tmp_path):
     with pytest.raises(GeometryFileError, match="sampled_region"):
         ArmModel.from_file(Mode.NORMAL, region_file(tmp_path, {"left_deg": [10.0, 20.0]}))
+
+
+def test_a_target_whose_firmware_point_the_firmware_would_refuse_is_refused_before_sending():
+    """A planned pose at the minimum radius (plan row 3 of the quick start's plan): the firmware
+    takes its own point, but the calibrated angles for the same tool point (L up by about a degree)
+    put the point sent inside the radius, where 3.2.0 answers E22."""
+    target = np.ravel(firmware.fk(142.4022, 129.6411, 9.4522))
+    assert int(firmware.reach(*target)) == firmware.Reach.OK
+    model = ArmModel(Mode.NORMAL, perturbed_geometry(7))
+    with pytest.raises(UnreachableError, match="firmware's point .* inside the minimum radius"):
+        model.firmware_target(*target)
+    assert ArmModel(Mode.NORMAL).firmware_target(*target) == pytest.approx(target)  # uncorrected: as it is

@@ -8,7 +8,8 @@ from swiftpro_ros.driver.trajectory import (DRIVEN_JOINTS, SAMPLE_PERIOD_S, Time
                                             check_times, drive_angles, joint_order, joint_path)
 from swiftpro_ros.driver.trajectory import urdf_values as joint_values
 from swiftpro_ros.errors import TrajectoryError
-from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop
+from swiftpro_ros.kinematics.corrections import Corrections
 from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
 from swiftpro_ros.sim.truth import perturbed_geometry
 
@@ -112,3 +113,27 @@ def test_deviation_is_the_distance_to_the_path_and_lateness_the_time_behind_it()
     # At t = 1 s the tool is where the path was at 0.9 s: 0.1 s late.
     assert path.lateness(1.0, path.point_at(0.9)) == pytest.approx(0.1, abs=0.006)
     assert path.lateness(1.0, path.point_at(1.2)) == pytest.approx(-0.2, abs=0.006)
+
+
+@pytest.mark.parametrize("kinematics", [firmware, firmware_v4], ids=["3.x", "4.x"])
+def test_a_calibrated_path_s_samples_are_close_enough_for_the_firmware_s_own_interpolation(kinematics):
+    """Between two sent points 3.x goes straight in its own frame, 4.x straight in joint space: the
+    tool's path between them, by the calibrated model, stays on the desired path within 0.02 mm
+    (a 60 mm circle at 50 mm/s; the calibration bends the firmware's frame by less than a um there),
+    so a calibrated arm follows a path as closely as an uncalibrated one."""
+    corrections = Corrections({"left_encoder_sin_deg": 0.6, "right_encoder_cos_deg": 0.9, "base_encoder_cos_deg": 0.15,
+                               "tilt_x_deg": -0.05, "tilt_y_deg": 0.09})
+    model = ArmModel(calibration=perturbed_geometry(7), corrections=corrections, kinematics=kinematics)
+    t = np.linspace(0.0, 2 * np.pi * 60.0 / 50.0, 400)
+    a = 50.0 * t / 60.0
+    points = np.stack([200.0 + 60.0 * np.cos(a), 60.0 * np.sin(a), np.full_like(a, 100.0)], axis=1)
+    path = cartesian_path(model, points, t, points[0])
+    worst = 0.0
+    for start, end in zip(path.sent[:-1], path.sent[1:]):
+        for u in (0.25, 0.5, 0.75):
+            if kinematics is firmware:
+                angles = np.ravel(kinematics.ik(*(start + u * (end - start)), model.mode))
+            else:
+                angles = (1 - u) * np.ravel(kinematics.ik(*start, model.mode)) + u * np.ravel(kinematics.ik(*end, model.mode))
+            worst = max(worst, path.deviation(model.tool_point(*angles)))
+    assert worst < 0.02

@@ -131,6 +131,21 @@ def test_fully_stretched_dyad_is_reported_singular():
     assert info.value.poses == [0]
 
 
+def test_pivots_a_little_past_the_toggle_put_the_links_straight_when_a_slack_is_given():
+    a, b = np.array([0.0 + 0j, 0.0 + 0j]), np.array([100.1 + 0j, 100.3 + 0j])  # 0.1 and 0.3 mm past 60 + 40
+    with pytest.raises(LoopClosureError, match="cannot close for 2 pose"):
+        vector_loop.close_dyad("test", a, b, 60.0, 40.0)
+    with pytest.raises(LoopClosureError, match=r"cannot close for 1 pose\(s\) \(first: pose 1\)"):
+        vector_loop.close_dyad("test", a, b, 60.0, 40.0, toggle_slack_mm=0.25)
+    joint, _ = vector_loop.close_dyad("test", a[:1], b[:1], 60.0, 40.0, toggle_slack_mm=0.25)
+    assert joint[0] == pytest.approx(60.0 + 0j)  # straight along A -> B, as far as link A reaches
+
+
+def test_the_slack_is_for_reporting_poses_never_for_derivatives():
+    with pytest.raises(ValueError, match="no derivatives"):
+        vector_loop.solve(Geometry.nominal(), 90.0, 40.0, 40.0, derivatives=True, toggle_slack_mm=0.25)
+
+
 def test_dyad_adjoint_is_the_transpose_of_its_implicit_derivative():
     # dX = M^-1 (d lengths) for fixed pivots: the adjoint must give x_bar . dX for any x_bar.
     a, b = np.array([0.0 + 0j]), np.array([70.0 + 10j])

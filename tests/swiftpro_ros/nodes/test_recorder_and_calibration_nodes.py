@@ -102,7 +102,7 @@ def test_calibrate_service_fits_writes_the_file_and_reports(tmp_path):
     calibrated = Geometry.load(tmp_path / "cal.yaml")
     assert [calibrated[name] for name in response.parameter_names] == pytest.approx(list(response.values), abs=1e-12)
     assert response.calibrability == pytest.approx(
-        scaled_calibrability(calibrated, angles, list(response.parameter_names)), rel=1e-6)
+        scaled_calibrability(calibrated, angles, list(response.parameter_names), prior=True), rel=1e-6)
     assert not bad.success and "cannot read" in bad.message
     assert not (tmp_path / "no.yaml").exists()
 
@@ -118,7 +118,7 @@ def test_calibrate_service_chooses_terms_for_a_realistic_arm_by_default(tmp_path
     corrections = Corrections.load(tmp_path / "cal.yaml")
     assert corrections.any and {n for n in response.parameter_names if n in CORRECTION_NAMES} == set(corrections.values)
     assert response.calibrability == pytest.approx(scaled_calibrability(
-        Geometry.load(tmp_path / "cal.yaml"), angles, list(response.parameter_names), corrections), rel=1e-6)
+        Geometry.load(tmp_path / "cal.yaml"), angles, list(response.parameter_names), corrections, prior=True), rel=1e-6)
 
 
 def test_a_request_without_a_dataset_calibrates_the_recorders_last_recording(tmp_path, monkeypatch):

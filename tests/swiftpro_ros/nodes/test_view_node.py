@@ -74,6 +74,23 @@ def screenshot(port: int, path) -> np.ndarray:
     return matplotlib.image.imread(path)[:, :, :3]
 
 
+def changed_pixels(a: np.ndarray, b: np.ndarray) -> float:
+    """The share of pixels that differ visibly between two pictures."""
+    return float(np.mean(np.any(np.abs(a - b) > 0.1, axis=2)))
+
+
+def settled_screenshot(port: int, path, tries: int = 4) -> np.ndarray:
+    """A screenshot the page draws again alike: a page load under load may catch the scene before
+    its data came; a picture drawn twice the same is the page's own."""
+    shot = screenshot(port, path)
+    for attempt in range(1, tries):
+        again = screenshot(port, path.with_name(f"{path.stem}-{attempt}.png"))
+        if changed_pixels(shot, again) < 0.001:
+            return again
+        shot = again
+    raise AssertionError(f"the page drew a different picture each of {tries} times")
+
+
 def test_the_drawn_tool_point_follows_a_move_and_the_target_is_shown(rig):
     arm, node, executor, scene, _, _ = rig
     reached = move(node, executor, 240.0, -60.0, 120.0)
@@ -91,16 +108,14 @@ def test_a_browser_draws_the_arm_and_the_picture_changes_when_it_moves(rig):
     arm, node, executor, scene, web, tmp = rig
     move(node, executor, 250.0, 0.0, 150.0)
     spin_until(executor, lambda: np.linalg.norm(scene.tool_m * 1000.0 - [250.0, 0.0, 150.0]) < 2.0, 20.0, "drawn")
-    first = screenshot(web, tmp / "before.png")
+    first = settled_screenshot(web, tmp / "before.png")
     # The arm is drawn: well away from the page's white, grey and grid, dark parts of the base.
     assert np.mean(np.all(first < 0.3, axis=2)) > 0.005
     move(node, executor, 150.0, 170.0, 20.0)
     spin_until(executor, lambda: np.linalg.norm(scene.tool_m * 1000.0 - [150.0, 170.0, 20.0]) < 2.0, 20.0, "drawn")
-    second = screenshot(web, tmp / "after.png")
-    changed = np.any(np.abs(first - second) > 0.1, axis=2)
-    assert changed.mean() > 0.005  # the arm's pixels moved
-    third = screenshot(web, tmp / "again.png")
-    assert np.mean(np.any(np.abs(second - third) > 0.1, axis=2)) < changed.mean() / 5  # and not by chance
+    second = settled_screenshot(web, tmp / "after.png")
+    # The arm's pixels moved (each picture settled: drawn twice alike, so not a chance of rendering).
+    assert changed_pixels(first, second) > 0.005
 
 
 def test_several_arms_are_drawn_each_from_its_namespace(rig):

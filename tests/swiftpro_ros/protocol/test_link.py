@@ -154,3 +154,23 @@ def test_only_moves_are_sent_without_an_id_and_never_to_3x(link):
     link.set_dialect(dialect_for("3.2.0"))
     with pytest.raises(ValueError, match="loses lines sent without flow control"):
         link.send_untracked("G0", X=200, Y=0, Z=150, F=6000)
+
+
+def test_the_boot_after_opening_the_port_is_said_as_such_and_a_restart_later_as_a_warning(sim, caplog):
+    import logging
+
+    caplog.set_level(logging.INFO, logger="swiftpro_ros.link")
+    link = SerialLink(str(sim.link_path), retry_period_s=0.1)
+    try:
+        assert link.open(wait_s=3.0)
+        link.wait_for_firmware(10.0)
+        wait_for(lambda: link.stats.board_resets == 1, 5.0, "the open's boot banner")
+        said = [(r.levelno, r.getMessage()) for r in caplog.records if r.getMessage().startswith("the arm's board")]
+        assert said == [(logging.INFO, "the arm's board started (opening its port resets it): its settings follow")]
+        caplog.clear()
+        sim.reset_board()  # the reset button, or the power dipped
+        wait_for(lambda: link.stats.board_resets == 2, 5.0, "the restart's banner")
+        said = [(r.levelno, r.getMessage()) for r in caplog.records if r.getMessage().startswith("the arm's board")]
+        assert len(said) == 1 and said[0][0] == logging.WARNING and "restarted by itself" in said[0][1]
+    finally:
+        link.close()

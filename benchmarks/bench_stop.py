@@ -1,0 +1,100 @@
+"""How fast a quick stop ends the motion, on both firmwares: moves at the slowest to the fastest
+speed, a probe's descent and a followed trajectory, on the simulated arm in real time with every
+byte taking its line time. Measured from the driver's stop() (what the stop service calls) to the
+simulated joints standing still, and to the waiting caller's answer. Printed, not asserted."""
+from __future__ import annotations
+
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from swiftpro_ros.command import circle_path
+from swiftpro_ros.driver import trajectory
+from swiftpro_ros.driver.core import MIN_SPEED_MM_MIN, STOP_WITHIN_S, SwiftproDriver
+from swiftpro_ros.driver.following import Follower
+from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.port import SimulatedPort
+
+RUNS = 3
+START = (200.0, -100.0, 120.0)
+
+
+def timed_stop(arm: SimulatedArm, driver: SwiftproDriver, start_motion, answered: threading.Event) -> tuple[float, float]:
+    """(s to the joints standing, s to the caller's answer) for a stop 0.5-1 s into the motion."""
+    start_motion()
+    deadline = time.monotonic() + 10.0
+    while not arm.is_moving() and time.monotonic() < deadline:
+        time.sleep(0.002)
+    time.sleep(0.5 + 0.5 * np.random.default_rng().random())
+    t0 = time.monotonic()
+    driver.stop()
+    while arm.is_moving() and time.monotonic() - t0 < 10.0:
+        time.sleep(0.001)
+    stood = time.monotonic() - t0
+    answered.wait(10.0)
+    return stood, answered_at[0] - t0
+
+
+answered_at = [0.0]
+
+
+def in_thread(work) -> tuple[callable, threading.Event]:
+    done = threading.Event()
+
+    def run() -> None:
+        try:
+            work()
+        except Exception:  # noqa: BLE001 - the stop's own answer is expected
+            pass
+        answered_at[0] = time.monotonic()
+        done.set()
+    return (lambda: threading.Thread(target=run, daemon=True).start()), done
+
+
+def main() -> None:
+    print(f"quick stop: from stop() to the joints standing / to the waiting caller's answer, worst of {RUNS} "
+          f"(promise {STOP_WITHIN_S:g} s)")
+    for version in ("3.2.0", "4.10.0"):
+        folder = Path(tempfile.mkdtemp())
+        arm = SimulatedArm(time_scale=1.0)
+        port = SimulatedPort(arm, folder / "tty", line_timing=True, firmware=version)
+        port.start()
+        link = SerialLink(str(port.link_path), retry_period_s=0.1)
+        driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=50.0)
+        follower = Follower(driver)
+        link.open(wait_s=3.0)
+        driver.wait_ready(15.0)
+        try:
+            cases = [(f"move at {s:g} mm/min", lambda s=s: driver.move_to(
+                200.0, START[1] + min(s / 60.0 * 10.0, 200.0), 120.0, speed_mm_min=s, wait=True))
+                for s in (MIN_SPEED_MM_MIN, 600.0, 6000.0, 20000.0)]
+            cases.append(("probe descent at 200 mm/min", lambda: driver.probe(215.0, 40.0, 60.0, 40.0, 200.0)))
+
+            def circle() -> None:
+                times, points = circle_path((200.0, -40.0, 120.0), 60.0, 50.0, 2.0)
+                job = follower.follow(trajectory.cartesian_path(driver.model, points, times, points[0]))
+                job.wait(30.0)
+            cases.append(("circle at 50 mm/s", circle))
+            for name, work in cases:
+                results = []
+                for _ in range(RUNS):
+                    first = (260.0, -40.0, 120.0) if name.startswith("circle") else \
+                        (215.0, 40.0, 60.0) if name.startswith("probe") else START
+                    driver.move_to(*first, wait=True, speed_mm_min=20000.0)
+                    start_motion, done = in_thread(work)
+                    results.append(timed_stop(arm, driver, start_motion, done))
+                stood, answer = np.max(results, axis=0)
+                print(f"  {version} {name}: stands after {stood * 1000:.0f} ms, answered after {answer * 1000:.0f} ms")
+        finally:
+            link.close()
+            port.stop()
+
+
+if __name__ == "__main__":
+    main()

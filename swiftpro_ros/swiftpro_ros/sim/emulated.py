@@ -1,0 +1,236 @@
+"""The maker's firmware itself on an emulated board (``sim/board.py``), moving the simulated body.
+
+``EmulatedPort`` serves a pty as ``SimulatedPort`` does, but behind it runs a real firmware image
+on an emulated ATmega2560, paced to the wall clock (``time_scale`` times as fast): its UART0 is the
+pty, its steppers' steps move ``SimulatedArm``'s body (its imperfect truth, unmodelled errors,
+scene and tip switch, hand moves), the body's joints are what its angle sensors read, and the
+body's power, tip switch and buttons are its input pins. A client's open of the pty resets the
+board, as DTR does on the arm's USB port.
+
+Where the emulation differs from the chip, and why, is listed in docs/board.md.
+"""
+from __future__ import annotations
+
+import errno
+import os
+import select
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from swiftpro_ros.errors import SimulatorError
+from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm
+from swiftpro_ros.sim.board import CLOCK_HZ, Board, float_bytes, image_path
+from swiftpro_ros.sim.port import check_link, open_pty, remove_link
+
+CHUNK_S = 0.002  # the board runs in slices this long (emulated time), between exchanges with the body
+BEHIND_S = 0.25  # the board lagging the wall clock by more than this is counted, and said
+LAG_SAID_EVERY_S = 10.0
+BUTTON_CLICK_S, BUTTON_LONG_S = 0.2, 1.5
+
+# What each firmware takes for its sensors' reference: the angle (B, L, R, degrees) at the count
+# stored in its EEPROM (3.2.0 uArmCalibration.cpp set A; 4.10.0 uarm_angle.c "point B"), and its
+# motors' steps per degree (3.2.0 Configuration.h 320; 4.10.0 uarm_coord_convert.h 80).
+REFERENCE_DEG = {"3.2.0": (90.0, 33.154915, 90.231049), "4.10.0": (90.0, 32.758930, 88.980537)}
+STEPS_PER_DEG = {"3.2.0": 320.0, "4.10.0": 80.0}
+REFERENCE_COUNT = 2048  # stored for every sensor: counts never wrap over the joints' ranges
+# Internal EEPROM (both firmwares): the references (three int16, B L R), the work mode, and the
+# end-effector's height and front offsets (floats; 4.10.0 takes blank ones as NaN: every move E22).
+EEPROM_REFERENCES, EEPROM_MODE, EEPROM_HEIGHT, EEPROM_FRONT = 800, 900, 910, 920
+HEIGHT_OFFSET_MM, FRONT_OFFSET_MM = 74.55, 56.65
+POWER_MV = 5000  # A5 through its divider from the 12 V supply: far above the 100-count threshold
+PUMP_FEEDBACK_MV = 0
+
+
+def wrist_pot_mv(angle_deg: float) -> int:
+    """The wrist servo's potentiometer on A3 (3.2.0 maps 98..460 counts to 0..180 degrees)."""
+    counts = 98.0 + angle_deg * (460.0 - 98.0) / 180.0
+    return int(round(counts * 5000.0 / 1023.0))
+
+
+class EmulatedPort:
+    """Serves ``arm``'s body run by the maker's ``firmware`` image on a pty; ``device_path`` is
+    what a client opens (``link_path``, when given, links to it)."""
+
+    def __init__(self, arm: SimulatedArm, link_path: str | os.PathLike[str] | None = None,
+                 firmware: str = "3.2.0", time_scale: float = 1.0, image: str | os.PathLike[str] | None = None) -> None:
+        if firmware not in STEPS_PER_DEG:
+            raise SimulatorError(f"no emulated board for firmware {firmware} (known: {', '.join(STEPS_PER_DEG)})")
+        if time_scale <= 0:
+            raise SimulatorError("time_scale must be positive")
+        self.arm = arm
+        self.firmware = firmware
+        self.time_scale = time_scale
+        self.image = Path(image) if image else image_path(firmware)
+        self.link_path = Path(link_path) if link_path else None
+        self.device_path = ""
+        self.board: Board | None = None
+        self.resets = 0
+        self.behind_s = 0.0  # the largest lag behind the wall clock seen
+        self.lags = 0  # times the board fell more than BEHIND_S behind
+        self._master = -1
+        self._connected = False
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._steps_at_zero = np.zeros(3)  # the steps counted when the motors stood at _motor_zero
+        self._motor_zero = np.zeros(3)
+        self._buttons: list[tuple[str, int, float]] = []  # (port, bit, release at board time)
+        self.started = threading.Event()  # the board runs
+        self._board_seconds = 0.0
+        self._lag_said_at = -1e9
+        self.say = lambda line: print(line, file=sys.stderr, flush=True)  # where falling behind is said
+
+    # ---- life cycle ----
+    def start(self) -> str:
+        check_link(self.link_path)
+        if not self.image.exists():
+            raise SimulatorError(f"no firmware image {self.image}")
+        self.board = Board(self.image)
+        self._power_up()
+        self._master, self.device_path = open_pty(self.link_path)
+        self._thread = threading.Thread(target=self._run, name="emulated-board", daemon=True)
+        self._thread.start()
+        return self.device_path
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        if self._master >= 0:
+            os.close(self._master)
+            self._master = -1
+        remove_link(self.link_path, self.device_path)
+        if self.board is not None:
+            self._board_seconds = self.board.seconds
+            self.board.close()
+            self.board = None
+
+    def __enter__(self) -> EmulatedPort:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def summary(self) -> str:
+        board_s = self.board.seconds if self.board is not None else self._board_seconds
+        return (f"{self.resets} board resets, {board_s:.1f} s of board time; fell more than {BEHIND_S:g} s behind "
+                f"the wall clock {self.lags} times (at most {self.behind_s:.2f} s)")
+
+    def wait_started(self, timeout_s: float) -> None:
+        if not self.started.wait(timeout_s):
+            raise TimeoutError(f"the emulated board did not start within {timeout_s} s")
+
+    # ---- the board's world ----
+    def _power_up(self) -> None:
+        board = self.board
+        board.write_eeprom(EEPROM_REFERENCES, np.array([REFERENCE_COUNT] * 3, dtype="<u2").tobytes())
+        board.write_eeprom(EEPROM_MODE, bytes([0]))
+        board.write_eeprom(EEPROM_HEIGHT, float_bytes(HEIGHT_OFFSET_MM))
+        board.write_eeprom(EEPROM_FRONT, float_bytes(FRONT_OFFSET_MM))
+        board.set_pin("E", 2, False)  # no Bluetooth connection (else 3.2.0 moves its port to Serial1)
+        board.set_pin("B", 5, True)  # the switch on D11: pump mode, no Bluetooth
+        for bit in range(2, 7):  # hardware version V3.3.0 (PJ2..PJ6 low)
+            board.set_pin("J", bit, False)
+        board.set_adc_mv(9, PUMP_FEEDBACK_MV)
+        self._motor_zero = self.arm.physical_angles()
+        self._steps_at_zero = np.array(board.steps(), dtype=float)
+        self._exchange()
+
+    def counts(self) -> tuple[int, int, int]:
+        """What the three sensors read: the body's joints (with the encoders' own error) as 12-bit
+        counts about the firmware's reference."""
+        with self.arm.lock:
+            joint = self.arm.joint_angles()
+            reading = joint + self.arm.errors.encoder_error_deg(joint) if self.arm.errors.any else joint
+        reference = np.array(REFERENCE_DEG[self.firmware])
+        counts = np.round((reading - reference) / ENCODER_STEP_DEG) + REFERENCE_COUNT
+        return int(counts[0]), int(counts[1]), int(counts[2])
+
+    def press(self, button: Button, long: bool = False) -> None:
+        """A base button pressed for a click or a long press (menu PE7, play PE6; low while pressed)."""
+        bit = 7 if button == Button.MENU else 6
+        release = self.board.seconds + (BUTTON_LONG_S if long else BUTTON_CLICK_S)
+        self._buttons.append(("E", bit, release))
+
+    def _exchange(self) -> None:
+        """Between two slices: the steps move the body, the body sets the sensors and the inputs."""
+        board, arm = self.board, self.arm
+        steps = np.array(board.steps(), dtype=float) - self._steps_at_zero
+        arm.follow_motors(self._motor_zero + steps / STEPS_PER_DEG[self.firmware], board.enabled())
+        board.set_counts(self.counts())
+        board.set_adc_mv(5, POWER_MV if arm.power else 0)
+        board.set_adc_mv(3, wrist_pot_mv(arm.wrist_pot_deg))
+        board.set_pin("G", 3, not arm.tip_switch)  # low: pressed
+        for button, long in arm.take_button_events():
+            self.press(button, long)
+        now = board.seconds
+        held = {(port, bit) for port, bit, release in self._buttons if release > now}
+        self._buttons = [b for b in self._buttons if b[2] > now]
+        for bit in (6, 7):
+            board.set_pin("E", bit, ("E", bit) not in held)
+
+    def _reset(self) -> None:
+        """The reset line pulled (DTR at a port open): the firmware boots again; the body stays."""
+        self.resets += 1
+        self.board.reset()
+        self._motor_zero = self.arm.physical_angles()
+        self._steps_at_zero = np.array(self.board.steps(), dtype=float)
+
+    # ---- the loop ----
+    def _run(self) -> None:
+        board = self.board
+        cycles = int(CHUNK_S * CLOCK_HZ)
+        poller = select.poll()
+        poller.register(self._master, select.POLLIN)
+        wall0, board0 = time.monotonic(), board.seconds
+        self.started.set()
+        while not self._stop.is_set():
+            ahead = (board.seconds - board0) / self.time_scale - (time.monotonic() - wall0)
+            if ahead > 0.002:
+                time.sleep(ahead - 0.001)
+            elif -ahead > BEHIND_S:
+                self.lags += 1
+                self.behind_s = max(self.behind_s, -ahead)
+                if time.monotonic() - self._lag_said_at > LAG_SAID_EVERY_S:
+                    self._lag_said_at = time.monotonic()
+                    self.say(f"emulated board: {-ahead:.2f} s behind the wall clock (this machine cannot keep it at "
+                             f"time scale {self.time_scale:g}); its own time runs on from here")
+                wall0, board0 = time.monotonic(), board.seconds  # said; pace on from here
+            self._serve_pty(poller)
+            board.run(cycles)
+            out = board.take_output()
+            if out and self._connected:
+                self._write(out)
+            self._exchange()
+
+    def _serve_pty(self, poller: select.poll) -> None:
+        try:
+            events = poller.poll(0)
+        except OSError:
+            return
+        if any(flags & select.POLLHUP for _, flags in events):
+            self._connected = False  # the client closed the port
+            return
+        if not self._connected:
+            self._connected = True  # a client opened the port: DTR resets the board
+            self._reset()
+        if not events or self.board.input_pending > 256:
+            return
+        try:
+            data = os.read(self._master, 256)
+        except OSError as error:
+            if error.errno in (errno.EBADF, errno.EIO, errno.EAGAIN):
+                return
+            raise
+        self.board.give_input(data)
+
+    def _write(self, data: bytes) -> None:
+        try:
+            os.write(self._master, data)
+        except OSError as error:
+            if error.errno not in (errno.EIO, errno.EBADF, errno.EAGAIN):
+                raise

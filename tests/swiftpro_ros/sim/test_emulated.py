@@ -1,0 +1,181 @@
+"""The maker's firmware itself (3.2.0 built from its tag, the released 4.10.0) on the emulated board,
+moving the simulated body: it boots, reads the body's joints through its angle sensors, moves the
+body by its own steps, and the driver drives it. Skipped, with one line, where simavr or the images
+are missing (``sim/board.py``)."""
+from __future__ import annotations
+
+import re
+import time
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+import serial
+
+from swiftpro_ros.driver.core import SwiftproDriver
+from swiftpro_ros.driver.model import ArmModel
+from swiftpro_ros.kinematics import firmware as firmware_v3
+from swiftpro_ros.kinematics import firmware_v4
+from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.sim import board
+from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.emulated import EmulatedPort
+
+MISSING = board.missing()
+pytestmark = pytest.mark.skipif(bool(MISSING), reason=MISSING)
+FIRMWARES = ["3.2.0", "4.10.0"]
+START_TEXT = {"3.2.0": ("Marlin 1.1.0-RC7", "@5 V1"), "4.10.0": ("soft ver : V4.10.0", "@1")}
+ANGLES = re.compile(r"B(-?[\d.]+) L(-?[\d.]+) R(-?[\d.]+)")
+
+
+class Wire:
+    """The client's side of the emulated board's port: what came, and waits with timeouts."""
+
+    def __init__(self, path: str) -> None:
+        self.serial = serial.Serial(path, 115200, timeout=0.05)
+        self.text = ""
+
+    def until(self, pattern: str, timeout_s: float) -> re.Match:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            found = re.search(pattern, self.text)
+            if found:
+                return found
+            if time.monotonic() > deadline:
+                raise AssertionError(f"no {pattern!r} within {timeout_s} s; the port said: {self.text[-400:]!r}")
+            self.text += self.serial.read(4096).decode(errors="replace")
+
+    def ask(self, number: int, command: str, timeout_s: float = 20.0) -> str:
+        """Send ``#n command`` and return its reply line (``$n ...``)."""
+        self.serial.write(f"#{number} {command}\n".encode())
+        return self.until(rf"\${number} ([^\r\n]*)\r?\n", timeout_s).group(1)
+
+    def close(self) -> None:
+        self.serial.close()
+
+
+@contextmanager
+def emulated(tmp_path, firmware: str, arm: SimulatedArm | None = None):
+    arm = arm or SimulatedArm()
+    with EmulatedPort(arm, tmp_path / f"tty-{firmware}", firmware=firmware) as port:
+        port.say = lambda line: None  # a loaded machine lags the wall clock; counted in port.lags
+        wire = Wire(str(port.link_path))
+        try:
+            wire.until(re.escape(START_TEXT[firmware][1]), 30.0)
+            yield arm, port, wire
+        finally:
+            wire.close()
+
+
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_each_image_boots_with_its_own_start_text_when_the_port_is_opened(tmp_path, firmware):
+    with emulated(tmp_path, firmware) as (_, port, wire):
+        for text in START_TEXT[firmware]:
+            assert text in wire.text
+        assert port.resets == 1  # the client's open: DTR
+        assert min(port.board.sensor_transactions(s) for s in range(3)) > 0  # it read every sensor at boot
+
+
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_the_firmware_reads_the_bodys_joints_through_its_angle_sensors(tmp_path, firmware):
+    arm = SimulatedArm()
+    with emulated(tmp_path, firmware, arm) as (_, _, wire):
+        reported = np.array([float(v) for v in ANGLES.search(wire.ask(1, "P2200")).groups()])
+        # 12-bit sensors (0.088 deg a count) against the body's true joints
+        assert reported == pytest.approx(arm.joint_angles(), abs=0.09)
+
+
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_a_g0_moves_the_body_by_the_firmwares_own_steps_to_where_it_aimed(tmp_path, firmware):
+    arm = SimulatedArm()
+    with emulated(tmp_path, firmware, arm) as (_, port, wire):
+        before = arm.physical_angles()
+        assert wire.ask(1, "G0 X150 Y-150 Z150 F3000").startswith("ok")
+        wire.ask(2, "G2203" if firmware == "3.2.0" else "P2200")  # 3.2.0: until the motion ends; 4.x answered so
+        deadline = time.monotonic() + 10.0
+        while any(port.board.enabled()) and time.monotonic() < deadline:
+            moved = arm.physical_angles()
+            time.sleep(0.2)
+            if np.array_equal(moved, arm.physical_angles()):
+                break
+        # The body moved by the steps it was given, and the firmware, reading its sensors (P2200;
+        # 3.2.0's P2220 is its commanded position), finds the joints its own IK aimed at: steps
+        # per degree, directions and sensor references all agree.
+        assert np.abs(arm.physical_angles() - before).max() > 10.0
+        read = np.array([float(v) for v in ANGLES.search(wire.ask(3, "P2200")).groups()])
+        kinematics = firmware_v4 if firmware == "4.10.0" else firmware_v3
+        assert read == pytest.approx(np.ravel(kinematics.ik(150.0, -150.0, 150.0, Mode.NORMAL)), abs=0.1)
+
+
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_a_detached_arm_moved_by_hand_is_read_where_the_hand_put_it(tmp_path, firmware):
+    arm = SimulatedArm()
+    with emulated(tmp_path, firmware, arm) as (_, port, wire):
+        wire.ask(1, "M2019")
+        deadline = time.monotonic() + 5.0
+        while any(arm.motors_on[:3]) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(port.board.enabled())
+        arm.move_by_hand(120.0, 70.0, 50.0)
+        time.sleep(0.1)  # the sensors read the body from the next slice on
+        reported = np.array([float(v) for v in ANGLES.search(wire.ask(2, "P2200")).groups()])
+        assert reported == pytest.approx([120.0, 70.0, 50.0], abs=0.09)
+
+
+def test_a_second_open_of_the_port_resets_the_board_and_it_boots_again(tmp_path):
+    with emulated(tmp_path, "4.10.0") as (_, port, wire):
+        wire.close()
+        time.sleep(0.3)  # the hang-up is seen
+        again = Wire(str(port.link_path))
+        try:
+            again.until(re.escape("soft ver : V4.10.0"), 30.0)
+            assert port.resets == 2
+        finally:
+            again.close()
+
+
+def test_4_10_answers_a_g0_before_its_motion_ends_while_position_reports_run(tmp_path):
+    # Found here, not in the firmware's source alone: with @3 reports on, the main loop's sensor
+    # reads and prints starve Grbl's segment buffer at the start of a motion; the stepper goes idle
+    # for a moment, and the held G0 reply leaves then (uarm_protocol.c report_parse_result: when
+    # sys.state is IDLE), while the arm goes on moving. Without reports the ok waits for the end.
+    arm = SimulatedArm()
+    with emulated(tmp_path, "4.10.0", arm) as (_, port, wire):
+        assert wire.ask(1, "G0 X200 Y0 Z100 F75").startswith("ok")  # without reports: at the end
+        start = arm.physical_angles()
+        assert wire.ask(2, "G0 X200 Y60 Z90 F75").startswith("ok")
+        at_ok = arm.physical_angles()
+        time.sleep(0.5)
+        assert np.abs(at_ok - start).max() > 1.0 and np.array_equal(arm.physical_angles(), at_ok)  # ended at its ok
+        wire.ask(3, "M2120 V0.05")
+        start = arm.physical_angles()
+        assert wire.ask(4, "G0 X200 Y-60 Z110 F75").startswith("ok")
+        at_ok = arm.physical_angles()
+        time.sleep(1.0)
+        assert np.abs(arm.physical_angles() - at_ok).max() > 1.0  # the arm still moved after its ok
+        assert np.abs(at_ok - start).max() < np.abs(arm.physical_angles() - start).max() / 2
+
+
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_the_driver_connects_to_the_firmware_itself_and_its_move_lands_where_sent(tmp_path, firmware):
+    arm = SimulatedArm()
+    with EmulatedPort(arm, tmp_path / f"tty-{firmware}", firmware=firmware) as port:
+        port.say = lambda line: None
+        link = SerialLink(str(port.link_path), retry_period_s=0.1)
+        driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=20.0)
+        try:
+            link.open(wait_s=5.0)
+            driver.wait_ready(40.0)
+            assert driver.firmware_version == firmware
+            target = np.array([200.0, 60.0, 90.0])
+            driver.move_to(*target, wait=True)
+            # Ended (4.10.0 answers the G0 early while reports run: the driver waits for rest) where
+            # the firmware's own kinematics put the joints...
+            kinematics = driver.model.kinematics
+            assert arm.joint_angles() == pytest.approx(np.ravel(kinematics.ik(*target, Mode.NORMAL)), abs=0.1)
+            # ... and the tool within what that model's constants leave against the nominal body
+            # (4.10.0's lengths and heights are not 3.2.0's: 0.8 mm here; 3.2.0: 0.1 mm).
+            assert arm.true_tool_point() == pytest.approx(target, abs=1.0)
+        finally:
+            link.close()
