@@ -3,6 +3,7 @@
 simulated arm, the simulator serving): 20 times each, half of them by SIGTERM, since a shutdown race
 shows only now and then."""
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -14,7 +15,7 @@ from pathlib import Path
 import pytest
 from helpers.ros import ros_node
 
-from swiftpro_ros.processes import ChildProcesses
+from swiftpro_ros.processes import HELD_GRACE_S, SHUTDOWN_WITHIN_S, ChildProcesses
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 
@@ -92,8 +93,20 @@ def test_every_executable_ends_cleanly_on_a_signal(tmp_path, sig, round_):
             results[module] = (child.returncode, err)
     expected = {m: 130 if m == "swiftpro" else 0 for m in results}
     failures = [f"{m} exited {code}:\n{err[-4000:]}" for m, (code, err) in results.items()
-                if code != expected[m] or any(word in err for word in UNCLEAN)]
+                if not _ended_as_designed(code, expected[m], err)]
     assert not failures, "\n\n".join(failures)
+
+
+def _ended_as_designed(code: int, expected: int, err: str) -> bool:
+    """Its own exit code and nothing unclean; or the one end the project cannot prevent: rclpy's
+    C++ node destruction hung in the middleware holding the interpreter, and ``ending_within``'s
+    hard end (faulthandler's watchdog: exit code 1, its stacks under "Timeout") ended it in time."""
+    if any(word in err for word in UNCLEAN):
+        return False
+    if code == expected:
+        return True
+    hard_end = re.search(rf"Timeout \(0:00:{SHUTDOWN_WITHIN_S + HELD_GRACE_S:02.0f}(\.0+)?\)!", err)
+    return code == 1 and hard_end is not None and "rclpy/node.py" in err[hard_end.start():]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])

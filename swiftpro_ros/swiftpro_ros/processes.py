@@ -1,6 +1,7 @@
 """Child processes that are always stopped: on normal exit, on failure and on Ctrl-C; SIGTERM taken as Ctrl-C."""
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import subprocess
@@ -52,21 +53,40 @@ def interruption_point() -> None:
 
 
 SHUTDOWN_WITHIN_S = 10.0  # a process's last teardown (the ROS 2 middleware's) may take this long
+HELD_GRACE_S = 2.0  # after that, how long the interpreter may stay held before the hard end
 
 
 @contextmanager
 def ending_within(who: str, code: int = 0, seconds: float = SHUTDOWN_WITHIN_S) -> Iterator[None]:
     """A process's last teardown: if it has not returned within ``seconds``, the process says so
-    on stderr and exits with ``code`` all the same."""
+    on stderr and exits with ``code`` all the same. Should the teardown hold the interpreter (no
+    Python thread can run), faulthandler's watchdog ends it ``HELD_GRACE_S`` later: its stacks on
+    stderr under "Timeout", exit code 1."""
     # Seen once in some hundred signalled ends: the DDS participant's teardown inside rclpy's
-    # destroy_node never returned. Whoever pressed Ctrl-C expects the process to end.
+    # destroy_node never returned. Whoever pressed Ctrl-C expects the process to end. Seen once
+    # in some thousand: that call held the GIL as it hung (rclpy's C++ node destruction does not
+    # release it), so the Timer below never ran; faulthandler's watchdog is a C thread that needs
+    # no GIL, and its exit code is fixed at 1.
     timer = threading.Timer(seconds, _give_up, args=(who, code, seconds))
     timer.daemon = True
     timer.start()
+    hard_end = _stderr_fileno() is not None
+    if hard_end:
+        faulthandler.dump_traceback_later(seconds + HELD_GRACE_S, exit=True, file=sys.stderr)
     try:
         yield
     finally:
         timer.cancel()
+        if hard_end:
+            faulthandler.cancel_dump_traceback_later()
+
+
+def _stderr_fileno() -> int | None:
+    """The file descriptor under ``sys.stderr``, if it has one (not so under pytest's capture)."""
+    try:
+        return sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        return None
 
 
 def _give_up(who: str, code: int, seconds: float) -> None:

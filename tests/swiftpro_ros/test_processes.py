@@ -50,6 +50,20 @@ def test_a_teardown_that_hangs_ends_the_process_with_its_code_and_says_so():
     assert "hung: the ROS 2 shutdown did not end within 0.5 s" in result.stderr
 
 
+def test_a_teardown_that_hangs_holding_the_interpreter_still_ends_the_process_and_says_so():
+    import subprocess
+    import sys
+
+    # sum() over a range runs in C and never lets another Python thread run, as rclpy's hung
+    # C++ node destruction did: the Timer cannot fire, the C watchdog must
+    script = ("from swiftpro_ros.processes import ending_within\n"
+              "with ending_within('held', code=0, seconds=0.5):\n    sum(range(10**14))\n")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=30)
+    assert result.returncode == 1
+    assert "Timeout (0:00:02.500000)!" in result.stderr  # faulthandler's header, then the stacks
+    assert "Traceback" not in result.stderr
+
+
 def test_a_teardown_that_ends_in_time_leaves_the_process_alone():
     from swiftpro_ros.processes import ending_within
 
