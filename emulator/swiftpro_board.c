@@ -265,6 +265,9 @@ static void on_xoff(struct avr_irq_t *irq, uint32_t value, void *param) {
 }
 
 #define TCCR0B_ADDRESS 0x45
+#define MCUSR_ADDRESS 0x54  /* MCUSR, I/O 0x34 */
+#define MCUSR_PORF 0x01
+#define MCUSR_EXTRF 0x02
 #define TCNT0_ADDRESS 0x46
 
 /* Timer0 started from stopped: give it the count the firmware wrote while it was stopped. 4.x's
@@ -287,7 +290,7 @@ static void no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
     (void)avr; (void)how_long;  /* the caller paces the board against the wall clock */
 }
 
-static void preset(board *b);
+static void preset(board *b, uint8_t reset_cause);
 
 static int load_image(avr_t *avr, const char *path, char *error, int error_size) {
     elf_firmware_t firmware;
@@ -380,12 +383,16 @@ board *board_open(const char *image, char *error, int error_size) {
     b->uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
     b->uart_xon = 1;
     avr_register_io_write(avr, TCCR0B_ADDRESS, on_tccr0b, b);  /* after the timer's own handler */
-    preset(b);
+    preset(b, MCUSR_PORF);
     return b;
 }
 
 /* After power-up or a reset: what the chip's reset leaves that simavr's does not. */
-static void preset(board *b) {
+static void preset(board *b, uint8_t reset_cause) {
+    /* The chip's reset logic sets the cause's flag in MCUSR (simavr leaves 0): 3.2.0's setup()
+     * prints it ("echo: External Reset" after a DTR reset). A bootloader may clear it; the image
+     * runs here without one. */
+    b->avr->data[MCUSR_ADDRESS] |= reset_cause;
     uint32_t flags = 0;  /* the bytes are ours, not simavr's console's; and no sleeping while polled */
     avr_ioctl(b->avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
     flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
@@ -418,7 +425,7 @@ void board_reset(board *b) {
     }
     memset(b->last_port, 0, sizeof b->last_port);
     b->tccr0b = 0;
-    preset(b);
+    preset(b, MCUSR_EXTRF);
 }
 
 void board_close(board *b) {

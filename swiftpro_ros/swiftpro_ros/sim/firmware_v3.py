@@ -8,14 +8,14 @@ from __future__ import annotations
 import numpy as np
 
 from swiftpro_ros.kinematics import firmware
-from swiftpro_ros.kinematics.firmware import Mode, Reach
+from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.protocol.messages import Command
 from swiftpro_ros.sim.arm import Button, move_duration
 from swiftpro_ros.sim.planner import Block, jerk_junction_speed
 from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Handler, Interpreter, Result, constant
 
 DEVICE_NAME = "SwiftPro"
-HARDWARE_VERSION = "3.3"
+HARDWARE_VERSION = "3.3.0"
 FIRMWARE_VERSION = "3.2.0"
 API_VERSION = "3.2.0"
 MAC = "D43639C1A2B3"
@@ -51,12 +51,22 @@ BOOT_LINES = (
 )
 NO_POWER = "No Power Connected!"  # update_current_pos without 12 V, and @3 in its place
 UNSET_ANGLES = np.zeros(3)  # what the firmware believes after a boot that could not read the encoders
+# process_next_command sets needReply for these: "ok " + the reply + println (CR LF), or "E<n> " + the
+# reply + CR LF; every other known command gets ok_to_send's bare "ok" + LF, whatever it did.
+NEEDS_REPLY = frozenset({
+    "G0", "G1", "G2201", "G2204", "G2205",
+    "M2200", "M2203", "M2211", "M2220", "M2221", "M2222", "M2245", "M2304", "M2305", "M2306", "M2307", "M2401",
+    "P2200", "P2201", "P2202", "P2203", "P2204", "P2205", "P2206", "P2220", "P2221", "P2231", "P2232", "P2233",
+    "P2234", "P2240", "P2241", "P2242", "P2245", "P2400",
+})
+CR = "\r"  # the port ends every line with LF (SERIAL_EOL); println and the reports' "\r\n" add this first
 
 
 class Firmware3(Interpreter):
     """The 3.2.0 command interpreter: one command loop, replies in order, moves block the loop."""
 
     VERSION = FIRMWARE_VERSION
+    LINE_END = "\n"  # Marlin's SERIAL_EOL; lines that end in CR LF carry their CR
     RX_BYTES = 64  # HardwareSerial's ring (Arduino core, SERIAL_RX_BUFFER_SIZE)
     QUEUE_SLOTS = 4  # Marlin BUFSIZE: the running command and three read ahead
 
@@ -69,10 +79,13 @@ class Firmware3(Interpreter):
         self._power_reported: bool | None = None
         self._next_power_report: float | None = None
         self._tip_reported = arm.tip_switch
+        nominal = firmware.MODE_OFFSETS[Mode.NORMAL]
+        self._stored_tool = (Mode.NORMAL, nominal.height_mm, nominal.front_mm)  # the on-chip EEPROM's
 
     # ---- start-up ----
     def boot(self) -> list[tuple[float, str]]:
         self.state = FirmwareState()
+        self._restore_tool()
         self._feed, self._discard_until, self._commanded_xyz = DEFAULT_FEED, -1.0, None
         self.arm.halt()
         self.arm.motors_on = [True] * 4
@@ -81,7 +94,7 @@ class Firmware3(Interpreter):
             self.arm.take_encoders_as_position()  # swift_init: update_current_pos
         else:
             self.arm.forget_position(UNSET_ANGLES)  # the encoders need the 12 V: nothing is read
-            lines.append((0.0, NO_POWER))
+            lines.append((0.0, NO_POWER + CR))
         self._power_reported = None
         self._next_power_report = None
         return lines + [(INIT_S, "")]
@@ -100,18 +113,28 @@ class Firmware3(Interpreter):
     def unknown(self, text: str) -> Execution:
         return Execution(f'echo:Unknown command: "{text}"')
 
+    def receive_line(self, line: str) -> Execution | None:
+        # process_next_command takes the code letter as it is: only upper-case G, M and P are
+        # commands; code_seen() looks for upper-case parameter letters, so lower-case ones are unseen.
+        body = line.split(" ", 1)[1].lstrip() if line.startswith("#") and " " in line else line
+        if body[:1] not in ("G", "M", "P"):
+            return self.unknown(body)
+        return super().receive_line(" ".join(token for token in line.split() if not token[:1].islower()))
+
     def shape(self, command: Command, status: str, payload: str, send_at: float | None) -> Execution:
         printed_before, _, status = status.rpartition("\r\n")  # a line the command printed first
-        parts = [f"${command.id}"] if command.id is not None else []
-        parts.append(status)
-        if payload:
-            parts.append(payload)
-        if status.startswith("ok E"):
-            parts[-1] += "\r\n"  # the forced `ok E22 unreachable` is followed by an empty line
+        prefix = f"${command.id} " if command.id else ""  # `#0` is no id: serialNum > 0 only
+        if command.code not in NEEDS_REPLY:
+            reply = f"{prefix}ok"  # ok_to_send, whatever the command made of its parameters
+        elif status.startswith("ok E"):
+            # the forced `ok E22 unreachable`: the reply text ends in CR LF and println adds one more
+            reply = f"{prefix}ok {status[3:]} {payload}\r\n{CR}"
+        else:
+            reply = f"{prefix}{status} {payload}{CR}"
         blocks = send_at is not None
         # While a command holds the loop (a G0 waiting for planner space, G2203, G2004, M17's delay)
         # nothing reads the serial port: bytes wait in the 64-byte ring (idle() does not read).
-        reply = f"{printed_before}\r\n{' '.join(parts)}" if printed_before else " ".join(parts)
+        reply = f"{printed_before}\r\n{reply}" if printed_before else reply
         return Execution(reply, send_at, blocks, drops_queued=command.code == "M2000")
 
     # ---- reports ----
@@ -123,20 +146,21 @@ class Firmware3(Interpreter):
             if self.motion_stopped() and self.state.motion_report:
                 lines.append("@9 V0")
             lines += [line if self.arm.power else NO_POWER for line in self.interval_reports(2)]
+            lines = [line + CR for line in lines]
             for button, long in self.arm.take_button_events():
                 lines += self._button(button, long)
             if self._next_power_report is not None and self.arm.now() >= self._next_power_report:
                 if self._power_reported != self.arm.power:
                     self._power_reported = self.arm.power
-                    lines.append(f"@5 V{int(self.arm.power)}")
+                    lines.append(f"@5 V{int(self.arm.power)}{CR}")
             if self.arm.tip_switch != self._tip_reported:
                 self._tip_reported = self.arm.tip_switch
-                lines.append(f"@6 N0 V{int(self.arm.tip_switch)}")
+                lines.append(f"@6 N0 V{int(self.arm.tip_switch)}{CR}")
             return lines
 
     def _button(self, button: Button, long: bool) -> list[str]:
         if self.state.buttons_reported:
-            return [f"@4 B{int(button)} V{2 if long else 1}"]
+            return [f"@4 B{int(button)} V{2 if long else 1}{CR}"]
         if button is Button.MENU and not long:
             # handleButtonEvent: a menu click starts learning mode, which lets the motors go.
             self.arm.halt()
@@ -292,7 +316,7 @@ class Firmware3(Interpreter):
     def _attached(self, c: Command) -> Result:
         joint = int(c.number("N"))
         if joint not in range(4):
-            return "E21", "", None
+            return "ok", "V0", None  # uarm_gcode_M2203: `attached` stays false
         return "ok", f"V{int(self.arm.motors_on[joint])}", None
 
     def _m2120(self, c: Command) -> Result:
@@ -333,10 +357,12 @@ class Firmware3(Interpreter):
         return "ok", "", None
 
     def _m2400(self, c: Command) -> Result:
-        mode = int(c.number("S"))
-        if mode not in range(4):
-            return "E21", "", None
-        self.set_tool(Mode(mode))
+        if "S" not in c.params:
+            return "ok", "", None
+        mode = int(c.number("S")) % 256  # code_value_byte
+        if mode in range(4):  # set_user_mode ignores the rest
+            self.set_tool(Mode(mode))
+            self._store_tool()
         self._update_current_pos()
         return "ok", "", None
 
@@ -349,19 +375,36 @@ class Firmware3(Interpreter):
         return "E25", "", None
 
     def _m2410(self, c: Command) -> Result:
-        return self._set_offset(c.number("S", firmware.MODE_OFFSETS[self.state.mode].height_mm), "height")
+        if "S" in c.params:
+            return self._set_offset(c.number("S"), "height")
+        if not self.arm.power:
+            return "ok", "", None
+        # without S: the wrist's own height (getXYZFromAngleOrigin) + 0.3, so the tool is just below Z 0
+        wrist_z = float(firmware.fk(*self.arm.encoder_angles(), ToolOffset(0.0, 0.0))[2])
+        return self._set_offset(wrist_z + 0.3, "height")
 
     def _m2411(self, c: Command) -> Result:
-        return self._set_offset(c.number("S"), "front")
+        return self._set_offset(c.number("S"), "front") if "S" in c.params else ("ok", "", None)
 
     def _set_offset(self, value: float, which: str) -> Result:
-        """M2410 (height) and M2411 (front): 0..150 mm; without 12 V they silently do nothing."""
-        if not 0.0 <= value <= 150.0:
-            return "E21", "", None
+        """M2410 (height) and M2411 (front): taken as they come and stored in the EEPROM (the boot
+        checks them); without 12 V they silently do nothing."""
         if self.arm.power:
             self.set_tool(**{which: value})
+            self._store_tool()
             self._update_current_pos()
         return "ok", "", None
+
+    def _store_tool(self) -> None:
+        """save_user_mode, save_height_offset, save_front_offset: they outlive a reset."""
+        self._stored_tool = (self.state.mode, self.state.tool.height_mm, self.state.tool.front_mm)
+
+    def _restore_tool(self) -> None:
+        """init_user_mode: the stored mode and offsets; an offset outside 0..150 mm gets the mode's default."""
+        mode, height, front = self._stored_tool
+        default = firmware.MODE_OFFSETS[mode]
+        self.set_tool(mode, height if 0.0 <= height <= 150.0 else default.height_mm,
+                      front if 0.0 <= front <= 150.0 else default.front_mm)
 
     def _query_angles(self, c: Command) -> Result:
         b, l, r = self.arm.encoder_angles()
@@ -402,6 +445,7 @@ class Firmware3(Interpreter):
         "M17": _attach_all,
         "M2019": _detach_all,
         "M2000": _m2000,
+        "M2210": lambda fw, c: ("ok", "", None),  # the buzzer: nothing to hear here
         "M2120": _m2120,
         "M2122": _m2122,
         "M2200": lambda fw, c: ("ok", f"V{int(fw.arm.is_moving())}", None),
@@ -432,4 +476,5 @@ class Firmware3(Interpreter):
         "P2233": lambda fw, c: ("ok", f"V{int(fw.arm.tip_switch)}", None),
         "P2234": lambda fw, c: ("ok", f"V{int(fw.arm.power)}", None),
         "P2400": lambda fw, c: ("ok", f"V{int(fw.state.mode)}", None),
+        "P2245": lambda fw, c: ("ok", "", None),  # uarm_gcode_P2245: an empty reply
     }

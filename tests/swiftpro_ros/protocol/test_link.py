@@ -40,7 +40,7 @@ def test_firmware_errors_end_as_rejections_said_in_words(link):
         move.wait(5)
     assert move.outcome is Outcome.REJECTED
     with pytest.raises(CommandError, match="E21 parameter wrong"):
-        link.request("M2120")
+        link.request("P2206")  # without N
     assert link.stats.errors_by_code == {22: 1, 21: 1}
 
 

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import re
 import time
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
-import serial
+from helpers.firmware_wire import START_TEXT, Wire, served
 
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
@@ -25,47 +24,11 @@ from swiftpro_ros.sim.emulated import EmulatedPort
 MISSING = board.missing()
 pytestmark = pytest.mark.skipif(bool(MISSING), reason=MISSING)
 FIRMWARES = ["3.2.0", "4.10.0"]
-START_TEXT = {"3.2.0": ("Marlin 1.1.0-RC7", "@5 V1"), "4.10.0": ("soft ver : V4.10.0", "@1")}
 ANGLES = re.compile(r"B(-?[\d.]+) L(-?[\d.]+) R(-?[\d.]+)")
 
 
-class Wire:
-    """The client's side of the emulated board's port: what came, and waits with timeouts."""
-
-    def __init__(self, path: str) -> None:
-        self.serial = serial.Serial(path, 115200, timeout=0.05)
-        self.text = ""
-
-    def until(self, pattern: str, timeout_s: float) -> re.Match:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            found = re.search(pattern, self.text)
-            if found:
-                return found
-            if time.monotonic() > deadline:
-                raise AssertionError(f"no {pattern!r} within {timeout_s} s; the port said: {self.text[-400:]!r}")
-            self.text += self.serial.read(4096).decode(errors="replace")
-
-    def ask(self, number: int, command: str, timeout_s: float = 20.0) -> str:
-        """Send ``#n command`` and return its reply line (``$n ...``)."""
-        self.serial.write(f"#{number} {command}\n".encode())
-        return self.until(rf"\${number} ([^\r\n]*)\r?\n", timeout_s).group(1)
-
-    def close(self) -> None:
-        self.serial.close()
-
-
-@contextmanager
 def emulated(tmp_path, firmware: str, arm: SimulatedArm | None = None):
-    arm = arm or SimulatedArm()
-    with EmulatedPort(arm, tmp_path / f"tty-{firmware}", firmware=firmware) as port:
-        port.say = lambda line: None  # a loaded machine lags the wall clock; counted in port.lags
-        wire = Wire(str(port.link_path))
-        try:
-            wire.until(re.escape(START_TEXT[firmware][1]), 30.0)
-            yield arm, port, wire
-        finally:
-            wire.close()
+    return served("emulated", firmware, tmp_path, arm)
 
 
 @pytest.mark.parametrize("firmware", FIRMWARES)

@@ -27,6 +27,11 @@ def fw(arm) -> Firmware3:
     return Firmware3(arm)
 
 
+def reports(fw: Firmware3) -> list[str]:
+    """The report lines due, without the CR that each carries before the port's LF."""
+    return [line.removesuffix("\r") for line in fw.poll_reports()]
+
+
 def run(fw: Firmware3, line: str):
     outcome = fw.execute(parse_command(line))
     return parse_reply_line(outcome.reply), outcome
@@ -120,20 +125,40 @@ def test_without_power_moves_are_answered_ok_and_nothing_turns(arm, fw, clock):
     assert run(fw, "#5 P2234")[0].line() == "$5 ok V0"
     fw.set_report_interval(0.1)
     clock.t += 0.2
-    assert fw.poll_reports() == ["No Power Connected!"]  # in place of @3
+    assert reports(fw) == ["No Power Connected!"]  # in place of @3
 
 
-def test_bad_parameters_reply_e21_and_unknown_codes_echo_like_marlin(arm, fw):
-    assert run(fw, "#1 G0 X1a0")[0].line() == "$1 E21"
-    assert run(fw, "#2 M2120")[0].line() == "$2 E21"
-    assert run(fw, "#3 M2400 S9")[0].line() == "$3 E21"
-    outcome = fw.execute(parse_command("#4 G9999"))
+def test_bad_parameters_reply_e21_only_where_a_reply_is_built_and_unknown_codes_echo_like_marlin(arm, fw):
+    assert fw.execute(parse_command("#1 P2206")).reply == "$1 E21 \r"  # "E21 " + an empty reply, println
+    # ok_to_send for every command without needReply, whatever it made of its parameters
+    assert fw.execute(parse_command("#2 M2120")).reply == "$2 ok"
+    assert fw.execute(parse_command("#3 M2400 S9")).reply == "$3 ok"
+    assert run(fw, "#4 P2400")[0].text_value() == "0"  # set_user_mode ignored S9
+    outcome = fw.execute(parse_command("#5 G9999"))
     assert outcome.reply == 'echo:Unknown command: "G9999"'
+
+
+def test_only_upper_case_codes_are_commands_and_lower_case_parameters_go_unseen(arm, fw):
+    assert fw.receive_line("#1 g0 x200 y0 z100").reply == 'echo:Unknown command: "g0 x200 y0 z100"'
+    outcome = fw.receive_line("#2 M2120 v0.5")
+    assert outcome.reply == "$2 ok" and fw.state.report_interval_s == 0.0  # code_seen('V'): none
+
+
+def test_replies_end_as_println_or_ok_to_send_end_them(arm, fw, clock):
+    # the port adds LF to every line: needReply commands' replies carry CR before it, and a
+    # G0's empty reply keeps the space after "ok"; ok_to_send's "ok" has none
+    assert fw.execute(parse_command("#1 G0 X200 Y0 Z100 F3000")).reply == "$1 ok \r"
+    assert fw.execute(parse_command("#2 P2203")).reply == "$2 ok V3.2.0\r"
+    assert fw.execute(parse_command("#3 M2122 V0")).reply == "$3 ok"
+    assert fw.execute(parse_command("#0 M2122 V0")).reply == "ok"  # serialNum 0: no id printed
+    fw.set_report_interval(0.1)
+    clock.t += 0.2
+    assert [line[-1] for line in fw.poll_reports()] == ["\r"]  # msprintf(..., "@3 ...\r\n")
 
 
 def test_device_info_queries_answer_like_firmware_3_2_0(arm, fw):
     answers = {code: run(fw, f"#1 {code}")[0].text_value() for code in ("P2201", "P2202", "P2203", "P2204", "P2205")}
-    assert answers == {"P2201": "SwiftPro", "P2202": "3.3", "P2203": "3.2.0", "P2204": "3.2.0", "P2205": "D43639C1A2B3"}
+    assert answers == {"P2201": "SwiftPro", "P2202": "3.3.0", "P2203": "3.2.0", "P2204": "3.2.0", "P2205": "D43639C1A2B3"}
 
 
 def test_angle_and_position_conversions_m2220_m2221_m2222(arm, fw):
@@ -165,7 +190,7 @@ def test_single_joint_moves_and_the_wrist_servo(arm, fw, clock):
     assert run(fw, "#2 P2206 N0")[0].values()["V"] == pytest.approx(60.0, abs=0.06)
     run(fw, "#3 G2202 N3 V45")
     assert run(fw, "#4 P2206 N3")[0].text_value() == "45.00"
-    assert run(fw, "#5 G2202 N1 V150")[0].line() == "$5 E22"
+    assert run(fw, "#5 G2202 N1 V150")[0].line() == "$5 ok"  # no needReply: refused, yet ok
 
 
 def test_polar_and_relative_moves(arm, fw, clock):
@@ -226,21 +251,21 @@ def test_encoder_calibration_accepts_only_the_reference_key(arm, fw):
 def test_position_reports_at_the_m2120_interval_and_motion_stop_report(arm, fw, clock):
     run(fw, "#1 M2120 V0.125")
     run(fw, "#2 M2122 V1")
-    reports = []
+    seen = []
     for _ in range(10):
         clock.t += 0.0625  # exact in binary, so the 0.125 s interval is hit exactly
-        reports += fw.poll_reports()
-    positions = [r for r in reports if r.startswith("@3 ")]
+        seen += reports(fw)
+    positions = [r for r in seen if r.startswith("@3 ")]
     assert len(positions) == 5
     assert parse_reply_line(positions[0]).values()["R"] == 90.0
     _, outcome = run(fw, "#3 G0 X210 Y0 Z100 F6000")
     clock.t += 0.1
-    assert "@9 V0" not in fw.poll_reports()
+    assert "@9 V0" not in reports(fw)
     clock.t += 5
-    assert "@9 V0" in fw.poll_reports()
+    assert "@9 V0" in reports(fw)
     run(fw, "#4 M2120 V0")
     clock.t += 1
-    assert not [r for r in fw.poll_reports() if r.startswith("@3")]
+    assert not [r for r in reports(fw) if r.startswith("@3")]
 
 
 def real_duration_of_a_30_mm_move(time_scale: float) -> float:
@@ -339,19 +364,19 @@ def test_p2220_is_the_commanded_position_until_the_encoders_are_read_again(clock
 
 
 def test_p2206_is_followed_by_an_empty_line_and_refuses_joints_past_3(arm, fw):
-    assert fw.execute(parse_command("#1 P2206 N3")).reply == "$1 ok V90.00\r\n"
+    assert fw.execute(parse_command("#1 P2206 N3")).reply == "$1 ok V90.00\r\n\r"
     assert run(fw, "#2 P2206 N4")[0].line() == "$2 E22"
 
 
 def test_the_forced_unreachable_reply_is_followed_by_an_empty_line(arm, fw):
-    assert fw.execute(parse_command("#1 G0 X500 Y0 Z100")).reply == "$1 ok E22 unreachable\r\n"
+    assert fw.execute(parse_command("#1 G0 X500 Y0 Z100")).reply == "$1 ok E22 unreachable\r\n\r"
 
 
 def test_position_reports_carry_the_wrist_potentiometer_in_whole_degrees(arm, fw, clock):
     arm.wrist_pot_deg = 47.6  # the servo's feedback, not the command
     run(fw, "#1 M2120 V0.1")
     clock.t += 0.2
-    report = fw.poll_reports()[0]
+    report = reports(fw)[0]
     assert report.endswith(" R48.00")
 
 
@@ -359,34 +384,34 @@ def test_a_menu_click_lets_the_motors_go_unless_the_buttons_are_reported(arm, fw
     fw.started()
     arm.press(Button.PLAY, long=True)
     arm.press(Button.MENU)
-    assert not [r for r in fw.poll_reports() if r.startswith("@4")]
+    assert not [r for r in reports(fw) if r.startswith("@4")]
     assert not any(arm.motors_on)  # handleButtonEvent: learning mode
     run(fw, "#1 M17")
     assert run(fw, "#2 M2213 V0")[0].line() == "$2 ok"
     arm.press(Button.MENU)
     arm.press(Button.PLAY, long=True)
-    assert [r for r in fw.poll_reports() if r.startswith("@4")] == ["@4 B0 V1", "@4 B1 V2"]
+    assert [r for r in reports(fw) if r.startswith("@4")] == ["@4 B0 V1", "@4 B1 V2"]
     assert all(arm.motors_on)
 
 
 def test_power_is_reported_a_second_after_start_and_on_every_change(arm, fw, clock):
     fw.boot()
     fw.started()
-    assert not [r for r in fw.poll_reports() if r.startswith("@5")]
+    assert not [r for r in reports(fw) if r.startswith("@5")]
     clock.t += 1.01
-    assert "@5 V1" in fw.poll_reports()
+    assert "@5 V1" in reports(fw)
     arm.power = False
     clock.t += 0.1
-    assert "@5 V0" in fw.poll_reports()
-    assert "@5 V0" not in fw.poll_reports()
+    assert "@5 V0" in reports(fw)
+    assert "@5 V0" not in reports(fw)
 
 
 def test_the_tip_switch_is_reported_when_it_changes(arm, fw):
     arm.tip_switch = True
-    assert "@6 N0 V1" in fw.poll_reports()
+    assert "@6 N0 V1" in reports(fw)
     assert run(fw, "#1 P2233")[0].text_value() == "1"
     arm.tip_switch = False
-    assert "@6 N0 V0" in fw.poll_reports()
+    assert "@6 N0 V0" in reports(fw)
 
 
 def test_dwell_waits_for_the_motion_to_end_first(arm, fw, clock):
@@ -398,7 +423,7 @@ def test_dwell_waits_for_the_motion_to_end_first(arm, fw, clock):
 def test_a_boot_without_power_never_reads_the_encoders(arm, fw):
     arm.power = False
     lines = [line for _, line in fw.boot()]
-    assert lines[0] == "start" and "No Power Connected!" in lines
+    assert lines[0] == "start" and "No Power Connected!\r" in lines  # println
     arm.power = True
     assert not np.allclose(run(fw, "#1 P2200")[0].values()["L"], 0.0)  # the encoders are real ...
     reply = run(fw, "#2 M2221 B0 L0 R0")[0].values()  # ... but the firmware stands where it believes

@@ -73,7 +73,7 @@ def test_sdk_session_on_firmware_4(tmp_path):
 def test_error_replies_reach_the_client(link):
     with SdkClient(str(link.link_path)) as sdk:
         assert sdk.send("G0 X500 Y0 Z100") == ["ok", "E22", "unreachable"]
-        assert sdk.send("M2120") == ["E21"]
+        assert sdk.send("P2206") == ["E21"]
         sdk.serial.write(b"#77 G9999\n")
         wait_for(lambda: len(sdk.other_lines) > len(BOOT_LINES), 2.0, "Marlin's unknown-command echo")
         assert sdk.other_lines == [*BOOT_LINES, 'echo:Unknown command: "G9999"']
@@ -204,7 +204,7 @@ def test_a_line_from_the_stepper_interrupt_lands_inside_the_line_being_printed(t
             received = client.read(len(long_line) + 20).decode()
         finally:
             client.close()
-    first = received.split("\r\n")[0]
+    first = received.split("\n")[0]
     assert "@9 V0" in first and not first.startswith("@9")  # cut into the line, not after it
     assert first.replace("@9 V0", "") == long_line[:len(first) - 5]
 

@@ -1,0 +1,141 @@
+"""The simulator against the maker's firmware itself: the same command stream sent to both, for
+each generation, and what came back compared byte for byte (numbers within what the 12-bit angle
+sensors leave). Every difference that stays is listed in ``KNOWN`` with why; a listed one that no
+longer differs fails too, so the list cannot go stale. Skipped, with one line, where simavr or the
+images are missing."""
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from helpers.firmware_wire import KINDS, START_TEXT, Wire, served
+
+from swiftpro_ros.sim import board
+from swiftpro_ros.sim.arm import SimulatedArm
+
+MISSING = board.missing()
+pytestmark = pytest.mark.skipif(bool(MISSING), reason=MISSING)
+
+SENSED = 0.3  # mm or degrees: a reading through the emulated 12-bit sensors against the body's truth
+COMPUTED = 0.011  # a conversion the firmware computes (M2220, M2221): its last printed digit
+NUMBER = re.compile(rb"-?\d+\.\d+")
+
+# (line sent, tolerance for the numbers in its answer). A line without "#" gets no id: its answer is
+# whatever comes within a second. Settings-changing lines come last, so the rest see the defaults.
+STREAMS: dict[str, list[tuple[str, float]]] = {
+    "3.2.0": [
+        ("#1 P2203", 0), ("#2 P2201", 0), ("#3 P2202", 0), ("#4 P2204", 0), ("#5 P2205", 0),
+        ("#6 P2200", SENSED), ("#7 P2220", SENSED), ("#8 P2221", SENSED), ("#9 P2206 N0", SENSED),
+        ("#10 P2206 N4", 0), ("#11 P2206", 0), ("#12 P2231", 0), ("#13 P2232", 0), ("#14 P2233", 0),
+        ("#15 P2234", 0), ("#16 P2400", 0), ("#17 P2245", 0), ("#18 M2203 N1", 0), ("#19 M2203 N9", 0),
+        ("#20 M2210 F1000 T100", 0), ("#21 M2120 V0", 0), ("#22 M2122 V0", 0), ("#23 M2213 V0", 0),
+        ("#24 M2231 V0", 0), ("#25 M2232 V0", 0), ("#26 M2220 X200 Y0 Z100", COMPUTED),
+        ("#27 M2221 B90 L90 R40", COMPUTED), ("#28 M2222 X200 Y0 Z100", 0), ("#29 M2222 X500 Y0 Z100", 0),
+        ("#30 M9999", 0), ("#31 G9999", 0), ("#32 P2250", 0), ("hello", 0), ("g0 x200 y0 z100", 0),
+        ("#33 M2120 v0.5", 0), ("#34 G0 X-10 Y100 Z100", 0), ("#35 G0 X500 Y0 Z100", 0),
+        ("#36 G0 X200 Y0 Z100 F3000", 0), ("#37 G2203", SENSED), ("#38 P2220", SENSED),
+        ("#39 G2202 N3 V200", 0), ("#40 G2202 N7 V10", 0), ("#41 M2201 N9", 0), ("#42 M2120 V-1", 0),
+        ("#43 M2400 S9", 0), ("#44 P2400", 0), ("#45 M2400 S1", 0), ("#46 P2400", 0), ("#47 M2410 S60", 0),
+        ("#48 M2411 S70", 0), ("#49 M2220 X200 Y0 Z100", COMPUTED), ("#50 M2400 S0", 0), ("#51 P2400", 0),
+    ],
+    "4.10.0": [
+        ("#1 P2203", 0), ("#2 P2201", 0), ("#3 P2202", 0), ("#4 P2204", 0), ("#5 P2205", 0),
+        ("#6 P2200", SENSED), ("#7 P2220", SENSED), ("#8 P2221", SENSED), ("#9 P2206 N0", SENSED),
+        ("#10 P2206 N4", 0), ("#11 P2206", 0), ("#12 P2231", 0), ("#13 P2232", 0), ("#14 P2233", 0),
+        ("#15 P2234", 0), ("#16 P2400", 0), ("#17 M2203 N1", 0), ("#18 M2203 N9", 0),
+        ("#19 M2210 F1000 T100", 0), ("#20 M2120 V0", 0), ("#21 M2122 V0", 0), ("#22 M2213 V0", 0),
+        ("#23 M2231 V0", 0), ("#24 M2232 V0", 0), ("#25 M2220 X200 Y0 Z100", COMPUTED),
+        ("#26 M2221 B90 L90 R40", COMPUTED), ("#27 M2222 X200 Y0 Z100", 0), ("#28 M9999", 0), ("#29 G9999", 0),
+        ("#30 G2203", 0), ("#31 M2000", 0), ("hello", 0), ("#32 G0 X-10 Y100 Z100", 0),
+        ("#33 G0 X200 Y0 Z100 F3000", 0), ("#34 P2220", SENSED), ("#35 M2120 V-1", 0), ("#36 M2400 S9", 0),
+        ("#37 P2400", 0),
+    ],
+}
+
+# (firmware, line sent) -> why the simulator answers otherwise, and stays so
+KNOWN = {
+    ("3.2.0", "#5 P2205"): "the MAC comes from the Bluetooth module, which the emulated board does not have "
+                           "(the firmware answers an empty V); the simulator answers a real arm's kind of MAC",
+    ("4.10.0", "#3 P2202"): "4.x reads the hardware version from the board (the emulated one says 3.3.0); "
+                            "the simulator answers the 3.3.1 that the maker's SDK examples print",
+    ("4.10.0", "#5 P2205"): "the MAC comes from the external EEPROM, blank (0xFF) on the emulated board",
+}
+
+
+@dataclass
+class Exchange:
+    line: str
+    answer: bytes
+
+
+def _answer(wire: Wire, line: str) -> bytes:
+    """What came for ``line``: up to its reply and the line ends after it, or a second's worth."""
+    since = wire.send(line)
+    found = re.match(r"#(\d+) ", line)
+    if found:
+        wire.until(rb"(\$%s [^\n]*|Unknown command: [^\n]*)\n" % found.group(1).encode(), 20.0, since)
+    wire.read_for(0.4 if found else 1.0)  # the empty line some replies end with, and nothing else
+    return wire.raw[since:]
+
+
+def _session(kind: str, firmware: str, folder) -> tuple[bytes, list[Exchange]]:
+    with served(kind, firmware, folder, SimulatedArm()) as (_, _, wire):
+        wire.read_for(0.5)
+        boot = wire.raw
+        return boot, [Exchange(line, _answer(wire, line)) for line, _ in STREAMS[firmware]]
+
+
+@pytest.fixture(scope="module", params=list(STREAMS))
+def sessions(request, tmp_path_factory):
+    folder = tmp_path_factory.mktemp(f"differential-{request.param}")
+    return request.param, {kind: _session(kind, request.param, folder) for kind in KINDS}
+
+
+def _same(a: bytes, b: bytes, tolerance: float) -> bool:
+    """Byte for byte, except numbers, which may differ by ``tolerance`` (their digits count alike)."""
+    if NUMBER.sub(b"#", a) != NUMBER.sub(b"#", b):
+        return False
+    x = np.array([float(v) for v in NUMBER.findall(a)])
+    y = np.array([float(v) for v in NUMBER.findall(b)])
+    digits = [len(v.split(b".")[1]) for v in NUMBER.findall(a)] == [len(v.split(b".")[1]) for v in NUMBER.findall(b)]
+    return digits and bool(np.all(np.abs(x - y) <= tolerance))
+
+
+def test_every_reply_is_the_firmwares_byte_for_byte_or_listed_with_why(sessions):
+    firmware, by_kind = sessions
+    tolerances = dict(STREAMS[firmware])
+    simulated, emulated = by_kind["simulator"][1], by_kind["emulated"][1]
+    unlisted, stale = [], []
+    for sim, emu in zip(simulated, emulated):
+        same = _same(sim.answer, emu.answer, tolerances[sim.line])
+        listed = (firmware, sim.line) in KNOWN
+        if not same and not listed:
+            unlisted.append(f"{sim.line!r}: simulator {sim.answer!r}, firmware {emu.answer!r}")
+        if same and listed:
+            stale.append(f"{sim.line!r} is listed as a difference but both answer {sim.answer!r}")
+    assert not unlisted and not stale, "\n".join(unlisted + stale)
+
+
+def test_the_start_up_text_is_the_firmwares_line_for_line(sessions):
+    firmware, by_kind = sessions
+    simulated, emulated = (by_kind[kind][0] for kind in KINDS)
+    # The build's own lines differ by build (the maker's 3.2.0 release against ours from its tag):
+    # the date and free memory; every other line, and each line's end, is compared.
+    build = re.compile(rb"^(Compiled: |echo: Free Memory: ).*$", re.M)
+    assert build.sub(rb"\1", simulated) == build.sub(rb"\1", emulated)
+    assert START_TEXT[firmware][0].encode() in emulated
+
+
+def test_the_g0_answer_leaves_while_the_arm_moves_on_3_2_0_and_at_the_end_on_4_x(tmp_path):
+    # ok's timing, not its bytes: 3.2.0 answers once its last segment is queued (the arm still
+    # moving), 4.x once the arm is idle. Measured against the body on both.
+    for firmware, moving_at_ok in (("3.2.0", True), ("4.10.0", False)):
+        for kind in KINDS:
+            with served(kind, firmware, tmp_path, SimulatedArm()) as (arm, _, wire):
+                wire.ask(1, "G0 X200 Y120 Z120 F20000")
+                before = arm.physical_angles()
+                time.sleep(0.3)
+                assert (np.abs(arm.physical_angles() - before).max() > 0.5) == moving_at_ok, (firmware, kind)
