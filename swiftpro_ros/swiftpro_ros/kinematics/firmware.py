@@ -165,14 +165,59 @@ def joint_path_deg(start: ArrayLike, target: ArrayLike, mode: Tool = Mode.NORMAL
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
+# 3.2.0's G0 (line_to_destination): Cartesian segments of 1/100 s at F, each queued with
+# buffer_line(..., F/60) in joint degrees. The AVR computes each segment's IK while the steppers run
+# the one before, so its planner holds only about 1.18 segments ahead, and a block may only go as
+# fast as it could still stop within them: v = sqrt(2 a 1.18 d + 1.7^2) for segments of d degrees,
+# below F/60 from a few degrees a second on. Measured on the firmware itself (the emulated board,
+# benchmarks/bench_firmware_timing.py): within 3 % on moves of 2-70 joint degrees at F 1000-20000,
+# where F/60 was off by up to 4x.
+G0_SEGMENTS_PER_S = 100.0  # SEGMENTS_PER_SECOND (Configuration.h)
+G0_LOOKAHEAD_SEGMENTS = 1.18  # measured
+G0_START_SPEED_DEG_S = 1.7  # measured: what a block reaches with nothing queued behind it
+MAX_FEED_DEG_S = 2000.0  # DEFAULT_MAX_FEEDRATE, per axis
+ACCELERATION_DEG_S2 = {Mode.NORMAL: 200.0, Mode.LASER: 25.0, Mode.PRINT_3D: 25.0, Mode.PEN: 25.0}  # set_acceleration
+
+
+def g0_segments(cartesian_mm: float, feed: float) -> int:
+    """How many segments line_to_destination cuts a G0 of ``cartesian_mm`` at F ``feed`` into."""
+    return max(1, int(G0_SEGMENTS_PER_S * cartesian_mm / (feed / 60.0)))
+
+
+def g0_joint_speed(joint_deg: float, cartesian_mm: float, feed: float, mode: Mode = Mode.NORMAL) -> float:
+    """The joint-space speed (degrees/s) a 3.2.0 G0 of ``joint_deg`` along ``cartesian_mm`` reaches at F."""
+    segment_deg = joint_deg / g0_segments(cartesian_mm, feed)
+    reached = np.sqrt(2.0 * ACCELERATION_DEG_S2[mode] * G0_LOOKAHEAD_SEGMENTS * segment_deg + G0_START_SPEED_DEG_S**2)
+    return float(min(feed / 60.0, MAX_FEED_DEG_S, reached))
+
+
+def g0_feed(joint_deg: float, cartesian_mm: float, joint_speed_deg_s: float, mode: Mode = Mode.NORMAL) -> float:
+    """The F (degrees/min) at which such a G0 reaches ``joint_speed_deg_s`` (at most a few per cent
+    more, what whole segments leave), or as near as its length allows."""
+    if cartesian_mm <= 1e-9 or joint_deg <= 0.0:
+        return float(min(60.0 * joint_speed_deg_s, 60.0 * MAX_FEED_DEG_S))
+    needed_deg = (joint_speed_deg_s**2 - G0_START_SPEED_DEG_S**2) / (2.0 * ACCELERATION_DEG_S2[mode] * G0_LOOKAHEAD_SEGMENTS)
+    per_f = G0_SEGMENTS_PER_S * 60.0 * cartesian_mm  # segments = int(per_f / F)
+    # the most segments that are long enough to reach the speed and whose F is no slower than it
+    segments = int(per_f / (60.0 * joint_speed_deg_s) - 0.5)
+    if needed_deg > 0.0:
+        segments = min(segments, int(joint_deg / needed_deg))
+    segments = max(segments, int(np.ceil(per_f / (60.0 * MAX_FEED_DEG_S) - 0.5)))  # F within the maximum
+    if segments < 1:  # one segment: any F above per_f / 2 gives it
+        return float(min(max(60.0 * joint_speed_deg_s, per_f / 1.5), 60.0 * MAX_FEED_DEG_S))
+    # F mid-way in the range int() maps to that many segments: no rounding can change the count
+    return float(per_f / (segments + 0.5))
+
+
 def joint_feed(start: ArrayLike, target: ArrayLike, speed_mm_min: float, mode: Tool = Mode.NORMAL) -> float:
-    """The F (degrees/min of the joint-space vector, what the planner's F means) that moves the tool
-    from ``start`` to ``target`` at ``speed_mm_min`` on average."""
+    """The F (degrees/min of the joint-space vector, what 3.2.0's planner makes of F) at which the
+    tool goes from ``start`` to ``target`` at ``speed_mm_min`` (as far as the firmware can: ``g0_feed``)."""
     distance = float(np.linalg.norm(np.asarray(target, dtype=float) - np.asarray(start, dtype=float)))
     path = joint_path_deg(start, target, mode) if distance >= 1e-6 else float("nan")
     if not np.isfinite(path) or path <= 0.0:  # no move, or none the firmware can plan
         return speed_mm_min
-    return speed_mm_min * path / distance
+    acceleration_mode = mode if isinstance(mode, Mode) else Mode.NORMAL
+    return g0_feed(path, distance, speed_mm_min / 60.0 * path / distance, acceleration_mode)
 
 
 def min_radius_mm(z: ArrayLike) -> Array:

@@ -25,6 +25,9 @@ class Dialect:
     boot_banner: str  # the line that says the board has (re)started
     rx_bytes: int  # the board's serial receive buffer: what may wait unread while a command runs
     reads_ahead: int = 0  # lines the board takes off the serial buffer into its own queue while moves run
+    # The oldest line in flight has left the receive buffer (False: it may still wait there, so
+    # every line in flight counts against the buffer).
+    oldest_taken: bool = True
     # A G0 is a straight line of the tool, refused through the minimum radius, and holds the command
     # loop until its last segment is queued (3.x); else one joint-space move (4.x).
     straight_moves: bool = False
@@ -45,6 +48,10 @@ class Dialect:
 MARLIN_3 = Dialect("3.x", split_classes=False, probe_code="M2200", unsupported=frozenset(),
                    degrees_per_feed_unit=1.0, end_of_motion_query="G2203", boot_banner="start",
                    rx_bytes=64,  # the Arduino core's ring; nothing reads it while a move waits
+                   # Each @3 report holds 3.2.0's loop ~30 ms (three sensors read over bit-banged I2C)
+                   # and a G0's first segments ~18 ms, before the loop takes even the oldest line:
+                   # two 40-byte lines then overflowed the ring (measured on the emulated board).
+                   oldest_taken=False,
                    straight_moves=True)
 # 4.x: F is in planner units per minute, one unit being 80 joint degrees (settings: 6400 steps per
 # unit, 80 steps per degree); M2000, M2200 and G2203 answer E20; buttons are not reported.

@@ -453,9 +453,11 @@ class SerialLink:
 
     def _fits(self, command: PendingCommand) -> bool:
         """Whether the command's bytes fit the board's receive buffer beside what may still wait
-        there unread: every command in flight but the oldest (which the firmware has taken) and
-        those its queue takes in while it runs. A lone command always goes."""
-        waiting = sorted(self._in_flight.values(), key=lambda c: c.seq)[1 + self.dialect.reads_ahead:]
+        there unread: every command in flight but the oldest (where the firmware has surely taken
+        it: ``Dialect.oldest_taken``) and those its queue takes in while it runs. A lone command
+        always goes."""
+        taken = int(self.dialect.oldest_taken) + self.dialect.reads_ahead
+        waiting = sorted(self._in_flight.values(), key=lambda c: c.seq)[taken:]
         if not self._in_flight:
             return True
         unread = sum(len(c.line) + 1 for c in waiting)

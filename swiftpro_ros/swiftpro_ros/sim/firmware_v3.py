@@ -23,8 +23,8 @@ MAC = "D43639C1A2B3"
 # line_to_destination cuts a move into segments of 1/100 s at F and queues each segment's angles with
 # buffer_line(..., F/60): the planner's axes are degrees, so F is a joint-space rate, degrees/min.
 DEFAULT_FEED = 1500.0  # feedrate_mm_m at boot; F is modal
-MAX_JOINT_SPEED_DEG_S = 2000.0  # DEFAULT_MAX_FEEDRATE, per axis
-ACCELERATION_DEG_S2 = {Mode.NORMAL: 200.0, Mode.LASER: 25.0, Mode.PRINT_3D: 25.0, Mode.PEN: 25.0}  # set_acceleration
+MAX_JOINT_SPEED_DEG_S = firmware.MAX_FEED_DEG_S
+ACCELERATION_DEG_S2 = firmware.ACCELERATION_DEG_S2
 JERK_DEG_S = {Mode.NORMAL: 5.0, Mode.LASER: 0.5, Mode.PRINT_3D: 0.5, Mode.PEN: 0.5}  # uArmParams.h, XY and Z alike
 PLANNER_LOOKAHEAD_S = 0.16  # 11 usable blocks of ~10 ms and the deceleration: a G0's ok comes this early
 STOP_DISCARD_S = 0.5  # after M2000 the stepper ISR throws new blocks away (cleaning_buffer_counter 5000 x 100 us)
@@ -193,7 +193,11 @@ class Firmware3(Interpreter):
         else:
             length = float(np.linalg.norm(end_angles - start_angles))
             path = np.stack([start_angles, end_angles])
-        speed = min(feed / 60.0, MAX_JOINT_SPEED_DEG_S)
+        if straight is not None:  # line_to_destination's segments: the speed they reach
+            speed = firmware.g0_joint_speed(length, float(np.linalg.norm(straight[1] - straight[0])), feed,
+                                            self.state.mode)
+        else:
+            speed = min(feed / 60.0, MAX_JOINT_SPEED_DEG_S)
         accel = ACCELERATION_DEG_S2[self.state.mode]
         duration = move_duration(length, speed, accel)
         block = Block(length, speed, accel, self._junction_speed(path[1] - path[0], speed))

@@ -100,3 +100,29 @@ def test_within_limits_keeps_the_margin_from_the_joint_limits():
     assert within_limits(90.0, 108.0, 56.0, margin_deg=3.0)
     # the joints allow it, the tool point is out of the firmware's reach as a target
     assert not within_limits(90.0, 131.6, 20.0) and within_limits(90.0, 120.0, 20.0)
+
+
+@pytest.mark.parametrize("joint_deg, cartesian_mm", [(28.2, 100.0), (1.4, 5.0), (70.2, 241.0), (0.3, 1.0)])
+@pytest.mark.parametrize("joint_speed", [2.0, 5.0, 14.0, 40.0])
+def test_g0_feed_gives_the_f_at_which_3_2_0_reaches_the_joint_speed(joint_deg, cartesian_mm, joint_speed):
+    feed = firmware.g0_feed(joint_deg, cartesian_mm, joint_speed)
+    reached = firmware.g0_joint_speed(joint_deg, cartesian_mm, feed)
+    segments = firmware.g0_segments(cartesian_mm, feed)
+    one_segment = firmware.g0_joint_speed(joint_deg, cartesian_mm, 60.0 * firmware.MAX_FEED_DEG_S)
+    if one_segment >= joint_speed:  # long enough to reach it: at least the speed, above it only by
+        # what whole segments leave (one segment more would be too short, or F too slow)
+        assert joint_speed * (1 - 1e-9) <= reached <= joint_speed * (1 + 1.0 / segments) * (1 + 1e-9)
+    else:  # too short to reach it in a single segment: the one segment
+        assert segments == 1 and reached == pytest.approx(one_segment)
+    # F sits mid-way in the range int() maps to that many segments: a rounding cannot change it
+    assert firmware.g0_segments(cartesian_mm, feed * (1 + 1e-9)) == segments
+    assert firmware.g0_segments(cartesian_mm, feed * (1 - 1e-9)) == segments
+
+
+def test_g0_joint_speed_is_below_f_over_60_where_the_segments_look_ahead_too_little():
+    # 100 mm, 28.2 joint degrees at F 3000: 200 segments of 0.14 deg reach 8.3 deg/s, not 50
+    assert firmware.g0_joint_speed(28.2, 100.0, 3000.0) == pytest.approx(np.sqrt(2 * 200 * 1.18 * 28.2 / 200 + 1.7**2))
+    assert firmware.g0_joint_speed(28.2, 100.0, 3000.0) < 3000.0 / 60 / 5
+    assert firmware.g0_joint_speed(28.2, 100.0, 60.0) == pytest.approx(1.0)  # slow: F/60 itself
+    # laser mode's 25 deg/s^2 reaches less
+    assert firmware.g0_joint_speed(28.2, 100.0, 3000.0, Mode.LASER) < firmware.g0_joint_speed(28.2, 100.0, 3000.0)

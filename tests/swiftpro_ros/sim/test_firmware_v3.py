@@ -71,7 +71,8 @@ def test_reported_position_is_the_nominal_fk_of_the_encoder_angles(clock):
 def test_move_ack_comes_a_planner_lookahead_before_the_motion_ends(arm, fw, clock):
     start = np.array(firmware.fk(*arm.physical_angles())).ravel()
     reply, outcome = run(fw, f"#4 G0 X{start[0] + 20} Y{start[1]} Z{start[2]} F6000")
-    duration = move_duration(joint_path_length(start, start + [20, 0, 0]), 100.0, 200.0)
+    length = joint_path_length(start, start + [20, 0, 0])
+    duration = move_duration(length, firmware.g0_joint_speed(length, 20.0, 6000.0), 200.0)
     assert reply.accepted and reply.id == 4
     assert outcome.blocks and not outcome.reads_while_blocked  # idle() does not read serial
     assert outcome.send_at - arm.now() == pytest.approx(duration - PLANNER_LOOKAHEAD_S, abs=1e-4)  # 2 mm samples
@@ -303,6 +304,18 @@ def test_f_is_the_joint_space_rate_in_degrees_per_minute(arm, fw, clock):
     assert slow.send_at + PLANNER_LOOKAHEAD_S - arm.now() == pytest.approx(move_duration(60, 10, 200), abs=1e-6)
 
 
+def test_a_g0_goes_as_fast_as_its_segments_look_ahead_allow_not_f_over_60(arm, fw, clock):
+    # line_to_destination's 1/100 s Cartesian segments: the planner holds about 1.18 of them ahead
+    # (measured on the firmware itself), so a G0 at F 3000 over 100 mm runs at ~8 deg/s, not 50
+    run(fw, "#1 G0 X200 Y0 Z100 F3000")
+    clock.t += 60
+    _, outcome = run(fw, "#2 G0 X200 Y100 Z100 F3000")
+    length = joint_path_length([200, 0, 100], [200, 100, 100])
+    speed = firmware.g0_joint_speed(length, 100.0, 3000.0)
+    assert speed < 50.0 / 5
+    assert outcome.send_at + PLANNER_LOOKAHEAD_S - arm.now() == pytest.approx(move_duration(length, speed, 200.0), rel=1e-4)
+
+
 def test_f_is_modal(arm, fw, clock):
     run(fw, "#1 G2202 N0 V90 F600")
     clock.t += 20
@@ -312,7 +325,8 @@ def test_f_is_modal(arm, fw, clock):
 
 def test_time_scale_runs_motion_faster():
     real_time = real_duration_of_a_30_mm_move(1.0)
-    expected = move_duration(joint_path_length([200, 0, 100], [230, 0, 100]), 100.0, 200.0)
+    length = joint_path_length([200, 0, 100], [230, 0, 100])
+    expected = move_duration(length, firmware.g0_joint_speed(length, 30.0, 6000.0), 200.0)
     assert real_time == pytest.approx(expected, rel=0.02)
     assert real_duration_of_a_30_mm_move(10.0) == pytest.approx(real_time / 10.0, rel=0.01)
 
