@@ -4,7 +4,7 @@
     port: /dev/ttyACM0        # serial device or pyserial URL of the arm
     baud: 115200              # bit/s
     mode: 0                   # end effector: 0 normal, 1 laser, 2 3D print, 3 pen
-    report_rate: 20.0         # @3 position reports requested from the arm, Hz
+    report_rate: 20.0         # @3 position reports requested from the arm, Hz (4.x: at most 5)
     calibration_file: ""      # calibrated geometry YAML (swiftpro_calibrate fit); empty = firmware model
     reconnect_period: 1.0     # s between attempts to reopen a lost port
     max_in_flight: 2          # commands sent before their replies arrive

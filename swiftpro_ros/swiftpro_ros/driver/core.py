@@ -44,6 +44,7 @@ WAIT_SLICE_S = 0.05  # waits look this often whether a stop came
 AT_REST_DEG = 0.05
 ARRIVED_DEG = 0.2
 STILL_S = 0.5
+REST_POLL_S = 0.2  # P2200 while waiting for rest: each reads the three sensors, which holds 4.x's loop
 # A move's reply is awaited this long beyond the deadline its wait stops it at: the stop comes
 # first, and the link never sends the move again after it (the two at the same time raced).
 REPLY_GRACE_S = 2.0
@@ -164,7 +165,8 @@ class SwiftproDriver:
         self.link = link
         self._kinematics: ModuleType = firmware  # the firmware generation's, from P2203
         self.model = model
-        self.report_rate_hz = report_rate_hz
+        self.report_rate_hz = report_rate_hz  # asked; reports_hz(): what the firmware gets
+        self._said_report_cap = False
         self.move_timeout_s = move_timeout_s
         self._state = ArmState()
         self._resync_before_move = False  # after a detach the arm may have been moved by hand
@@ -297,7 +299,7 @@ class SwiftproDriver:
     def _restore_settings(self) -> None:
         """The mode, position reports at the rate, the buttons reported to us, and the toggles' state."""
         self.link.request("M2400", S=int(self.model.mode))
-        self.link.request("M2120", V=round(1.0 / self.report_rate_hz, 4))
+        self.link.request("M2120", V=round(1.0 / self.reports_hz(), 4))
         # The base's buttons: reported as @4 instead of the firmware's own actions (a menu click
         # would otherwise turn the motors off under a running program).
         if "M2213" not in self.link.dialect.unsupported:  # 4.x has no button reports
@@ -319,7 +321,18 @@ class SwiftproDriver:
         self._firmware_angles = None  # the boot took the encoders' reading as the position
         self._stepping.clear()
         log.info("settings restored (firmware %s, mode %d, @3 at %g Hz)", self.firmware_version,
-                 self.model.mode, self.report_rate_hz)
+                 self.model.mode, self.reports_hz())
+
+    def reports_hz(self) -> float:
+        """The position reports' rate: the one asked, within what the firmware's motion allows
+        (``Dialect.max_report_hz``; said once when it is less)."""
+        allowed = self.link.dialect.max_report_hz
+        if self.report_rate_hz > allowed and not self._said_report_cap:
+            self._said_report_cap = True
+            log.info("position reports at %g Hz, not the %g Hz asked: on firmware %s faster reports slow "
+                     "the motion down (each reads the angle sensors in its main loop)", allowed,
+                     self.report_rate_hz, self.link.dialect.name)
+        return min(self.report_rate_hz, allowed)
 
     def _on_power(self, on: bool) -> None:
         with self._lock:
@@ -453,7 +466,7 @@ class SwiftproDriver:
                 raise CommandError(what, Outcome.FAILED, f"the motion did not end within {limit_s:.1f} s: the arm was "
                                    "stopped")
             last = angles
-            time.sleep(WAIT_SLICE_S)
+            time.sleep(REST_POLL_S)
 
     def _wait_commands(self, commands: list[PendingCommand], deadline: float, stops: int, limit_s: float) -> None:
         for command in commands:
@@ -566,6 +579,14 @@ class SwiftproDriver:
         else:
             degrees_per_min = firmware.joint_feed(start, target, speed_mm_min, self.model.mode)
         return round(max(degrees_per_min / dialect.degrees_per_feed_unit, 0.01), 2)
+
+    def _feed_choices(self, start: np.ndarray, target: np.ndarray, speed_mm_min: float) -> list[firmware.G0Choice]:
+        """The Fs a stream may pick from to keep its time (``firmware.g0_choices``); 4.x: one."""
+        if self.link.dialect is GRBL_4:
+            distance = float(np.linalg.norm(np.subtract(target, start)))
+            return [firmware.G0Choice(self._feed(start, target, speed_mm_min), distance / (speed_mm_min / 60.0))]
+        return [firmware.G0Choice(round(max(c.feed, 0.01), 2), c.duration_s)
+                for c in firmware.g0_choices(start, target, speed_mm_min, self.model.mode)]
 
     def tip_switch(self) -> bool:
         """The suction cup's tip switch now (``P2233``; both generations answer at once)."""

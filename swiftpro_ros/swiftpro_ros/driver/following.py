@@ -149,6 +149,7 @@ class Follower:
             untracked = link.dialect is GRBL_4
             remaining = lambda: max(job.start + path.duration - time.monotonic(), 0.0) + END_TIMEOUT_S  # noqa: E731
             sent: list[PendingCommand] = []
+            arm_done_at = job.start  # when the arm will have run what was sent, as the moves' speeds say
             for k in range(1, len(path.times)):
                 begins = job.start + path.times[k - 1]
                 # Hold the move until it is due: no earlier than AHEAD_S before its time, and only at
@@ -165,7 +166,12 @@ class Follower:
                 distance = float(np.linalg.norm(b - a))
                 if distance < 1e-3:  # standing still: nothing to send; the arm stands idle, queued nothing
                     continue
-                feed = driver._feed(a, b, distance / dt * 60.0)
+                # Of the Fs at hand (3.2.0's reached speeds come in steps), the one that ends this
+                # move nearest its time, given where the moves before leave the arm.
+                starts = max(arm_done_at, begins)
+                choice = min(driver._feed_choices(a, b, distance / dt * 60.0),
+                             key=lambda c: abs(starts + c.duration_s - (job.start + path.times[k])))
+                arm_done_at, feed = starts + choice.duration_s, choice.feed
                 if untracked:
                     link.send_untracked("G0", X=b[0], Y=b[1], Z=b[2], F=feed)
                 else:

@@ -209,6 +209,33 @@ def g0_feed(joint_deg: float, cartesian_mm: float, joint_speed_deg_s: float, mod
     return float(per_f / (segments + 0.5))
 
 
+@dataclass(frozen=True)
+class G0Choice:
+    """An F for a 3.2.0 G0 and how long its motion takes at the speed it reaches (ramps aside)."""
+
+    feed: float  # degrees/min
+    duration_s: float
+
+
+def g0_choices(start: ArrayLike, target: ArrayLike, speed_mm_min: float, mode: Tool = Mode.NORMAL) -> list[G0Choice]:
+    """``joint_feed``'s F, which reaches the speed (a little more: whole segments), and the F with
+    one segment more, which falls a little short: a stream of short moves alternates them to keep
+    its time, where either alone would run early or late by up to a third on a move of a few segments."""
+    a, b = np.asarray(start, dtype=float), np.asarray(target, dtype=float)
+    distance = float(np.linalg.norm(b - a))
+    path = joint_path_deg(a, b, mode) if distance >= 1e-6 else float("nan")
+    if not np.isfinite(path) or path <= 0.0:
+        return [G0Choice(speed_mm_min, distance / (speed_mm_min / 60.0))]
+    fast = joint_feed(a, b, speed_mm_min, mode)
+    feeds = [fast]
+    segments = g0_segments(distance, fast)
+    slower = 60.0 * G0_SEGMENTS_PER_S * distance / (segments + 1.5)
+    if slower / 60.0 > G0_START_SPEED_DEG_S:
+        feeds.append(slower)
+    acceleration_mode = mode if isinstance(mode, Mode) else Mode.NORMAL
+    return [G0Choice(f, path / g0_joint_speed(path, distance, f, acceleration_mode)) for f in feeds]
+
+
 def joint_feed(start: ArrayLike, target: ArrayLike, speed_mm_min: float, mode: Tool = Mode.NORMAL) -> float:
     """The F (degrees/min of the joint-space vector, what 3.2.0's planner makes of F) at which the
     tool goes from ``start`` to ``target`` at ``speed_mm_min`` (as far as the firmware can: ``g0_feed``)."""

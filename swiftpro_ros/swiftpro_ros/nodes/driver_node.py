@@ -35,7 +35,7 @@ class DriverNode(Node):
         port = declare(self, "port", "/dev/ttyACM0", "serial device or pyserial URL of the arm")
         baud = declare(self, "baud", 115200, "serial baud rate, bit/s", 9600, 1000000)
         mode = declare(self, "mode", 0, "end-effector mode: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
-        rate = declare(self, "report_rate", 20.0, "position report (@3) rate requested from the arm, Hz", 1.0, 100.0)
+        rate = declare(self, "report_rate", 20.0, "position report (@3) rate requested from the arm, Hz (4.x gets at most 5: faster reports slow its motion)", 1.0, 100.0)
         calibration = declare(self, "calibration_file", "", "calibrated geometry YAML; empty = firmware model")
         retry = declare(self, "reconnect_period", 1.0, "seconds between attempts to reopen a lost port", 0.05, 60.0)
         in_flight = declare(self, "max_in_flight", 2, "commands sent before their replies arrive", 1, 4)

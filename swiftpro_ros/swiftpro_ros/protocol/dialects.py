@@ -31,6 +31,8 @@ class Dialect:
     # A G0 is a straight line of the tool, refused through the minimum radius, and holds the command
     # loop until its last segment is queued (3.x); else one joint-space move (4.x).
     straight_moves: bool = False
+    # The fastest @3 position reports that leave the motion alone (each is read in the main loop).
+    max_report_hz: float = float("inf")
 
     def order_class(self, code: str) -> str:
         """Replies are in order within a class."""
@@ -61,7 +63,11 @@ GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
                  rx_bytes=128,  # serial.h RX_BUFFER_SIZE
                  # Lines go at once into the 20 slots of uarm_protocol.c's queue and each move into the
                  # planner; past its 17 free blocks mc_line waits and nothing more is read.
-                 reads_ahead=16)
+                 reads_ahead=16,
+                 # Each @3 reads the three angle sensors in the main loop, which then feeds Grbl's
+                 # segment buffer too late: moves at 3000 mm/min took 2.5x their time at 20 Hz,
+                 # 1.4x at 5 Hz, 1.15x at 2 Hz (measured on the emulated 4.10.0).
+                 max_report_hz=5.0)
 
 
 def dialect_for(version: str) -> Dialect:

@@ -40,6 +40,9 @@ DEFAULT_TIMEOUT_S = 2.0
 MAX_ATTEMPTS = 4  # sends of one command, the first included
 RESEND_BACKOFF_S = 0.02  # before the second send; doubles with each further one
 PROBE_AFTER_S = 0.25  # an unanswered command with nothing after it is probed after this long
+# Past this long in flight the oldest line has left the receive buffer, even on 3.x, whose loop a
+# report holds ~30 ms (measured on the emulated 3.2.0): a second probe behind a lost reply fits then.
+OLDEST_TAKEN_AFTER_S = 0.15
 MAX_PROBES = 2  # a dozen bytes each: never enough to fill the firmware's receive buffer
 START_TIMEOUT_S = 15.0  # a freshly reset board answers within about 2 s (3.2.0: bootloader, swift_init)
 NO_ANSWER_SAID_EVERY_S = 5.0  # a board that does not answer is said this often: nobody waits unheard
@@ -456,10 +459,12 @@ class SerialLink:
         there unread: every command in flight but the oldest (where the firmware has surely taken
         it: ``Dialect.oldest_taken``) and those its queue takes in while it runs. A lone command
         always goes."""
-        taken = int(self.dialect.oldest_taken) + self.dialect.reads_ahead
-        waiting = sorted(self._in_flight.values(), key=lambda c: c.seq)[taken:]
         if not self._in_flight:
             return True
+        in_order = sorted(self._in_flight.values(), key=lambda c: c.seq)
+        # 3.x: a report may hold the loop before it takes the oldest, but not for long
+        oldest_taken = self.dialect.oldest_taken or time.monotonic() - in_order[0].sent_at > OLDEST_TAKEN_AFTER_S
+        waiting = in_order[int(oldest_taken) + self.dialect.reads_ahead:]
         unread = sum(len(c.line) + 1 for c in waiting)
         return unread + len(command.body) + len(f"#{MAX_ID} \n") <= self.dialect.rx_bytes
 
@@ -749,8 +754,10 @@ class SerialLink:
         the query's reply comes alone, the command's reply was lost (and is dealt with at once).
         A probe's own reply can be lost too: a second one follows after twice the wait, no more."""
         # With commands queued behind free slots, the next send will tell; with every slot taken
-        # (moves sent in pieces), only a probe can.
-        if (self._queue and self._busy() < self.max_in_flight) or not self._in_flight or self._serial is None:
+        # (moves sent in pieces), or the next one kept back by the receive buffer (3.x counts every
+        # line in flight: a lost reply's line would hold it back for ever), only a probe can.
+        if (self._queue and self._busy() < self.max_in_flight and self._fits(self._queue[0])) \
+                or not self._in_flight or self._serial is None:
             return
         probes = sum(c.probe for c in self._in_flight.values())
         last = next(reversed(self._in_flight.values()))

@@ -62,7 +62,7 @@ def test_an_arc_at_50_mm_per_s_is_followed_within_half_a_millimetre_and_on_time(
     job = follower.follow(cartesian_path(driver.model, points, times, points[0]))
     assert job.wait(times[-1] + 20.0) is Outcome.SUCCEEDED, job.message
     moving = [p for p in job.samples if 0.3 < p.elapsed_s < times[-1]]
-    assert len(moving) > 20
+    assert len(moving) > 0.8 * driver.reports_hz() * (times[-1] - 0.3)  # a sample per position report
     deviation = np.sqrt(np.mean([p.path_deviation_mm ** 2 for p in moving]))
     assert deviation < 0.5
     end = np.array(driver.state and (driver.state.x_mm, driver.state.y_mm, driver.state.z_mm))
@@ -148,5 +148,5 @@ def test_after_a_standstill_in_the_path_the_arm_goes_on_at_its_time_not_early(ri
                                          [0.0, 1.0, 2.0, 3.0], start))
     assert job.wait(20.0) is Outcome.SUCCEEDED, job.message
     second_leg = [p for p in job.samples if 2.3 < p.elapsed_s < 2.9]
-    assert len(second_leg) > 5
+    assert len(second_leg) > 0.8 * driver.reports_hz() * 0.6  # a sample per position report (4.x: 5 Hz)
     assert abs(np.mean([p.lateness_s for p in second_leg])) < 0.05

@@ -126,3 +126,12 @@ def test_g0_joint_speed_is_below_f_over_60_where_the_segments_look_ahead_too_lit
     assert firmware.g0_joint_speed(28.2, 100.0, 60.0) == pytest.approx(1.0)  # slow: F/60 itself
     # laser mode's 25 deg/s^2 reaches less
     assert firmware.g0_joint_speed(28.2, 100.0, 3000.0, Mode.LASER) < firmware.g0_joint_speed(28.2, 100.0, 3000.0)
+
+
+def test_g0_choices_straddle_the_asked_speed_so_a_stream_can_keep_its_time():
+    # a 2.5 mm move at 50 mm/s (0.05 s asked): one segment runs it early, two run it late
+    start, target = np.array([200.0, 0.0, 100.0]), np.array([200.0, 2.5, 100.0])
+    fast, slow = firmware.g0_choices(start, target, 3000.0)
+    assert fast.feed == pytest.approx(firmware.joint_feed(start, target, 3000.0))
+    assert fast.duration_s <= 0.05 < slow.duration_s
+    assert firmware.g0_segments(2.5, slow.feed) == firmware.g0_segments(2.5, fast.feed) + 1

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 import time
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -142,3 +143,78 @@ def test_the_driver_connects_to_the_firmware_itself_and_its_move_lands_where_sen
             assert arm.true_tool_point() == pytest.approx(target, abs=1.0)
         finally:
             link.close()
+
+
+def _comes_to_rest(arm: SimulatedArm, timeout_s: float) -> float:
+    """When the body's joints, moved by the board's steps, last changed: once 0.1 s pass without."""
+    deadline = time.monotonic() + timeout_s
+    last, changed_at = arm.physical_angles(), time.monotonic()
+    while time.monotonic() - changed_at < 0.1:
+        assert time.monotonic() < deadline, "the body never came to rest"
+        time.sleep(0.005)
+        now = arm.physical_angles()
+        if not np.array_equal(now, last):
+            last, changed_at = now, time.monotonic()
+    return changed_at
+
+
+@contextmanager
+def driven(tmp_path, firmware: str, arm: SimulatedArm):
+    """The driver connected to the emulated board running ``firmware``, ``@3`` reports at 20 Hz."""
+    with EmulatedPort(arm, tmp_path / f"tty-driven-{firmware}", firmware=firmware) as port:
+        port.say = lambda line: None
+        link = SerialLink(str(port.link_path), retry_period_s=0.1)
+        driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=20.0)
+        try:
+            link.open(wait_s=5.0)
+            driver.wait_ready(60.0)
+            yield driver, link, port
+        finally:
+            link.close()
+
+
+@pytest.mark.parametrize("speed", [1000.0, 3000.0, 15000.0])
+def test_the_drivers_moves_on_3_2_0_end_in_their_time_where_sent_and_lose_no_line(tmp_path, speed):
+    # Found here: F/60 had the driver expect a quarter of a G0's real time on 3.2.0 (its segments
+    # reach less), so a move at 3000 mm/min was stopped at its deadline; and with @3 reports on, a
+    # line could overflow the 64-byte ring. Each move now ends by itself, where it was sent.
+    arm = SimulatedArm()
+    with driven(tmp_path, "3.2.0", arm) as (driver, link, _):
+        resent_at_start = link.stats.resent  # the boot's first P2203 goes to the bootloader
+        for target in [(200.0, 60.0, 90.0), (220.0, -60.0, 120.0), (180.0, 0.0, 60.0), (250.0, 80.0, 100.0)]:
+            driver.move_to(*target, speed_mm_min=speed, wait=True)
+            assert arm.true_tool_point() == pytest.approx(target, abs=0.3)
+        assert link.stats.timeouts == 0 and link.stats.resent == resent_at_start and link.stats.failed == 0
+
+
+def test_a_quick_stop_on_3_2_0_ends_a_long_move_at_once_and_the_next_lands_where_sent(tmp_path):
+    arm = SimulatedArm()
+    with driven(tmp_path, "3.2.0", arm) as (driver, _, _):
+        driver.move_to(150.0, -150.0, 100.0, wait=True)
+        driver.move_to(150.0, 150.0, 100.0, speed_mm_min=1000.0, wait=False)
+        time.sleep(2.0)
+        driver.stop().wait(10.0)
+        stopped_at = time.monotonic()
+        # the firmware reads M2000 once the running piece's last segment is queued (pieces of at
+        # most 0.5 s / (max_in_flight + 1)), then empties its planner
+        assert _comes_to_rest(arm, 5.0) - stopped_at < 1.0
+        assert abs(arm.true_tool_point()[1]) < 120.0  # stopped on the way, not at its end
+        driver.move_to(200.0, 0.0, 100.0, wait=True)
+        assert arm.true_tool_point() == pytest.approx([200.0, 0.0, 100.0], abs=0.3)
+
+
+def test_the_drivers_moves_on_4_10_end_near_their_time_with_the_reports_it_allows(tmp_path):
+    # Found here: 4.10.0 reads its three sensors for each @3 in its main loop and then feeds the
+    # steppers too late; at 20 Hz a move took 2.5x its time. The driver asks for at most 5 Hz.
+    arm = SimulatedArm()
+    with driven(tmp_path, "4.10.0", arm) as (driver, link, port):
+        assert driver.reports_hz() == 5.0
+        start = np.array([200.0, 60.0, 90.0])
+        driver.move_to(*start, wait=True)
+        target = np.array([220.0, -60.0, 120.0])
+        began = port.board.seconds  # board time: the emulator may lag the wall clock on a loaded machine
+        driver.move_to(*target, speed_mm_min=3000.0, wait=True)
+        took = port.board.seconds - began
+        asked = np.linalg.norm(target - start) / 50.0
+        assert took < 2.0 * asked  # 20 Hz had made it 2.5x (the firmware's own ramps add some)
+        assert link.stats.timeouts == 0 and link.stats.failed == 0

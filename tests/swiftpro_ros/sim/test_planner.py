@@ -90,9 +90,10 @@ def test_a_move_joined_to_a_running_one_keeps_the_arm_where_it_is():
     assert arm.commanded_angles() == pytest.approx(start + [20.0, 0.0, 0.0], abs=1e-9)
 
 
-@pytest.mark.parametrize("make, feed", [(Firmware3, 1200.0), (Firmware4, 15.0)], ids=["3.2.0", "4.x"])
+@pytest.mark.parametrize("make, feed", [(Firmware3, 20000.0), (Firmware4, 15.0)], ids=["3.2.0", "4.x"])
 def test_a_stream_of_short_moves_along_a_line_runs_at_the_feed_not_stop_and_go(make, feed):
-    """20 joint degrees per second on both (F: degrees/min on 3.2.0, planner units of 80 degrees on 4.x)."""
+    """4.x: 20 joint degrees per second (planner units of 80 degrees a minute); 3.2.0: F 20000, at
+    which each 2 mm move is one segment and reaches ~16 degrees per second (its speed law)."""
     clock = FakeClock()
     arm = SimulatedArm(clock=clock)
     fw = make(arm)
