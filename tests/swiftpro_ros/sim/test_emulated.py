@@ -121,30 +121,6 @@ def test_4_10_answers_a_g0_before_its_motion_ends_while_position_reports_run(tmp
         assert np.abs(at_ok - start).max() < np.abs(arm.physical_angles() - start).max() / 2
 
 
-@pytest.mark.parametrize("firmware", FIRMWARES)
-def test_the_driver_connects_to_the_firmware_itself_and_its_move_lands_where_sent(tmp_path, firmware):
-    arm = SimulatedArm()
-    with EmulatedPort(arm, tmp_path / f"tty-{firmware}", firmware=firmware) as port:
-        port.say = lambda line: None
-        link = SerialLink(str(port.link_path), retry_period_s=0.1)
-        driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=20.0)
-        try:
-            link.open(wait_s=5.0)
-            driver.wait_ready(40.0)
-            assert driver.firmware_version == firmware
-            target = np.array([200.0, 60.0, 90.0])
-            driver.move_to(*target, wait=True)
-            # Ended (4.10.0 answers the G0 early while reports run: the driver waits for rest) where
-            # the firmware's own kinematics put the joints...
-            kinematics = driver.model.kinematics
-            assert arm.joint_angles() == pytest.approx(np.ravel(kinematics.ik(*target, Mode.NORMAL)), abs=0.1)
-            # ... and the tool within what that model's constants leave against the nominal body
-            # (4.10.0's lengths and heights are not 3.2.0's: 0.8 mm here; 3.2.0: 0.1 mm).
-            assert arm.true_tool_point() == pytest.approx(target, abs=1.0)
-        finally:
-            link.close()
-
-
 def _comes_to_rest(arm: SimulatedArm, timeout_s: float) -> float:
     """When the body's joints, moved by the board's steps, last changed: once 0.1 s pass without."""
     deadline = time.monotonic() + timeout_s
@@ -171,6 +147,22 @@ def driven(tmp_path, firmware: str, arm: SimulatedArm):
             yield driver, link, port
         finally:
             link.close()
+
+
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_the_driver_connects_to_the_firmware_itself_and_its_move_lands_where_sent(tmp_path, firmware):
+    arm = SimulatedArm()
+    with driven(tmp_path, firmware, arm) as (driver, _, _):
+        assert driver.firmware_version == firmware
+        target = np.array([200.0, 60.0, 90.0])
+        driver.move_to(*target, wait=True)
+        # Ended (4.10.0 answers the G0 early while reports run: the driver waits for rest) where
+        # the firmware's own kinematics put the joints...
+        kinematics = driver.model.kinematics
+        assert arm.joint_angles() == pytest.approx(np.ravel(kinematics.ik(*target, Mode.NORMAL)), abs=0.1)
+        # ... and the tool within what that model's constants leave against the nominal body
+        # (4.10.0's lengths and heights are not 3.2.0's: 0.8 mm here; 3.2.0: 0.1 mm).
+        assert arm.true_tool_point() == pytest.approx(target, abs=1.0)
 
 
 @pytest.mark.parametrize("speed", [1000.0, 3000.0, 15000.0])
