@@ -11,6 +11,8 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 from helpers.firmware_wire import START_TEXT, Wire, served
+from helpers.sdk_client import SdkClient
+from helpers.waiting import wait_for
 
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
@@ -210,3 +212,38 @@ def test_the_drivers_moves_on_4_10_end_near_their_time_with_the_reports_it_allow
         asked = np.linalg.norm(target - start) / 50.0
         assert took < 2.0 * asked  # 20 Hz had made it 2.5x (the firmware's own ramps add some)
         assert link.stats.timeouts == 0 and link.stats.failed == 0
+
+
+def test_an_sdk_session_runs_against_3_2_0_itself(tmp_path):
+    """What the maker's SDK sends (``helpers/sdk_client.py``: its ids, 2 in flight), answered by
+    the firmware itself as its users' scripts expect."""
+    with EmulatedPort(SimulatedArm(), tmp_path / "tty-sdk3", firmware="3.2.0") as port:
+        port.say = lambda line: None
+        with SdkClient(str(port.link_path)) as sdk:
+            assert sdk.send("P2201") == ["ok", "VSwiftPro"] and sdk.send("P2203") == ["ok", "V3.2.0"]
+            assert sdk.send("G0 X200 Y20 Z120 F5000", timeout=20) == ["ok"]
+            assert sdk.send("G2203", timeout=20) == ["ok"]
+            x, y, z = (float(t[1:]) for t in sdk.send("P2220")[1:])
+            assert (x, y, z) == pytest.approx((200, 20, 120), abs=0.01)  # 3.2.0: the commanded position
+            # (P2231 reads the pump's current on A9, which the emulated board does not model: docs/board.md)
+            assert sdk.send("M2231 V1") == ["ok"] and sdk.send("M2231 V0") == ["ok"]
+            assert sdk.send("M2019") == ["ok"] and sdk.send("M17", timeout=5) == ["ok"]
+            assert sdk.send("M2120 V0.05") == ["ok"]
+            wait_for(lambda: len(sdk.reports) >= 4, 5.0, "four @3 position reports")
+            assert sdk.reports[-1].startswith("@3 X")
+
+
+def test_an_sdk_session_runs_against_4_10_itself(tmp_path):
+    with EmulatedPort(SimulatedArm(), tmp_path / "tty-sdk4", firmware="4.10.0") as port:
+        port.say = lambda line: None
+        with SdkClient(str(port.link_path)) as sdk:
+            assert sdk.send("P2201") == ["ok", "SwiftPro"] and sdk.send("P2203") == ["ok", "V4.10.0"]
+            assert sdk.send("G0 X200 Y20 Z120 F30", timeout=20) == ["ok"]  # when the motion has ended
+            x, y, z = (float(t[1:]) for t in sdk.send("P2220")[1:])
+            assert (x, y, z) == pytest.approx((200, 20, 120), abs=0.3)  # 4.x: measured, 12-bit sensors
+            assert sdk.send("G2203") == ["E20"] and sdk.send("M2200") == ["E20"]
+            assert sdk.send("M2019") == ["ok"] and sdk.send("G0 X210 Y20 Z120 F30") == ["E27"]
+            assert sdk.send("M17", timeout=5) == ["ok"]
+            assert sdk.send("M2120 V0.05") == ["ok"]
+            wait_for(lambda: len(sdk.reports) >= 4, 5.0, "four @3 position reports")
+            assert sdk.reports[-1].startswith("@3 X")
