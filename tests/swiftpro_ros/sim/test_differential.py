@@ -138,4 +138,57 @@ def test_the_g0_answer_leaves_while_the_arm_moves_on_3_2_0_and_at_the_end_on_4_x
                 wire.ask(1, "G0 X200 Y120 Z120 F20000")
                 before = arm.physical_angles()
                 time.sleep(0.3)
-                assert (np.abs(arm.physical_angles() - before).max() > 0.5) == moving_at_ok, (firmware, kind)
+                # 3.2.0's ok leads the end by ~0.1 s: the last tenth of a degree or so is still to go
+                assert (np.abs(arm.physical_angles() - before).max() > 0.05) == moving_at_ok, (firmware, kind)
+
+
+FLOOD = ["#1 G0 X200 Y100 Z100 F10000", *[f"#{k} P2203" for k in range(2, 10)], "#10 G0 X200 Y0 Z100 F10000",
+         *[f"#{k} P2234" for k in range(11, 16)]]
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_a_flood_of_lines_is_answered_as_the_firmware_answers_it(tmp_path, firmware):
+    # 15 lines at once behind a long move: 3.2.0 reads nothing while the G0 waits for its planner,
+    # so its 64-byte ring keeps what fits and loses the rest; 4.x answers the queries at once and
+    # the moves when the arm is idle. Which lines are answered, in which order, byte for byte.
+    answers = {}
+    for kind in KINDS:
+        with served(kind, firmware, tmp_path, SimulatedArm()) as (_, _, wire):
+            wire.read_for(0.5)
+            since = len(wire.raw)
+            wire.serial.write(("\n".join(FLOOD) + "\n").encode())
+            wire.until(rb"\$10 ok" if firmware == "4.10.0" else rb"\$8 ok[^\n]*\n", 30.0, since)
+            wire.read_for(1.0)
+            answers[kind] = wire.raw[since:]
+    if firmware == "4.10.0":
+        assert answers["simulator"] == answers["emulated"]
+        return
+    # 3.2.0: a run of the first lines, the rest lost. Where the run ends depends on the milliseconds
+    # the firmware spends before the G0 holds its loop (its first segments, ~18 ms), which the
+    # simulator does not model: one line either way is the stated tolerance.
+    ids = {kind: [int(i) for i in re.findall(rb"\$(\d+) ", answer)] for kind, answer in answers.items()}
+    for kind, answered in ids.items():
+        assert answered == list(range(1, len(answered) + 1)), (kind, answered)
+    assert abs(len(ids["simulator"]) - len(ids["emulated"])) <= 1, ids
+    shorter = min(answers.values(), key=len)
+    assert all(answer.startswith(shorter) for answer in answers.values())
+
+
+def test_a_quick_stop_mid_move_on_3_2_0_acts_where_the_firmware_acts(tmp_path):
+    # M2000 sent 1 s into a 10 s G0: 3.2.0 reads it only once the G0's last segment is queued (its
+    # loop is held until then), answers it, and empties its planner: the arm stops a planner's
+    # look-ahead (~0.1 s of motion) short of the target. Same bytes, same place within 1 mm.
+    stopped = {}
+    for kind in KINDS:
+        with served(kind, "3.2.0", tmp_path, SimulatedArm()) as (arm, _, wire):
+            wire.ask(1, "G0 X150 Y-150 Z100 F20000")
+            wire.ask(2, "G2203")
+            since = wire.send("#3 G0 X150 Y150 Z100 F3000")
+            time.sleep(1.0)
+            wire.serial.write(b"#4 M2000\n")
+            wire.until(rb"\$4 [^\n]*\n", 30.0, since)
+            time.sleep(0.5)
+            assert wire.raw[since:].startswith(b"$3 ok \r\n$4 ok\n"), (kind, wire.raw[since:])
+            stopped[kind] = arm.true_tool_point()
+    assert stopped["emulated"][1] < 150.0 - 0.5  # short of the target: the planner was emptied
+    assert stopped["simulator"] == pytest.approx(stopped["emulated"], abs=1.0)
