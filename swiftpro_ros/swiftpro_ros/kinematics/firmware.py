@@ -226,13 +226,13 @@ def g0_choices(start: ArrayLike, target: ArrayLike, speed_mm_min: float, mode: T
     path = joint_path_deg(a, b, mode) if distance >= 1e-6 else float("nan")
     if not np.isfinite(path) or path <= 0.0:
         return [G0Choice(speed_mm_min, distance / (speed_mm_min / 60.0))]
-    fast = joint_feed(a, b, speed_mm_min, mode)
+    acceleration_mode = mode if isinstance(mode, Mode) else Mode.NORMAL
+    fast = g0_feed(path, distance, speed_mm_min / 60.0 * path / distance, acceleration_mode)  # joint_feed's
     feeds = [fast]
     segments = g0_segments(distance, fast)
     slower = 60.0 * G0_SEGMENTS_PER_S * distance / (segments + 1.5)
     if slower / 60.0 > G0_START_SPEED_DEG_S:
         feeds.append(slower)
-    acceleration_mode = mode if isinstance(mode, Mode) else Mode.NORMAL
     return [G0Choice(f, path / g0_joint_speed(path, distance, f, acceleration_mode)) for f in feeds]
 
 
