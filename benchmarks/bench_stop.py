@@ -1,9 +1,16 @@
 """How fast a quick stop ends the motion, on both firmwares: moves at the slowest to the fastest
 speed, a probe's descent and a followed trajectory, on the simulated arm in real time with every
 byte taking its line time. Measured from the driver's stop() (what the stop service calls) to the
-simulated joints standing still, and to the waiting caller's answer. Printed, not asserted."""
+simulated joints standing still, and to the waiting caller's answer; then through ROS, with the
+driver in `swiftpro_bringup`: from the `swiftpro_driver/stop` service call over DDS to the joints
+standing, from Ctrl-C on a running `swiftpro move` to the joints standing, and from `swiftpro
+stop`'s start (a new process: Python, rclpy and discovery included) to the joints standing and to
+its exit. Printed, not asserted."""
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -17,6 +24,7 @@ from swiftpro_ros.driver.core import MIN_SPEED_MM_MIN, STOP_WITHIN_S, SwiftproDr
 from swiftpro_ros.driver.following import Follower
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.processes import ChildProcesses
 from swiftpro_ros.protocol.link import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
@@ -96,5 +104,89 @@ def main() -> None:
             port.stop()
 
 
+def stood_after(arm: SimulatedArm, t0: float) -> float:
+    while arm.is_moving() and time.monotonic() - t0 < 10.0:
+        time.sleep(0.001)
+    return time.monotonic() - t0
+
+
+def through_ros() -> None:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
+
+    from swiftpro_msgs.srv import MoveTo
+
+    print(f"quick stop through ROS (swiftpro_bringup), a move at 6000 mm/min stopped 0.5-1 s in, worst of {RUNS}")
+    binaries = Path(sys.executable).parent
+    for version in ("3.2.0", "4.10.0"):
+        folder = Path(tempfile.mkdtemp())
+        arm = SimulatedArm(time_scale=1.0)
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node("bench_stop", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        move, stop = node.create_client(MoveTo, "swiftpro_driver/move_to"), node.create_client(Trigger, "swiftpro_driver/stop")
+
+        def spin_until(future, timeout_s: float) -> None:
+            end = time.monotonic() + timeout_s
+            while not future.done() and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+
+        try:
+            with SimulatedPort(arm, folder / "tty", line_timing=True, firmware=version) as port, \
+                    ChildProcesses() as children:
+                children.start([str(binaries / "swiftpro_bringup"), "--ros-args", "-p", f"port:={port.link_path}"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                end = time.monotonic() + 30.0
+                while not (move.service_is_ready() and stop.service_is_ready()) and time.monotonic() < end:
+                    executor.spin_once(timeout_sec=0.05)
+                spin_until(move.call_async(MoveTo.Request(x=START[0], y=START[1], z=START[2])), 30.0)
+                service, command, command_exit, interrupted = [], [], [], []
+                for run in range(3 * RUNS):
+                    if run % 3 == 2:  # Ctrl-C on a `swiftpro move` under way
+                        moving = subprocess.Popen([str(binaries / "swiftpro"), "move", "200",
+                                                   str(START[1] + 200.0), "120", "--speed", "6000"],
+                                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                    else:
+                        moving = move.call_async(MoveTo.Request(x=200.0, y=START[1] + 200.0, z=120.0,
+                                                                speed_mm_per_min=6000.0))
+                    end = time.monotonic() + 10.0
+                    while not arm.is_moving() and time.monotonic() < end:
+                        executor.spin_once(timeout_sec=0.002)
+                    pause_end = time.monotonic() + 0.5 + 0.5 * np.random.default_rng(run).random()
+                    while time.monotonic() < pause_end:
+                        executor.spin_once(timeout_sec=0.01)
+                    t0 = time.monotonic()
+                    if run % 3 == 0:
+                        stop.call_async(Trigger.Request())
+                        while arm.is_moving() and time.monotonic() - t0 < 10.0:
+                            executor.spin_once(timeout_sec=0.001)
+                        service.append(time.monotonic() - t0)
+                    elif run % 3 == 1:
+                        process = subprocess.Popen([str(binaries / "swiftpro"), "stop"], stdout=subprocess.DEVNULL,
+                                                   stderr=subprocess.DEVNULL)
+                        command.append(stood_after(arm, t0))
+                        process.wait(30.0)
+                        command_exit.append(time.monotonic() - t0)
+                    else:
+                        moving.send_signal(signal.SIGINT)
+                        interrupted.append(stood_after(arm, t0))
+                    if isinstance(moving, subprocess.Popen):
+                        moving.wait(15.0)
+                    else:
+                        spin_until(moving, 15.0)  # answered: stopped
+                    spin_until(move.call_async(MoveTo.Request(x=START[0], y=START[1], z=START[2])), 30.0)
+                print(f"  {version}: stop service call to standing {1000 * max(service):.0f} ms; Ctrl-C on `swiftpro move` "
+                      f"to standing {1000 * max(interrupted):.0f} ms; `swiftpro stop` from its start to standing "
+                      f"{1000 * max(command):.0f} ms, to its exit {1000 * max(command_exit):.0f} ms")
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.shutdown(context=context)
+
+
 if __name__ == "__main__":
     main()
+    through_ros()

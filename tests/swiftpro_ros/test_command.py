@@ -3,6 +3,7 @@ import json
 import signal
 import subprocess
 import sys
+from collections.abc import Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -32,25 +33,47 @@ def one_line_failure(result: subprocess.CompletedProcess, words: str) -> None:
     assert "Traceback" not in result.stderr
 
 
-@pytest.fixture(scope="module")
-def arm(tmp_path_factory):
-    """A simulated arm with bringup and the calibration node running on it."""
-    folder = tmp_path_factory.mktemp("command")
-    simulated = SimulatedArm(perturbed_geometry(7), time_scale=10.0, scene=Scene())  # a table and a block
-    with SimulatedPort(simulated, folder / "tty") as port, ChildProcesses() as children:
+@contextmanager
+def served_arm(folder: Path, firmware: str, ns: str = ""):
+    """A simulated arm (perturbed, a table and a block) on ``firmware`` with bringup and the
+    calibration node running on it (in namespace ``ns``)."""
+    remap = ["-r", f"__ns:={ns}"] if ns else []
+    simulated = SimulatedArm(perturbed_geometry(7), time_scale=10.0, scene=Scene())
+    with SimulatedPort(simulated, folder / "tty", firmware=firmware) as port, ChildProcesses() as children:
         log = (folder / "bringup.log").open("w")  # a pipe nobody reads would fill and block the driver
-        bringup = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", "-p", f"port:={port.link_path}"],
-                                 stdout=log, stderr=log)
-        calibration = children.start([str(BIN / "swiftpro_calibration_node"), "--ros-args",
+        bringup = children.start([str(BIN / "swiftpro_bringup"), "--ros-args", *remap,
+                                  "-p", f"port:={port.link_path}"], stdout=log, stderr=log)
+        calibration = children.start([str(BIN / "swiftpro_calibration_node"), "--ros-args", *remap,
                                       "-p", f"output:={folder / 'cal.yaml'}"],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        first = swiftpro("state", "--timeout", "30")
+        first = swiftpro("state", "--timeout", "30", *(["--ns", ns] if ns else []))
         assert first.returncode == 0, first.stderr
         yield simulated, folder
         assert bringup.poll() is None, (folder / "bringup.log").read_text()[-2000:]
         for child in (bringup, calibration):
             child.send_signal(signal.SIGINT)
         log.close()
+
+
+@pytest.fixture(scope="module")
+def arm(tmp_path_factory):
+    with served_arm(tmp_path_factory.mktemp("command"), "3.2.0") as served:
+        yield served
+
+
+@pytest.fixture(scope="module")
+def arm_4_10(tmp_path_factory):
+    """The same on 4.10.0, in namespace /v4 beside the 3.2.0 arm."""
+    with served_arm(tmp_path_factory.mktemp("command-4.10"), "4.10.0", ns="/v4") as (simulated, _):
+        yield simulated, ["--ns", "/v4"]
+
+
+@pytest.fixture(params=["3.2.0", "4.10.0"])
+def either_arm(request):
+    """(the simulated arm, the --ns arguments that reach its driver), on each firmware."""
+    if request.param == "3.2.0":
+        return request.getfixturevalue("arm")[0], []
+    return request.getfixturevalue("arm_4_10")
 
 
 def test_state_prints_the_arm_once_or_as_json_lines(arm):
@@ -72,10 +95,10 @@ def test_move_returns_when_there_and_prints_the_reached_point_and_an_unreachable
 
 
 @contextmanager
-def slow_move(simulated: SimulatedArm):
+def slow_move(simulated: SimulatedArm, ns: Sequence[str] = ()):
     """`swiftpro move` of 170 mm at 300 mm/min (half a minute; 3.4 s at time scale 10), once under way."""
-    assert swiftpro("move", "200", "0", "100").returncode == 0
-    slow = subprocess.Popen([str(BIN / "swiftpro"), "move", "150", "-150", "60", "--speed", "300"],
+    assert swiftpro("move", "200", "0", "100", *ns).returncode == 0
+    slow = subprocess.Popen([str(BIN / "swiftpro"), "move", "150", "-150", "60", "--speed", "300", *ns],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for(simulated.is_moving, 30.0, "the slow move")
@@ -235,23 +258,32 @@ def test_a_circle_from_elsewhere_says_where_it_starts_and_how_to_get_there_then_
     assert result.returncode == 0 and "RMS deviation from the path" in result.stdout, result.stderr
 
 
-def test_stop_ends_a_running_move_at_once_and_frees_the_driver_for_the_next(arm):
-    simulated, _ = arm
-    with slow_move(simulated) as slow:
-        stopped = swiftpro("stop", timeout=15.0)
+def test_stop_ends_a_running_move_at_once_and_frees_the_driver_for_the_next(either_arm):
+    simulated, ns = either_arm
+    with slow_move(simulated, ns) as slow:
+        stopped = swiftpro("stop", *ns, timeout=15.0)
         assert stopped.returncode == 0, stopped.stderr
         out, err = slow.communicate(timeout=15)  # the waiting move is answered with the stop
     assert slow.returncode == 2 and "stopped" in err, err
     wait_for(lambda: not simulated.is_moving(), 5.0, "the arm to stand")
-    assert swiftpro("move", "200", "0", "100").returncode == 0  # the one-motion lock is free again
+    assert swiftpro("move", "200", "0", "100", *ns).returncode == 0  # the one-motion lock is free again
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_ctrl_c_on_a_move_stops_the_arm_says_so_and_the_next_move_goes(arm, sig):
-    simulated, _ = arm
-    with slow_move(simulated) as slow:
+def test_ctrl_c_on_a_move_stops_the_arm_says_so_and_the_next_move_goes(either_arm, sig):
+    simulated, ns = either_arm
+    with slow_move(simulated, ns) as slow:
         slow.send_signal(sig)
         out, err = slow.communicate(timeout=15)
     assert slow.returncode == 130 and "interrupted: the arm was stopped" in err, err
     wait_for(lambda: not simulated.is_moving(), 5.0, "the arm to stand")
-    assert swiftpro("move", "200", "0", "100").returncode == 0
+    assert swiftpro("move", "200", "0", "100", *ns).returncode == 0
+
+
+def test_the_help_of_every_command_that_moves_the_arm_says_ctrl_c_stops_it():
+    from swiftpro_ros.command import INTERRUPT_HELP, MOVING, build_parser
+
+    subcommands = next(a for a in build_parser()._actions if a.dest == "command").choices
+    assert set(MOVING) <= set(subcommands)
+    for name in MOVING:
+        assert INTERRUPT_HELP in " ".join(subcommands[name].format_help().split()), name

@@ -27,6 +27,7 @@ READY_TIMEOUT_S = 20.0  # a command waits this long for the start-up to end befo
 # the one running (until its last segment is queued) and those read ahead (one per further slot in
 # flight), so its moves go in pieces of STOP_WITHIN_S / (max_in_flight + 1) at most.
 STOP_WITHIN_S = 0.5
+PIECE_REFINEMENTS = 6  # at most this many recounts of a leg's pieces (each by the firmware's speed law)
 STOP_REPLY_TIMEOUT_S = 5.0  # the stop's own reply (both firmwares answer it at once once read)
 # Speeds a move may be given, mm/min (the tool's average along the move). The slowest: 1 mm/s,
 # where a 3.x piece of STOP_WITHIN_S / 3 is 0.17 mm, still some steps of every drive; slower
@@ -120,17 +121,37 @@ def move_duration_s(chain: list[np.ndarray], speed_mm_min: float) -> float:
     return length / (speed_mm_min / 60.0)
 
 
-def _in_pieces(chain: list[np.ndarray], speed_mm_min: float, piece_s: float) -> list[np.ndarray]:
-    """The chain's legs cut into pieces of at most ``piece_s`` at the speed (the end points after
-    its start). 3.2.0 reads nothing while a G0 runs until its last segment is queued, so a quick
-    stop acts only between moves: short pieces, which its planner joins without a halt, let it act
-    within a few pieces."""
+def _in_pieces(chain: list[np.ndarray], speed_mm_min: float, piece_s: float, mode: firmware.Mode) -> list[np.ndarray]:
+    """The chain's legs cut into pieces that 3.2.0 runs in at most ``piece_s`` at the speed (the end
+    points after its start). 3.2.0 reads nothing while a G0 runs until its last segment is queued,
+    so a quick stop acts only between moves: short pieces, which its planner joins without a halt,
+    let it act within a few pieces. Timed by the speed the firmware reaches (``firmware.g0_choices``),
+    not the speed asked: at high speeds a short G0's segments are too short to reach it, so pieces
+    cut by the asked speed ran up to 4x their time and a stop at 20000 mm/min came after 0.7 s."""
     longest = speed_mm_min / 60.0 * piece_s
     pieces = []
     for a, b in zip(chain, chain[1:]):
         count = max(1, int(np.ceil(np.linalg.norm(b - a) / longest)))
+        for _ in range(PIECE_REFINEMENTS):
+            cuts = [a + (b - a) * (k / count) for k in range(count + 1)]
+            slowest = max(firmware.g0_choices(p, q, speed_mm_min, mode)[0].duration_s for p, q in
+                          _widest_pieces(cuts, mode))
+            if slowest <= piece_s:
+                break
+            # a piece's time goes about as the square root of its length where the law holds it back
+            count = int(np.ceil(count * max(1.25, (slowest / piece_s) ** 2)))
         pieces += [a + (b - a) * (k / count) for k in range(1, count + 1)]
     return pieces
+
+
+def _widest_pieces(cuts: list[np.ndarray], mode: firmware.Mode) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The pieces between ``cuts`` that turn the joints furthest (the firmware's slowest to run):
+    the one with the largest joint-space chord, and the first and last (the line's ends)."""
+    points = np.array(cuts)
+    angles = np.stack(firmware.ik(points[:, 0], points[:, 1], points[:, 2], mode), axis=1)
+    chords = np.linalg.norm(np.diff(angles, axis=0), axis=1)
+    widest = int(np.nanargmax(chords)) if np.any(np.isfinite(chords)) else 0
+    return [(points[k], points[k + 1]) for k in sorted({0, widest, len(points) - 2})]
 
 
 @dataclass(frozen=True)
@@ -531,7 +552,7 @@ class SwiftproDriver:
         # round; 4.x's G0 is one joint-space move and has no minimum radius.
         points = [end] if not dialect.straight_moves else path_around_min_radius(start, end, mode)
         if dialect.straight_moves:
-            pieces = _in_pieces([start] + points, speed_mm_min, STOP_WITHIN_S / (self.link.max_in_flight + 1))
+            pieces = _in_pieces([start] + points, speed_mm_min, STOP_WITHIN_S / (self.link.max_in_flight + 1), mode)
             # A point the firmware would refuse (E22) is left out: between its neighbours the
             # firmware goes straight anyway, skipping what it cannot reach, as it did before.
             points = [p for p in pieces[:-1] if int(kin.reach(*p, mode)) == firmware.Reach.OK] + pieces[-1:]

@@ -12,6 +12,7 @@ from swiftpro_ros.driver import core
 from swiftpro_ros.driver.core import MIN_SPEED_MM_MIN, STOP_WITHIN_S, MotionStopped, SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import SpeedError
+from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.protocol.link import CommandError, SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
@@ -54,8 +55,6 @@ def _moving_in_a_thread(driver: SwiftproDriver, target, speed: float) -> tuple[t
 
 
 def _tool_y(arm: SimulatedArm) -> float:
-    from swiftpro_ros.kinematics import firmware
-
     return float(np.ravel(firmware.fk(*arm.physical_angles()))[1])
 
 
@@ -76,6 +75,28 @@ def test_a_stop_ends_the_motion_within_its_promise_and_the_waiting_move_at_once(
     assert _tool_y(arm) - y_at_stop < speed / 60.0 * 2 * STOP_WITHIN_S + 1.0
     driver.move_to(*START, wait=True)  # and the next move goes
     assert driver.reached_point() == pytest.approx(START, abs=0.3)
+
+
+@pytest.mark.parametrize("rig", ["3.2.0"], indirect=True)
+@pytest.mark.parametrize(("speed", "length"), [(MIN_SPEED_MM_MIN, 3.0), (6000.0, 100.0), (20000.0, 200.0)])
+def test_a_3_2_0_move_goes_in_pieces_its_firmware_runs_within_the_stops_share_of_the_promise(rig, speed, length):
+    # 3.2.0 reads the stop only after the G0 running and those read ahead: each sent piece must run,
+    # at the speed the firmware's G0 law reaches with the F sent (firmware.g0_joint_speed, measured
+    # on the firmware itself), within STOP_WITHIN_S / (moves in flight + 1). Pieces cut by the speed
+    # asked ran 0.3-0.6 s at 20000 mm/min.
+    arm, port, driver = rig
+    driver.move_to(START[0], START[1] + length, START[2], wait=True, speed_mm_min=speed)
+    moves = [dict((word[0], float(word[1:])) for word in line.split()[1:] if word[0] in "XYZF")
+             for _, line in port.line_log if " G0 " in line]
+    share = STOP_WITHIN_S / (driver.link.max_in_flight + 1)
+    start = np.array(START)
+    assert len(moves) >= 2
+    for move in moves:
+        end = np.array([move["X"], move["Y"], move["Z"]])
+        joint_deg = firmware.joint_path_deg(start, end)
+        took = joint_deg / firmware.g0_joint_speed(joint_deg, float(np.linalg.norm(end - start)), move["F"])
+        assert took <= share * 1.02, (move, took)  # 2 %: the joint path's sampling
+        start = end
 
 
 @pytest.mark.parametrize("speed", [-5.0, 0.0, 1.0, MIN_SPEED_MM_MIN - 1.0, 20001.0, 1e9, float("nan")])
