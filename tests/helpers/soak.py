@@ -18,8 +18,8 @@ import numpy as np
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.processes import ChildProcesses, python_module
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.port import Faults
-from swiftpro_ros.sim.port import SimulatedPort
+from swiftpro_ros.sim.emulated import EmulatedPort
+from swiftpro_ros.sim.port import Faults, SimulatedPort
 
 REACHED_MM = 0.3
 
@@ -60,14 +60,16 @@ def random_targets(count: int, seed: int) -> list[tuple[float, float, float]]:
 
 
 def run_soak(tmp: Path, label: str, targets: list[tuple[float, float, float]], faults: Faults,
-             time_scale: float = 10.0, call_timeout_s: float = 30.0) -> SoakResult:
+             time_scale: float = 10.0, call_timeout_s: float = 30.0, emulated: str | None = None) -> SoakResult:
+    """``emulated``: the maker's firmware of that version itself on the emulated board (in real
+    time) moves the arm instead of the simulator."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
     from swiftpro_msgs.srv import MoveTo
 
     result = SoakResult(label)
-    arm = SimulatedArm(time_scale=time_scale)
+    arm = SimulatedArm(time_scale=1.0 if emulated else time_scale)
     link_path = tmp / f"tty-soak-{abs(hash(label)) % 10**6}"
     argv = python_module("swiftpro_ros.nodes.bringup", "--ros-args", "-p", f"port:={link_path}",
                          "-p", "reconnect_period:=0.2", "-p", "move_timeout:=20.0")
@@ -78,7 +80,9 @@ def run_soak(tmp: Path, label: str, targets: list[tuple[float, float, float]], f
     executor.add_node(node)
     client = node.create_client(MoveTo, "swiftpro_driver/move_to")
     try:
-        with SimulatedPort(arm, link_path, line_timing=True, faults=faults) as port, ChildProcesses() as children:
+        port_serving = EmulatedPort(arm, link_path, firmware=emulated, faults=faults) if emulated else \
+            SimulatedPort(arm, link_path, line_timing=True, faults=faults)
+        with port_serving as port, ChildProcesses() as children:
             driver = children.start(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             _wait_for_service(executor, client, 30.0)
             start = time.monotonic()

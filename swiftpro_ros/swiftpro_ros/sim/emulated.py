@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import errno
 import os
+import random
 import select
 import sys
 import threading
@@ -24,7 +25,7 @@ import numpy as np
 from swiftpro_ros.errors import SimulatorError
 from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm
 from swiftpro_ros.sim.board import CLOCK_HZ, Board, float_bytes, image_path
-from swiftpro_ros.sim.port import check_link, open_pty, remove_link
+from swiftpro_ros.sim.port import Faults, PortStats, check_link, faulted, open_pty, remove_link
 
 CHUNK_S = 0.002  # the board runs in slices this long (emulated time), between exchanges with the body
 BEHIND_S = 0.25  # the board lagging the wall clock by more than this is counted, and said
@@ -56,7 +57,8 @@ class EmulatedPort:
     what a client opens (``link_path``, when given, links to it)."""
 
     def __init__(self, arm: SimulatedArm, link_path: str | os.PathLike[str] | None = None,
-                 firmware: str = "3.2.0", time_scale: float = 1.0, image: str | os.PathLike[str] | None = None) -> None:
+                 firmware: str = "3.2.0", time_scale: float = 1.0, image: str | os.PathLike[str] | None = None,
+                 faults: Faults | None = None) -> None:
         if firmware not in STEPS_PER_DEG:
             raise SimulatorError(f"no emulated board for firmware {firmware} (known: {', '.join(STEPS_PER_DEG)})")
         if time_scale <= 0:
@@ -82,6 +84,15 @@ class EmulatedPort:
         self._board_seconds = 0.0
         self._lag_said_at = -1e9
         self.say = lambda line: print(line, file=sys.stderr, flush=True)  # where falling behind is said
+        # A faulty cable (garbled and dropped lines on the way to the client), as SimulatedPort's;
+        # the firmware's output is held to its line ends for it. No unplugging: the board has no USB.
+        self.faults = faults or Faults()
+        if self.faults.disconnect_after is not None or self.faults.disconnect_every is not None or \
+                self.faults.reply_delay_s:
+            raise SimulatorError("the emulated board's faults are garbled and dropped lines only")
+        self.stats = PortStats()
+        self._random = random.Random(self.faults.seed)
+        self._held = b""  # the firmware's output since its last line end (faults on)
 
     # ---- life cycle ----
     def start(self) -> str:
@@ -176,6 +187,7 @@ class EmulatedPort:
     def _reset(self) -> None:
         """The reset line pulled (DTR at a port open): the firmware boots again; the body stays."""
         self.resets += 1
+        self._held = b""
         self.board.reset()
         self._motor_zero = self.arm.physical_angles()
         self._steps_at_zero = np.array(self.board.steps(), dtype=float)
@@ -204,7 +216,7 @@ class EmulatedPort:
             board.run(cycles)
             out = board.take_output()
             if out and self._connected:
-                self._write(out)
+                self._deliver(out)
             self._exchange()
 
     def _serve_pty(self, poller: select.poll) -> None:
@@ -227,6 +239,18 @@ class EmulatedPort:
                 return
             raise
         self.board.give_input(data)
+
+    def _deliver(self, out: bytes) -> None:
+        if not (self.faults.drop_probability or self.faults.garble_probability):
+            self._write(out)
+            return
+        *lines, self._held = (self._held + out).split(b"\n")
+        for raw in lines:
+            body, end = (raw[:-1], b"\r\n") if raw.endswith(b"\r") else (raw, b"\n")
+            line = faulted(body.decode("ascii", errors="replace"), self.faults, self._random, self.stats)
+            if line is not None:
+                self._write(line.encode("ascii", errors="replace") + end)
+                self.stats.lines_sent += 1
 
     def _write(self, data: bytes) -> None:
         try:

@@ -69,6 +69,19 @@ class PortStats:
     lines_dropped_by_stop: int = 0  # queued commands a quick stop threw away
 
 
+def faulted(line: str, faults: Faults, rng: random.Random, stats: PortStats) -> str | None:
+    """``line`` (without its end) as a faulty cable delivers it to the client: None when it is
+    dropped, one character replaced when it is garbled (``faults``' odds; counted in ``stats``)."""
+    if faults.drop_probability and rng.random() < faults.drop_probability:
+        stats.lines_not_sent += 1
+        return None
+    if faults.garble_probability and rng.random() < faults.garble_probability and line:
+        i = rng.randrange(len(line))
+        line = line[:i] + rng.choice("#$@%&*~?") + line[i + 1:]
+        stats.lines_garbled += 1
+    return line
+
+
 def check_link(link_path: Path | None) -> None:
     """``SimulatorError`` when the link cannot be ours: its folder is missing, or it is another live
     simulator's link or a file of some other kind."""
@@ -444,13 +457,10 @@ class SimulatedPort:
                     self._send(line)
 
     def _send(self, line: str, from_interrupt: bool = False) -> None:
-        if self.faults.drop_probability and self._random.random() < self.faults.drop_probability:
-            self.stats.lines_not_sent += 1
+        delivered = faulted(line, self.faults, self._random, self.stats)
+        if delivered is None:
             return
-        if self.faults.garble_probability and self._random.random() < self.faults.garble_probability and line:
-            i = self._random.randrange(len(line))
-            line = line[:i] + self._random.choice("#$@%&*~?") + line[i + 1:]
-            self.stats.lines_garbled += 1
+        line = delivered
         data = (line + self.firmware.LINE_END).encode("ascii", errors="replace")
         if from_interrupt:
             self._write(data)  # printed from the stepper interrupt: it does not wait for a line to end
