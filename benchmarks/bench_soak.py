@@ -6,6 +6,9 @@ Goals (issue 17): at 2 %/2 % garbled/dropped lines every move reaches its target
 the driver never dies, and it takes under 20 % longer than on a clean line; at 5 %/5 % at least
 99 % reach and the rest fail with a reason; with a disconnect every 50 commands the moves caught
 by it fail at once with the reason and the next ones work.
+
+Then the same at 2 %/2 % and 5 %/5 % on both generations of the maker's firmware itself (the
+emulated board, real time; where simavr and the images are present): 30 moves each.
 """
 from __future__ import annotations
 
@@ -20,9 +23,11 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from helpers.soak import random_targets, run_soak  # noqa: E402
 
+from swiftpro_ros.sim import board  # noqa: E402
 from swiftpro_ros.sim.port import Faults  # noqa: E402
 
 MOVES = 100
+EMULATED_MOVES = 30
 
 
 def main() -> None:
@@ -38,6 +43,19 @@ def main() -> None:
             print(result.line(clean.seconds), flush=True)
             for reason in sorted(set(result.failed))[:3]:
                 print(f"    failed: {reason}")
+        if board.missing():
+            print(f"the firmware itself: not run ({board.missing()})")
+            return
+        for version in ("3.2.0", "4.10.0"):
+            emulated_clean = run_soak(tmp, f"{version} itself, clean line", targets[:EMULATED_MOVES], Faults(),
+                                      firmware_version=version, emulated=True)
+            print(emulated_clean.line(), flush=True)
+            for label, faults in (("2 %/2 %", Faults(0.02, 0.02, seed=5)), ("5 %/5 %", Faults(0.05, 0.05, seed=5))):
+                result = run_soak(tmp, f"{version} itself, {label}", targets[:EMULATED_MOVES], faults,
+                                  firmware_version=version, emulated=True)
+                print(result.line(emulated_clean.seconds), flush=True)
+                for reason in sorted(set(result.failed))[:3]:
+                    print(f"    failed: {reason}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop
 from swiftpro_ros.processes import ChildProcesses, python_module
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.emulated import EmulatedPort
@@ -60,9 +60,11 @@ def random_targets(count: int, seed: int) -> list[tuple[float, float, float]]:
 
 
 def run_soak(tmp: Path, label: str, targets: list[tuple[float, float, float]], faults: Faults,
-             time_scale: float = 10.0, call_timeout_s: float = 30.0, emulated: str | None = None) -> SoakResult:
-    """``emulated``: the maker's firmware of that version itself on the emulated board (in real
-    time) moves the arm instead of the simulator."""
+             time_scale: float = 10.0, call_timeout_s: float = 30.0, firmware_version: str = "3.2.0",
+             emulated: bool = False) -> SoakResult:
+    """``emulated``: the maker's firmware itself on the emulated board (in real time) moves the arm
+    instead of the simulator. A move has reached its target when the tool is where the firmware's
+    own IK of it puts the nominal body's tool (3.x: the target itself; 4.x's constants differ)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -70,6 +72,7 @@ def run_soak(tmp: Path, label: str, targets: list[tuple[float, float, float]], f
 
     result = SoakResult(label)
     arm = SimulatedArm(time_scale=1.0 if emulated else time_scale)
+    kinematics = firmware_v4 if firmware_version.startswith("4.") else firmware
     link_path = tmp / f"tty-soak-{abs(hash(label)) % 10**6}"
     argv = python_module("swiftpro_ros.nodes.bringup", "--ros-args", "-p", f"port:={link_path}",
                          "-p", "reconnect_period:=0.2", "-p", "move_timeout:=20.0")
@@ -80,8 +83,8 @@ def run_soak(tmp: Path, label: str, targets: list[tuple[float, float, float]], f
     executor.add_node(node)
     client = node.create_client(MoveTo, "swiftpro_driver/move_to")
     try:
-        port_serving = EmulatedPort(arm, link_path, firmware=emulated, faults=faults) if emulated else \
-            SimulatedPort(arm, link_path, line_timing=True, faults=faults)
+        port_serving = EmulatedPort(arm, link_path, firmware=firmware_version, faults=faults) if emulated else \
+            SimulatedPort(arm, link_path, line_timing=True, faults=faults, firmware=firmware_version)
         with port_serving as port, ChildProcesses() as children:
             driver = children.start(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             _wait_for_service(executor, client, 30.0)
@@ -105,7 +108,8 @@ def run_soak(tmp: Path, label: str, targets: list[tuple[float, float, float]], f
                     result.failed.append(response.message)
                     time.sleep(0.5)  # as a user would: give a lost link a moment to come back
                     continue
-                error = float(np.linalg.norm(arm.true_tool_point() - np.array(target)))
+                aimed = vector_loop.tool_point(arm.geometry, *np.ravel(kinematics.ik(*target)))[0]
+                error = float(np.linalg.norm(arm.true_tool_point() - aimed))
                 if error <= REACHED_MM:
                     result.reached += 1
                 else:
