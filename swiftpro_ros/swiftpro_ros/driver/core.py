@@ -544,7 +544,10 @@ class SwiftproDriver:
         elif state.valid:
             start = np.array(kin.fk(state.base_deg, state.left_deg, state.right_deg, mode)).ravel()
         else:
-            start = sent
+            # No report yet (a first move straight after the start, or reports off): where the arm
+            # is decides the path round the minimum radius, its pieces and its time limit. Taking
+            # the target for the start had timed a 130 mm first move at 0 s (stopped at 5 s).
+            start = np.array(kin.fk(*self.read_angles(), mode)).ravel()
         dialect = self.link.dialect
         before = self._approach_point(sent) if approach else None
         end = sent if before is None else before

@@ -93,6 +93,7 @@ class EmulatedPort:
         self.stats = PortStats()
         self._random = random.Random(self.faults.seed)
         self._held = b""  # the firmware's output since its last line end (faults on)
+        self._restart_asked = threading.Event()
 
     # ---- life cycle ----
     def start(self) -> str:
@@ -184,6 +185,11 @@ class EmulatedPort:
         for bit in (6, 7):
             board.set_pin("E", bit, ("E", bit) not in held)
 
+    def reset_board(self) -> None:
+        """The board resets on its own (its reset button, a brown-out) while the port stays open:
+        the firmware boots again, in the board's own thread at its next slice."""
+        self._restart_asked.set()
+
     def _reset(self) -> None:
         """The reset line pulled (DTR at a port open): the firmware boots again; the body stays."""
         self.resets += 1
@@ -213,6 +219,9 @@ class EmulatedPort:
                              f"time scale {self.time_scale:g}); its own time runs on from here")
                 wall0, board0 = time.monotonic(), board.seconds  # said; pace on from here
             self._serve_pty(poller)
+            if self._restart_asked.is_set():
+                self._restart_asked.clear()
+                self._reset()
             board.run(cycles)
             out = board.take_output()
             if out and self._connected:

@@ -142,3 +142,24 @@ def test_a_move_with_a_timeout_that_is_no_time_is_refused(rig):
     for timeout in (0.0, -1.0):
         with pytest.raises(ValueError, match="timeout must be positive"):
             driver.move_to(210.0, 0.0, 100.0, wait=True, timeout_s=timeout)
+
+
+def test_a_first_move_before_any_position_report_is_planned_from_where_the_arm_is(tmp_path):
+    # Found on the firmware itself: straight after the start no report had come, the driver took
+    # the target for the start, timed a 130 mm move at 0 s (stopped and failed at 5 s) and sent it
+    # as one G0, which 3.2.0 reads no stop behind.
+    arm = SimulatedArm(time_scale=1.0)
+    with SimulatedPort(arm, tmp_path / "tty", line_timing=True) as port:
+        link = SerialLink(str(port.link_path), retry_period_s=0.1)
+        driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=0.1)  # the first report after 10 s
+        try:
+            link.open(wait_s=3.0)
+            driver.wait_ready(15.0)
+            port.line_log = []
+            assert not driver.state.valid
+            target = (130.0, 60.0, 40.0)  # 130 mm from the start pose: 6.5 s at 1200 mm/min
+            driver.move_to(*target, speed_mm_min=1200.0, wait=True)
+            assert arm.true_tool_point() == pytest.approx(target, abs=0.3)
+            assert len([line for _, line in port.line_log if " G0 " in line]) > 10  # in pieces a stop acts between
+        finally:
+            link.close()
