@@ -555,6 +555,14 @@ class SerialLink:
                 self.stats.bad_lines += 1
                 log.warning("text before a reply from the arm: %r", line[:inside.start()])
                 line = line[inside.start():]
+        banner = MARLIN_3.boot_banner
+        if line.endswith(banner) and line != banner and line[0] in "$@":
+            # The reset cut a line short before its end (seen on the firmware itself: "$19 okstart"):
+            # what was in flight is gone with the board's RAM, the restart's banner stands.
+            self.stats.bad_lines += 1
+            log.warning("a line cut short by the board's restart: %r", line[:-len(banner)])
+            self._board_restarted()
+            return
         empty = _EMPTY_REPLY.match(line) if self.dialect.split_classes else None
         if empty:
             self._handle_empty_reply(int(empty.group(1)))

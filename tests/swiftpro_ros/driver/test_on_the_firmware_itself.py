@@ -100,10 +100,11 @@ def test_after_a_detach_and_a_hand_move_the_next_move_lands_where_sent(tmp_path,
 def test_a_board_that_restarts_on_its_own_gets_its_settings_back_and_the_next_move_lands(tmp_path, version):
     with on_the_firmware(tmp_path, version) as (arm, port, link, driver):
         driver.move_to(*TARGETS[0], wait=True)
+        resets = link.stats.board_resets  # the open's boot is one
         port.reset_board()  # a brown-out: the firmware boots again with the port still open
-        wait_for(lambda: link.stats.board_resets >= 1, 30.0, "the start banner")
-        wait_for(lambda: driver.ready, 60.0, "the settings restored")
+        wait_for(lambda: link.stats.board_resets > resets, 30.0, "the start banner")
         reports = link.stats.reports
+        wait_for(lambda: driver.ready, 60.0, "the settings restored")
         wait_for(lambda: link.stats.reports >= reports + 5, 10.0, "position reports again (asked for again)")
         driver.move_to(*TARGETS[2], wait=True)
         assert arm.true_tool_point() == pytest.approx(aimed_tool_point(arm, version, TARGETS[2]), abs=SYNC_MM)

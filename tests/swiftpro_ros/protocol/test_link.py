@@ -156,6 +156,15 @@ def test_only_moves_are_sent_without_an_id_and_never_to_3x(link):
         link.send_untracked("G0", X=200, Y=0, Z=150, F=6000)
 
 
+def test_a_restart_banner_behind_a_line_the_reset_cut_short_is_still_a_restart(link):
+    # Seen on 3.2.0 itself: a reset while "$19 ok" was going out left it without its line end.
+    resets, bad = link.stats.board_resets, link.stats.bad_lines
+    link.handle_line("$19 okstart")
+    assert link.stats.board_resets == resets + 1 and link.stats.bad_lines == bad + 1
+    link.handle_line("@3 X200.00 Y0.00 Z150.00 start")  # not a line the protocol could end so
+    assert link.stats.board_resets == resets + 2
+
+
 def test_the_boot_after_opening_the_port_is_said_as_such_and_a_restart_later_as_a_warning(sim, caplog):
     import logging
 

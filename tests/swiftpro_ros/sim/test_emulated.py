@@ -181,20 +181,22 @@ def test_the_drivers_moves_on_3_2_0_end_in_their_time_where_sent_and_lose_no_lin
         assert link.stats.timeouts == 0 and link.stats.resent == resent_at_start and link.stats.failed == 0
 
 
-def test_a_quick_stop_on_3_2_0_ends_a_long_move_at_once_and_the_next_lands_where_sent(tmp_path):
+@pytest.mark.parametrize("firmware", FIRMWARES)
+def test_a_quick_stop_ends_a_long_move_at_once_and_the_next_lands_where_sent(tmp_path, firmware):
     arm = SimulatedArm()
-    with driven(tmp_path, "3.2.0", arm) as (driver, _, _):
+    with driven(tmp_path, firmware, arm) as (driver, _, _):
         driver.move_to(150.0, -150.0, 100.0, wait=True)
         driver.move_to(150.0, 150.0, 100.0, speed_mm_min=1000.0, wait=False)
         time.sleep(2.0)
         driver.stop().wait(10.0)
         stopped_at = time.monotonic()
-        # the firmware reads M2000 once the running piece's last segment is queued (pieces of at
-        # most 0.5 s / (max_in_flight + 1)), then empties its planner
+        # 3.2.0 reads M2000 once the running piece's last segment is queued (pieces of at most
+        # 0.5 s / (max_in_flight + 1)), then empties its planner; 4.x takes the reset byte at once
         assert _comes_to_rest(arm, 5.0) - stopped_at < 1.0
-        assert abs(arm.true_tool_point()[1]) < 120.0  # stopped on the way, not at its end
+        assert -149.0 < arm.true_tool_point()[1] < 140.0  # stopped on the way from y -150 to 150, not at its end
         driver.move_to(200.0, 0.0, 100.0, wait=True)
-        assert arm.true_tool_point() == pytest.approx([200.0, 0.0, 100.0], abs=0.3)
+        kinematics = firmware_v4 if firmware == "4.10.0" else firmware_v3
+        assert arm.joint_angles() == pytest.approx(np.ravel(kinematics.ik(200.0, 0.0, 100.0, Mode.NORMAL)), abs=0.1)
 
 
 def test_the_drivers_moves_on_4_10_end_near_their_time_with_the_reports_it_allows(tmp_path):
