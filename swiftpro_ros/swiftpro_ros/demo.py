@@ -194,7 +194,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=7, help="seed of the simulated arm's deviations")
     parser.add_argument("--poses", type=int, default=80, help="calibration poses to plan and record")
     parser.add_argument("--targets", type=int, default=8, help="test targets measured before and after")
-    parser.add_argument("--time-scale", type=float, default=5.0, help="simulated time runs this much faster")
+    parser.add_argument("--time-scale", type=float, help="simulated time runs this much faster (default 5; 1 with "
+                                                          "--emulate)")
+    parser.add_argument("--emulate", action="store_true",
+                        help="the maker's firmware image itself moves the simulated arm, on an emulated board "
+                             "(swiftpro_sim --emulate: simavr and the images, docs/board.md), in real time")
     parser.add_argument("--firmware", default=DEFAULT_FIRMWARE, metavar="VERSION",
                         help=f"firmware the simulated arm runs: 3.2.0 or 4.10.0 (default {DEFAULT_FIRMWARE})")
     parser.add_argument("--unmodelled", default="all", metavar="KINDS",
@@ -202,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
                              "comma-separated list of encoder, backlash, compliance, tilt")
     parser.add_argument("--output", type=Path, default=Path("demo-output"), help="folder for everything (replaced)")
     args = parser.parse_args(argv)
+    if args.time_scale is None:
+        args.time_scale = 1.0 if args.emulate else 5.0
 
     from swiftpro_calibration.planning import candidate_poses, plan_poses
     from swiftpro_calibration.plots import error_comparison_plot
@@ -211,11 +217,12 @@ def main(argv: list[str] | None = None) -> int:
     link = out / "ttySwiftPro"
     started = time.monotonic()
     with ChildProcesses() as children:
+        moved_by = f", moved by the maker's firmware {args.firmware} itself on an emulated board" if args.emulate else ""
         print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}; unmodelled errors: {args.unmodelled}; "
-              f"its time runs {args.time_scale:g}x faster, --time-scale) and laser tracker", flush=True)
+              f"its time runs {args.time_scale:g}x faster, --time-scale{moved_by}) and laser tracker", flush=True)
         sim = children.start([executable("swiftpro_sim"), "--perturb", str(args.seed), "--unmodelled", args.unmodelled, "--link", str(link), "--tracker",
                               "--time-scale", str(args.time_scale), "--write-truth", str(out / "true_geometry.yaml"),
-                              "--seed", str(args.seed), "--firmware", args.firmware],
+                              "--seed", str(args.seed), "--firmware", args.firmware, *(["--emulate"] if args.emulate else [])],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         print("  " + wait_line(sim, "serving", 30, "swiftpro_sim"))
         print(f"{STEP}2. driver on {link}", flush=True)

@@ -82,12 +82,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.image and not args.emulate:
             raise ValueError("--image is the emulated board's: add --emulate")
         if args.emulate:
-            simulated_only = [f"--{name.replace('_', '-')}" for name in ("line_timing", "garble", "drop", "reply_delay",
+            simulated_only = [f"--{name.replace('_', '-')}" for name in ("line_timing", "reply_delay",
                                                                           "disconnect_after", "disconnect_every")
                               if getattr(args, name)]
             if simulated_only:
                 raise ValueError(f"{', '.join(simulated_only)}: the simulator's own, not the emulated board's (its "
-                                 "UART keeps its own 115200-baud time)")
+                                 "UART keeps its own 115200-baud time; of the faults it takes --garble and --drop)")
             from swiftpro_ros.sim import board
 
             lacking = board.missing(()) or ("" if args.image else board.missing((args.firmware,)))
@@ -106,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.emulate:
         from swiftpro_ros.sim.emulated import EmulatedPort
 
-        link = EmulatedPort(arm, args.link, firmware=args.firmware, time_scale=args.time_scale, image=args.image)
+        link = EmulatedPort(arm, args.link, firmware=args.firmware, time_scale=args.time_scale, image=args.image,
+                            faults=Faults(args.garble, args.drop, seed=args.seed))
     else:
         link = SimulatedPort(arm, args.link, line_timing=args.line_timing, faults=faults, firmware=args.firmware)
     signal.signal(signal.SIGTERM, stop_like_ctrl_c)

@@ -12,6 +12,7 @@ from swiftpro_ros import demo
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim import board
 from swiftpro_ros.sim.unmodelled import drawn
 
 
@@ -60,6 +61,20 @@ def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
     rms = lambda points: float(np.sqrt(np.mean(np.sum((points - true) ** 2, axis=1))))  # noqa: E731
     assert rms(predicted) < 0.3 and rms(predicted) < rms(nominal) / 5
     assert not (out / "ttySwiftPro").exists()  # every process it started has stopped
+
+
+@pytest.mark.skipif(bool(board.missing(("3.2.0",))), reason=board.missing(("3.2.0",)))
+def test_a_short_demo_through_the_firmware_3_2_0_itself_calibrates_and_the_error_drops(tmp_path):
+    # The same session with the maker's 3.2.0 image on the emulated board moving the simulated arm
+    # (real time): recording, calibration and the calibrated driver through the firmware itself.
+    out = tmp_path / "demo-output"
+    result = subprocess.run([sys.executable, "-m", "swiftpro_ros.demo", "--emulate", "--poses", "40", "--targets", "3",
+                             "--output", str(out)], capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert "moved by the maker's firmware 3.2.0 itself on an emulated board" in result.stdout
+    rms_before, rms_after = report_rms((out / "report.md").read_text())
+    assert rms_after < rms_before / 3
+    assert not (out / "ttySwiftPro").exists()
 
 
 def test_report_says_the_error_dropped_only_when_it_did(tmp_path):
