@@ -46,6 +46,9 @@ AT_REST_DEG = 0.05
 ARRIVED_DEG = 0.2
 STILL_S = 0.5
 REST_POLL_S = 0.2  # P2200 while waiting for rest: each reads the three sensors, which holds 4.x's loop
+# 4.x holds a move's reply until the stepper idles: the reports showing the arm at the move's end
+# this long with the reply not come, it is lost (a line the cable dropped), and the move done.
+LOST_REPLY_AFTER_REST_S = 0.6
 # A move's reply is awaited this long beyond the deadline its wait stops it at: the stop comes
 # first, and the link never sends the move again after it (the two at the same time raced).
 REPLY_GRACE_S = 2.0
@@ -152,6 +155,25 @@ def _widest_pieces(cuts: list[np.ndarray], mode: firmware.Mode) -> list[tuple[np
     chords = np.linalg.norm(np.diff(angles, axis=0), axis=1)
     widest = int(np.nanargmax(chords)) if np.any(np.isfinite(chords)) else 0
     return [(points[k], points[k + 1]) for k in sorted({0, widest, len(points) - 2})]
+
+
+class StandingAtEnd:
+    """Watches the position reports for the arm standing at ``end`` (firmware angles, degrees):
+    how long fresh reports have all put it within ``ARRIVED_DEG`` of there."""
+
+    def __init__(self, end: np.ndarray) -> None:
+        self.end = end
+        self._last_stamp = 0.0
+        self._since: float | None = None  # the stamp of the first report of this stand
+
+    def standing_for(self, state: ArmState) -> float:
+        """Seconds the reports up to ``state`` show the arm standing at the end (0: not)."""
+        if state.stamp != self._last_stamp and state.valid:
+            self._last_stamp = state.stamp
+            angles = np.array([state.base_deg, state.left_deg, state.right_deg])
+            at_end = bool(np.max(np.abs(angles - self.end)) < ARRIVED_DEG)
+            self._since = (self._since if self._since is not None else state.stamp) if at_end else None
+        return 0.0 if self._since is None else self._last_stamp - self._since
 
 
 @dataclass(frozen=True)
@@ -490,6 +512,8 @@ class SwiftproDriver:
             time.sleep(REST_POLL_S)
 
     def _wait_commands(self, commands: list[PendingCommand], deadline: float, stops: int, limit_s: float) -> None:
+        standing = StandingAtEnd(self._firmware_angles) \
+            if self.link.dialect.move_replies_at_idle and self._firmware_angles is not None else None
         for command in commands:
             while True:
                 done = command.wait_done(WAIT_SLICE_S)
@@ -497,6 +521,12 @@ class SwiftproDriver:
                     raise MotionStopped(command.line)
                 if done:
                     break
+                stood = standing.standing_for(self.state) if standing is not None else 0.0
+                if stood >= LOST_REPLY_AFTER_REST_S:
+                    # every move before the last has run too: the arm stands where the last ends
+                    for unanswered in [c for c in commands if not c.done()]:
+                        self.link.presume_done(unanswered, f"the arm has stood at its end for {stood:.1f} s")
+                    continue
                 if time.monotonic() > deadline:
                     self.stop()
                     raise CommandError(command.line, Outcome.FAILED,

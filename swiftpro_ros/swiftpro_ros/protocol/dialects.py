@@ -33,6 +33,9 @@ class Dialect:
     straight_moves: bool = False
     # The fastest @3 position reports that leave the motion alone (each is read in the main loop).
     max_report_hz: float = float("inf")
+    # A move's reply is held until the stepper idles (4.x uarm_protocol.c: report_parse_result when
+    # sys.state is IDLE): once the arm has stood at the move's end a while, a reply not come is lost.
+    move_replies_at_idle: bool = False
 
     def order_class(self, code: str) -> str:
         """Replies are in order within a class."""
@@ -67,7 +70,7 @@ GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
                  # Each @3 reads the three angle sensors in the main loop, which then feeds Grbl's
                  # segment buffer too late: moves at 3000 mm/min took 2.5x their time at 20 Hz,
                  # 1.4x at 5 Hz, 1.15x at 2 Hz (measured on the emulated 4.10.0).
-                 max_report_hz=5.0)
+                 max_report_hz=5.0, move_replies_at_idle=True)
 
 
 def dialect_for(version: str) -> Dialect:

@@ -115,8 +115,7 @@ class PendingCommand:
             return None
         if self.outcome is not Outcome.ACKNOWLEDGED:
             raise CommandError(self.line, self.outcome, self.reason)
-        assert self.reply is not None
-        return self.reply
+        return self.reply  # None only for a move presumed done (``SerialLink.presume_done``)
 
 
 @dataclass
@@ -136,6 +135,7 @@ class LinkStats:
     spliced: int = 0  # reports taken out of the middle of another line
     probes: int = 0
     board_resets: int = 0  # start-up banners seen: the board restarted (port open, power glitch)
+    presumed: int = 0  # commands whose reply was lost but whose effect was seen (presume_done)
     last_error: str = ""
     errors_by_code: dict[int, int] = field(default_factory=dict)
 
@@ -420,7 +420,10 @@ class SerialLink:
 
     def request(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> Reply:
         """Send and wait for the reply; ``CommandError`` if rejected or failed."""
-        return self.send(code, timeout_s, **params).wait(timeout_s + 30.0)
+        reply = self.send(code, timeout_s, **params).wait(timeout_s + 30.0)
+        if reply is None:  # only a move is ever presumed done, and a move is not asked for its reply
+            raise CommandError(code, Outcome.FAILED, "no reply to read")
+        return reply
 
     def wait_for_firmware(self, timeout_s: float | None = START_TIMEOUT_S) -> str:
         """The firmware's version (``P2203``), asked until the board answers: opening the port resets
@@ -696,6 +699,19 @@ class SerialLink:
                     self._finish(command, Outcome.FAILED, f"the firmware does not know {command.code}")
                     self._slot.notify_all()
                     return
+
+    def presume_done(self, command: PendingCommand, evidence: str) -> None:
+        """The caller has seen the command's effect (``evidence``, in words) where its reply would
+        have come by now: the reply is lost; the command counts as acknowledged, is never sent again
+        and frees its place in flight."""
+        with self._lock:
+            if command.done():
+                return
+            self.stats.presumed += 1
+            log.info("%s: its reply did not come, but %s: taken as done", command.line, evidence)
+            self._forget(command)
+            self._finish(command, Outcome.ACKNOWLEDGED, f"reply lost; {evidence}")
+            self._slot.notify_all()
 
     def _lost(self, command: PendingCommand, reason: str) -> None:
         """The command's reply will not come (called with the lock held): send it again where that

@@ -250,7 +250,7 @@ class EmulatedPort:
         self.board.give_input(data)
 
     def _deliver(self, out: bytes) -> None:
-        if not (self.faults.drop_probability or self.faults.garble_probability):
+        if not (self.faults.drop_probability or self.faults.garble_probability or self.faults.drop_pattern):
             self._write(out)
             return
         *lines, self._held = (self._held + out).split(b"\n")

@@ -15,6 +15,7 @@ import errno
 import os
 import pty
 import random
+import re
 import select
 import threading
 import time
@@ -54,6 +55,7 @@ class Faults:
     reconnect_after_s: float = 1.0  # ... and plug it back in after this long (same --link path)
     seed: int = 0
     disconnect_every: int | None = None  # unplug after every this many commands (a flaky cable)
+    drop_pattern: str | None = None  # every outgoing line this regular expression matches is lost
 
 
 @dataclass
@@ -72,7 +74,8 @@ class PortStats:
 def faulted(line: str, faults: Faults, rng: random.Random, stats: PortStats) -> str | None:
     """``line`` (without its end) as a faulty cable delivers it to the client: None when it is
     dropped, one character replaced when it is garbled (``faults``' odds; counted in ``stats``)."""
-    if faults.drop_probability and rng.random() < faults.drop_probability:
+    if (faults.drop_probability and rng.random() < faults.drop_probability) or \
+            (faults.drop_pattern is not None and re.search(faults.drop_pattern, line)):
         stats.lines_not_sent += 1
         return None
     if faults.garble_probability and rng.random() < faults.garble_probability and line:

@@ -164,3 +164,20 @@ def test_with_corrections_the_driver_takes_out_the_encoder_error_at_sync_and_the
     # Once a few moves have taught it the stepping, within the 12-bit readings' step (~0.2 mm).
     assert np.median(off["corrected"][-8:]) < 0.15 and max(off["corrected"][-8:]) < 0.6
     assert np.mean(off["geometry only"][-8:]) > 2.5 * np.mean(off["corrected"][-8:])
+
+
+def test_on_4x_a_moves_lost_reply_is_taken_as_done_once_the_arm_stands_at_its_end(tmp_path):
+    # 4.x holds a G0's reply until the arm is idle, and answers queries at once: no later reply
+    # proves a lost one. A move whose reply the cable dropped had waited to its deadline and failed.
+    made = Rig(tmp_path, "4.10.0")
+    try:
+        made.driver.move_to(*TARGETS[0], wait=True)
+        made.port.faults = replace(made.port.faults, drop_pattern=r"^\$\d+ ok$")  # every bare ok: the G0s'
+        made.driver.move_to(*TARGETS[1], wait=True)
+        assert made.driver.reached_point() == pytest.approx(TARGETS[1], abs=0.3)
+        assert made.link.stats.presumed >= 1 and made.port.stats.lines_not_sent >= 1
+        made.port.faults = replace(made.port.faults, drop_pattern=None)
+        made.driver.move_to(*TARGETS[2], wait=True)  # and the next goes as ever
+        assert made.driver.reached_point() == pytest.approx(TARGETS[2], abs=0.3)
+    finally:
+        made.close()
