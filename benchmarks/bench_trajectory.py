@@ -10,6 +10,7 @@ angles, no encoder quantisation): RMS and largest distance to the commanded path
 along it (time behind the commanded time, mean and largest in magnitude, where the path moves faster
 than 5 mm/s; the ramps left out).
 Goals (issue 16): path deviation <= 0.5 mm RMS, lateness within 20 ms, at 50 mm/s.
+Then the same on the maker's firmware itself (the emulated board, where simavr and the images are).
 """
 from __future__ import annotations
 
@@ -29,7 +30,9 @@ from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
 from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.sim import board
 from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.emulated import EmulatedPort
 from swiftpro_ros.sim.port import SimulatedPort
 
 CENTRE = np.array([200.0, 0.0, 100.0])
@@ -122,10 +125,15 @@ def maker_way(driver: SwiftproDriver, path: TimedPath) -> float:
     return start
 
 
-def run(version: str, tmp: Path) -> None:
+def run(version: str, tmp: Path, emulated: bool = False) -> None:
+    """``emulated``: the maker's firmware itself on the emulated board moves the body (its motors'
+    angles are the motion sampled), instead of the simulator."""
     arm = SimulatedArm(time_scale=1.0)
     kin = firmware_v4 if version.startswith("4") else firmware
-    with SimulatedPort(arm, tmp / f"tty-{version}", line_timing=True, firmware=version) as port:
+    served = EmulatedPort(arm, tmp / f"tty-itself-{version}", firmware=version) if emulated else \
+        SimulatedPort(arm, tmp / f"tty-{version}", line_timing=True, firmware=version)
+    label = f"{version} itself" if emulated else version
+    with served as port:
         link = SerialLink(str(port.link_path), retry_period_s=0.1)
         driver = SwiftproDriver(link, ArmModel(Mode.NORMAL), report_rate_hz=50.0)
         link.open(wait_s=3.0)
@@ -159,7 +167,7 @@ def run(version: str, tmp: Path) -> None:
                     time.sleep(0.1)
                 s = score(reference, sampler.rows, start)
                 peak = float(np.max(np.linalg.norm(np.gradient(reference.points, reference.times, axis=0), axis=1)))
-                print(f"  {version:7s} {name:30s} {way:18s}: deviation RMS {s['rms']:.3f} mm (max {s['max']:.3f}), "
+                print(f"  {label:14s} {name:30s} {way:18s}: deviation RMS {s['rms']:.3f} mm (max {s['max']:.3f}), "
                       f"lateness mean {1000 * s['late']:+.0f} ms (largest {1000 * s['late_max']:.0f} ms) [{getattr(outcome, 'value', outcome)}; peak {peak:.0f} mm/s]")
                 driver.stop().wait(5.0)
                 time.sleep(0.6)
@@ -171,6 +179,11 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for version in ("3.2.0", "4.10.0"):
             run(version, Path(tmp))
+        if board.missing():
+            print(f"the firmware itself: not run ({board.missing()})")
+        else:
+            for version in ("3.2.0", "4.10.0"):
+                run(version, Path(tmp), emulated=True)
     return 0
 
 

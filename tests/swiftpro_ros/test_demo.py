@@ -64,6 +64,7 @@ def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
 
 
 @pytest.mark.skipif(bool(board.missing(("3.2.0",))), reason=board.missing(("3.2.0",)))
+@pytest.mark.timeout(900)  # real time: four minutes of moves, recording and calibration
 def test_a_short_demo_through_the_firmware_3_2_0_itself_calibrates_and_the_error_drops(tmp_path):
     # The same session with the maker's 3.2.0 image on the emulated board moving the simulated arm
     # (real time): recording, calibration and the calibrated driver through the firmware itself.

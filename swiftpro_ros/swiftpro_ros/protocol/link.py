@@ -692,13 +692,22 @@ class SerialLink:
                 raise CommandError(repr(byte), Outcome.FAILED, f"write failed: {error}") from None
 
     def _handle_unknown(self, text: str) -> None:
+        """3.x's ``echo:Unknown command: "<line>"``: the command whose text it is was not known; one
+        whose text is only part of it arrived merged with another line (a reset or a lost line end
+        between them) and did not run; a fragment of no command in flight concerns none."""
         with self._lock:
-            for command_id, command in self._in_flight.items():
-                if f'"{command.code}' in text:
-                    del self._in_flight[command_id]
+            for command in list(self._in_flight.values()):
+                body = command.line.split(" ", 1)[1] if command.line.startswith("#") else command.line
+                if f'"{body}"' in text:
+                    self._forget(command)
                     self._finish(command, Outcome.FAILED, f"the firmware does not know {command.code}")
                     self._slot.notify_all()
                     return
+                if body in text:
+                    self._lost(command, f"its line arrived merged with another ({text!r})")
+                    return
+            self.stats.bad_lines += 1
+            log.warning("the firmware did not know a line that is no command in flight: %r", text)
 
     def presume_done(self, command: PendingCommand, evidence: str) -> None:
         """The caller has seen the command's effect (``evidence``, in words) where its reply would

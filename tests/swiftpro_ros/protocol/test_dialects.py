@@ -154,3 +154,34 @@ def test_the_4x_stop_byte_makes_earlier_moves_unsafe_to_resend(port):
     port.write("$1 o%\n")  # the move's reply garbled
     with pytest.raises(CommandError, match="a later command undoing motion"):
         move.wait(3)
+
+
+def test_on_3x_an_unknown_line_that_is_a_fragment_fails_no_command_in_flight(port):
+    # After a reset the fresh board can get the tail of a line cut short and echo it as unknown:
+    # it names the G0 code, but it is no command in flight (it had failed the next G0 sent).
+    link = SerialLink(port.path, probe_after_s=60.0)
+    port.links.append(link)
+    assert link.open(wait_s=3.0)
+    move = link.send("G0", 30.0, X=205.77, Y=20.05, Z=91.07, F=3000)
+    assert port.read_line() == "#1 G0 X205.77 Y20.05 Z91.07 F3000"
+    port.write('echo:Unknown command: "G0 X191.75?12 Y2.6491"\n')
+    port.write("$1 ok \r\n")
+    move.wait(3)
+    assert link.stats.bad_lines == 1
+
+
+def test_on_3x_a_line_echoed_inside_another_was_merged_and_goes_again_and_one_echoed_alone_is_unknown(port):
+    link = SerialLink(port.path, probe_after_s=60.0)
+    port.links.append(link)
+    assert link.open(wait_s=3.0)
+    move = link.send("G0", 30.0, X=200, Y=0, Z=100, F=3000)
+    assert port.read_line() == "#1 G0 X200 Y0 Z100 F3000"
+    port.write('echo:Unknown command: "G0 X19#1 G0 X200 Y0 Z100 F3000"\n')  # a lost line end before it
+    assert port.read_line() == "#2 G0 X200 Y0 Z100 F3000"  # it did not run: sent again
+    port.write("$2 ok \r\n")
+    move.wait(3)
+    unknown = link.send("M9999")
+    assert port.read_line() == "#3 M9999"
+    port.write('echo:Unknown command: "M9999"\n')
+    with pytest.raises(CommandError, match="does not know M9999"):
+        unknown.wait(3)

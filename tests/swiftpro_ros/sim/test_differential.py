@@ -192,3 +192,92 @@ def test_a_quick_stop_mid_move_on_3_2_0_acts_where_the_firmware_acts(tmp_path):
             stopped[kind] = arm.true_tool_point()
     assert stopped["emulated"][1] < 150.0 - 0.5  # short of the target: the planner was emptied
     assert stopped["simulator"] == pytest.approx(stopped["emulated"], abs=1.0)
+
+
+# A grid over and beyond the reach (x, y, z mm): the minimum radius, the top, the bottom, the far edge.
+GRID = [(x, y, z) for x in (40.0, 120.0, 200.0, 280.0, 360.0) for y in (-150.0, 0.0, 150.0)
+        for z in (-120.0, -40.0, 60.0, 160.0, 220.0)]
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_reach_decisions_over_a_grid_of_targets_are_the_firmwares(tmp_path, firmware):
+    # M2222: whether the firmware would go there (its IK and its limits), asked for 75 targets
+    # (4.x reads a P too: 0 Cartesian, 1 polar; without it E21).
+    mode = " P0" if firmware.startswith("4.") else ""
+    decided = {}
+    for kind in KINDS:
+        with served(kind, firmware, tmp_path, SimulatedArm()) as (_, _, wire):
+            decided[kind] = [wire.ask(k + 1, f"M2222 X{x:g} Y{y:g} Z{z:g}{mode}") for k, (x, y, z) in enumerate(GRID)]
+    differing = [(target, decided["simulator"][k], decided["emulated"][k]) for k, target in enumerate(GRID)
+                 if decided["simulator"][k] != decided["emulated"][k]]
+    assert differing == []
+    assert {"ok V1", "ok V0"} <= set(decided["emulated"])  # the grid reaches past the reach, both ways
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_detach_a_hand_move_and_attach_are_answered_and_read_as_the_firmware_does(tmp_path, firmware):
+    # M2019 lets the body go; a hand moves it; P2200 reads it there; M17 holds it again and the next
+    # G0 starts from where the hand left it (the firmware re-reads its sensors at attach).
+    seen = {}
+    for kind in KINDS:
+        with served(kind, firmware, tmp_path, SimulatedArm()) as (arm, _, wire):
+            replies = [wire.ask_raw(1, "M2019")]
+            deadline = time.monotonic() + 5.0
+            while any(arm.motors_on[:3]) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            arm.move_by_hand(110.0, 80.0, 45.0)
+            time.sleep(0.2)
+            replies.append(wire.ask_raw(2, "P2200"))
+            replies.append(wire.ask_raw(3, "M17", 10.0))
+            replies.append(wire.ask_raw(4, "G0 X200 Y0 Z100 F5000"))
+            wire.ask(5, "G2203" if firmware == "3.2.0" else "P2203", 20.0)
+            deadline = time.monotonic() + 10.0
+            last = arm.physical_angles()
+            while time.monotonic() < deadline:
+                time.sleep(0.3)
+                if np.array_equal(last, arm.physical_angles()):
+                    break
+                last = arm.physical_angles()
+            seen[kind] = replies, arm.physical_angles()
+    for sim_reply, emulated_reply in zip(seen["simulator"][0], seen["emulated"][0]):
+        assert _same(sim_reply, emulated_reply, SENSED), (sim_reply, emulated_reply)
+    assert seen["simulator"][1] == pytest.approx(seen["emulated"][1], abs=0.15)  # the same joints after the G0
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_the_tip_switch_is_read_and_reported_as_the_firmware_does(tmp_path, firmware):
+    # P2233 open and pressed, and what the board says on its own when the switch changes (@6).
+    seen = {}
+    for kind in KINDS:
+        with served(kind, firmware, tmp_path, SimulatedArm()) as (arm, _, wire):
+            answers = [wire.ask_raw(1, "P2233")]
+            wire.read_for(0.3)
+            since = len(wire.raw)
+            arm.tip_switch = True
+            wire.read_for(0.5)
+            answers.append(wire.raw[since:])  # on its own: a report of the change, or nothing
+            answers.append(wire.ask_raw(2, "P2233"))
+            arm.tip_switch = False
+            wire.read_for(0.5)
+            seen[kind] = answers
+    assert seen["simulator"] == seen["emulated"]
+    assert seen["emulated"][0] != seen["emulated"][2]  # open, then pressed
+
+
+def test_a_4_x_reset_byte_mid_move_stops_where_the_firmware_stops_and_says_the_same(tmp_path):
+    # 0x18 (Grbl's soft reset) 1 s into a long G0: the motion halts at once; what the board prints
+    # then, and where the arm stands, against the firmware itself.
+    stopped, said = {}, {}
+    for kind in KINDS:
+        with served(kind, "4.10.0", tmp_path, SimulatedArm()) as (arm, _, wire):
+            wire.ask(1, "G0 X150 Y-150 Z100 F30")
+            since = wire.send("#2 G0 X150 Y150 Z100 F30")
+            time.sleep(1.0)
+            wire.serial.write(b"\x18")
+            wire.read_for(1.5)
+            said[kind] = wire.raw[since:]
+            stopped[kind] = arm.true_tool_point()
+            assert wire.ask(3, "P2203", 10.0) == "ok V4.10.0"  # the board answers again
+    assert _same(said["simulator"], said["emulated"], SENSED), said
+    assert -149.0 < stopped["emulated"][1] < 140.0  # on the way
+    assert stopped["simulator"] == pytest.approx(stopped["emulated"], abs=3.0)
