@@ -192,6 +192,48 @@ def _flag(payload: str, letter: str, highest: int) -> int | None:
 GHandler = Callable[["Firmware4", str], Status]
 
 
+class ReplyRing:
+    """uarm_protocol.c's ``syn_queue``: 20 slots, each a G/M line and its reply text, taken in turn
+    as lines arrive (``receive_cmd_line``), marked done once run (``parse_cmd_line``), printed in
+    slot order from where printing last stopped, up to the first slot not done and at most 20, and
+    only while the arm is idle (``report_parse_result``).
+
+    Nothing stops a line from taking a slot whose reply is not printed yet: the slot's text is
+    overwritten by the new line's ``$n`` (a line with an id) or kept and the new reply appended (a
+    line without one: printed as two lines, ``ok`` and `` ok``). So when more than 20 lines run
+    between two idle moments, the next print empties all 20 slots and stops where it began, while
+    new lines go on from the slot after the last one taken: from then on each reply waits until
+    the lines after it reach the slot where printing stands."""
+
+    def __init__(self) -> None:
+        self._texts: list[list[str]] = [[] for _ in range(SYNC_SLOTS)]
+        self._done = [False] * SYNC_SLOTS
+        self._receive = 0  # syn_receive_sp
+        self._report = 0  # syn_report_sp
+
+    def store(self, reply: str | None) -> None:
+        """A line takes the next slot with the reply of its run (``$n ...`` when it had an id);
+        None: it has not run, and nothing after it is printed."""
+        slot, self._receive = self._receive, (self._receive + 1) % SYNC_SLOTS
+        if reply is None:
+            self._texts[slot] = []
+            return
+        kept = [] if reply.startswith("$") else self._texts[slot]  # sprintf "$n" only with an id
+        self._texts[slot] = kept + [(" " if kept else "") + reply]
+        self._done[slot] = True
+
+    def print_idle(self) -> list[str]:
+        """What one pass of report_parse_result prints while the arm is idle."""
+        lines: list[str] = []
+        for _ in range(SYNC_SLOTS):
+            if not self._done[self._report]:
+                break
+            lines += self._texts[self._report]
+            self._texts[self._report], self._done[self._report] = [], False
+            self._report = (self._report + 1) % SYNC_SLOTS
+        return lines
+
+
 class Firmware4(Interpreter):
     """The 4.10.0 command interpreter: P/S answered at once, G/M replies held until idle, realtime bytes."""
 
@@ -236,6 +278,7 @@ class Firmware4(Interpreter):
         self._power_check_at: float | None = None  # the command loop has not started
         self._power_reported = False  # report_parse_result's states start at 0
         self._tip_reported = False
+        self._replies = ReplyRing()  # static in uarm_protocol.c: only a reset empties it (not 0x18)
 
     def _eeprom_tool(self) -> ToolOffset:
         return ToolOffset(self.eeprom.height_mm, self.eeprom.front_mm)
@@ -297,6 +340,12 @@ class Firmware4(Interpreter):
             return self.arm.is_moving() or self._held or now < max(self._beep_until, self._replies_wait_until)
 
     # ---- lines in, replies out ----
+    def hold_reply(self, reply: str | None) -> None:
+        self._replies.store(reply)
+
+    def idle_replies(self) -> list[str]:
+        return self._replies.print_idle()
+
     def execute(self, command: Command) -> Execution:
         """Run a command as if its line (``Command.line()``) arrived on the serial port."""
         return self.receive_line(command.line()) or Execution(None)

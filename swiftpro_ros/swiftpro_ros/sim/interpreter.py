@@ -110,6 +110,14 @@ class Interpreter:
         """Replies held until idle (``Execution.when_idle``) wait while this is true."""
         return self.arm.is_moving()
 
+    def hold_reply(self, reply: str | None) -> None:
+        """Keep a reply that waits until idle (only a firmware whose executions are ``when_idle``)."""
+        raise NotImplementedError(f"firmware {self.VERSION} holds no replies")
+
+    def idle_replies(self) -> list[str]:
+        """The held replies printed now that the arm is idle, in the firmware's order."""
+        return []
+
     # ---- shared helpers ----
     def reported_position(self) -> tuple[float, float, float]:
         b, l, r = self.arm.encoder_angles()

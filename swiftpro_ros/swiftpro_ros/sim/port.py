@@ -142,7 +142,6 @@ class SimulatedPort:
         self._reset = threading.Event()
         self.started = threading.Event()  # the firmware's command loop runs (cleared by a reset)
         self._replies: list[tuple[float, int, str]] = []  # (send at, order, line) for deferred replies
-        self._idle_replies: list[str | None] = []  # replies that leave when the arm is idle
         self._reply_order = 0
         self._write_lock = threading.Lock()  # one line at a time on the wire
         self._wire_lock = threading.Lock()  # one chunk at a time (an interrupt's line takes only this)
@@ -273,7 +272,6 @@ class SimulatedPort:
             self._partial.clear()
             self._commands_queued.clear()
             self._replies.clear()
-            self._idle_replies.clear()
             self.started.clear()
             self._reset.set()
             self._cond.notify_all()
@@ -406,17 +404,17 @@ class SimulatedPort:
                 self._pull_lines()
             if self._reset.is_set():
                 return
-        if execution.when_idle:
-            # Answered once no motion is left, in order, while the loop goes on (4.x's G/M).
-            with self._cond:
-                if self._idle_replies or self.firmware.busy():
-                    self._idle_replies.append(execution.reply)
-                    execution = None
-            if execution is None:
-                self._count_command()
-                return
         if self.faults.reply_delay_s:
             self._stop.wait(self.faults.reply_delay_s)
+        if execution.when_idle:
+            # Answered once no motion is left, as the firmware keeps and prints them (4.x's G/M).
+            with self._cond:
+                self.firmware.hold_reply(execution.reply)
+                due = [] if self.firmware.busy() else self.firmware.idle_replies()
+            for line in due:
+                self._send(line)
+            self._count_command()
+            return
         if execution.reply is not None:
             self._send(execution.reply)
         if execution.drops_queued:
@@ -443,9 +441,8 @@ class SimulatedPort:
                 now = self.arm.now()
                 due = [line for _, _, line in sorted(r for r in self._replies if r[0] <= now)]
                 self._replies = [r for r in self._replies if r[0] > now]
-                if self._idle_replies and not self.firmware.busy():
-                    due += self._idle_replies
-                    self._idle_replies = []
+                if not self.firmware.busy():
+                    due += self.firmware.idle_replies()
             if booting:
                 continue
             for line in due:

@@ -281,3 +281,31 @@ def test_a_4_x_reset_byte_mid_move_stops_where_the_firmware_stops_and_says_the_s
     assert _same(said["simulator"], said["emulated"], SENSED), said
     assert -149.0 < stopped["emulated"][1] < 140.0  # on the way
     assert stopped["simulator"] == pytest.approx(stopped["emulated"], abs=3.0)
+
+
+def test_more_than_20_moves_before_the_arm_is_idle_put_4_x_replies_out_of_step_as_the_firmware_does(tmp_path):
+    # 25 moves without ids and one with, all run before the arm is next idle: 4.x's 20 reply slots
+    # are lapped; at idle one pass prints all 20 (the lapped ones' replies two to a slot) and stops
+    # where it began, six slots behind where new lines go. The next G/M replies then wait until 15
+    # lines have come (the 15th is printed alone), and those before it five lines later.
+    # Slow moves (F20: about 0.1 s each) sent every 50 ms keep the arm busy and the planner short of full.
+    circle = [f"G0 X{200 + 30 * np.cos(a):.2f} Y{30 * np.sin(a):.2f} Z100 F20"
+              for a in np.linspace(0.0, 2 * np.pi, 25, endpoint=False)]
+    answers = {}
+    for kind in KINDS:
+        with served(kind, "4.10.0", tmp_path, SimulatedArm()) as (_, _, wire):
+            assert wire.ask(1, "G0 X200 Y0 Z100 F10000", 20.0) == "ok"
+            for line in circle:
+                wire.serial.write(line.encode() + b"\n")
+                time.sleep(0.05)
+            since = wire.send("#2 G0 X200 Y0 Z100 F10000")
+            wire.until(rb"\$2 ok\n", 30.0, since)
+            wire.read_for(0.5)
+            for n in range(3, 24):  # harmless G/M lines (report-when-stopped off), each given a moment
+                wire.send(f"#{n} M2122 V0")
+                wire.read_for(0.15)
+            wire.read_for(0.5)
+            answers[kind] = re.sub(rb"@[^\n]*\n", b"", wire.raw[since:])
+    ids = [int(i) for i in re.findall(rb"\$(\d+) ", answers["emulated"])]
+    assert ids[:2] == [2, 17] and sorted(ids[2:]) == list(range(3, 17)) + list(range(18, 23)), ids
+    assert answers["simulator"] == answers["emulated"]
