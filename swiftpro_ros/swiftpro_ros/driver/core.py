@@ -753,6 +753,9 @@ class SwiftproDriver:
             needed, self._resync_before_move = self._resync_before_move, False
         if needed:
             try:
+                # 4.x: a stop mid-stream (or another program's stream) may have left its reply slots
+                # out of step, and then no M17 would ever be answered (reply_slots.py).
+                self.link.bring_reply_slots_in_step()
                 self.link.request("M17", 5.0)
             except CommandError:
                 self._resync_before_move = True  # still needed next time

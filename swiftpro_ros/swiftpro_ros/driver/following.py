@@ -185,6 +185,9 @@ class Follower:
                 # A move to where the stream ends: its reply comes once the arm is idle (at the end, or
                 # for a moment mid-path: wait_motion then waits for the arm at rest).
                 x, y, z = self._last_sent
+                # The lines run before the arm is next idle come to whole laps of the firmware's 20
+                # reply slots, or every later reply would wait (reply_slots.py).
+                link.close_reply_lap(lines_after=1)
                 sent.append(link.send("G0", remaining() + REPLY_GRACE_S, X=x, Y=y, Z=z, F=feed))
             if self._last_sent is not None:  # where the firmware's planner stands once what was sent has run
                 driver.sent_path(sent, self._last_sent)
@@ -196,6 +199,8 @@ class Follower:
             if driver._stops != stops:
                 self._end(job, Outcome.STOPPED, "stopped")
             else:
+                if untracked:  # a moment of starved motion mid-path may still have lapped the slots
+                    link.bring_reply_slots_in_step()
                 self._end(job, Outcome.SUCCEEDED, "trajectory followed")
         except CommandError as error:
             self._end(job, Outcome.STOPPED if driver._stops != stops else Outcome.ABORTED, error.reason)

@@ -36,6 +36,8 @@ class Dialect:
     # A move's reply is held until the stepper idles (4.x uarm_protocol.c: report_parse_result when
     # sys.state is IDLE): once the arm has stood at the move's end a while, a reply not come is lost.
     move_replies_at_idle: bool = False
+    # G/M replies wait in this many slots until the arm is idle (``reply_slots.py``; 0: none do).
+    reply_slots: int = 0
 
     def order_class(self, code: str) -> str:
         """Replies are in order within a class."""
@@ -70,7 +72,7 @@ GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
                  # Each @3 reads the three angle sensors in the main loop, which then feeds Grbl's
                  # segment buffer too late: moves at 3000 mm/min took 2.5x their time at 20 Hz,
                  # 1.4x at 5 Hz, 1.15x at 2 Hz (measured on the emulated 4.10.0).
-                 max_report_hz=5.0, move_replies_at_idle=True)
+                 max_report_hz=5.0, move_replies_at_idle=True, reply_slots=20)
 
 
 def dialect_for(version: str) -> Dialect:

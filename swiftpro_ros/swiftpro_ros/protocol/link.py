@@ -32,6 +32,7 @@ import serial
 
 from swiftpro_ros.protocol.commands import CommandSpec, Resend, reply_problem, spec_of
 from swiftpro_ros.protocol.dialects import MARLIN_3, Dialect
+from swiftpro_ros.protocol.reply_slots import FILLER_CODE, FILLER_PARAMS, ReplySlots
 from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, error_in_words,
                                             make_command, parse_reply_line)
 
@@ -46,6 +47,11 @@ OLDEST_TAKEN_AFTER_S = 0.15
 MAX_PROBES = 2  # a dozen bytes each: never enough to fill the firmware's receive buffer
 START_TIMEOUT_S = 15.0  # a freshly reset board answers within about 2 s (3.2.0: bootloader, swift_init)
 NO_ANSWER_SAID_EVERY_S = 5.0  # a board that does not answer is said this often: nobody waits unheard
+REALTIME_ACK_S = 0.5  # a realtime byte's bare `ok` comes within this, or not at all (0x18, now and then)
+HOLD_ACK = "ok @9 V0"  # what 4.x prints for a feed hold ('!'), from its serial interrupt
+FILLER_PACE_S = 0.004  # between fillers: each line a pass of 4.x's main loop, well within its 128 bytes
+FILLER_ANSWER_S = 0.3  # at rest, a filler in step is answered within a few ms
+HOLD_PASS_S = 2.0  # the pass after a feed hold prints its 20 slots (some 40 lines) well within this
 _REPLY_ID = re.compile(r"^\$(\d+)\b", re.ASCII)
 _EMPTY_REPLY = re.compile(r"^\$(\d+)$", re.ASCII)  # 4.x: a G-code error without a code
 _REPLY_INSIDE = re.compile(r"\$\d+ (?:ok|E\d+)\b", re.ASCII)
@@ -172,6 +178,9 @@ class SerialLink:
         self._queue: collections.deque[PendingCommand] = collections.deque()
         self._in_flight: collections.OrderedDict[int, PendingCommand] = collections.OrderedDict()
         self._untracked_unanswered = 0  # lines sent without an id whose bare reply has not come yet
+        self._untracked_replies = 0  # bare replies to such lines, ever
+        self._realtime_acks: list[float] = []  # until when each realtime byte's bare `ok` may still come
+        self.reply_slots = ReplySlots()  # 4.x's G/M reply slots as the host counts them
         # Ids given up on (sent again, or failed): a late reply to one still ends its command, once.
         self._retired: collections.OrderedDict[int, PendingCommand] = collections.OrderedDict()
         self._last_of_kind: dict[str, int] = {}  # kind -> seq of the last command of it sent
@@ -298,6 +307,7 @@ class SerialLink:
         with self._lock:
             self.stats.board_resets += 1
             self._untracked_unanswered = 0  # their replies went with the board's RAM
+            self.reply_slots.reset()
             # Queries are asked again; anything else would reach a board without its settings
             # (a move in the boot's default mode): it fails, saying it may have run.
             for command in list(self._in_flight.values()):
@@ -400,8 +410,8 @@ class SerialLink:
         (it ends ``SENT`` once written). For 4.x's streamed moves only: that firmware holds every
         move's reply until the arm is idle and keeps 20, so a stream that waited for them would halt
         the arm every few moves; an id-less line's reply is a bare ``ok``, which the link ignores."""
-        if code not in ("G0", "G1"):
-            raise ValueError(f"only moves are sent without an id, not {code}")
+        if code not in ("G0", "G1", FILLER_CODE):
+            raise ValueError(f"only moves (and 4.x's reply slot filler) are sent without an id, not {code}")
         if not self.dialect.reads_ahead:
             # 3.x reads nothing while a move waits for planner space: lines written without waiting
             # for replies overflow its 64-byte buffer and are lost (E21 for what is left of them).
@@ -417,6 +427,94 @@ class SerialLink:
                 self._queue.append(command)
                 self._slot.notify_all()
         return command
+
+    # ---- 4.x's reply slots (reply_slots.py) ----
+    def close_reply_lap(self, lines_after: int) -> int:
+        """Before the last ``lines_after`` G/M lines of a stream the arm runs without a halt: the
+        fillers that make its lines come to whole laps of 4.x's reply slots (``ReplySlots.
+        fillers_to_close``), sent now; how many. Nothing on a firmware without such slots."""
+        if not self.dialect.reply_slots:
+            return 0
+        with self._lock:
+            count = self.reply_slots.fillers_to_close(lines_after)
+        self._send_fillers(count)
+        return count
+
+    def bring_reply_slots_in_step(self) -> int:
+        """With the arm at rest: leave 4.x's reply slots printing where the next line goes and
+        holding no old reply, however they stood (a path that stood still or ran dry mid-way,
+        another program's stream, a stop), so that G/M replies come at once again; how many lines
+        vanished into old slots before one was printed (0: they were in step). ``CommandError``
+        if they cannot be (no filler answered: the arm still moving)."""
+        if not self.dialect.reply_slots:
+            return 0
+        size = self.dialect.reply_slots
+        for _ in range(3):
+            # A lap under a feed hold (nothing prints): every slot marked done, so the pass after
+            # the resume prints all of them and stops where it began. No old reply is left; where
+            # printing stands against where lines go is as it was.
+            self.send_realtime(b"!")
+            self._send_fillers(size)
+            self.send_realtime(b"~")
+            self._untracked_replies_settle(FILLER_ANSWER_S, HOLD_PASS_S)
+            # Fillers until one is printed: printing then stands where the next line goes. The
+            # counts say how far apart the two are; that many go at once, then one at a time.
+            with self._lock:
+                guess = self.reply_slots.out_of_step_by()
+            self._send_fillers(guess)
+            vanished = guess
+            while not self._filler_answered():
+                vanished += 1
+                if vanished > size:
+                    raise CommandError(FILLER_CODE, Outcome.FAILED,
+                                       f"4.x answered none of {size + 1} G/M lines at rest: its replies are held "
+                                       "(is the arm still moving?)")
+            if vanished:
+                log.warning("4.x's reply slots were out of step by up to %d (more than %d G/M lines ran between two "
+                            "moments of rest): bringing them back in step", vanished, size)
+                # The slots passed over hold their lines' replies, marked done: one more lap prints them.
+                self.send_realtime(b"!")
+                self._send_fillers(size)
+                self.send_realtime(b"~")
+                self._untracked_replies_settle(FILLER_ANSWER_S, HOLD_PASS_S)
+                if not self._filler_answered():
+                    continue
+            with self._lock:
+                self.reply_slots.stepped()
+                self._untracked_unanswered = 0  # every reply still to come has come: the rest were lost on the way
+            return vanished
+        raise CommandError(FILLER_CODE, Outcome.FAILED, "4.x's reply slots stayed out of step after three laps of "
+                           "fillers under a feed hold")
+
+    def _send_fillers(self, count: int) -> None:
+        for _ in range(count):
+            self.send_untracked(FILLER_CODE, **FILLER_PARAMS)
+            time.sleep(FILLER_PACE_S)
+
+    def _untracked_replies_settle(self, quiet_s: float, timeout_s: float) -> None:
+        """Wait until no reply to a line without an id has come for ``quiet_s`` (at most ``timeout_s``):
+        a pass of printed slots has ended. Not by counting: a line lost on the way is never answered."""
+        deadline = time.monotonic() + timeout_s
+        with self._lock:
+            seen, quiet_until = self._untracked_replies, time.monotonic() + quiet_s
+            while time.monotonic() < min(quiet_until, deadline):
+                self._slot.wait(max(min(quiet_until, deadline) - time.monotonic(), 0.0))
+                if self._untracked_replies != seen:
+                    seen, quiet_until = self._untracked_replies, time.monotonic() + quiet_s
+
+    def _filler_answered(self) -> bool:
+        """Send one filler; whether a reply to a line without an id comes within FILLER_ANSWER_S."""
+        with self._lock:
+            before = self._untracked_replies
+        self.send_untracked(FILLER_CODE, **FILLER_PARAMS)
+        deadline = time.monotonic() + FILLER_ANSWER_S
+        with self._lock:
+            while self._untracked_replies == before:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._slot.wait(left)
+        return True
 
     def request(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> Reply:
         """Send and wait for the reply; ``CommandError`` if rejected or failed."""
@@ -502,6 +600,8 @@ class SerialLink:
             if command.untracked:
                 self._finish(command, Outcome.FAILED, f"write failed: {error}")
             return
+        if self.dialect.reply_slots and self.dialect.order_class(command.code) == "sync":
+            self.reply_slots.take()
         if command.probe:
             self.stats.probes += 1
         else:
@@ -538,12 +638,16 @@ class SerialLink:
             while b"\n" in buffer:
                 raw, buffer = buffer.split(b"\n", 1)
                 try:
-                    self.handle_line(raw.decode("ascii", errors="replace").strip())
+                    self.handle_line(raw.decode("ascii", errors="replace"))
                 except Exception:  # a bug here must not end the reader: the link would go deaf
                     log.exception("handling the line %r failed", raw)
 
     def handle_line(self, line: str) -> None:
         """One line as it came from the arm (the reader thread calls this for each)."""
+        continued = line[:1] == " "  # 4.x: the rest of a reply slot's text (``reply_slots.py``)
+        line = line.strip()
+        if line == HOLD_ACK and self._realtime_ack_due():
+            return
         if not line:
             if self._splice_head:  # the report cut in just before the line's end: the head is whole
                 line, self._splice_head = self._splice_head, ""
@@ -587,7 +691,7 @@ class SerialLink:
             for callback in self._report_callbacks:
                 self._guarded(callback, parsed)
         elif isinstance(parsed, Reply):
-            self._handle_reply(parsed, line)
+            self._handle_reply(parsed, line, continued)
         elif isinstance(parsed, Echo) and parsed.text.startswith("echo:Unknown command"):
             self._handle_unknown(parsed.text)
         elif isinstance(parsed, Echo) and parsed.text == MARLIN_3.boot_banner:
@@ -606,18 +710,28 @@ class SerialLink:
                 if command is not None:
                     self._lost(command, f"its reply came garbled ({line!r})")
 
-    def _handle_reply(self, reply: Reply, line: str) -> None:
+    def _handle_reply(self, reply: Reply, line: str, continued: bool = False) -> None:
+        if reply.id is None and reply.ok and self._realtime_ack_due():
+            log.debug("realtime acknowledgement from the arm: %r", line)  # 4.x's `ok` for 0x18, `~`, `!`
+            return
         if reply.id is None and self._untracked_unanswered > 0:
-            self._untracked_unanswered -= 1  # the reply to a line sent without an id
+            with self._lock:
+                self._untracked_unanswered -= 1  # the reply to a line sent without an id
+                self._untracked_replies += 1
+                self.reply_slots.print_line(continued)
+                self._slot.notify_all()
             if not reply.ok:
                 self.stats.rejected += 1
-                log.warning("a move sent without an id was refused: %r", line)
+                log.warning("a line sent without an id was refused: %r", line)
             return
         if reply.id is None and reply.ok and self.dialect.split_classes:
-            log.debug("realtime acknowledgement from the arm: %r", line)  # 4.x's `ok` for 0x18, `~`, `!`
+            log.debug("realtime acknowledgement from the arm: %r", line)
             return
         with self._lock:
             command = self._in_flight.get(reply.id) if reply.id is not None else None
+            known = command or (self._retired.get(reply.id) if reply.id is not None else None)
+            if known is not None and self.dialect.reply_slots and self.dialect.order_class(known.code) == "sync":
+                self.reply_slots.print_line(continued)
             if command is None:
                 late = self._retired.get(reply.id) if reply.id is not None else None
                 if late is None:
@@ -667,6 +781,7 @@ class SerialLink:
     def _buffer_full(self) -> None:
         """4.x's `E23 buffer full` (no id): the newest G/M command was not queued."""
         with self._lock:
+            self.reply_slots.refused()
             newest = [c for c in self._in_flight.values() if self.dialect.order_class(c.code) == "sync"]
             if newest:
                 self._lost(max(newest, key=lambda c: c.seq), "the firmware's command queue was full (E23)")
@@ -675,6 +790,8 @@ class SerialLink:
         """Speak as ``dialect``'s firmware does (the driver sets it from ``P2203``)."""
         with self._lock:
             self.dialect = dialect
+            if dialect.reply_slots:
+                self.reply_slots = ReplySlots(dialect.reply_slots)
 
     def send_realtime(self, byte: bytes, undoes: tuple[str, ...] = ()) -> None:
         """Write one realtime byte (4.x acts on it anywhere in the input: 0x18 stops at once);
@@ -690,6 +807,19 @@ class SerialLink:
             except (serial.SerialException, OSError) as error:
                 self._drop_port(f"write failed: {error}")
                 raise CommandError(repr(byte), Outcome.FAILED, f"write failed: {error}") from None
+            if self.dialect.split_classes:  # 4.x prints a bare `ok` for 0x18 (most often), `!` and `~`
+                self._realtime_acks.append(time.monotonic() + REALTIME_ACK_S)
+
+    def _realtime_ack_due(self) -> bool:
+        """Whether a bare ``ok`` now is a realtime byte's (printed from the interrupt, before any
+        reply the main loop prints after it), not the reply to a line sent without an id."""
+        with self._lock:
+            now = time.monotonic()
+            self._realtime_acks = [until for until in self._realtime_acks if until > now]
+            if not self._realtime_acks:
+                return False
+            self._realtime_acks.pop(0)
+            return True
 
     def _handle_unknown(self, text: str) -> None:
         """3.x's ``echo:Unknown command: "<line>"``: the command whose text it is was not known; one

@@ -109,6 +109,38 @@ def test_a_new_path_replaces_the_running_one_where_its_sent_moves_end(rig):
     assert np.linalg.norm(end - goal) < 1.0
 
 
+def test_after_a_path_of_more_than_20_moves_the_arm_answers_the_next_commands_at_once(rig):
+    # 4.x keeps its G/M replies in 20 slots until the arm is idle: a path run without a halt puts
+    # more lines than that through them. Unless the stream leaves them in step, every later reply
+    # waits for lines that never come (a move's would be presumed from the arm at rest; a pump's not).
+    _, arm, driver, follower = rig
+    points, times = arc(60.0, 50.0, np.pi / 2)
+    driver.move_to(*points[0], wait=True)
+    path = cartesian_path(driver.model, points, times, points[0])
+    assert len(path.times) > 25
+    assert follower.follow(path).wait(times[-1] + 20.0) is Outcome.SUCCEEDED
+    wait_for(lambda: not arm.is_moving(), 5.0, "the arm at rest")
+    for on in (True, False, True):
+        driver.set_pump(on).wait(2.0)
+    driver.move_to(*points[0], wait=True)
+    assert driver.set_pump(False).wait(2.0) is not None
+
+
+def test_a_move_after_a_stopped_path_of_more_than_20_moves_is_answered_and_lands(rig):
+    _, arm, driver, follower = rig
+    points, times = arc(60.0, 40.0, np.pi)
+    driver.move_to(*points[0], wait=True)
+    job = follower.follow(cartesian_path(driver.model, points, times, points[0]))
+    time.sleep(2.0)  # some 40 moves sent
+    driver.stop().wait(5.0)
+    assert job.wait(5.0) is Outcome.STOPPED
+    target = np.array([180.0, -40.0, 80.0])
+    driver.move_to(*target, wait=True)
+    assert driver.set_pump(True).wait(2.0) is not None
+    wait_for(lambda: not arm.is_moving(), 5.0, "the arm at rest")
+    assert driver.reached_point() == pytest.approx(target, abs=0.3)
+
+
 def test_a_stop_ends_the_path_and_the_arm_stands(rig):
     _, arm, driver, follower = rig
     points, times = arc(60.0, 40.0, np.pi)

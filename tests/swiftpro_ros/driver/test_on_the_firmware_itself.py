@@ -134,13 +134,19 @@ def test_a_probe_closes_the_tip_switch_on_the_block_and_ends_at_its_start(tmp_pa
                                                          abs=1.5)
 
 
+def quarter_arc(radius: float = 60.0, speed: float = 30.0) -> tuple[np.ndarray, np.ndarray]:
+    """Points and times of a quarter circle round (200, 0, 100) at ``speed`` mm/s: 3 s, 60 moves."""
+    angle = np.linspace(0.0, np.pi / 2, 60)
+    points = np.stack([200.0 + radius * np.cos(angle), radius * np.sin(angle), np.full_like(angle, 100.0)], axis=1)
+    return points, angle * radius / speed
+
+
 @pytest.mark.parametrize("version", FIRMWARES)
-def test_an_arc_is_followed_to_its_end_close_to_its_path(tmp_path, version):
+def test_an_arc_is_followed_to_its_end_close_to_its_path_and_the_next_commands_are_answered_at_once(tmp_path,
+                                                                                                  version):
+    # 60 moves without a halt: more G/M lines than 4.x's 20 reply slots (reply_slots.py).
     with on_the_firmware(tmp_path, version) as (_, _, _, driver):
-        radius, speed = 60.0, 30.0
-        angle = np.linspace(0.0, np.pi / 2, 60)
-        points = np.stack([200.0 + radius * np.cos(angle), radius * np.sin(angle), np.full_like(angle, 100.0)], axis=1)
-        times = angle * radius / speed
+        points, times = quarter_arc()
         driver.move_to(*points[0], wait=True)
         job = Follower(driver).follow(cartesian_path(driver.model, points, times, points[0]))
         assert job.wait(times[-1] + 30.0) is Outcome.SUCCEEDED, job.message
@@ -149,3 +155,20 @@ def test_an_arc_is_followed_to_its_end_close_to_its_path(tmp_path, version):
         # the reports' angles through 12-bit sensors, against the path
         assert np.sqrt(np.mean([p.path_deviation_mm ** 2 for p in moving])) < 1.0
         assert driver.reached_point() == pytest.approx(points[-1], abs=0.5)
+        for on in (True, False):
+            assert driver.set_pump(on).wait(3.0) is not None
+
+
+@pytest.mark.parametrize("version", FIRMWARES)
+def test_a_move_after_a_stop_mid_path_is_answered_and_lands_where_sent(tmp_path, version):
+    with on_the_firmware(tmp_path, version) as (arm, _, _, driver):
+        points, times = quarter_arc()
+        driver.move_to(*points[0], wait=True)
+        job = Follower(driver).follow(cartesian_path(driver.model, points, times, points[0]))
+        wait_for(lambda: len(job.samples) > 0 and job.samples[-1].elapsed_s > 1.5, 10.0, "1.5 s of the path")
+        driver.stop().wait(5.0)
+        assert job.wait(5.0) is Outcome.STOPPED
+        target = TARGETS[0]
+        driver.move_to(*target, wait=True)
+        assert driver.set_pump(True).wait(3.0) is not None
+        assert arm.true_tool_point() == pytest.approx(aimed_tool_point(arm, version, target), abs=SYNC_MM)
