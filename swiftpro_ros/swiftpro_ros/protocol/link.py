@@ -32,7 +32,7 @@ import serial
 
 from swiftpro_ros.protocol.commands import CommandSpec, Resend, reply_problem, spec_of
 from swiftpro_ros.protocol.dialects import MARLIN_3, Dialect
-from swiftpro_ros.protocol.reply_slots import FILLER_CODE, FILLER_PARAMS, ReplySlots
+from swiftpro_ros.protocol.reply_slots import FILLER_CODE, FILLER_PARAMS, OutOfStep, ReplySlots, bring_in_step
 from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, error_in_words,
                                             make_command, parse_reply_line)
 
@@ -441,50 +441,22 @@ class SerialLink:
         return count
 
     def bring_reply_slots_in_step(self) -> int:
-        """With the arm at rest: leave 4.x's reply slots printing where the next line goes and
-        holding no old reply, however they stood (a path that stood still or ran dry mid-way,
-        another program's stream, a stop), so that G/M replies come at once again; how many lines
-        vanished into old slots before one was printed (0: they were in step). ``CommandError``
-        if they cannot be (no filler answered: the arm still moving)."""
+        """With the arm at rest: 4.x's reply slots left printing where the next line goes, however
+        they stood (a path that stood still or ran dry mid-way, another program's stream, a stop),
+        so that G/M replies come at once again (``reply_slots.bring_in_step``); how many lines had
+        vanished into old slots. ``CommandError`` if they cannot be (the arm still moving)."""
         if not self.dialect.reply_slots:
             return 0
-        size = self.dialect.reply_slots
-        for _ in range(3):
-            # A lap under a feed hold (nothing prints): every slot marked done, so the pass after
-            # the resume prints all of them and stops where it began. No old reply is left; where
-            # printing stands against where lines go is as it was.
-            self.send_realtime(b"!")
-            self._send_fillers(size)
-            self.send_realtime(b"~")
-            self._untracked_replies_settle(FILLER_ANSWER_S, HOLD_PASS_S)
-            # Fillers until one is printed: printing then stands where the next line goes. The
-            # counts say how far apart the two are; that many go at once, then one at a time.
-            with self._lock:
-                guess = self.reply_slots.out_of_step_by()
-            self._send_fillers(guess)
-            vanished = guess
-            while not self._filler_answered():
-                vanished += 1
-                if vanished > size:
-                    raise CommandError(FILLER_CODE, Outcome.FAILED,
-                                       f"4.x answered none of {size + 1} G/M lines at rest: its replies are held "
-                                       "(is the arm still moving?)")
-            if vanished:
-                log.warning("4.x's reply slots were out of step by up to %d (more than %d G/M lines ran between two "
-                            "moments of rest): bringing them back in step", vanished, size)
-                # The slots passed over hold their lines' replies, marked done: one more lap prints them.
-                self.send_realtime(b"!")
-                self._send_fillers(size)
-                self.send_realtime(b"~")
-                self._untracked_replies_settle(FILLER_ANSWER_S, HOLD_PASS_S)
-                if not self._filler_answered():
-                    continue
-            with self._lock:
-                self.reply_slots.stepped()
-                self._untracked_unanswered = 0  # every reply still to come has come: the rest were lost on the way
-            return vanished
-        raise CommandError(FILLER_CODE, Outcome.FAILED, "4.x's reply slots stayed out of step after three laps of "
-                           "fillers under a feed hold")
+        try:
+            vanished = bring_in_step(_LinkSlotBoard(self), self.reply_slots)
+        except OutOfStep as error:
+            raise CommandError(FILLER_CODE, Outcome.FAILED, str(error)) from None
+        if vanished:
+            log.warning("4.x's reply slots were out of step by up to %d lines (more than %d G/M lines ran between "
+                        "two moments of rest): back in step", vanished, self.dialect.reply_slots)
+        with self._lock:
+            self._untracked_unanswered = 0  # every reply still to come has come: the rest were lost on the way
+        return vanished
 
     def _send_fillers(self, count: int) -> None:
         for _ in range(count):
@@ -955,3 +927,23 @@ class SerialLink:
             if said:
                 log.warning("%s failed: %s", command.line, reason)
         command._done.set()
+
+
+class _LinkSlotBoard:
+    """``reply_slots.SlotBoard`` over the link: realtime bytes, fillers, their replies."""
+
+    def __init__(self, link: SerialLink) -> None:
+        self._link = link
+
+    def hold(self) -> None:
+        self._link.send_realtime(b"!")
+
+    def resume(self) -> None:
+        self._link.send_realtime(b"~")
+        self._link._untracked_replies_settle(FILLER_ANSWER_S, HOLD_PASS_S)
+
+    def fillers(self, count: int) -> None:
+        self._link._send_fillers(count)
+
+    def filler_answered(self) -> bool:
+        return self._link._filler_answered()

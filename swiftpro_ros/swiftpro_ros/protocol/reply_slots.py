@@ -17,6 +17,7 @@ number of laps. The filler is ``M2213 V0``: answered ``ok`` and nothing else on 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 FILLER_CODE = "M2213"  # uarm_protocol.c: case 2213 returns UARM_CMD_OK and does nothing
 FILLER_PARAMS: dict[str, int] = {"V": 0}
@@ -65,3 +66,58 @@ class ReplySlots:
     def reset(self) -> None:
         """The board restarted: its RAM, the slots with it, is new."""
         self.taken = self.printed = 0
+
+
+class SlotBoard(Protocol):
+    """What bringing the slots back in step needs of the board (``SerialLink`` over the port)."""
+
+    def hold(self) -> None:
+        """A feed hold (``!``): nothing prints until the resume; lines still run."""
+
+    def resume(self) -> None:
+        """The resume (``~``), and the pass of printed slots after it, until it has ended."""
+
+    def fillers(self, count: int) -> None:
+        """``count`` fillers, without waiting for their replies."""
+
+    def filler_answered(self) -> bool:
+        """One filler; whether a reply to a line without an id comes within a moment."""
+
+
+class OutOfStep(Exception):
+    """The slots could not be brought back in step (the message says why)."""
+
+
+def bring_in_step(board: SlotBoard, slots: ReplySlots) -> int:
+    """With the arm at rest: leave the slots printing where the next line goes and holding no old
+    reply, however they stand; how many lines vanished into old slots before one was printed (0:
+    they were in step). ``OutOfStep`` if no filler is answered at all (the arm still moving), or
+    after three rounds."""
+    for _ in range(3):
+        # A lap under a feed hold: every slot marked done, so the pass after the resume prints all
+        # of them and stops where it began; no old reply is left, and where printing stands against
+        # where lines go is as it was.
+        _lap_under_hold(board, slots.size)
+        # Fillers until one is printed: printing then stands where the next line goes. The counts
+        # say how far apart the two are; that many go at once, then one at a time.
+        vanished = slots.out_of_step_by()
+        board.fillers(vanished)
+        while not board.filler_answered():
+            vanished += 1
+            if vanished > slots.size:
+                raise OutOfStep(f"4.x answered none of {slots.size + 1} G/M lines at rest: its replies are held "
+                                "(is the arm still moving?)")
+        if vanished:
+            # The slots passed over hold their lines' replies, marked done: one more lap prints them.
+            _lap_under_hold(board, slots.size)
+            if not board.filler_answered():
+                continue
+        slots.stepped()
+        return vanished
+    raise OutOfStep("4.x's reply slots stayed out of step after three laps of fillers under a feed hold")
+
+
+def _lap_under_hold(board: SlotBoard, size: int) -> None:
+    board.hold()
+    board.fillers(size)
+    board.resume()
