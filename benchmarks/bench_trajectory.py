@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from swiftpro_ros.driver.core import SwiftproDriver
-from swiftpro_ros.driver.following import Follower
+from swiftpro_ros.driver.following import Follower, Outcome
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.driver.trajectory import DRIVEN_JOINTS, TimedPath, cartesian_path, joint_path
 from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop
@@ -72,11 +72,14 @@ def joint_plan(kin) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 
 
 class Sampler:
-    """The tool point of the simulator's motion at 200 Hz, with the time of each sample."""
+    """The tool point of the simulator's motion at 200 Hz, with the time of each sample: the wall
+    clock's, and the emulated board's own (its clock where it runs: it may fall behind the wall's)."""
 
-    def __init__(self, port: SimulatedPort, kin) -> None:
+    def __init__(self, port: SimulatedPort | EmulatedPort, kin) -> None:
         # The firmware's own frame: 4.x reads the body's angles through its stored reference.
         self.arm, self.kin, self.rows = port.arm, kin, []
+        board = getattr(port, "board", None)
+        self.board_clock = (lambda: board.seconds) if board is not None else time.monotonic
         self.bias = getattr(getattr(port.firmware, "eeprom", None), "bias_deg", np.zeros(3))
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -91,7 +94,8 @@ class Sampler:
 
     def _run(self) -> None:
         while not self._stop.is_set():
-            self.rows.append((time.monotonic(), np.ravel(self.kin.fk(*(self.arm.commanded_angles() + self.bias)))))
+            self.rows.append((time.monotonic(), np.ravel(self.kin.fk(*(self.arm.commanded_angles() + self.bias))),
+                              self.board_clock()))
             time.sleep(0.005)
 
 
@@ -104,7 +108,8 @@ def score(path: TimedPath, rows, start: float) -> dict[str, float]:
     # Lateness only where the path moves (> 5 mm/s): at a standstill no time along it is nearer.
     speed = np.linalg.norm(np.gradient(path.points, path.times, axis=0), axis=1)
     moving = inside & (np.interp(t, path.times, speed) > 5.0)
-    lateness = np.array([path.lateness(s, q) for s, q in zip(t[moving], p[moving])])
+    # A window wide enough that no lateness measured here is cut off at its edge.
+    lateness = np.array([path.lateness(s, q, window_s=2.0) for s, q in zip(t[moving], p[moving])])
     return {"rms": float(np.sqrt(np.mean(deviation ** 2))), "max": float(deviation.max()),
             "late": float(lateness.mean()), "late_max": float(np.abs(lateness).max())}
 
@@ -158,6 +163,8 @@ def run(version: str, tmp: Path, emulated: bool = False) -> None:
                         job = follower.follow(path)
                         outcome = job.wait(path.duration + 30.0)
                         start = job.start
+                        if outcome is not Outcome.SUCCEEDED:
+                            print(f"  ({label} {name}: {outcome.value}: {job.message})")
                     else:
                         start = maker_way(driver, path)
                         outcome = "sent"
@@ -166,9 +173,14 @@ def run(version: str, tmp: Path, emulated: bool = False) -> None:
                         time.sleep(0.05)
                     time.sleep(0.1)
                 s = score(reference, sampler.rows, start)
+                # How far the emulated board's own clock strayed from the wall's meanwhile: the part
+                # of the lateness that may be the emulator's, not the firmware's.
+                lag = np.array([r[0] - r[2] for r in sampler.rows])
+                stray = float(lag.max() - lag.min())
                 peak = float(np.max(np.linalg.norm(np.gradient(reference.points, reference.times, axis=0), axis=1)))
                 print(f"  {label:14s} {name:30s} {way:18s}: deviation RMS {s['rms']:.3f} mm (max {s['max']:.3f}), "
-                      f"lateness mean {1000 * s['late']:+.0f} ms (largest {1000 * s['late_max']:.0f} ms) [{getattr(outcome, 'value', outcome)}; peak {peak:.0f} mm/s]")
+                      f"lateness mean {1000 * s['late']:+.0f} ms (largest {1000 * s['late_max']:.0f} ms) [{getattr(outcome, 'value', outcome)}; peak {peak:.0f} mm/s]"
+                      + (f"; the board's clock strayed {1000 * stray:.0f} ms from the wall's" if emulated else ""))
                 driver.stop().wait(5.0)
                 time.sleep(0.6)
         link.close()

@@ -63,16 +63,20 @@ def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
     assert not (out / "ttySwiftPro").exists()  # every process it started has stopped
 
 
-@pytest.mark.skipif(bool(board.missing(("3.2.0",))), reason=board.missing(("3.2.0",)))
-@pytest.mark.timeout(900)  # real time: four minutes of moves, recording and calibration
-def test_a_short_demo_through_the_firmware_3_2_0_itself_calibrates_and_the_error_drops(tmp_path):
-    # The same session with the maker's 3.2.0 image on the emulated board moving the simulated arm
-    # (real time): recording, calibration and the calibrated driver through the firmware itself.
+@pytest.mark.parametrize("version", ["3.2.0", "4.10.0"])
+@pytest.mark.timeout(900)  # real time: four to five minutes of moves, recording and calibration
+def test_a_short_demo_through_the_firmware_itself_calibrates_and_the_error_drops(tmp_path, version):
+    # The same session with the maker's image on the emulated board moving the simulated arm (real
+    # time): recording, calibration and the calibrated driver through the firmware itself.
+    missing = board.missing((version,))
+    if missing:
+        pytest.skip(missing)
     out = tmp_path / "demo-output"
-    result = subprocess.run([sys.executable, "-m", "swiftpro_ros.demo", "--emulate", "--poses", "40", "--targets", "3",
-                             "--output", str(out)], capture_output=True, text=True, timeout=900)
+    result = subprocess.run([sys.executable, "-m", "swiftpro_ros.demo", "--emulate", "--firmware", version,
+                             "--poses", "40", "--targets", "3", "--output", str(out)],
+                            capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    assert "moved by the maker's firmware 3.2.0 itself on an emulated board" in result.stdout
+    assert f"moved by the maker's firmware {version} itself on an emulated board" in result.stdout
     rms_before, rms_after = report_rms((out / "report.md").read_text())
     assert rms_after < rms_before / 3
     assert not (out / "ttySwiftPro").exists()

@@ -452,7 +452,7 @@ class SerialLink:
         except OutOfStep as error:
             raise CommandError(FILLER_CODE, Outcome.FAILED, str(error)) from None
         if vanished:
-            log.warning("4.x's reply slots were out of step by up to %d lines (more than %d G/M lines ran between "
+            log.info("4.x's reply slots were out of step by up to %d lines (more than %d G/M lines ran between "
                         "two moments of rest): back in step", vanished, self.dialect.reply_slots)
         with self._lock:
             self._untracked_unanswered = 0  # every reply still to come has come: the rest were lost on the way
