@@ -28,6 +28,9 @@ log = logging.getLogger("swiftpro_ros.driver")
 AHEAD_S = 0.4  # how much motion is queued ahead of the arm at most
 START_DELAY_S = 0.005  # a move's time to reach the board and start (40 bytes at 115200 baud: 3.5 ms)
 END_TIMEOUT_S = 10.0  # after the last sample's time, how long the motion may take to end
+CATCH_UP_S = 1.0  # a lateness the reports show is made up over this long
+MAX_SHRINK = 0.4  # a move asked to make up time is at most this much of its own time shorter
+FRESH_REPORT_S = 0.5  # a report older than this says nothing about the lateness now
 
 
 class Outcome(enum.Enum):
@@ -166,11 +169,16 @@ class Follower:
                 distance = float(np.linalg.norm(b - a))
                 if distance < 1e-3:  # standing still: nothing to send; the arm stands idle, queued nothing
                     continue
+                # The firmware may run moves slower than their F says (4.x's sensor reads in its main
+                # loop starve its steppers; 3.2.0's reports hold its loop): when the reports show the
+                # arm late, the next moves are asked to make it up over CATCH_UP_S.
+                shrink = min(self._lateness(job) * dt / CATCH_UP_S, MAX_SHRINK * dt)
                 # Of the Fs at hand (3.2.0's reached speeds come in steps), the one that ends this
                 # move nearest its time, given where the moves before leave the arm.
                 starts = max(arm_done_at, begins)
-                choice = min(driver._feed_choices(a, b, distance / dt * 60.0),
-                             key=lambda c: abs(starts + c.duration_s - (job.start + path.times[k])))
+                goal = job.start + path.times[k] - shrink
+                choice = min(driver._feed_choices(a, b, distance / (dt - shrink) * 60.0),
+                             key=lambda c: abs(starts + c.duration_s - goal))
                 arm_done_at, feed = starts + choice.duration_s, choice.feed
                 if untracked:
                     link.send_untracked("G0", X=b[0], Y=b[1], Z=b[2], F=feed)
@@ -221,6 +229,14 @@ class Follower:
             self._tell(final)
         if outcome is Outcome.STOPPED or outcome is Outcome.ABORTED:
             self._queued_until = 0.0
+
+    @staticmethod
+    def _lateness(job: Job) -> float:
+        """How late the arm is along the path by its latest report (0 if early, or none lately)."""
+        last = job.samples[-1] if job.samples else None
+        if last is None or time.monotonic() - job.start - last.elapsed_s > FRESH_REPORT_S:
+            return 0.0
+        return max(last.lateness_s, 0.0)
 
     # ---- progress ----
     def _on_state(self, state: ArmState) -> None:

@@ -155,6 +155,10 @@ def test_an_arc_is_followed_to_its_end_close_to_its_path_and_the_next_commands_a
         # the reports' angles through 12-bit sensors, against the path
         assert np.sqrt(np.mean([p.path_deviation_mm ** 2 for p in moving])) < 1.0
         assert driver.reached_point() == pytest.approx(points[-1], abs=0.5)
+        # Both run moves slower than their F says (4.x: its sensor reads starve the steppers; 3.2.0:
+        # its G0 law and its reports): the follower makes up what the reports show late. Without
+        # that, the largest lateness here was 0.5 s (the measure's limit) on 3.2.0, 0.3 s on 4.10.0.
+        assert max(p.lateness_s for p in moving) < {"3.2.0": 0.4, "4.10.0": 0.22}[version]
         for on in (True, False):
             assert driver.set_pump(on).wait(3.0) is not None
 
