@@ -63,6 +63,8 @@ KNOWN = {
     ("4.10.0", "#3 P2202"): "4.x reads the hardware version from the board (the emulated one says 3.3.0); "
                             "the simulator answers the 3.3.1 that the maker's SDK examples print",
     ("4.10.0", "#5 P2205"): "the MAC comes from the external EEPROM, blank (0xFF) on the emulated board",
+    ("4.10.0", "#39 P2231"): "4.x tells the pump's state from its current, read on A9 (the value, value2 it prints), "
+                             "which the emulated board does not drive (0: off); the simulator answers a running pump's",
 }
 
 
