@@ -93,6 +93,14 @@ def bring_in_step(board: SlotBoard, slots: ReplySlots) -> int:
     reply, however they stand; how many lines vanished into old slots before one was printed (0:
     they were in step). ``OutOfStep`` if no filler is answered at all (the arm still moving), or
     after three rounds."""
+    try:
+        return _bring_in_step(board, slots)
+    except OutOfStep:
+        board.resume()  # a resume lost on the way would leave the arm held: never leave it so
+        raise
+
+
+def _bring_in_step(board: SlotBoard, slots: ReplySlots) -> int:
     for _ in range(3):
         # A lap under a feed hold: every slot marked done, so the pass after the resume prints all
         # of them and stops where it began; no old reply is left, and where printing stands against

@@ -7,7 +7,7 @@ import random
 
 import pytest
 
-from swiftpro_ros.protocol.reply_slots import ReplySlots, bring_in_step
+from swiftpro_ros.protocol.reply_slots import OutOfStep, ReplySlots, bring_in_step
 from swiftpro_ros.sim.firmware_v4 import ReplyRing
 
 
@@ -103,3 +103,21 @@ def test_the_slots_come_back_in_step_from_any_state_streams_with_moments_of_rest
         bring_in_step(board, board.host)
         assert board.host.in_step()
         assert board.answers_at_once(45), case
+
+
+def test_slots_that_cannot_be_brought_in_step_end_with_a_resume_so_the_arm_is_not_left_held():
+    class Moving(Board):  # the arm still moves: nothing is ever printed
+        resumes = 0
+
+        def resume(self) -> None:
+            self.resumes += 1
+            self.held = False
+
+        def filler_answered(self) -> bool:
+            self.line(busy=True)
+            return False
+
+    board = Moving()
+    with pytest.raises(OutOfStep, match="still moving"):
+        bring_in_step(board, board.host)
+    assert board.resumes == 2 and not board.held  # the lap's, and the one after the failure
