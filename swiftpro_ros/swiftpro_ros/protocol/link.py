@@ -32,9 +32,9 @@ import serial
 
 from swiftpro_ros.protocol.commands import CommandSpec, Resend, reply_problem, spec_of
 from swiftpro_ros.protocol.dialects import MARLIN_3, Dialect
-from swiftpro_ros.protocol.reply_slots import FILLER_CODE, FILLER_PARAMS, OutOfStep, ReplySlots, bring_in_step
 from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, error_in_words,
                                             make_command, parse_reply_line)
+from swiftpro_ros.protocol.reply_slots import FILLER_CODE, FILLER_PARAMS, OutOfStep, ReplySlots, bring_in_step
 
 log = logging.getLogger("swiftpro_ros.link")
 DEFAULT_TIMEOUT_S = 2.0
@@ -409,7 +409,8 @@ class SerialLink:
         """Queue a line without an id, written in order with the rest, its reply not waited for
         (it ends ``SENT`` once written). For 4.x's streamed moves only: that firmware holds every
         move's reply until the arm is idle and keeps 20, so a stream that waited for them would halt
-        the arm every few moves; an id-less line's reply is a bare ``ok``, which the link ignores."""
+        the arm every few moves; an id-less line's reply is a bare ``ok``, which the link counts off.
+        Also the filler that keeps 4.x's reply slots in step (``reply_slots.py``)."""
         if code not in ("G0", "G1", FILLER_CODE):
             raise ValueError(f"only moves (and 4.x's reply slot filler) are sent without an id, not {code}")
         if not self.dialect.reads_ahead:
@@ -453,7 +454,7 @@ class SerialLink:
             raise CommandError(FILLER_CODE, Outcome.FAILED, str(error)) from None
         if vanished:
             log.info("4.x's reply slots were out of step by up to %d lines (more than %d G/M lines ran between "
-                        "two moments of rest): back in step", vanished, self.dialect.reply_slots)
+                     "two moments of rest): back in step", vanished, self.dialect.reply_slots)
         with self._lock:
             self._untracked_unanswered = 0  # every reply still to come has come: the rest were lost on the way
         return vanished

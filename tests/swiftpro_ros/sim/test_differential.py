@@ -312,3 +312,20 @@ def test_more_than_20_moves_before_the_arm_is_idle_put_4_x_replies_out_of_step_a
     ids = [int(i) for i in re.findall(rb"\$(\d+) ", answers["emulated"])]
     assert ids[:2] == [2, 17] and sorted(ids[2:]) == list(range(3, 17)) + list(range(18, 23)), ids
     assert answers["simulator"] == answers["emulated"]
+
+
+def test_4_x_status_door_and_resume_bytes_at_rest_are_answered_as_the_firmware_answers_them(tmp_path):
+    # `?` prints Grbl's status line (state and step counters), `@` holds as a safety door does,
+    # `~` resumes; a query after them shows the board still answers. Bytes compared, numbers within
+    # what the sensors leave (the counters are planner units of 80 degrees: far within).
+    said = {}
+    for kind in KINDS:
+        with served(kind, "4.10.0", tmp_path, SimulatedArm()) as (_, _, wire):
+            wire.read_for(0.5)
+            since = len(wire.raw)
+            for byte in (b"?", b"@", b"~"):
+                wire.serial.write(byte)
+                wire.read_for(0.5)
+            assert wire.ask(1, "P2203", 10.0) == "ok V4.10.0"
+            said[kind] = re.sub(rb"@[0-9][^\n]*\n", b"", wire.raw[since:])
+    assert _same(said["simulator"], said["emulated"], SENSED), said
