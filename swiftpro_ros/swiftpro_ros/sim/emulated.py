@@ -171,8 +171,15 @@ class EmulatedPort:
     def _exchange(self) -> None:
         """Between two slices: the steps move the body, the body sets the sensors and the inputs."""
         board, arm = self.board, self.arm
+        enabled = board.enabled()
+        if not arm.power:
+            # The motor drivers have no 12 V: the firmware's steps turn nothing and nothing holds
+            # the joints; once the power is back the steps count from where the body then stands.
+            self._motor_zero = arm.physical_angles()
+            self._steps_at_zero = np.array(board.steps(), dtype=float)
+            enabled = (False, False, False)
         steps = np.array(board.steps(), dtype=float) - self._steps_at_zero
-        arm.follow_motors(self._motor_zero + steps / STEPS_PER_DEG[self.firmware], board.enabled())
+        arm.follow_motors(self._motor_zero + steps / STEPS_PER_DEG[self.firmware], enabled)
         board.set_counts(self.counts())
         board.set_adc_mv(5, POWER_MV if arm.power else 0)
         board.set_adc_mv(3, wrist_pot_mv(arm.wrist_pot_deg))

@@ -14,7 +14,7 @@ import pytest
 from helpers.firmware_wire import KINDS, START_TEXT, Wire, served
 
 from swiftpro_ros.sim import board
-from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.arm import Button, SimulatedArm
 
 MISSING = board.missing()
 pytestmark = pytest.mark.skipif(bool(MISSING), reason=MISSING)
@@ -329,3 +329,92 @@ def test_4_x_status_door_and_resume_bytes_at_rest_are_answered_as_the_firmware_a
             assert wire.ask(1, "P2203", 10.0) == "ok V4.10.0"
             said[kind] = re.sub(rb"@[0-9][^\n]*\n", b"", wire.raw[since:])
     assert _same(said["simulator"], said["emulated"], SENSED), said
+
+
+def _lines(raw: bytes) -> bytes:
+    """What came, without the position reports (their timing is the sensors' and the loop's)."""
+    return re.sub(rb"@3 [^\n]*\n", b"", raw)
+
+
+def test_3_2_0_refuses_a_straight_move_through_its_minimum_radius_as_the_firmware_does(tmp_path):
+    # routine_valid: a G0 whose XY line passes the base's axis closer than the minimum radius is
+    # refused (E26) where both its ends are in reach; the position stays where it was.
+    stream = ["G0 X150 Y-150 Z100 F5000", "G2203", "G0 X20 Y150 Z100 F5000", "G2203",
+              "G0 X120 Y-160 Z150 F5000", "G0 X100 Y-180 Z0 F5000", "P2220"]
+    said = {}
+    for kind in KINDS:
+        with served(kind, "3.2.0", tmp_path, SimulatedArm()) as (_, _, wire):
+            wire.read_for(0.5)
+            since = len(wire.raw)
+            replies = [wire.ask(n, line, 20.0) for n, line in enumerate(stream, start=1)]
+            assert replies[4].startswith("ok E26") and replies[5].startswith("ok E26"), replies
+            said[kind] = _lines(wire.raw[since:])
+    assert _same(said["simulator"], said["emulated"], SENSED), said
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_without_12_v_a_move_is_answered_nothing_turns_and_the_power_is_reported_as_the_firmware_does(tmp_path,
+                                                                                                    firmware):
+    said, moved = {}, {}
+    for kind in KINDS:
+        with served(kind, firmware, tmp_path, SimulatedArm()) as (arm, _, wire):
+            assert wire.ask(1, "G0 X200 Y0 Z100 F3000", 20.0).startswith("ok")
+            wire.read_for(1.0)
+            since = len(wire.raw)
+            arm.power = False
+            wire.read_for(1.0)
+            before = arm.true_tool_point()
+            wire.ask(2, "G0 X200 Y60 Z120 F3000", 20.0)
+            wire.read_for(1.5)
+            moved[kind] = float(np.linalg.norm(arm.true_tool_point() - before))
+            arm.power = True
+            wire.read_for(1.0)
+            said[kind] = _lines(wire.raw[since:])
+    assert moved == {kind: pytest.approx(0.0, abs=0.05) for kind in KINDS}, moved
+    assert _same(said["simulator"], said["emulated"], SENSED), said
+
+
+def test_3_2_0_reports_the_base_buttons_after_m2213_v0_as_the_firmware_does(tmp_path):
+    said = {}
+    for kind in KINDS:
+        with served(kind, "3.2.0", tmp_path, SimulatedArm()) as (arm, port, wire):
+            press = port.press if kind == "emulated" else arm.press
+            assert wire.ask(1, "M2213 V0") == "ok"
+            since = len(wire.raw)
+            for button, long in ((Button.MENU, False), (Button.PLAY, False), (Button.MENU, True), (Button.PLAY, True)):
+                at = len(wire.raw)
+                press(button, long=long)
+                wire.until(rb"@4 B%d V%d\r\n" % (button, 2 if long else 1), 10.0, at)
+            wire.read_for(0.5)
+            said[kind] = _lines(wire.raw[since:])
+    assert said["simulator"] == said["emulated"]
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_the_motion_finished_report_comes_once_after_a_move_as_the_firmwares(tmp_path, firmware):
+    # M2122 V1: `@9 V0` when the planner runs dry, from the stepper interrupt.
+    said = {}
+    for kind in KINDS:
+        with served(kind, firmware, tmp_path, SimulatedArm()) as (_, _, wire):
+            assert wire.ask(1, "M2122 V1") == "ok"
+            since = wire.send("#2 G0 X200 Y60 Z120 F3000")
+            wire.until(rb"@9 V0", 20.0, since)
+            wire.read_for(1.0)
+            said[kind] = sorted(_lines(wire.raw[since:]).split(b"\n"))
+    assert said["simulator"] == said["emulated"], said
+    assert [line.rstrip(b"\r") for line in said["emulated"]].count(b"@9 V0") == 1
+
+
+def test_a_3_2_0_move_without_f_after_the_boot_takes_the_firmwares_time(tmp_path):
+    # F is modal from 1500 at boot (and the acceleration 200 deg/s^2 in normal mode): a G0 without
+    # F takes the firmware's time, within what a reply's timing on the emulated board allows.
+    took = {}
+    for kind in KINDS:
+        with served(kind, "3.2.0", tmp_path, SimulatedArm()) as (_, _, wire):
+            wire.read_for(0.5)
+            start = time.monotonic()
+            assert wire.ask(1, "G0 X200 Y90 Z120", 30.0).startswith("ok")
+            assert wire.ask(2, "G2203", 30.0).startswith("ok")
+            took[kind] = time.monotonic() - start
+    assert took["simulator"] == pytest.approx(took["emulated"], rel=0.1), took
+    assert took["emulated"] > 1.0  # F1500 is slow: not the F of a move before
