@@ -405,16 +405,54 @@ def test_the_motion_finished_report_comes_once_after_a_move_as_the_firmwares(tmp
     assert [line.rstrip(b"\r") for line in said["emulated"]].count(b"@9 V0") == 1
 
 
-def test_a_3_2_0_move_without_f_after_the_boot_takes_the_firmwares_time(tmp_path):
-    # F is modal from 1500 at boot (and the acceleration 200 deg/s^2 in normal mode): a G0 without
-    # F takes the firmware's time, within what a reply's timing on the emulated board allows.
+def test_3_2_0_moves_take_the_firmwares_time_with_the_default_f_and_in_another_modes_acceleration(tmp_path):
+    # F is modal from 1500 at boot, the acceleration 200 deg/s^2 in normal mode and 25 in the
+    # others (laser: M2400 S1): each move takes the firmware's time, within 10 % (a reply's timing
+    # on the emulated board).
+    moves = [("G0 X200 Y90 Z120", None), ("G0 X200 Y-40 Z120 F3000", "M2400 S1")]
     took = {}
     for kind in KINDS:
         with served(kind, "3.2.0", tmp_path, SimulatedArm()) as (_, _, wire):
             wire.read_for(0.5)
+            n = 0
+            for move, before in moves:
+                if before:
+                    n += 1
+                    assert wire.ask(n, before).startswith("ok")
+                start = time.monotonic()
+                assert wire.ask(n + 1, move, 30.0).startswith("ok")
+                assert wire.ask(n + 2, "G2203", 30.0).startswith("ok")
+                n += 2
+                took[kind, move] = time.monotonic() - start
+    for move, _ in moves:
+        assert took["simulator", move] == pytest.approx(took["emulated", move], rel=0.1), took
+    assert took["emulated", moves[0][0]] > 1.0  # F1500 is slow: not the F of a move before
+    assert took["emulated", moves[1][0]] > 1.0  # 25 deg/s^2: F3000 is not reached
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_a_stream_of_short_moves_is_joined_and_takes_the_firmwares_time(tmp_path, firmware):
+    # Twelve short moves sent at once (3.2.0 with ids, two in flight: within its 64-byte ring
+    # while a G0 holds its loop; 4.x without, as a trajectory's): the planner joins them; the
+    # whole takes the firmware's time.
+    moves = [f"G0 X{170 + 4 * k} Y{20 * (k % 2)} Z100 F6000" for k in range(1, 13)]
+    took = {}
+    for kind in KINDS:
+        with served(kind, firmware, tmp_path, SimulatedArm()) as (arm, _, wire):
+            assert wire.ask(1, "G0 X170 Y0 Z100 F6000", 20.0).startswith("ok")
+            wire.read_for(1.0)
             start = time.monotonic()
-            assert wire.ask(1, "G0 X200 Y90 Z120", 30.0).startswith("ok")
-            assert wire.ask(2, "G2203", 30.0).startswith("ok")
+            if firmware == "3.2.0":
+                for k, move in enumerate(moves, start=2):
+                    if k >= 4:
+                        wire.until(rb"\$%d ok" % (k - 2), 20.0)
+                    wire.send(f"#{k} {move}")
+                wire.until(rb"\$%d ok" % (len(moves) + 1), 20.0)
+                assert wire.ask(99, "G2203", 30.0).startswith("ok")
+            else:
+                for move in moves:  # a line at a time: 12 at once would overflow its 128-byte buffer
+                    wire.serial.write(move.encode() + b"\n")
+                    time.sleep(0.02)
+                assert wire.ask(99, moves[-1], 30.0).startswith("ok")  # answered once the arm is idle
             took[kind] = time.monotonic() - start
-    assert took["simulator"] == pytest.approx(took["emulated"], rel=0.1), took
-    assert took["emulated"] > 1.0  # F1500 is slow: not the F of a move before
+    assert took["simulator"] == pytest.approx(took["emulated"], rel=0.15), took
