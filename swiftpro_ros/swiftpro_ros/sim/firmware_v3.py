@@ -94,6 +94,7 @@ class Firmware3(Interpreter):
             self.arm.take_encoders_as_position()  # swift_init: update_current_pos
         else:
             self.arm.forget_position(UNSET_ANGLES)  # the encoders need the 12 V: nothing is read
+            self._commanded_xyz = np.zeros(3)  # and current_position stays as RAM starts: P2220 says 0, 0, 0
             lines.append((0.0, NO_POWER + CR))
         self._power_reported = None
         self._next_power_report = None

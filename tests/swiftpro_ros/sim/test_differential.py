@@ -15,6 +15,8 @@ from helpers.firmware_wire import KINDS, START_TEXT, Wire, served
 
 from swiftpro_ros.sim import board
 from swiftpro_ros.sim.arm import Button, SimulatedArm
+from swiftpro_ros.sim.emulated import EmulatedPort
+from swiftpro_ros.sim.port import SimulatedPort
 
 MISSING = board.missing()
 pytestmark = pytest.mark.skipif(bool(MISSING), reason=MISSING)
@@ -456,3 +458,33 @@ def test_a_stream_of_short_moves_is_joined_and_takes_the_firmwares_time(tmp_path
                 assert wire.ask(99, moves[-1], 30.0).startswith("ok")  # answered once the arm is idle
             took[kind] = time.monotonic() - start
     assert took["simulator"] == pytest.approx(took["emulated"], rel=0.15), took
+
+
+def test_a_3_2_0_boot_without_12_v_says_so_and_reads_no_encoders_as_the_firmware_does(tmp_path):
+    # update_current_pos at boot finds no power: `No Power Connected!`, the angles stay 0, 0, 0;
+    # once the power is back, M17 reads the encoders.
+    said = {}
+    for kind in KINDS:
+        arm = SimulatedArm()
+        arm.power = False
+        link = tmp_path / f"tty-nopower-{kind}"
+        port = EmulatedPort(arm, link, firmware="3.2.0") if kind == "emulated" else \
+            SimulatedPort(arm, link, line_timing=True, firmware="3.2.0")
+        if kind == "emulated":
+            port.say = lambda line: None
+        with port:
+            wire = Wire(str(port.link_path))
+            try:
+                wire.until(rb"No Power Connected!", 30.0)
+                wire.read_for(1.0)
+                assert wire.ask(1, "P2220", 10.0)
+                arm.power = True
+                wire.until(rb"@5 V1", 10.0)
+                assert wire.ask(2, "M17", 10.0).startswith("ok")
+                wire.ask(3, "P2220", 10.0)
+                said[kind] = _lines(wire.raw)
+            finally:
+                wire.close()
+    assert b"No Power Connected!" in said["emulated"], said
+    boots = {kind: text[text.index(b"No Power"):] for kind, text in said.items()}  # the banner before differs
+    assert _same(boots["simulator"], boots["emulated"], SENSED), boots
