@@ -23,7 +23,7 @@ def ros_node(name: str) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.shutdown(context=context)
+        rclpy.try_shutdown(context=context)  # a test may have shut it down, as a signal does
 
 
 @contextmanager

@@ -7,10 +7,15 @@ reason, so a client is never left waiting and the process lives on.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
 from rclpy.executors import Executor, ExternalShutdownException
+
+# rclpy's signal thread wakes the executor before it shuts the context down: a callback caught in
+# between fails while the context still says ok, and is the shutdown's, not a fault.
+SHUTDOWN_RACE_S = 0.3
 
 
 def spin(executor: Executor, logger: Any, stop: threading.Event | None = None) -> None:
@@ -23,9 +28,18 @@ def spin(executor: Executor, logger: Any, stop: threading.Event | None = None) -
         except ExternalShutdownException:  # Ctrl-C or SIGTERM shut the context down: the end
             return
         except Exception as error:  # the node's edge: anything else has been answered already
-            if not executor.context.ok():  # a callback caught by the shutdown: nobody is left to tell
+            if _ends_within(executor.context.ok, SHUTDOWN_RACE_S):  # caught by the shutdown: nobody to tell
                 return
             logger.error(f"a callback failed, the node carries on: {type(error).__name__}: {error}")
+
+
+def _ends_within(alive: Callable[[], bool], seconds: float) -> bool:
+    deadline = time.monotonic() + seconds
+    while alive():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def answered(logger: Any, what: str, handler: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
@@ -47,5 +61,5 @@ def quietly(logger: Any, what: str, action: Callable[[], None], alive: Callable[
     try:
         action()
     except Exception as error:  # the node's edge
-        if alive():
+        if not _ends_within(alive, SHUTDOWN_RACE_S):
             logger.error(f"{what} failed: {type(error).__name__}: {error}")

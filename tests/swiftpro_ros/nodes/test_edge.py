@@ -59,3 +59,20 @@ def test_a_failure_after_shutdown_is_dropped_quietly():
     assert log.errors == []
     edge.quietly(log, "diagnostics", fail, alive=lambda: True)
     assert log.errors == ["diagnostics failed: RuntimeError: context gone"]
+
+
+def test_a_callback_failing_as_a_signal_shuts_the_context_down_ends_the_spinning_without_a_word():
+    """rclpy's signal thread wakes the executor first and shuts the context down after: a callback
+    failing in between is the shutdown's, and logging it then fails to reach /rosout."""
+    log = _Log()
+    with ros_node("edge_shutdown_race") as (node, executor):
+        def tick() -> None:
+            threading.Timer(0.05, executor.context.try_shutdown).start()  # the context ends a moment later
+            raise RuntimeError("caught by the shutdown")
+
+        node.create_timer(0.02, tick)
+        spinner = threading.Thread(target=edge.spin, args=(executor, log), daemon=True)
+        spinner.start()
+        spinner.join(timeout=10)
+        assert not spinner.is_alive()
+    assert log.errors == []
