@@ -13,10 +13,10 @@ import numpy as np
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.driver.stepping import SteppingRelation
 from swiftpro_ros.errors import ProbeError, SpeedError, SwiftproError, UnreachableError
-from swiftpro_ros.kinematics import firmware, firmware_v4
-from swiftpro_ros.protocol.dialects import GRBL_4, dialect_for
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.protocol.dialects import dialect_for
 from swiftpro_ros.protocol.link import CommandError, Outcome, PendingCommand, SerialLink
-from swiftpro_ros.protocol.messages import Report
+from swiftpro_ros.protocol.messages import Report, ReportKind
 
 log = logging.getLogger("swiftpro_ros.driver")
 HOME_XYZ_MM = (200.0, 0.0, 150.0)
@@ -280,18 +280,18 @@ class SwiftproDriver:
                                f"the arm did not start within {timeout_s:g} s ({self.link.stats.last_error or 'no answer'})")
 
     def _on_report(self, report: Report) -> None:
-        if report.kind == 4:
+        if report.kind == ReportKind.BUTTON:
             values = report.values()
             if "B" in values and "V" in values:
                 for callback in self._button_callbacks:
                     callback(int(values["B"]), int(values["V"]))
             return
-        if report.kind == 5:
+        if report.kind == ReportKind.POWER:
             value = report.values().get("V")
             if value in (0.0, 1.0):  # a garbled report says nothing
                 self._on_power(value == 1.0)
             return
-        if report.kind != 3:
+        if report.kind != ReportKind.POSITION:
             return
         values = report.values()
         if not all(k in values for k in "XYZ"):
@@ -323,7 +323,7 @@ class SwiftproDriver:
                 restarts = self.link.stats.board_resets  # the boot is over: a banner from now on is a new one
                 dialect = dialect_for(self.firmware_version)
                 self.link.set_dialect(dialect)
-                self._kinematics = firmware_v4 if dialect is GRBL_4 else firmware
+                self._kinematics = dialect.kinematics
                 self._model.kinematics = self._firmware_model.kinematics = self._kinematics
                 self._restore_settings()
             except CommandError as error:
@@ -625,7 +625,7 @@ class SwiftproDriver:
         generations (3.x: degrees/min along its straight line's joint path; 4.x: units of 80 degrees
         per minute along the joint-space chord)."""
         dialect = self.link.dialect
-        if dialect is GRBL_4:
+        if not dialect.straight_moves:  # one joint-space move
             kin, mode = self.model.kinematics, self.model.mode
             distance = float(np.linalg.norm(np.subtract(target, start)))
             chord = float(np.linalg.norm(np.subtract(np.ravel(kin.ik(*target, mode)), np.ravel(kin.ik(*start, mode)))))
@@ -636,7 +636,7 @@ class SwiftproDriver:
 
     def _feed_choices(self, start: np.ndarray, target: np.ndarray, speed_mm_min: float) -> list[firmware.G0Choice]:
         """The Fs a stream may pick from to keep its time (``firmware.g0_choices``); 4.x: one."""
-        if self.link.dialect is GRBL_4:
+        if not self.link.dialect.straight_moves:
             distance = float(np.linalg.norm(np.subtract(target, start)))
             return [firmware.G0Choice(self._feed(start, target, speed_mm_min), distance / (speed_mm_min / 60.0))]
         return [firmware.G0Choice(round(max(c.feed, 0.01), 2), c.duration_s)
@@ -789,10 +789,11 @@ class SwiftproDriver:
         waited motion (a move, a probe, a trajectory) ends at once with ``MotionStopped``."""
         self._resync_before_move = True
         self._stops += 1
-        if "M2000" in self.link.dialect.unsupported:
+        stop_byte = self.link.dialect.realtime_stop
+        if stop_byte is not None:
             # 4.x: the reset byte stops at once and re-reads the encoders; a query answered at once
             # says the board took it (the moves in flight are answered as it turns idle).
-            self.link.send_realtime(b"\x18", undoes=("motion",))
+            self.link.send_realtime(stop_byte, undoes=("motion",))
             return self.link.send("P2203")
         return self.link.send("M2000", urgent=True)
 

@@ -21,7 +21,6 @@ import numpy as np
 from swiftpro_ros.driver.core import REPLY_GRACE_S, ArmState, SwiftproDriver, crosses_min_radius
 from swiftpro_ros.driver.trajectory import TimedPath
 from swiftpro_ros.errors import TrajectoryError
-from swiftpro_ros.protocol.dialects import GRBL_4
 from swiftpro_ros.protocol.link import CommandError, PendingCommand
 
 log = logging.getLogger("swiftpro_ros.driver")
@@ -120,7 +119,7 @@ class Follower:
 
     def _check_min_radius(self, path: TimedPath) -> None:
         """3.x refuses a straight move through its minimum radius (E26): no sample pair may."""
-        if self.driver.link.dialect is GRBL_4:
+        if not self.driver.link.dialect.straight_moves:
             return
         mode = self.driver.model.mode
         crosses = [crosses_min_radius(a, b, mode) for a, b in zip(path.sent, path.sent[1:])]
@@ -149,7 +148,7 @@ class Follower:
             # ignored), and one more, to where they end, whose reply comes when the path has
             # ended. The whole path was checked against the firmware's rules before; 3.x answers
             # each move once planned, so its moves are tracked one by one.
-            untracked = link.dialect is GRBL_4
+            untracked = link.dialect.move_replies_at_idle
             remaining = lambda: max(job.start + path.duration - time.monotonic(), 0.0) + END_TIMEOUT_S  # noqa: E731
             sent: list[PendingCommand] = []
             arm_done_at = job.start  # when the arm will have run what was sent, as the moves' speeds say

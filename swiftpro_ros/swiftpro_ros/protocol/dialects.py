@@ -9,6 +9,9 @@ V4.10.0; see ``docs/firmware.md``.)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
+
+from swiftpro_ros.kinematics import firmware, firmware_v4
 
 
 @dataclass(frozen=True)
@@ -23,6 +26,9 @@ class Dialect:
     # when the main loop starves its segment buffer: seen on the emulated 4.10.0 with @3 reports on).
     end_of_motion_query: str | None
     boot_banner: str  # the line that says the board has (re)started
+    # The firmware's own FK/IK (``kinematics.firmware`` or ``firmware_v4``): what its reports mean
+    # and where its targets go.
+    kinematics: ModuleType
     rx_bytes: int  # the board's serial receive buffer: what may wait unread while a command runs
     reads_ahead: int = 0  # lines the board takes off the serial buffer into its own queue while moves run
     # The oldest line in flight has left the receive buffer (False: it may still wait there, so
@@ -38,6 +44,9 @@ class Dialect:
     move_replies_at_idle: bool = False
     # G/M replies wait in this many slots until the arm is idle (``reply_slots.py``; 0: none do).
     reply_slots: int = 0
+    # A byte the firmware stops on at once, wherever it is in the input (4.x: 0x18, a reset that
+    # re-reads the encoders); None: the stop is a command (3.x M2000, urgent, ahead of the queue).
+    realtime_stop: bytes | None = None
 
     def order_class(self, code: str) -> str:
         """Replies are in order within a class."""
@@ -54,6 +63,7 @@ class Dialect:
 
 MARLIN_3 = Dialect("3.x", split_classes=False, probe_code="M2200", unsupported=frozenset(),
                    degrees_per_feed_unit=1.0, end_of_motion_query="G2203", boot_banner="start",
+                   kinematics=firmware,
                    rx_bytes=64,  # the Arduino core's ring; nothing reads it while a move waits
                    # Each @3 report holds 3.2.0's loop ~30 ms (three sensors read over bit-banged I2C)
                    # and a G0's first segments ~18 ms, before the loop takes even the oldest line:
@@ -65,6 +75,7 @@ MARLIN_3 = Dialect("3.x", split_classes=False, probe_code="M2200", unsupported=f
 GRBL_4 = Dialect("4.x", split_classes=True, probe_code="P2203",
                  unsupported=frozenset({"M2000", "M2200", "G2203", "M2213"}),
                  degrees_per_feed_unit=80.0, end_of_motion_query=None, boot_banner="@1",
+                 kinematics=firmware_v4, realtime_stop=b"\x18",
                  rx_bytes=128,  # serial.h RX_BUFFER_SIZE
                  # Lines go at once into the 20 slots of uarm_protocol.c's queue and each move into the
                  # planner; past its 17 free blocks mc_line waits and nothing more is read.

@@ -32,7 +32,7 @@ import serial
 
 from swiftpro_ros.protocol.commands import CommandSpec, Resend, reply_problem, spec_of
 from swiftpro_ros.protocol.dialects import MARLIN_3, Dialect
-from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, error_in_words,
+from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, ReportKind, error_in_words,
                                             make_command, parse_reply_line)
 from swiftpro_ros.protocol.reply_slots import FILLER_CODE, FILLER_PARAMS, OutOfStep, ReplySlots, bring_in_step
 
@@ -657,7 +657,7 @@ class SerialLink:
         except ProtocolError:
             self._handle_garbled(line)
             return
-        if isinstance(parsed, Report) and parsed.kind == 1 and not parsed.payload:
+        if isinstance(parsed, Report) and parsed.kind == ReportKind.STARTED and not parsed.payload:
             self._board_restarted()  # 4.x's start: `@1`
         elif isinstance(parsed, Report):
             self.stats.reports += 1

@@ -6,6 +6,7 @@ Host to arm: ``#<id> <CODE> <L><value> ...`` (the id is optional). Arm to host: 
 """
 from __future__ import annotations
 
+import enum
 import math
 import re
 from dataclasses import dataclass, field
@@ -135,9 +136,21 @@ class Reply:
         return " ".join(head + status + list(self.payload))
 
 
+class ReportKind(enum.IntEnum):
+    """What an ``@n`` line reports (both generations; ``docs/firmware.md``)."""
+
+    STARTED = 1  # 4.x's start-up line, bare `@1`
+    POSITION = 3  # `@3 X Y Z R`: the firmware's FK of its angle sensors, at the M2120 interval
+    BUTTON = 4  # `@4 B<button> V<event>` (3.x)
+    POWER = 5  # `@5 V<0|1>`: the 12 V supply went off or on
+    TIP_SWITCH = 6  # `@6 N0 V<0|1>`
+    TEMPERATURE = 7  # `@7`: a temperature error
+    MOTION = 9  # `@9 V0`: motion stopped (4.x: a feed hold's answer too)
+
+
 @dataclass(frozen=True)
 class Report:
-    """An unsolicited ``@n`` line."""
+    """An unsolicited ``@n`` line (``kind``: a ``ReportKind`` where the number is known)."""
 
     kind: int
     payload: tuple[str, ...]
@@ -146,7 +159,7 @@ class Report:
         return Reply(None, True, None, self.payload).values()
 
     def line(self) -> str:
-        return " ".join([f"@{self.kind}", *self.payload])
+        return " ".join([f"@{int(self.kind)}", *self.payload])
 
 
 @dataclass(frozen=True)
@@ -172,8 +185,15 @@ def parse_reply_line(line: str) -> Reply | Report | Echo:
     if head.startswith("@"):
         if not _is_digits(head[1:]):
             raise ProtocolError(f"malformed report {text!r}")
-        return Report(int(head[1:]), tuple(tokens[1:]))
+        return Report(_report_kind(int(head[1:])), tuple(tokens[1:]))
     return Echo(text)
+
+
+def _report_kind(number: int) -> int:
+    try:
+        return ReportKind(number)
+    except ValueError:  # a kind this project does not know: kept as its number
+        return number
 
 
 def _reply(command_id: int | None, tokens: list[str], text: str) -> Reply:

@@ -83,7 +83,7 @@ def test_after_a_quick_stop_the_next_move_lands_where_sent(rig):
     wait_for(rig.arm.is_moving, 3.0, "the motion")
     rig.driver.stop().wait(5)
     wait_for(lambda: not rig.arm.is_moving(), 15.0, "the stop")
-    if rig.link.dialect is GRBL_4:
+    if rig.link.dialect.realtime_stop is not None:
         assert rig.driver.reached_point()[1] < 50.0  # the reset byte acts at once
     # 3.2.0 reads M2000 only once the running G0 has queued its last segment (the G0 holds the
     # command loop): a single long move is stopped at its very end (docs/firmware.md).

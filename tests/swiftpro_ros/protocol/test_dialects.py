@@ -1,9 +1,11 @@
 """Speaking 4.x: replies in order per class, its odd lines (a bare id, text before a reply, `@1`,
 `E23` without an id), its probe and its realtime stop; exact sequences on a real pty."""
+import numpy as np
 import pytest
 from helpers.scripted_port import ScriptedPort
 from helpers.waiting import wait_for
 
+from swiftpro_ros.kinematics import firmware, firmware_v4
 from swiftpro_ros.protocol.dialects import GRBL_4, MARLIN_3, dialect_for
 from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
 
@@ -32,6 +34,17 @@ def test_the_version_names_the_dialect():
     assert dialect_for("V4.10.0") is GRBL_4 and dialect_for("4.10.0") is GRBL_4
     with pytest.raises(ValueError, match="unknown firmware generation"):
         dialect_for("9.0")
+
+
+def test_each_dialect_carries_its_firmware_s_kinematics_and_way_of_stopping():
+    assert MARLIN_3.kinematics is firmware and GRBL_4.kinematics is firmware_v4
+    # the two generations put one pose at different points: the driver must take the dialect's
+    pose = (90.0, 60.0, 30.0)
+    assert np.linalg.norm(np.ravel(firmware.fk(*pose)) - np.ravel(firmware_v4.fk(*pose))) > 0.5  # 0.8 mm in z
+    assert MARLIN_3.realtime_stop is None and "M2000" not in MARLIN_3.unsupported  # 3.x: M2000, urgent
+    assert GRBL_4.realtime_stop == b"\x18" and "M2000" in GRBL_4.unsupported
+    assert MARLIN_3.straight_moves and not GRBL_4.straight_moves
+    assert GRBL_4.move_replies_at_idle and not MARLIN_3.move_replies_at_idle  # 4.x streams without ids
 
 
 def test_a_query_answered_before_a_move_does_not_make_the_move_lost(port):

@@ -1,6 +1,6 @@
 import pytest
 
-from swiftpro_ros.protocol.messages import (Command, Echo, ProtocolError, Reply, Report, error_in_words,
+from swiftpro_ros.protocol.messages import (Command, Echo, ProtocolError, Reply, Report, ReportKind, error_in_words,
                                             make_command, parse_command, parse_reply_line)
 
 
@@ -48,6 +48,15 @@ def test_parse_replies_reports_and_echo():
     assert parse_reply_line("@3 X1.00 Y2.00 Z3.00 R90.00") == Report(3, ("X1.00", "Y2.00", "Z3.00", "R90.00"))
     assert parse_reply_line('echo:Unknown command: "G9"') == Echo('echo:Unknown command: "G9"')
     assert parse_reply_line("$1 ok V3.2.0").text_value() == "3.2.0"
+
+
+def test_a_report_s_kind_is_named_and_an_unknown_kind_keeps_its_number():
+    position = parse_reply_line("@3 X1.00 Y2.00 Z3.00 R90.00")
+    assert position.kind is ReportKind.POSITION and position.line() == "@3 X1.00 Y2.00 Z3.00 R90.00"
+    assert parse_reply_line("@9 V0").kind is ReportKind.MOTION
+    assert parse_reply_line("@1").kind is ReportKind.STARTED
+    unknown = parse_reply_line("@8 V1")
+    assert unknown.kind == 8 and not isinstance(unknown.kind, ReportKind) and unknown.line() == "@8 V1"
 
 
 @pytest.mark.parametrize("line", ["$x ok", "$4", "$4 maybe", "@x V1"])
