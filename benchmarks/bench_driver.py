@@ -26,7 +26,8 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from swiftpro_ros.protocol.dialects import dialect_for  # noqa: E402
-from swiftpro_ros.protocol.link import Outcome, SerialLink  # noqa: E402
+from swiftpro_ros.protocol.pending import Outcome  # noqa: E402
+from swiftpro_ros.protocol.transport import SerialLink  # noqa: E402
 from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
 from swiftpro_ros.sim.port import BYTE_TIME_S  # noqa: E402
 from swiftpro_ros.sim.port import SimulatedPort  # noqa: E402

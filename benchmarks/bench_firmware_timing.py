@@ -18,7 +18,7 @@ from swiftpro_ros.driver.core import SwiftproDriver  # noqa: E402
 from swiftpro_ros.driver.model import ArmModel  # noqa: E402
 from swiftpro_ros.kinematics import firmware  # noqa: E402
 from swiftpro_ros.kinematics.firmware import Mode  # noqa: E402
-from swiftpro_ros.protocol.link import SerialLink  # noqa: E402
+from swiftpro_ros.protocol.transport import SerialLink  # noqa: E402
 from swiftpro_ros.sim import board  # noqa: E402
 from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
 from swiftpro_ros.sim.emulated import EmulatedPort  # noqa: E402

@@ -29,7 +29,7 @@ from swiftpro_ros.driver.trajectory import DRIVEN_JOINTS, TimedPath, cartesian_p
 from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
-from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim import board
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.emulated import EmulatedPort

@@ -21,7 +21,7 @@ import numpy as np
 from swiftpro_ros.driver.core import REPLY_GRACE_S, ArmState, SwiftproDriver, crosses_min_radius
 from swiftpro_ros.driver.trajectory import TimedPath
 from swiftpro_ros.errors import TrajectoryError
-from swiftpro_ros.protocol.link import CommandError, PendingCommand
+from swiftpro_ros.protocol.pending import CommandError, PendingCommand
 
 log = logging.getLogger("swiftpro_ros.driver")
 AHEAD_S = 0.4  # how much motion is queued ahead of the arm at most

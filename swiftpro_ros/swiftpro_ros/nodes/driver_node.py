@@ -24,7 +24,8 @@ from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.nodes.edge import answered, quietly
 from swiftpro_ros.nodes.params import declare
-from swiftpro_ros.protocol.link import CommandError, SerialLink
+from swiftpro_ros.protocol.pending import CommandError
+from swiftpro_ros.protocol.transport import SerialLink
 
 
 class DriverNode(Node):

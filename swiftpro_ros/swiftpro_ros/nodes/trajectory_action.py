@@ -12,7 +12,7 @@ import numpy as np
 from swiftpro_ros.driver import trajectory
 from swiftpro_ros.driver.following import Outcome
 from swiftpro_ros.errors import SwiftproError
-from swiftpro_ros.protocol.link import CommandError
+from swiftpro_ros.protocol.pending import CommandError
 
 if TYPE_CHECKING:
     from swiftpro_ros.nodes.driver_node import DriverNode

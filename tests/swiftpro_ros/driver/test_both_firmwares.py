@@ -11,7 +11,7 @@ from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics import firmware, firmware_v4
 from swiftpro_ros.kinematics.firmware import Mode, Reach
 from swiftpro_ros.protocol.dialects import GRBL_4, MARLIN_3
-from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry

@@ -19,7 +19,7 @@ from swiftpro_ros.errors import UnreachableError
 from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.protocol.dialects import GRBL_4, MARLIN_3
-from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim import board
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.emulated import EmulatedPort

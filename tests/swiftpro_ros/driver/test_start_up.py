@@ -13,7 +13,8 @@ from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.protocol.link import CommandError, SerialLink
+from swiftpro_ros.protocol.pending import CommandError
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import Button, SimulatedArm
 from swiftpro_ros.sim.firmware_v3 import ACCELERATION_DEG_S2, PLANNER_LOOKAHEAD_S, Firmware3
 from swiftpro_ros.sim.port import SimulatedPort

@@ -14,7 +14,8 @@ from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import SpeedError
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.protocol.link import CommandError, SerialLink
+from swiftpro_ros.protocol.pending import CommandError
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 

@@ -9,7 +9,7 @@ from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import UnreachableError
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
 from swiftpro_ros.sim.truth import perturbed_geometry

@@ -7,7 +7,8 @@ from helpers.waiting import wait_for
 
 from swiftpro_ros.kinematics import firmware, firmware_v4
 from swiftpro_ros.protocol.dialects import GRBL_4, MARLIN_3, dialect_for
-from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
+from swiftpro_ros.protocol.pending import CommandError, Outcome
+from swiftpro_ros.protocol.transport import SerialLink
 
 
 @pytest.fixture

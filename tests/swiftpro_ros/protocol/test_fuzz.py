@@ -1,11 +1,12 @@
-"""Fuzzing the line parser, the reply validation and the link's line handling: random bytes,
+"""Fuzzing the line parser, the reply validation and the link machine's line handling: random bytes,
 truncated lines, spliced reports, huge numbers and NaN raise nothing but the project's errors."""
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from swiftpro_ros.protocol.commands import COMMANDS, reply_problem
-from swiftpro_ros.protocol.link import Outcome, SerialLink
-from swiftpro_ros.protocol.messages import ProtocolError, Reply, parse_command, parse_reply_line
+from swiftpro_ros.protocol.machine import Ended, LinkMachine
+from swiftpro_ros.protocol.messages import ProtocolError, Reply, make_command, parse_command, parse_reply_line
+from swiftpro_ros.protocol.pending import Outcome, PendingCommand
 
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 GOOD_LINES = ["$1 ok B90.00 L45.10 R30.00", "$2 ok", "$3 ok E22 unreachable", "$4 E21", "@3 X200.00 Y0.00 Z100.00 R90",
@@ -66,26 +67,25 @@ def test_the_command_parser_raises_only_protocol_errors(line):
             pass
 
 
-class _Sink:
-    """Takes what the link writes (its threads are not started: the line handling alone is under test)."""
-
-    def write(self, data: bytes) -> int:
-        return len(data)
-
-
 @FUZZ
 @given(st.lists(mangled_lines(), max_size=8), st.sampled_from(sorted(COMMANDS)))
-def test_the_link_survives_any_sequence_of_lines_with_commands_waiting(lines, code):
-    link = SerialLink("unused", probe_after_s=60.0)
-    link._serial = _Sink()
-    link._connected.set()
-    waiting = [link.send(code), link.send("P2200")]
-    assert all(c.id for c in waiting)  # both went out
-    for line in lines + [f"${waiting[0].id} ok"]:
-        link.handle_line(line)
+def test_the_machine_survives_any_sequence_of_lines_with_commands_waiting(lines, code):
+    machine = LinkMachine(probe_after_s=60.0)
+    machine.port_opened(0.0)
+    waiting = [PendingCommand(code, make_command(code, None).line(), 2.0), PendingCommand("P2200", "P2200", 2.0)]
     for command in waiting:
-        if command.done():
+        machine.submit(command, 0.0)
+    while (sent := machine.next_line(0.0)) is not None:
+        machine.written(sent)
+    assert all(c.id for c in waiting)  # both went out
+    for k, line in enumerate(lines + [f"${waiting[0].id} ok"]):
+        machine.receive(line, 0.01 * (k + 1))
+    ended = [event.command for event in machine.drain() if isinstance(event, Ended)]
+    for command in waiting:
+        assert ended.count(command) <= 1  # each ended at most once
+        if command.ended:
+            assert command in ended
             assert command.outcome in (Outcome.ACKNOWLEDGED, Outcome.REJECTED, Outcome.FAILED)
             assert command.outcome is not Outcome.ACKNOWLEDGED or command.reply is not None
-    s = link.stats
-    assert s.acknowledged + s.rejected + s.failed == sum(c.done() for c in waiting)  # each ended at most once
+    s = machine.stats
+    assert s.acknowledged + s.rejected + s.failed == sum(c.ended for c in waiting)

@@ -5,7 +5,8 @@ import pytest
 from helpers.waiting import wait_for
 
 from swiftpro_ros.protocol.dialects import dialect_for
-from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
+from swiftpro_ros.protocol.pending import CommandError, Outcome
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import Faults
 from swiftpro_ros.sim.port import SimulatedPort
@@ -143,7 +144,7 @@ def test_on_4x_a_move_sent_without_an_id_is_written_bare_and_its_reply_is_no_bad
         assert [m.outcome for m in moves] == [Outcome.SENT] * 3 and moves[0].wait(0) is None
         assert [line for _, line in port.line_log][:3] == [m.line for m in moves]
         assert all(not m.line.startswith("#") for m in moves)
-        wait_for(lambda: link._untracked_unanswered == 0, 5.0, "the bare replies of the three")
+        wait_for(lambda: link.machine.untracked_unanswered == 0, 5.0, "the bare replies of the three")
         assert link.stats.bad_lines == before.bad_lines and link.stats.failed == before.failed
         link.close()
 

@@ -2,7 +2,9 @@
 import pytest
 from helpers.scripted_port import ScriptedPort
 
-from swiftpro_ros.protocol.link import CommandError, Outcome, SerialLink
+from swiftpro_ros.protocol.pending import CommandError, Outcome
+
+from swiftpro_ros.protocol.transport import SerialLink
 
 
 @pytest.fixture

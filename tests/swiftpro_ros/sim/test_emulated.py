@@ -19,7 +19,7 @@ from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics import firmware as firmware_v3
 from swiftpro_ros.kinematics import firmware_v4
 from swiftpro_ros.kinematics.firmware import Mode
-from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim import board
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.emulated import EmulatedPort

@@ -11,7 +11,7 @@ from helpers.sdk_client import SdkClient
 
 from swiftpro_ros.errors import SimulatorError
 from swiftpro_ros.kinematics import firmware
-from swiftpro_ros.protocol.link import SerialLink
+from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import BOOT_LINES
 from swiftpro_ros.sim.port import BYTE_TIME_S, Faults, SimulatedPort
