@@ -1,10 +1,12 @@
-"""The host's serial link against the simulated arm over a real pty."""
+"""The serial link's transport over a real pty: against the simulated arm, and against a scripted
+far end where the exact bytes matter (the protocol's rules themselves: ``test_machine.py``)."""
 from dataclasses import replace
 
 import pytest
+from helpers.scripted_port import ScriptedPort
 from helpers.waiting import wait_for
 
-from swiftpro_ros.protocol.dialects import dialect_for
+from swiftpro_ros.protocol.dialects import GRBL_4, dialect_for
 from swiftpro_ros.protocol.pending import CommandError, Outcome
 from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
@@ -25,6 +27,56 @@ def link(sim):
     link.wait_for_firmware(10.0)  # the open reset the board
     yield link
     link.close()
+
+
+@pytest.fixture
+def scripted():
+    port = ScriptedPort()
+    port.links = []
+    yield port
+    for link in port.links:  # also when a test failed: a link left open would retry the pty's path
+        link.close()
+    port.close()
+
+
+def open_scripted(port: ScriptedPort, dialect=None, **options) -> SerialLink:
+    link = SerialLink(port.path, **options)
+    port.links.append(link)
+    if dialect is not None:
+        link.set_dialect(dialect)
+    assert link.open(wait_s=3.0)
+    return link
+
+
+def test_a_realtime_byte_goes_out_at_once_outside_any_line(scripted):
+    link = open_scripted(scripted, GRBL_4, probe_after_s=60.0)
+    link.send_realtime(b"\x18")
+    scripted.write("ok\n")  # what 4.x prints for it, with no id
+    query = link.send("P2203")
+    assert scripted.read_line() == "\x18#1 P2203"
+    scripted.write("$1 ok V4.10.0\n")
+    assert query.wait(3).text_value() == "4.10.0" and link.stats.bad_lines == 0
+
+
+def test_the_watcher_probes_a_silent_command_and_the_writer_sends_the_lost_query_again(scripted):
+    link = open_scripted(scripted, probe_after_s=0.1)
+    query = link.send("P2200")
+    assert scripted.read_line() == "#1 P2200"
+    assert scripted.read_line() == "#2 M2200"  # the probe, from the watcher's clock
+    scripted.write("$2 ok V0\r\n")
+    assert scripted.read_line() == "#3 P2200"  # after its backoff, from the writer thread
+    scripted.write("$3 ok B90.00 L45.00 R30.00\r\n")
+    assert query.wait(3).values()["L"] == 45.0 and link.stats.resent == 1
+
+
+def test_a_board_restart_reruns_the_connect_hooks(scripted):
+    link = open_scripted(scripted, GRBL_4)
+    restarts = []
+    link.on_connect(lambda: restarts.append(1))
+    wait_for(lambda: restarts, 2.0, "the hook on an open link")
+    for line in ("device name : SwiftPro", "soft ver : V4.10.0", "@1"):
+        scripted.write(line + "\n")
+    wait_for(lambda: link.stats.board_resets == 1 and len(restarts) == 2, 3.0, "the restart")
 
 
 def test_replies_are_matched_to_their_commands_in_order(link):
