@@ -10,3 +10,4 @@ geometry_msgs/Point actual  # where it is by the driver's model of the reported 
 float64 tracking_error      # distance between the two, metres
 float64 path_deviation      # distance from the tool to the path, whenever it passes there, metres
 float64 lateness            # how late the tool is along the path, seconds (negative: early)
+uint32 unconfirmed_moves    # streamed moves whose acknowledgement never came (lost on the line, or their reply was): each ran, or the arm went straight past it; 3.x: as the next reply comes, 4.x: at the end

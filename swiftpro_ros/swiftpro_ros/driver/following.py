@@ -22,6 +22,7 @@ from swiftpro_ros.driver.core import REPLY_GRACE_S, ArmState, SwiftproDriver, cr
 from swiftpro_ros.driver.trajectory import TimedPath
 from swiftpro_ros.errors import TrajectoryError
 from swiftpro_ros.protocol.pending import CommandError, PendingCommand
+from swiftpro_ros.protocol.pending import Outcome as CommandOutcome
 
 log = logging.getLogger("swiftpro_ros.driver")
 AHEAD_S = 0.4  # how much motion is queued ahead of the arm at most
@@ -53,6 +54,10 @@ class Progress:
     lateness_s: float  # how late the tool is along the path (negative: early)
     outcome: Outcome = Outcome.RUNNING
     message: str = ""
+    # Streamed moves whose acknowledgement never came (lost on the line, or their reply was): each
+    # ran, or the arm went straight from the move before it to the one after. 3.x: known as the
+    # next reply comes; 4.x (replies at idle, without ids): counted at the path's end.
+    unconfirmed_moves: int = 0
 
 
 @dataclass
@@ -66,6 +71,7 @@ class Job:
     done: threading.Event = field(default_factory=threading.Event)
     samples: list[Progress] = field(default_factory=list)
     cancelled: bool = False
+    unconfirmed_moves: int = 0  # Progress.unconfirmed_moves
 
     def wait(self, timeout: float | None = None) -> Outcome:
         if not self.done.wait(timeout):
@@ -151,6 +157,7 @@ class Follower:
             untracked = link.dialect.move_replies_at_idle
             remaining = lambda: max(job.start + path.duration - time.monotonic(), 0.0) + END_TIMEOUT_S  # noqa: E731
             sent: list[PendingCommand] = []
+            tracked: list[PendingCommand] = []  # every move sent with an id
             arm_done_at = job.start  # when the arm will have run what was sent, as the moves' speeds say
             for k in range(1, len(path.times)):
                 begins = job.start + path.times[k - 1]
@@ -183,10 +190,13 @@ class Follower:
                     link.send_untracked("G0", X=b[0], Y=b[1], Z=b[2], F=feed)
                 else:
                     sent.append(link.send("G0", remaining() + REPLY_GRACE_S, X=b[0], Y=b[1], Z=b[2], F=feed))
+                    tracked.append(sent[-1])
                 self._last_sent = b
                 self._queued_until = max(self._queued_until, begins, time.monotonic()) + dt
                 for command in [c for c in sent if c.done()]:
-                    command.wait(0)  # a refused or failed move ends the path (CommandError)
+                    if not _unconfirmed(command):
+                        command.wait(0)  # a refused or failed move ends the path (CommandError)
+                job.unconfirmed_moves = sum(_unconfirmed(c) for c in tracked)
                 sent = [c for c in sent if not c.done()]
             if untracked and self._last_sent is not None and not (job.cancelled or driver._stops != stops):
                 # A move to where the stream ends: its reply comes once the arm is idle (at the end, or
@@ -202,13 +212,24 @@ class Follower:
                 self._end(job, Outcome.STOPPED if driver._stops != stops else Outcome.REPLACED,
                           "stopped" if driver._stops != stops else "replaced by a new trajectory")
                 return
-            driver.wait_motion(sent, time.monotonic() + remaining(), stops, remaining())
+            # The last move's reply is enough: the replies come in order (moves' ones, on 4.x, at idle).
+            driver.wait_motion(sent[-1:], time.monotonic() + remaining(), stops, remaining())
             if driver._stops != stops:
                 self._end(job, Outcome.STOPPED, "stopped")
             else:
-                if untracked:  # a moment of starved motion mid-path may still have lapped the slots
-                    link.bring_reply_slots_in_step()
-                self._end(job, Outcome.SUCCEEDED, "trajectory followed")
+                if untracked:
+                    # After a moment of starved motion mid-path the slots may have lapped: brought back
+                    # in step, every reply the firmware still held has come, and those that did not
+                    # were lost on the line (either way).
+                    job.unconfirmed_moves = link.bring_reply_slots_in_step().unanswered
+                else:
+                    job.unconfirmed_moves = sum(_unconfirmed(c) for c in tracked)
+                message = "trajectory followed"
+                if job.unconfirmed_moves:
+                    message += (f"; {job.unconfirmed_moves} streamed line(s) went unacknowledged (lost on the line, "
+                                "or their replies were): each ran, or the arm went straight past it")
+                    log.warning(message)
+                self._end(job, Outcome.SUCCEEDED, message)
         except CommandError as error:
             self._end(job, Outcome.STOPPED if driver._stops != stops else Outcome.ABORTED, error.reason)
         except Exception as error:  # a bug must still end the job, said
@@ -224,7 +245,8 @@ class Follower:
         last = job.samples[-1] if job.samples else None
         if last is not None:
             final = Progress(last.elapsed_s, last.duration_s, last.desired_mm, last.actual_mm,
-                             last.tracking_error_mm, last.path_deviation_mm, last.lateness_s, outcome, message)
+                             last.tracking_error_mm, last.path_deviation_mm, last.lateness_s, outcome, message,
+                             job.unconfirmed_moves)
             self._tell(final)
         if outcome is Outcome.STOPPED or outcome is Outcome.ABORTED:
             self._queued_until = 0.0
@@ -252,7 +274,7 @@ class Follower:
         desired = path.point_at(elapsed)
         progress = Progress(elapsed, path.duration, tuple(desired), tuple(actual),
                             float(np.linalg.norm(actual - desired)), path.deviation(actual),
-                            path.lateness(elapsed, actual))
+                            path.lateness(elapsed, actual), unconfirmed_moves=job.unconfirmed_moves)
         job.samples.append(progress)
         self._tell(progress)
 
@@ -262,3 +284,8 @@ class Follower:
                 callback(progress)
             except Exception:  # a listener's bug must not end the stream
                 log.exception("trajectory progress listener")
+
+
+def _unconfirmed(command: PendingCommand) -> bool:
+    """A move whose reply was lost where it could not be sent again (a later move had gone)."""
+    return command.outcome is CommandOutcome.FAILED and command.maybe_ran

@@ -288,7 +288,8 @@ class DriverNode(Node):
         msg = TrajectoryProgress(state=progress.outcome.value, message=progress.message,
                                  elapsed=progress.elapsed_s, duration=progress.duration_s,
                                  tracking_error=progress.tracking_error_mm / 1000.0,
-                                 path_deviation=progress.path_deviation_mm / 1000.0, lateness=progress.lateness_s)
+                                 path_deviation=progress.path_deviation_mm / 1000.0, lateness=progress.lateness_s,
+                                 unconfirmed_moves=progress.unconfirmed_moves)
         msg.desired.x, msg.desired.y, msg.desired.z = (v / 1000.0 for v in progress.desired_mm)
         msg.actual.x, msg.actual.y, msg.actual.z = (v / 1000.0 for v in progress.actual_mm)
         msg.header.stamp = self.get_clock().now().to_msg()

@@ -260,10 +260,11 @@ class LinkMachine:
         self._forget(command)
         self._finish(command, Outcome.ACKNOWLEDGED, f"reply lost; {evidence}")
 
-    def replies_settled(self) -> None:
+    def replies_settled(self) -> int:
         """Every reply to a line without an id that is still to come has come (4.x's slots brought
-        in step): the rest were lost on the way."""
-        self.untracked_unanswered = 0
+        in step): the rest were lost on the way; how many."""
+        lost, self.untracked_unanswered = self.untracked_unanswered, 0
+        return lost
 
     # ---- the time passing ----
     def tick(self, now: float) -> None:

@@ -14,6 +14,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import serial
 
@@ -42,6 +43,16 @@ def open_port(port: str, baud: int) -> serial.SerialBase:
     if "://" in port:
         return serial.serial_for_url(port, baudrate=baud, timeout=0.05, write_timeout=2.0)
     return serial.Serial(port, baudrate=baud, timeout=0.05, write_timeout=2.0, exclusive=True)
+
+
+@dataclass(frozen=True)
+class SlotsInStep:
+    """What bringing 4.x's reply slots back in step found."""
+
+    vanished: int  # lines whose replies had gone into slots not printed until the pointer came round
+    # Lines sent without an id whose reply never came, once every reply the firmware held was
+    # printed: each line was lost on the way, or its reply was.
+    unanswered: int
 
 
 class SerialLink:
@@ -391,13 +402,13 @@ class SerialLink:
         self._send_fillers(count)
         return count
 
-    def bring_reply_slots_in_step(self) -> int:
+    def bring_reply_slots_in_step(self) -> SlotsInStep:
         """With the arm at rest: 4.x's reply slots left printing where the next line goes, however
         they stood (a path that stood still or ran dry mid-way, another program's stream, a stop),
-        so that G/M replies come at once again (``reply_slots.bring_in_step``); how many lines had
-        vanished into old slots. ``CommandError`` if they cannot be (the arm still moving)."""
+        so that G/M replies come at once again (``reply_slots.bring_in_step``). ``CommandError`` if
+        they cannot be (the arm still moving)."""
         if not self.dialect.reply_slots:
-            return 0
+            return SlotsInStep(0, 0)
         try:
             vanished = bring_in_step(_LinkSlotBoard(self), self.reply_slots)
         except OutOfStep as error:
@@ -406,8 +417,11 @@ class SerialLink:
             log.info("4.x's reply slots were out of step by up to %d lines (more than %d G/M lines ran between "
                      "two moments of rest): back in step", vanished, self.dialect.reply_slots)
         with self._lock:
-            self.machine.replies_settled()
-        return vanished
+            unanswered = self.machine.replies_settled()
+        if unanswered:
+            log.info("%d line(s) sent without an id were never answered: lost on the line, or their replies were",
+                     unanswered)
+        return SlotsInStep(vanished, unanswered)
 
     def _send_fillers(self, count: int) -> None:
         for _ in range(count):

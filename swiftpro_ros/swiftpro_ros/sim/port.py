@@ -55,7 +55,8 @@ class Faults:
     reconnect_after_s: float = 1.0  # ... and plug it back in after this long (same --link path)
     seed: int = 0
     disconnect_every: int | None = None  # unplug after every this many commands (a flaky cable)
-    drop_pattern: str | None = None  # every outgoing line this regular expression matches is lost
+    drop_pattern: str | None = None  # every outgoing line this regular expression matches is lost ...
+    drop_matches: tuple[int, ...] = ()  # ... or only these of its matches (PortStats.pattern_matches: 1, 2, ...)
 
 
 @dataclass
@@ -69,13 +70,17 @@ class PortStats:
     disconnects: int = 0
     resets: int = 0  # boots after a port open (DTR)
     lines_dropped_by_stop: int = 0  # queued commands a quick stop threw away
+    pattern_matches: int = 0  # outgoing lines Faults.drop_pattern matched
 
 
 def faulted(line: str, faults: Faults, rng: random.Random, stats: PortStats) -> str | None:
     """``line`` (without its end) as a faulty cable delivers it to the client: None when it is
     dropped, one character replaced when it is garbled (``faults``' odds; counted in ``stats``)."""
+    matched = faults.drop_pattern is not None and re.search(faults.drop_pattern, line) is not None
+    if matched:
+        stats.pattern_matches += 1
     if (faults.drop_probability and rng.random() < faults.drop_probability) or \
-            (faults.drop_pattern is not None and re.search(faults.drop_pattern, line)):
+            (matched and (not faults.drop_matches or stats.pattern_matches in faults.drop_matches)):
         stats.lines_not_sent += 1
         return None
     if faults.garble_probability and rng.random() < faults.garble_probability and line:

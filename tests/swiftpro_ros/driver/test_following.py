@@ -2,6 +2,7 @@
 keeps to the path and (3.x) to the times; a new path replaces one, a stop ends it."""
 import time
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -22,6 +23,12 @@ CENTRE = np.array([200.0, 0.0, 100.0])
 
 @contextmanager
 def simulated(version: str, tmp_path):
+    with simulated_with_port(version, tmp_path) as (arm, port, driver):
+        yield version, arm, driver, Follower(driver)
+
+
+@contextmanager
+def simulated_with_port(version: str, tmp_path):
     arm = SimulatedArm(time_scale=1.0)  # real time: the follower keeps to the wall clock
     port = SimulatedPort(arm, tmp_path / "tty", line_timing=True, firmware=version)
     port.start()
@@ -31,7 +38,7 @@ def simulated(version: str, tmp_path):
         link.open(wait_s=3.0)
         driver.wait_ready(15.0)
         wait_for(lambda: driver.state.valid, 5.0, "the first position report")
-        yield version, arm, driver, Follower(driver)
+        yield arm, port, driver
     finally:
         link.close()
         port.stop()
@@ -70,6 +77,44 @@ def test_an_arc_at_50_mm_per_s_is_followed_within_half_a_millimetre_and_on_time(
     # 3.x answers a move once it is planned; 4.x's moves go without ids: either way the stream keeps
     # the planner fed and the tool on time.
     assert abs(np.mean([p.lateness_s for p in moving])) < 0.03
+
+
+# the replies to streamed moves: 3.x answers each with its id once planned, 4.x with a bare ok at idle
+STREAMED_REPLY = {"3.2.0": r"^\$\d+ ok \r$", "4.10.0": r"^ ?ok$"}  # 4.x: " ok" is one added to a slot's text
+
+
+@pytest.mark.parametrize("version", ["3.2.0", "4.10.0"])
+def test_streamed_moves_whose_acknowledgement_is_lost_are_counted_on_the_progress_and_the_path_goes_on(
+        version, tmp_path):
+    with simulated_with_port(version, tmp_path) as (arm, port, driver):
+        follower = Follower(driver)
+        heard = []
+        follower.on_progress(heard.append)
+        points, times = arc(60.0, 50.0, np.pi / 2)
+        driver.move_to(*points[0], wait=True)
+        job = follower.follow(cartesian_path(driver.model, points, times, points[0]))
+        # once the stream runs (the resync before it has had its replies), two of its replies are lost
+        wait_for(lambda: job.samples and job.samples[-1].elapsed_s > 0.2, 10.0, "the stream under way")
+        base = port.stats.pattern_matches
+        port.faults = replace(port.faults, drop_pattern=STREAMED_REPLY[version], drop_matches=(base + 3, base + 7))
+        assert job.wait(times[-1] + 20.0) is Outcome.SUCCEEDED, job.message
+        assert job.unconfirmed_moves == 2
+        final = heard[-1]
+        assert final.outcome is Outcome.SUCCEEDED and final.unconfirmed_moves == 2
+        assert "2 streamed line(s) went unacknowledged" in final.message
+        if version == "3.2.0":  # said as the next reply proves each lost, while the path runs
+            assert any(p.unconfirmed_moves == 2 for p in heard if p.outcome is Outcome.RUNNING)
+        end = np.array([driver.state.x_mm, driver.state.y_mm, driver.state.z_mm])
+        assert np.linalg.norm(end - points[-1]) < 0.5
+
+
+def test_a_path_on_a_clean_line_has_no_unconfirmed_moves(rig):
+    version, arm, driver, follower = rig
+    points, times = arc(30.0, 50.0, np.pi / 2, samples=60)
+    driver.move_to(*points[0], wait=True)
+    job = follower.follow(cartesian_path(driver.model, points, times, points[0]))
+    assert job.wait(times[-1] + 20.0) is Outcome.SUCCEEDED and job.message == "trajectory followed"
+    assert job.unconfirmed_moves == 0
 
 
 def test_on_3x_a_path_through_the_minimum_radius_is_refused_before_anything_moves(tmp_path):
