@@ -1,5 +1,6 @@
 """The simulator over a real pseudo-terminal, driven by a client that speaks the maker's SDK bytes."""
 import os
+import random
 import threading
 import time
 
@@ -14,7 +15,7 @@ from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import BOOT_LINES
-from swiftpro_ros.sim.port import BYTE_TIME_S, Faults, SimulatedPort
+from swiftpro_ros.sim.port import BYTE_TIME_S, Faults, PortStats, SimulatedPort, faulted
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 
@@ -133,6 +134,13 @@ def test_line_timing_makes_every_byte_take_its_baud_time(tmp_path):
     # Out: no reply starts before the previous reply's bytes have left (replies are 3x longer than
     # the commands, so the commands' own line time cannot account for this).
     assert last_reply_at - start >= (len(commands[0]) + sum(map(len, replies[:-1]))) * BYTE_TIME_S
+
+
+def test_a_drop_pattern_with_chosen_matches_loses_only_those_matches():
+    faults, rng, stats = Faults(drop_pattern=r"^ ?ok$", drop_matches=(2, 4)), random.Random(0), PortStats()
+    delivered = [faulted(line, faults, rng, stats) for line in ["ok", "$1 ok", " ok", "ok", "@3 X1", "ok", "ok"]]
+    assert delivered == ["ok", "$1 ok", None, "ok", "@3 X1", None, "ok"]
+    assert stats.pattern_matches == 5 and stats.lines_not_sent == 2
 
 
 def test_garbled_and_dropped_reply_faults(tmp_path):
