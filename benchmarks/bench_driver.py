@@ -29,8 +29,10 @@ from swiftpro_ros.protocol.dialects import dialect_for  # noqa: E402
 from swiftpro_ros.protocol.pending import Outcome  # noqa: E402
 from swiftpro_ros.protocol.transport import SerialLink  # noqa: E402
 from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
-from swiftpro_ros.sim.port import BYTE_TIME_S  # noqa: E402
-from swiftpro_ros.sim.port import SimulatedPort  # noqa: E402
+from swiftpro_ros.sim.port import (
+    BYTE_TIME_S,  # noqa: E402
+    SimulatedPort,  # noqa: E402
+)
 
 
 def latency(tmp: Path, samples: int = 300, extra_args: tuple[str, ...] = (), label: str = "") -> None:

@@ -13,7 +13,6 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from helpers.firmware_wire import KINDS, served  # noqa: E402
-
 from swiftpro_ros.driver.core import SwiftproDriver  # noqa: E402
 from swiftpro_ros.driver.model import ArmModel  # noqa: E402
 from swiftpro_ros.kinematics import firmware  # noqa: E402

@@ -17,7 +17,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
 from bench_calibration import arm
 
 from swiftpro_calibration.data import PoseData

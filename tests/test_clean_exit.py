@@ -13,8 +13,8 @@ from contextlib import ExitStack
 from pathlib import Path
 
 import pytest
-from helpers.ros import ros_node
 
+from helpers.ros import ros_node
 from swiftpro_ros.processes import HELD_GRACE_S, SHUTDOWN_WITHIN_S, ChildProcesses
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort

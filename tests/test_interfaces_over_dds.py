@@ -5,7 +5,6 @@ import sys
 from pathlib import Path
 
 from helpers.ros import call_idempotent, ros_node, spin_until
-
 from swiftpro_ros.processes import ChildProcesses, python_module
 
 HELPERS = Path(__file__).resolve().parent / "helpers"

@@ -9,13 +9,20 @@ import numpy as np
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import analyze
 from swiftpro_calibration.pipeline import calibrate
-from swiftpro_calibration.planning import (candidate_poses, choose_setup_visits, next_lines, next_measurements,
-                                           plan_csv, plan_poses, setup_plan_csv)
+from swiftpro_calibration.planning import (
+    candidate_poses,
+    choose_setup_visits,
+    next_lines,
+    next_measurements,
+    plan_csv,
+    plan_poses,
+    setup_plan_csv,
+)
 from swiftpro_calibration.problem import Problem
 from swiftpro_calibration.recording import load_poses
 from swiftpro_calibration.setups import Setups
-from swiftpro_calibration.terms import parse_terms
 from swiftpro_calibration.solver import FitOptions
+from swiftpro_calibration.terms import parse_terms
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.kinematics import firmware, vector_loop

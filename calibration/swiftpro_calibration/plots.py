@@ -9,13 +9,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from swiftpro_calibration.accuracy import Accuracy  # noqa: E402
 from swiftpro_calibration.solver import FitResult  # noqa: E402
-from swiftpro_ros.kinematics import firmware  # noqa: E402
 from swiftpro_ros.files import write_atomic  # noqa: E402
+from swiftpro_ros.kinematics import firmware  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:

@@ -18,7 +18,7 @@ from threadpoolctl import ThreadpoolController
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
-from swiftpro_calibration.setups import Setups, SetupModel
+from swiftpro_calibration.setups import SetupModel, Setups
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.corrections import BODY_NAMES, NONE, TERMS, Corrections

@@ -30,7 +30,6 @@ from swiftpro_ros.kinematics.corrections import NONE, Corrections
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.kinematics.region import SampledRegion
 
-
 HELD_OUT_PREDICTIONS = 1000
 MAX_REPEATS = 5
 SMALL_DATA_POSES = 1000  # below this, 10 folds by default (each fit then sees 90 % of the poses), else 5

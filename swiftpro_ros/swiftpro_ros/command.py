@@ -121,7 +121,6 @@ def _answered(response: Any, what: str) -> str:
 # ---- subcommands ----
 def cmd_state(session: Session, args: argparse.Namespace) -> None:
     from swiftpro_msgs.msg import SwiftproState
-
     from swiftpro_ros.nodes.echo_node import format_state
 
     seen: list[SwiftproState] = []
@@ -391,11 +390,11 @@ def cmd_collect(session: Session, args: argparse.Namespace) -> None:
 def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], folder: CollectionFolder) -> None:
     from geometry_msgs.msg import PointStamped
     from std_srvs.srv import SetBool
-    from swiftpro_msgs.msg import SwiftproState
-    from swiftpro_msgs.srv import MoveTo, Probe, SeatTip
 
     from swiftpro_calibration.collecting import Reading, Settling, progress_line, settled_reading, still_angles
     from swiftpro_calibration.recording import RecordingWriter
+    from swiftpro_msgs.msg import SwiftproState
+    from swiftpro_msgs.srv import MoveTo, Probe, SeatTip
 
     total = len(rows)
     # Holes last: they are seated by hand with the motors off, the rest needs them on.

@@ -11,7 +11,6 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from types import TracebackType
 
-
 _pending: list[int] = []  # signals taken while held and not raised yet (a list: appending takes no lock)
 _held: list[bool] = []  # non-empty inside signals_held()
 

@@ -31,7 +31,6 @@ def bringup(port: Path | str, log: Path, *parameters: str) -> Iterator[subproces
 def wait_first_state(node, executor, timeout_s: float = 30.0) -> None:
     """Until the driver's state node has published (the driver has started up)."""
     from helpers.ros import Inbox, spin_until
-
     from swiftpro_msgs.msg import SwiftproState
 
     states = Inbox(node, SwiftproState, "SwiftproState_topic")

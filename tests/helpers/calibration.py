@@ -5,8 +5,15 @@ import numpy as np
 
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.identifiability import choose_free
+from swiftpro_calibration.problem import (
+    PRIOR_CORRECTION_DEG,
+    PRIOR_SCALE_MM,
+    PRIOR_SIGMA,
+    Estimate,
+    Problem,
+    prior_alone_std,
+)
 from swiftpro_calibration.setups import Setups
-from swiftpro_calibration.problem import PRIOR_CORRECTION_DEG, PRIOR_SCALE_MM, PRIOR_SIGMA, Estimate, Problem, prior_alone_std
 from swiftpro_calibration.solver import FitOptions, FitResult, fit
 from swiftpro_ros.kinematics.corrections import NONE, TERMS, Corrections
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of

@@ -2,6 +2,7 @@
 import sys
 
 import rclpy
+
 from swiftpro_msgs.srv import MoveTo
 
 

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop
+from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.processes import ChildProcesses, python_module
+from swiftpro_ros.protocol.dialects import dialect_for
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.emulated import EmulatedPort
 from swiftpro_ros.sim.port import Faults, SimulatedPort
@@ -72,7 +73,7 @@ def run_soak(tmp: Path, label: str, targets: list[tuple[float, float, float]], f
 
     result = SoakResult(label)
     arm = SimulatedArm(time_scale=1.0 if emulated else time_scale)
-    kinematics = firmware_v4 if firmware_version.startswith("4.") else firmware
+    kinematics = dialect_for(firmware_version).kinematics
     link_path = tmp / f"tty-soak-{abs(hash(label)) % 10**6}"
     argv = python_module("swiftpro_ros.nodes.bringup", "--ros-args", "-p", f"port:={link_path}",
                          "-p", "reconnect_period:=0.2", "-p", "move_timeout:=20.0")

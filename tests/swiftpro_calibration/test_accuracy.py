@@ -62,8 +62,8 @@ def test_what_a_rigid_motion_of_all_points_does_is_removed_and_a_stretch_is_not(
 
 def test_the_workspace_map_keeps_the_planner_s_margin_so_many_planned_poses_leave_none_of_it_outside():
     from swiftpro_calibration.accuracy import reachable_poses
-    from swiftpro_ros.kinematics.region import LIMIT_MARGIN_DEG, SampledRegion
     from swiftpro_ros.kinematics import firmware
+    from swiftpro_ros.kinematics.region import LIMIT_MARGIN_DEG, SampledRegion
 
     workspace = reachable_poses()
     assert firmware.within_limits(*workspace.T, LIMIT_MARGIN_DEG).all()

@@ -5,10 +5,9 @@ import sys
 import numpy as np
 import pytest
 import yaml
+
 from helpers.calibration import scaled_calibrability
-
 from swiftpro_calibration.data import PoseData
-
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.corrections import Corrections
 from swiftpro_ros.kinematics.geometry import Geometry

@@ -2,8 +2,7 @@
 import numpy as np
 import pytest
 
-from swiftpro_calibration.collecting import (COLUMNS, CollectionFolder, Reading, Settling, progress_line,
-                                             settled_reading)
+from swiftpro_calibration.collecting import COLUMNS, CollectionFolder, Reading, Settling, progress_line, settled_reading
 from swiftpro_calibration.data import read_csv
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.recording import load_poses

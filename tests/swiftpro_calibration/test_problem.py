@@ -4,8 +4,15 @@ import pytest
 from swiftpro_calibration import problem as problem_module
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
-from swiftpro_calibration.problem import MAX_BLOCK_POSES, MIN_BLOCK_POSES, WORKERS, Estimate, Problem, block_size
-from swiftpro_calibration.problem import TRACKER_NAMES
+from swiftpro_calibration.problem import (
+    MAX_BLOCK_POSES,
+    MIN_BLOCK_POSES,
+    TRACKER_NAMES,
+    WORKERS,
+    Estimate,
+    Problem,
+    block_size,
+)
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.sim.dataset import measured_points
 

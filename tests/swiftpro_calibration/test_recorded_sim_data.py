@@ -2,8 +2,8 @@
 firmware reports them (P2200: 12-bit encoders, 2 decimals) and tracker points (0.02 mm noise)."""
 import numpy as np
 import pytest
-from helpers.calibration import refit_from_off_the_truth
 
+from helpers.calibration import refit_from_off_the_truth
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.solver import fit

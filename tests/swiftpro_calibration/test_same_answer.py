@@ -4,8 +4,8 @@ parameters free, refused or not) and parameters within 1e-3 of their standard de
 decision may sit on a knife-edge that rounding (another BLAS kernel) can cross."""
 import numpy as np
 import pytest
-from helpers.calibration import SETUPS, tracker_free_session
 
+from helpers.calibration import SETUPS, tracker_free_session
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.pipeline import fit_choosing_terms
 from swiftpro_calibration.planning import candidate_poses

@@ -2,9 +2,9 @@
 setup's unknowns fitted with the arm, and what the data cannot see."""
 import numpy as np
 import pytest
+
 from helpers.calibration import SETUPS
 from helpers.calibration import tracker_free_session as session
-
 from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Estimate, Problem, kabsch

@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
-from helpers.calibration import refit_from_off_the_truth, seen_by_the_data
 
+from helpers.calibration import refit_from_off_the_truth, seen_by_the_data
 from swiftpro_calibration import solver
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
+from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.problem import PRIOR_SCALE_MM, PRIOR_SIGMA, prior_alone_std
 from swiftpro_calibration.report import PRIOR_HELD_SHARE, held_by_prior
-from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.collecting import read_plan_rows
 from swiftpro_calibration.data import read_csv
+from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.planning import candidate_poses, plan_csv, plan_poses
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_calibration.validation import cross_validate

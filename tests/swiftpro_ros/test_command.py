@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers.waiting import wait_for
 
+from helpers.waiting import wait_for
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_ros.processes import ChildProcesses

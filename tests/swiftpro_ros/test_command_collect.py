@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers.waiting import wait_for
 
+from helpers.waiting import wait_for
 from swiftpro_calibration.data import read_csv
 from swiftpro_calibration.recording import read_samples
 from swiftpro_ros.processes import ChildProcesses
@@ -189,7 +189,6 @@ def test_collect_asks_for_each_hole_by_hand_and_takes_the_angles_once_held_still
 
     from helpers.ros import call_idempotent, ros_node, spin_until
     from swiftpro_msgs.srv import SeatTip
-
     from swiftpro_ros.sim.scene import Scene
 
     folder = scene_arm

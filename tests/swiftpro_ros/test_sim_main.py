@@ -6,9 +6,9 @@ import sys
 
 import numpy as np
 import pytest
+
 from helpers.ros import ros_node, spin_until
 from helpers.sdk_client import SdkClient
-
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.truth import perturbed_geometry

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from helpers.ros import Inbox, ros_node, spin_until
 from helpers.waiting import wait_for
-
 from swiftpro_calibration.data import read_csv
 from swiftpro_ros.kinematics.joints import JOINT_NAMES
 from swiftpro_ros.processes import ChildProcesses

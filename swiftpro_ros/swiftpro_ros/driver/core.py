@@ -15,9 +15,9 @@ from swiftpro_ros.driver.stepping import SteppingRelation
 from swiftpro_ros.errors import ProbeError, SpeedError, SwiftproError, UnreachableError
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.protocol.dialects import dialect_for
+from swiftpro_ros.protocol.messages import Report, ReportKind
 from swiftpro_ros.protocol.pending import CommandError, Outcome, PendingCommand
 from swiftpro_ros.protocol.transport import SerialLink
-from swiftpro_ros.protocol.messages import Report, ReportKind
 
 log = logging.getLogger("swiftpro_ros.driver")
 HOME_XYZ_MM = (200.0, 0.0, 150.0)

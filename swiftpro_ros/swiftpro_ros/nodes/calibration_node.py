@@ -15,8 +15,8 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.recording import load_poses
 from swiftpro_calibration.setups import Setups
-from swiftpro_calibration.terms import parse_terms
 from swiftpro_calibration.solver import FitOptions
+from swiftpro_calibration.terms import parse_terms
 from swiftpro_msgs.srv import Calibrate
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.kinematics.firmware import Mode

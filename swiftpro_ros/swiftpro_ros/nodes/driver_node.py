@@ -12,16 +12,26 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from swiftpro_msgs.msg import ButtonEvent, CartesianPath, TrajectoryProgress
-from swiftpro_ros.nodes import trajectory_action
 from swiftpro_msgs.srv import MoveTo, Probe
-from swiftpro_ros.driver.core import (APPROACH_DEG, DEFAULT_SPEED_MM_MIN, MAX_SPEED_MM_MIN, MIN_SPEED_MM_MIN,
-                                      MOVE_TIME_FACTOR, MOVE_TIME_MARGIN_S, PROBE_DEPTH_MM, PROBE_SPEED_MM_MIN,
-                                      STOP_REPLY_TIMEOUT_S, SwiftproDriver, check_speed)
 from swiftpro_ros.driver import trajectory
+from swiftpro_ros.driver.core import (
+    APPROACH_DEG,
+    DEFAULT_SPEED_MM_MIN,
+    MAX_SPEED_MM_MIN,
+    MIN_SPEED_MM_MIN,
+    MOVE_TIME_FACTOR,
+    MOVE_TIME_MARGIN_S,
+    PROBE_DEPTH_MM,
+    PROBE_SPEED_MM_MIN,
+    STOP_REPLY_TIMEOUT_S,
+    SwiftproDriver,
+    check_speed,
+)
 from swiftpro_ros.driver.following import Follower, Outcome, Progress
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.nodes import trajectory_action
 from swiftpro_ros.nodes.edge import answered, quietly
 from swiftpro_ros.nodes.params import declare
 from swiftpro_ros.protocol.pending import CommandError

@@ -32,8 +32,16 @@ from dataclasses import dataclass, field
 
 from swiftpro_ros.protocol.commands import Resend, reply_problem
 from swiftpro_ros.protocol.dialects import MARLIN_3, Dialect
-from swiftpro_ros.protocol.messages import (MAX_ID, Echo, ProtocolError, Reply, Report, ReportKind, error_in_words,
-                                            parse_reply_line)
+from swiftpro_ros.protocol.messages import (
+    MAX_ID,
+    Echo,
+    ProtocolError,
+    Reply,
+    Report,
+    ReportKind,
+    error_in_words,
+    parse_reply_line,
+)
 from swiftpro_ros.protocol.pending import Outcome, PendingCommand
 from swiftpro_ros.protocol.reply_slots import ReplySlots
 

@@ -19,8 +19,17 @@ from dataclasses import dataclass
 import serial
 
 from swiftpro_ros.protocol.dialects import Dialect
-from swiftpro_ros.protocol.machine import (DEFAULT_TIMEOUT_S, MAX_ATTEMPTS, PROBE_AFTER_S, BoardRestarted, Ended,
-                                           Event, LinkMachine, LinkStats, ReportArrived)
+from swiftpro_ros.protocol.machine import (
+    DEFAULT_TIMEOUT_S,
+    MAX_ATTEMPTS,
+    PROBE_AFTER_S,
+    BoardRestarted,
+    Ended,
+    Event,
+    LinkMachine,
+    LinkStats,
+    ReportArrived,
+)
 from swiftpro_ros.protocol.messages import Reply, Report, make_command
 from swiftpro_ros.protocol.pending import CommandError, Outcome, PendingCommand
 from swiftpro_ros.protocol.reply_slots import FILLER_CODE, FILLER_PARAMS, OutOfStep, ReplySlots, bring_in_step

@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Reach, ToolOffset
 from swiftpro_ros.kinematics.geometry import Geometry
-from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.sim.planner import Block, Profile, entry_speeds
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 

@@ -11,8 +11,8 @@ from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.protocol.messages import Command
 from swiftpro_ros.sim.arm import Button, move_duration
-from swiftpro_ros.sim.planner import Block, jerk_junction_speed
 from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Handler, Interpreter, Result, constant
+from swiftpro_ros.sim.planner import Block, jerk_junction_speed
 
 DEVICE_NAME = "SwiftPro"
 HARDWARE_VERSION = "3.3.0"

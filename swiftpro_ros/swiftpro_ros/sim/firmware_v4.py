@@ -39,9 +39,9 @@ from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.kinematics.firmware_v4 import WorkMode
 from swiftpro_ros.protocol.messages import Command
 from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Motion, SimulatedArm, move_duration
-from swiftpro_ros.sim.planner import Block, deviation_junction_speed
 from swiftpro_ros.sim.firmware_v3 import BOOTLOADER_S
 from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter
+from swiftpro_ros.sim.planner import Block, deviation_junction_speed
 
 DEVICE_NAME = "SwiftPro"
 HARDWARE_VERSION = "V3.3.1"  # read_hardware_version: from the board's pins (V3.3.0 .. V3.3.4)

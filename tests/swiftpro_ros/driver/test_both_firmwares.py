@@ -4,8 +4,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers.waiting import wait_for
 
+from helpers.waiting import wait_for
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics import firmware, firmware_v4

@@ -3,8 +3,8 @@ import time
 
 import numpy as np
 import pytest
-from helpers.waiting import wait_for
 
+from helpers.waiting import wait_for
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.errors import UnreachableError

@@ -6,8 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers.waiting import wait_for
 
+from helpers.waiting import wait_for
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.following import Follower, Outcome
 from swiftpro_ros.driver.model import ArmModel

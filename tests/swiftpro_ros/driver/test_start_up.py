@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 import pytest
+
 from helpers.clock import FakeClock
 from helpers.waiting import wait_for
-
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics import firmware

@@ -6,8 +6,8 @@ import time
 
 import numpy as np
 import pytest
-from helpers.waiting import wait_for
 
+from helpers.waiting import wait_for
 from swiftpro_ros.driver import core
 from swiftpro_ros.driver.core import MIN_SPEED_MM_MIN, STOP_WITHIN_S, MotionStopped, SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel

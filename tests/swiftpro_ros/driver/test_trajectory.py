@@ -4,8 +4,16 @@ import numpy as np
 import pytest
 
 from swiftpro_ros.driver.model import ArmModel
-from swiftpro_ros.driver.trajectory import (DRIVEN_JOINTS, SAMPLE_PERIOD_S, TimedPath, cartesian_path,
-                                            check_times, drive_angles, joint_order, joint_path)
+from swiftpro_ros.driver.trajectory import (
+    DRIVEN_JOINTS,
+    SAMPLE_PERIOD_S,
+    TimedPath,
+    cartesian_path,
+    check_times,
+    drive_angles,
+    joint_order,
+    joint_path,
+)
 from swiftpro_ros.driver.trajectory import urdf_values as joint_values
 from swiftpro_ros.errors import TrajectoryError
 from swiftpro_ros.kinematics import firmware, firmware_v4, vector_loop

@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from swiftpro_ros.errors import RegionError
-
 from swiftpro_ros.kinematics.region import EXTRAPOLATION_DEG, SampledRegion
 
 

@@ -5,9 +5,9 @@ import pytest
 import yourdfpy
 
 from swiftpro_ros.kinematics import vector_loop
+from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
 from swiftpro_ros.kinematics.urdf import expand_urdf
-from swiftpro_ros.kinematics.geometry import Geometry
 
 
 def load(geometry: Geometry, prefix: str = "") -> yourdfpy.URDF:

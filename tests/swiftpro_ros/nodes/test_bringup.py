@@ -3,9 +3,9 @@ import subprocess
 
 import numpy as np
 import pytest
+
 from helpers.bringup import BRINGUP, bringup
 from helpers.ros import Inbox, ros_node, spin_until, wait_future
-
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.kinematics.joints import JOINT_NAMES
@@ -88,6 +88,7 @@ def test_position_topic_moves_the_arm(rig):
 def test_unreachable_position_is_refused_before_it_reaches_the_arm(rig):
     from rcl_interfaces.msg import Log
     from rclpy.qos import DurabilityPolicy, QoSProfile
+
     from swiftpro_msgs.msg import Position
 
     arm, port, node, executor, _ = rig
@@ -185,6 +186,7 @@ def test_home_and_stop_services(rig):
 
 def test_diagnostics_show_the_link_and_its_counts(rig):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
     from swiftpro_msgs.srv import MoveTo
 
     arm, _, node, executor, _ = rig
@@ -217,6 +219,7 @@ def test_diagnostics_show_the_link_and_its_counts(rig):
 
 def test_garbled_lines_are_counted_and_survived(rig):
     from diagnostic_msgs.msg import DiagnosticArray
+
     from swiftpro_msgs.msg import SwiftproState
 
     arm, port, node, executor, _ = rig
@@ -233,6 +236,7 @@ def test_garbled_lines_are_counted_and_survived(rig):
 
 def test_disconnect_is_reported_at_once_and_the_driver_reconnects(rig):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
     from swiftpro_msgs.msg import SwiftproState
     from swiftpro_msgs.srv import MoveTo
 
@@ -252,6 +256,7 @@ def test_disconnect_is_reported_at_once_and_the_driver_reconnects(rig):
 def test_calibration_file_parameter_switches_to_the_calibrated_model(rig):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
+
     from swiftpro_msgs.srv import MoveTo
 
     arm, _, _, _, tmp = rig

@@ -2,9 +2,9 @@
 import threading
 import time
 
-from helpers.ros import ros_node
 from std_srvs.srv import Trigger
 
+from helpers.ros import ros_node
 from swiftpro_ros.nodes import edge
 
 

@@ -4,8 +4,8 @@ import time
 
 import numpy as np
 import pytest
-from helpers.ros import Inbox, hosted, ros_node, spin_until
 
+from helpers.ros import Inbox, hosted, ros_node, spin_until
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.joints import JOINT_NAMES
 from swiftpro_ros.nodes.legacy_nodes import MoveitNode, RvizNode, firmware_angles_from_joints
@@ -23,6 +23,7 @@ def test_joint_angles_map_back_to_firmware_angles():
 
 def test_moveit_node_sends_only_changed_targets_at_a_bounded_rate():
     from sensor_msgs.msg import JointState
+
     from swiftpro_msgs.msg import Position
 
     with ros_node("moveit_tester") as (node, executor), hosted(executor, MoveitNode(context=node.context)):
@@ -62,6 +63,7 @@ def test_moveit_node_sends_only_changed_targets_at_a_bounded_rate():
 
 def test_rviz_node_turns_swiftpro_state_into_every_joint():
     from sensor_msgs.msg import JointState
+
     from swiftpro_msgs.msg import SwiftproState
 
     with ros_node("rviz_tester") as (node, executor), hosted(executor, RvizNode(context=node.context)):

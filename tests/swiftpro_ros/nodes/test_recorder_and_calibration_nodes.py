@@ -4,11 +4,11 @@ import time
 import numpy as np
 import pytest
 import yaml
-from helpers.calibration import scaled_calibrability
-from helpers.ros import hosted, ros_node, spin_until, wait_future
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 
+from helpers.calibration import scaled_calibrability
+from helpers.ros import hosted, ros_node, spin_until, wait_future
 from swiftpro_calibration.data import PoseData, read_csv
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_ros.kinematics.corrections import CORRECTION_NAMES, Corrections

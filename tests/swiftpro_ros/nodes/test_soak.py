@@ -1,8 +1,8 @@
 """A shortened soak: the driver lives through a line that garbles and drops 2 % of its lines, and
 every move reaches its target (the full figures are `benchmarks/bench_soak.py`)."""
 import pytest
-from helpers.soak import random_targets, run_soak
 
+from helpers.soak import random_targets, run_soak
 from swiftpro_ros.sim import board
 from swiftpro_ros.sim.port import Faults
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
-from helpers.bringup import bringup, wait_first_state
-from helpers.ros import Inbox, ros_node, spin_until
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from helpers.bringup import bringup, wait_first_state
+from helpers.ros import Inbox, ros_node, spin_until
 from swiftpro_msgs.msg import CartesianPath, TrajectoryProgress
 from swiftpro_ros.driver.trajectory import DRIVEN_JOINTS
 from swiftpro_ros.kinematics import firmware, vector_loop

@@ -4,19 +4,18 @@ feedback, refuses a goal it cannot follow, and a cancel stops the arm."""
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
-from helpers.bringup import bringup, wait_first_state
-from helpers.ros import ros_node, spin_until
+from control_msgs.action import FollowJointTrajectory
 from rclpy.action import ActionClient
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from control_msgs.action import FollowJointTrajectory
+from helpers.bringup import bringup, wait_first_state
+from helpers.ros import ros_node, spin_until
 from swiftpro_ros.driver.trajectory import DRIVEN_JOINTS
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.kinematics.joints import JOINT_NAMES, joint_positions
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.port import SimulatedPort
-
 
 
 @pytest.fixture(scope="module")

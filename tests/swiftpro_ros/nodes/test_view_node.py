@@ -7,13 +7,13 @@ import time
 
 import numpy as np
 import pytest
-from helpers.bringup import bringup
-from helpers.ros import hosted, ros_node, spin_until
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from helpers.bringup import bringup
+from helpers.ros import hosted, ros_node, spin_until
 from swiftpro_msgs.srv import MoveTo
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
@@ -148,7 +148,6 @@ def test_several_arms_are_drawn_each_from_its_namespace(rig):
 def test_a_calibration_shows_its_model_point_beside_the_firmwares_and_its_residuals_as_arrows(rig, tmp_path):
     from swiftpro_calibration.data import PoseData
     from swiftpro_calibration.planning import candidate_poses
-
     from swiftpro_ros.kinematics import firmware
 
     _, node, executor, _, _, _ = rig

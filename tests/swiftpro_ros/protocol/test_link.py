@@ -3,15 +3,14 @@ far end where the exact bytes matter (the protocol's rules themselves: ``test_ma
 from dataclasses import replace
 
 import pytest
+
 from helpers.scripted_port import ScriptedPort
 from helpers.waiting import wait_for
-
 from swiftpro_ros.protocol.dialects import GRBL_4, dialect_for
 from swiftpro_ros.protocol.pending import CommandError, Outcome
 from swiftpro_ros.protocol.transport import SerialLink
 from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.port import Faults
-from swiftpro_ros.sim.port import SimulatedPort
+from swiftpro_ros.sim.port import Faults, SimulatedPort
 
 
 @pytest.fixture

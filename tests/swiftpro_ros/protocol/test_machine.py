@@ -1,8 +1,8 @@
 """The link's protocol machine on scripted line sequences and a fake clock: a bad line never ends a
 command silently or twice, what is safe goes again, the byte budget, the probes, the restarts."""
 import pytest
-from helpers.machine_script import MachineScript
 
+from helpers.machine_script import MachineScript
 from swiftpro_ros.protocol.machine import MAX_PROBES, RESEND_BACKOFF_S, LinkMachine
 from swiftpro_ros.protocol.pending import Outcome
 from swiftpro_ros.protocol.transport import WATCH_PERIOD_S as WATCH  # a timeout is seen within one tick

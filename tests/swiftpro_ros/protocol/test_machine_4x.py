@@ -2,7 +2,6 @@
 id, text before a reply, `@1`, `E23` without an id), its probe, its realtime bytes, its reply
 slots; scripted line sequences on a fake clock."""
 from helpers.machine_script import MachineScript
-
 from swiftpro_ros.protocol.dialects import GRBL_4
 from swiftpro_ros.protocol.machine import HOLD_ACK, REALTIME_ACK_S, RESEND_BACKOFF_S
 from swiftpro_ros.protocol.pending import Outcome

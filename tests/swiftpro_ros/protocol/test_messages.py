@@ -1,7 +1,17 @@
 import pytest
 
-from swiftpro_ros.protocol.messages import (Command, Echo, ProtocolError, Reply, Report, ReportKind, error_in_words,
-                                            make_command, parse_command, parse_reply_line)
+from swiftpro_ros.protocol.messages import (
+    Command,
+    Echo,
+    ProtocolError,
+    Reply,
+    Report,
+    ReportKind,
+    error_in_words,
+    make_command,
+    parse_command,
+    parse_reply_line,
+)
 
 
 def test_parse_command_with_id_and_parameters():

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from helpers.firmware_wire import KINDS, START_TEXT, Wire, served
 
+from helpers.firmware_wire import KINDS, START_TEXT, Wire, served
 from swiftpro_ros.sim import board
 from swiftpro_ros.sim.arm import Button, SimulatedArm
 from swiftpro_ros.sim.emulated import EmulatedPort

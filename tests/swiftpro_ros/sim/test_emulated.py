@@ -10,10 +10,10 @@ from contextlib import contextmanager
 
 import numpy as np
 import pytest
+
 from helpers.firmware_wire import START_TEXT, Wire, served
 from helpers.sdk_client import SdkClient
 from helpers.waiting import wait_for
-
 from swiftpro_ros.driver.core import SwiftproDriver
 from swiftpro_ros.driver.model import ArmModel
 from swiftpro_ros.kinematics import firmware as firmware_v3

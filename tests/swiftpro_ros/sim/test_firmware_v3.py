@@ -1,8 +1,8 @@
 """Firmware 3.2.0 as simulated, over the simulated body, driven through its command API."""
 import numpy as np
 import pytest
-from helpers.clock import FakeClock
 
+from helpers.clock import FakeClock
 from swiftpro_ros.kinematics import firmware, vector_loop
 from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry

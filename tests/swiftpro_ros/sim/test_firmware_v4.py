@@ -3,16 +3,15 @@ import re
 
 import numpy as np
 import pytest
-from helpers.clock import FakeClock
 
+from helpers.clock import FakeClock
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics import firmware_v4 as v4
 from swiftpro_ros.kinematics.firmware import Reach
 from swiftpro_ros.protocol.messages import Echo, parse_command, parse_reply_line
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import BOOTLOADER_S
-from swiftpro_ros.sim.firmware_v4 import (BEEP_S, POWER_CHECK_S, REFERENCE_POINT_B, Firmware4,
-                                          filter_line)
+from swiftpro_ros.sim.firmware_v4 import BEEP_S, POWER_CHECK_S, REFERENCE_POINT_B, Firmware4, filter_line
 
 FOUR_DECIMALS = re.compile(r"^-?\d+\.\d{4}$")
 

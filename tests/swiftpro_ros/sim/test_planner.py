@@ -3,14 +3,13 @@ import math
 
 import numpy as np
 import pytest
-from helpers.clock import FakeClock
 
+from helpers.clock import FakeClock
+from swiftpro_ros.protocol.messages import parse_command
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import Firmware3
 from swiftpro_ros.sim.firmware_v4 import Firmware4
-from swiftpro_ros.sim.planner import (Block, Profile, deviation_junction_speed, entry_speeds,
-                                      jerk_junction_speed)
-from swiftpro_ros.protocol.messages import parse_command
+from swiftpro_ros.sim.planner import Block, Profile, deviation_junction_speed, entry_speeds, jerk_junction_speed
 
 
 @pytest.mark.parametrize("length", [0.5, 3.0, 40.0])

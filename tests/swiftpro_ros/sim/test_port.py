@@ -6,10 +6,10 @@ import time
 
 import numpy as np
 import pytest
-from helpers.waiting import wait_for
 import serial
-from helpers.sdk_client import SdkClient
 
+from helpers.sdk_client import SdkClient
+from helpers.waiting import wait_for
 from swiftpro_ros.errors import SimulatorError
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.protocol.transport import SerialLink

@@ -4,8 +4,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers.clock import FakeClock
 
+from helpers.clock import FakeClock
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.solver import fit
