@@ -1,4 +1,4 @@
-# Quick start: `make demo`, `make test`. Each sets itself up on a fresh clone; a second run with
+# Quick start: `make demo`, `make test` (everything), `make check` (the fast tier, under 3 min). Each sets itself up on a fresh clone; a second run with
 # nothing changed reinstalls and rebuilds nothing.
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -17,7 +17,7 @@ MSGS_SOURCES := $(wildcard swiftpro_msgs/CMakeLists.txt swiftpro_msgs/package.xm
 BOARD_LIB := .build/board/libswiftpro_board.so
 SIMAVR_HEADER := $(wildcard /usr/include/simavr/sim_avr.h)
 
-.PHONY: setup test demo demo-tracker-free benchmark clean
+.PHONY: setup test check lint demo demo-tracker-free benchmark clean
 
 setup: $(EDITABLE_STAMP) $(MSGS_STAMP) $(if $(SIMAVR_HEADER),$(BOARD_LIB))
 
@@ -46,6 +46,14 @@ $(MSGS_STAMP): $(VENV_STAMP) $(MSGS_SOURCES) tools/build_msgs.sh
 
 test: setup
 	$(PY) -m pytest
+
+# The fast tier: the linters, the type checker over the pure core, and the unit tests on both cores.
+check: setup lint
+	$(PY) -m pytest -m unit -n 2
+
+lint: setup
+	$(VENV)/bin/ruff check swiftpro_ros calibration tests benchmarks tools
+	$(VENV)/bin/mypy
 
 demo: setup
 	$(VENV)/bin/swiftpro_demo
