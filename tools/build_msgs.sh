@@ -23,7 +23,7 @@ build_package() {
 }
 build_package swiftpro_msgs "$repo/swiftpro_msgs" "$build"
 # FollowJointTrajectory for the driver's action, where no control_msgs comes with ROS (PyPI has none):
-# the real definitions, a subset of the package (tools/control_msgs_subset/package.xml).
+# its real fields and types (the same type hashes), a subset of the package (tools/control_msgs_subset/package.xml).
 if [ -d "$prefix/share/control_msgs" ] || ! "$py" -c 'import control_msgs' 2>/dev/null; then
   build_package control_msgs "$repo/tools/control_msgs_subset" "$build/control_msgs"
 fi
