@@ -42,6 +42,7 @@ from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors, _rotation, drawn
 
 NOISE = 0.02
 CLI = Path(sys.executable).parent / "swiftpro_calibrate"
+DEFAULT_OPTIONS = FitOptions()
 
 
 def shaped_geometry(seed: int, scale: float) -> Geometry:
@@ -166,7 +167,8 @@ def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
         off, off_all, covered, refused, jammed = [], [], 0, 0, 0
         for seed in range(100, 100 + arms):
             truth, errors = arm(kind, seed, scale), drawn(seed)
-            if plausibility.problems(truth, toggle_slack_mm=0.0):  # the drawn truth would jam in its own workspace: no arm
+            # the drawn truth would jam in its own workspace: no arm
+            if plausibility.problems(truth, toggle_slack_mm=0.0):
                 jammed += 1
                 continue
             try:
@@ -189,7 +191,7 @@ def small_data_verdict(poses: int = 40, arms: int = 20) -> None:
         sys.stdout.flush()
 
 
-def decisions(train: PoseData, options: FitOptions = FitOptions()) -> tuple[object, tuple, str]:
+def decisions(train: PoseData, options: FitOptions = DEFAULT_OPTIONS) -> tuple[object, tuple, str]:
     """What the pipeline decides on ``train`` (no validation, no file): the fit, (terms, free set,
     refused or not), and the refusal's text."""
     result, _ = fit_choosing_terms(train, options, None)
@@ -197,7 +199,7 @@ def decisions(train: PoseData, options: FitOptions = FitOptions()) -> tuple[obje
     return result, (result.terms, tuple(result.free), bool(reason)), reason
 
 
-def agreement(train: PoseData, result, decided: tuple, options: FitOptions = FitOptions()) -> tuple[bool, float]:
+def agreement(train: PoseData, result, decided: tuple, options: FitOptions = DEFAULT_OPTIONS) -> tuple[bool, float]:
     """The same data in two other row orders: the same decisions? and the largest parameter move
     between them, in standard deviations."""
     same, moved = True, 0.0
@@ -241,11 +243,12 @@ def ordinary_arms(seeds=(3, 7, 42), sizes=(40, 150, 600, 2000)) -> None:
                     worst_move = max(worst_move, moved)
                 worst_ratio = max([worst_ratio] + ratios)
                 print(f"  x{scale:g} {'with' if with_errors else 'without'} unmodelled errors, {n:>4} poses: "
-                      f"{len(seeds) - line_refused}/{len(seeds)} calibrated, {max(ratios, default=float('nan')):.3f}x the "
-                      f"oracle at worst, {min(its, default=0)}-{max(its, default=0)} iterations")
+                      f"{len(seeds) - line_refused}/{len(seeds)} calibrated, "
+                      f"{max(ratios, default=float('nan')):.3f}x the oracle at worst, "
+                      f"{min(its, default=0)}-{max(its, default=0)} iterations")
                 sys.stdout.flush()
-    print(f"  {total - refused}/{total} calibrated; worst {worst_ratio:.3f}x the oracle (goal <= 1.2); decisions differing "
-          f"across row orders on {differing}; parameters moved by at most {worst_move:.1e} std")
+    print(f"  {total - refused}/{total} calibrated; worst {worst_ratio:.3f}x the oracle (goal <= 1.2); "
+          f"decisions differing across row orders on {differing}; parameters moved by at most {worst_move:.1e} std")
 
 
 def other_seeds(arms: int = 100, poses: int = 150) -> None:
@@ -370,7 +373,8 @@ def versus_scipy(sizes=(2000, 10000), data_seeds=(2, 5, 8)) -> None:
             best = min(runs, key=lambda r: r[1])
             rms = max(r[2] for r in runs)
             print(f"  {n:>6} poses, data {data_seed}: ours {t_ours:.3f} s (RMS {ours.rms_after_mm:.5f} mm); scipy "
-                  f"{best[1]:.3f} s by {best[0]} ({best[3]} evaluations, RMS <= {rms:.5f} mm) -> {best[1] / t_ours:.1f}x")
+                  f"{best[1]:.3f} s by {best[0]} ({best[3]} evaluations, RMS <= {rms:.5f} mm) "
+                  f"-> {best[1] / t_ours:.1f}x")
             sys.stdout.flush()
 
 

@@ -76,8 +76,8 @@ def latency(tmp: Path, samples: int = 300, extra_args: tuple[str, ...] = (), lab
             if key in sent:
                 delays.append((arrived - sent[key]) * 1000.0)
     delays = np.array(delays)
-    print(f"topic-to-serial latency{label} over {len(delays)}/{samples} messages: p50 {np.percentile(delays, 50):.3f} ms, "
-          f"p99 {np.percentile(delays, 99):.3f} ms, max {delays.max():.3f} ms")
+    print(f"topic-to-serial latency{label} over {len(delays)}/{samples} messages: "
+          f"p50 {np.percentile(delays, 50):.3f} ms, p99 {np.percentile(delays, 99):.3f} ms, max {delays.max():.3f} ms")
 
 
 def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight: int,

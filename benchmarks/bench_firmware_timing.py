@@ -89,8 +89,9 @@ def main() -> None:
     measured = {kind: g0_durations(kind) for kind in KINDS}
     for (a, b, feed), sim, emu in zip(MOVES, measured["simulator"], measured["emulated"]):
         length = np.linalg.norm(np.subtract(b, a))
-        print(f"  {length:5.1f} mm at F{feed:<6d} firmware {emu:5.2f}  simulator {sim:5.2f} ({(sim / emu - 1) * 100:+4.0f} %)"
-              f"  law {law_duration(a, b, feed):5.2f}  F/60 {np.linalg.norm(np.ravel(firmware.ik(*b)) - np.ravel(firmware.ik(*a))) / (feed / 60):5.2f}")
+        print(f"  {length:5.1f} mm at F{feed:<6d} firmware {emu:5.2f}  simulator {sim:5.2f} "
+              f"({(sim / emu - 1) * 100:+4.0f} %)  law {law_duration(a, b, feed):5.2f}"
+              f"  F/60 {np.linalg.norm(np.ravel(firmware.ik(*b)) - np.ravel(firmware.ik(*a))) / (feed / 60):5.2f}")
     print("the driver's moves (3.2.0, @3 reports at 20 Hz):")
     for speed in (1000.0, 3000.0, 15000.0):
         for kind in KINDS:

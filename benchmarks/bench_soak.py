@@ -38,7 +38,8 @@ def main() -> None:
             print(clean.line(), flush=True)
             for label, faults in (("2 % garbled, 2 % dropped", Faults(0.02, 0.02, seed=5)),
                                   ("5 % garbled, 5 % dropped", Faults(0.05, 0.05, seed=5)),
-                                  ("a disconnect every 50 commands", Faults(disconnect_every=50, reconnect_after_s=0.5))):
+                                  ("a disconnect every 50 commands",
+                                   Faults(disconnect_every=50, reconnect_after_s=0.5))):
                 result = run_soak(tmp, f"{version}, {label}", targets, faults, firmware_version=version)
                 print(result.line(clean.seconds), flush=True)
                 for reason in sorted(set(result.failed))[:3]:

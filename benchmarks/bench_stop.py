@@ -33,7 +33,8 @@ RUNS = 3
 START = (200.0, -100.0, 120.0)
 
 
-def timed_stop(arm: SimulatedArm, driver: SwiftproDriver, start_motion, answered: threading.Event) -> tuple[float, float]:
+def timed_stop(arm: SimulatedArm, driver: SwiftproDriver, start_motion,
+               answered: threading.Event) -> tuple[float, float]:
     """(s to the joints standing, s to the caller's answer) for a stop 0.5-1 s into the motion."""
     start_motion()
     deadline = time.monotonic() + 10.0
@@ -127,7 +128,8 @@ def through_ros() -> None:
         node = rclpy.create_node("bench_stop", context=context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        move, stop = node.create_client(MoveTo, "swiftpro_driver/move_to"), node.create_client(Trigger, "swiftpro_driver/stop")
+        move = node.create_client(MoveTo, "swiftpro_driver/move_to")
+        stop = node.create_client(Trigger, "swiftpro_driver/stop")
 
         def spin_until(future, timeout_s: float) -> None:
             end = time.monotonic() + timeout_s
@@ -178,9 +180,10 @@ def through_ros() -> None:
                     else:
                         spin_until(moving, 15.0)  # answered: stopped
                     spin_until(move.call_async(MoveTo.Request(x=START[0], y=START[1], z=START[2])), 30.0)
-                print(f"  {version}: stop service call to standing {1000 * max(service):.0f} ms; Ctrl-C on `swiftpro move` "
-                      f"to standing {1000 * max(interrupted):.0f} ms; `swiftpro stop` from its start to standing "
-                      f"{1000 * max(command):.0f} ms, to its exit {1000 * max(command_exit):.0f} ms")
+                print(f"  {version}: stop service call to standing {1000 * max(service):.0f} ms; "
+                      f"Ctrl-C on `swiftpro move` to standing {1000 * max(interrupted):.0f} ms; "
+                      f"`swiftpro stop` from its start to standing {1000 * max(command):.0f} ms, "
+                      f"to its exit {1000 * max(command_exit):.0f} ms")
         finally:
             executor.shutdown()
             node.destroy_node()

@@ -27,7 +27,7 @@ from swiftpro_calibration.problem import Estimate, Problem, kabsch
 from swiftpro_calibration.setups import Setups
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.kinematics import firmware, plausibility
-from swiftpro_ros.kinematics.geometry import NAMES, Geometry
+from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim import scene as sc
 from swiftpro_ros.sim.unmodelled import drawn
 
@@ -197,7 +197,8 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
         line = f"  {kind_of_arm} x{scale:g}:"
         for seed in seeds:
             truth, errors = arm(kind_of_arm, seed, scale), drawn(seed)
-            if plausibility.problems(truth, toggle_slack_mm=0.0):  # the drawn truth would jam in its own workspace: no arm
+            # the drawn truth would jam in its own workspace: no arm
+            if plausibility.problems(truth, toggle_slack_mm=0.0):
                 jammed += 1
                 line += f"  seed {seed}: jams (left out)"
                 continue
@@ -216,9 +217,11 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
             gains.append(before / after)
             # The verdict is of where holes were seated: elsewhere contacts saw heights alone.
             seen = where_holes_were(truth, errors, v, truth_points)
-            where_seen = float(np.sqrt(np.mean(aligned_errors(done.result.estimate, readings, truth_points)[seen] ** 2)))
+            where_seen = float(np.sqrt(np.mean(
+                aligned_errors(done.result.estimate, readings, truth_points)[seen] ** 2)))
             if done.validation is None or not np.isfinite(done.validation.tool_point_rms_mm):
-                line += f"  seed {seed}: no 3D verdict ({'no validation' if done.validation is None else 'no hole in the sampled region'})"
+                line += (f"  seed {seed}: no 3D verdict "
+                         f"({'no validation' if done.validation is None else 'no hole in the sampled region'})")
                 continue
             verdicts.append(done.validation.tool_point_rms_mm / where_seen)
             predicted.append(float(np.sqrt(np.mean(done.accuracy.recorded_mm ** 2))) / after)
@@ -233,7 +236,8 @@ def wide(arms=(("normal", 1.0), ("normal", 4.0), ("shaped", 3.0)), seeds=range(1
     verdicts, predicted = np.array(verdicts), np.array(predicted)
     print(f"  verdict (3D k-fold / true): within 25 % on {np.sum(np.abs(verdicts - 1) <= 0.25)} of {len(verdicts)} "
           f"arms, {verdicts.min():.2f}..{verdicts.max():.2f}; predicted / true from exact angles "
-          f"{predicted.min():.2f}..{predicted.max():.2f} (the noise's part alone: what the model does not hold is not in it)")
+          f"{predicted.min():.2f}..{predicted.max():.2f} "
+          "(the noise's part alone: what the model does not hold is not in it)")
 
 
 def main() -> None:

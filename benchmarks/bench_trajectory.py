@@ -179,7 +179,8 @@ def run(version: str, tmp: Path, emulated: bool = False) -> None:
                 stray = float(lag.max() - lag.min())
                 peak = float(np.max(np.linalg.norm(np.gradient(reference.points, reference.times, axis=0), axis=1)))
                 print(f"  {label:14s} {name:30s} {way:18s}: deviation RMS {s['rms']:.3f} mm (max {s['max']:.3f}), "
-                      f"lateness mean {1000 * s['late']:+.0f} ms (largest {1000 * s['late_max']:.0f} ms) [{getattr(outcome, 'value', outcome)}; peak {peak:.0f} mm/s]"
+                      f"lateness mean {1000 * s['late']:+.0f} ms (largest {1000 * s['late_max']:.0f} ms) "
+                      f"[{getattr(outcome, 'value', outcome)}; peak {peak:.0f} mm/s]"
                       + (f"; the board's clock strayed {1000 * stray:.0f} ms from the wall's" if emulated else ""))
                 driver.stop().wait(5.0)
                 time.sleep(0.6)

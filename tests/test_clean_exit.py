@@ -53,7 +53,7 @@ def test_every_executable_ends_cleanly_on_a_signal(tmp_path, sig, round_):
         node, executor = stack.enter_context(ros_node("clean_exit_watcher"))
         started = {}
         state_port = None
-        for script, (name, drives_arm) in EXECUTABLES.items():
+        for script, (_name, drives_arm) in EXECUTABLES.items():
             args = []
             if drives_arm:  # each its own arm: a driver opens its port exclusively
                 port = stack.enter_context(SimulatedPort(SimulatedArm(), tmp_path / f"tty-{script}"))

@@ -235,8 +235,10 @@ def follow_path(session: Session, args: argparse.Namespace, times: np.ndarray, p
     if final.state != "succeeded":
         if "from the tool at time 0" in final.message:  # the driver's words are for a trajectory's author
             x, y, z = points_mm[0]
-            first = "the circle starts at its +x point" if args.command == "circle" else "the path's first row (t_s 0) is"
-            raise CommandFailed(f"{first} ({x:g}, {y:g}, {z:g}) mm, {final.message.split('starts ')[1].split(' from')[0]} "
+            first = ("the circle starts at its +x point" if args.command == "circle"
+                     else "the path's first row (t_s 0) is")
+            raise CommandFailed(f"{first} ({x:g}, {y:g}, {z:g}) mm, "
+                                f"{final.message.split('starts ')[1].split(' from')[0]} "
                                 f"from the tool: swiftpro move {x:g} {y:g} {z:g} first"
                                 + ("" if args.command == "circle" else ", or give that row a time to get there"))
         raise CommandFailed(f"the path {final.state}: {final.message}")
@@ -292,7 +294,8 @@ def _parameter_value(value: Any) -> Any:
 
     kinds = {ParameterType.PARAMETER_BOOL: "bool_value", ParameterType.PARAMETER_INTEGER: "integer_value",
              ParameterType.PARAMETER_DOUBLE: "double_value", ParameterType.PARAMETER_STRING: "string_value",
-             ParameterType.PARAMETER_BYTE_ARRAY: "byte_array_value", ParameterType.PARAMETER_BOOL_ARRAY: "bool_array_value",
+             ParameterType.PARAMETER_BYTE_ARRAY: "byte_array_value",
+             ParameterType.PARAMETER_BOOL_ARRAY: "bool_array_value",
              ParameterType.PARAMETER_INTEGER_ARRAY: "integer_array_value",
              ParameterType.PARAMETER_DOUBLE_ARRAY: "double_array_value",
              ParameterType.PARAMETER_STRING_ARRAY: "string_array_value"}
@@ -601,7 +604,8 @@ def cmd_check(session: Session, args: argparse.Namespace) -> None:
         worst = max((rms_mm(checked, kind) for kind in ("point", "contact", "hole")
                      if any(c.kind == kind for c in checked)), default=0.0)
         if worst > args.max_error:
-            raise CommandFailed(f"the calibration does not hold: RMS {worst:.3f} mm above --max-error {args.max_error:g} mm")
+            raise CommandFailed(f"the calibration does not hold: RMS {worst:.3f} mm "
+                                f"above --max-error {args.max_error:g} mm")
 
 
 def _driver_parameters(session: Session, ns: str, names: tuple[str, ...]) -> list[Any]:
@@ -631,7 +635,8 @@ def cmd_graph(session: Session, args: argparse.Namespace) -> None:
     prefix = _name(args.ns, "").rstrip("/")
     nodes = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in session.node.get_node_names_and_namespaces()
                    if n != "swiftpro_command" and (f"{ns.rstrip('/')}/{n}".startswith(prefix + "/") or not prefix))
-    topics = sorted((n, t) for n, t in session.node.get_topic_names_and_types() if n.startswith(prefix + "/") or not prefix)
+    topics = sorted((n, t) for n, t in session.node.get_topic_names_and_types()
+                    if n.startswith(prefix + "/") or not prefix)
     services = sorted(n for n, _ in session.node.get_service_names_and_types()
                       if (n.startswith(prefix + "/") or not prefix) and "/swiftpro_command/" not in n
                       and not n.rsplit("/", 1)[-1].endswith(("_parameters", "_parameter_types", "_type_description",
@@ -722,7 +727,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "closes, then back up; prints the angles there", epilog=INTERRUPT_HELP)
     pr.add_argument("x", type=float, help="x over the surface, mm (firmware frame)")
     pr.add_argument("y", type=float, help="y over the surface, mm (firmware frame)")
-    pr.add_argument("--z-start", type=float, required=True, help="where the descent starts and ends, mm (firmware frame)")
+    pr.add_argument("--z-start", type=float, required=True,
+                    help="where the descent starts and ends, mm (firmware frame)")
     pr.add_argument("--depth", type=_positive("--depth"), default=40.0, help="how far below --z-start to look, mm "
                                                                             "(default 40)")
     pr.add_argument("--speed", type=_speed, help="the descent's feed, mm/min (default the driver's, 600: slow)")

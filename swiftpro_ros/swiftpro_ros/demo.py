@@ -142,7 +142,8 @@ def test_errors(session: Session, targets: np.ndarray, label: str) -> np.ndarray
     for i, target in enumerate(targets):
         session.move_to(target)
         errors.append(float(np.linalg.norm(session.measure() - target)))
-        print(f"  target {i + 1}/{len(targets)} {np.round(target, 1).tolist()} mm: tool off by {errors[-1]:.3f} mm", flush=True)
+        print(f"  target {i + 1}/{len(targets)} {np.round(target, 1).tolist()} mm: tool off by {errors[-1]:.3f} mm",
+              flush=True)
     errors = np.array(errors)
     print(f"  {label}: RMS {rms(errors):.3f} mm, max {errors.max():.3f} mm")
     return errors
@@ -178,8 +179,10 @@ tracker (0.02 mm noise), calibrated from {poses} planned poses.
 ## Files
 - [calibration.yaml](calibration.yaml): the calibrated geometry the driver loaded
 - [true_geometry.yaml](true_geometry.yaml): the simulator's truth, for comparison
-- [recording/poses.csv](recording/poses.csv) and [recording/recording/](recording/recording): the recorded poses (CSV) and the raw rosbag2 (MCAP)
-- [plots/residuals.png](plots/residuals.png), [plots/parameters.png](plots/parameters.png): the fit (residuals per pose, parameters per iteration)
+- [recording/poses.csv](recording/poses.csv) and [recording/recording/](recording/recording): \
+the recorded poses (CSV) and the raw rosbag2 (MCAP)
+- [plots/residuals.png](plots/residuals.png), [plots/parameters.png](plots/parameters.png): \
+the fit (residuals per pose, parameters per iteration)
 
 ## Calibration report
 ```
@@ -217,18 +220,22 @@ def main(argv: list[str] | None = None) -> int:
     link = out / "ttySwiftPro"
     started = time.monotonic()
     with ChildProcesses() as children:
-        moved_by = f", moved by the maker's firmware {args.firmware} itself on an emulated board" if args.emulate else ""
-        print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}; unmodelled errors: {args.unmodelled}; "
-              f"its time runs {args.time_scale:g}x faster, --time-scale{moved_by}) and laser tracker", flush=True)
-        sim = children.start([executable("swiftpro_sim"), "--perturb", str(args.seed), "--unmodelled", args.unmodelled, "--link", str(link), "--tracker",
-                              "--time-scale", str(args.time_scale), "--write-truth", str(out / "true_geometry.yaml"),
-                              "--seed", str(args.seed), "--firmware", args.firmware, *(["--emulate"] if args.emulate else [])],
+        moved_by = (f", moved by the maker's firmware {args.firmware} itself on an emulated board"
+                    if args.emulate else "")
+        print(f"{STEP}1. simulated arm (true geometry perturbed, seed {args.seed}; "
+              f"unmodelled errors: {args.unmodelled}; its time runs {args.time_scale:g}x faster, "
+              f"--time-scale{moved_by}) and laser tracker", flush=True)
+        sim = children.start([executable("swiftpro_sim"), "--perturb", str(args.seed), "--unmodelled", args.unmodelled,
+                              "--link", str(link), "--tracker", "--time-scale", str(args.time_scale),
+                              "--write-truth", str(out / "true_geometry.yaml"), "--seed", str(args.seed),
+                              "--firmware", args.firmware, *(["--emulate"] if args.emulate else [])],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         print("  " + wait_line(sim, "serving", 30, "swiftpro_sim"))
         print(f"{STEP}2. driver on {link}", flush=True)
         children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        children.start([executable("swiftpro_calibration_node"), "--ros-args", "-p", f"output:={out / 'calibration.yaml'}",
+        children.start([executable("swiftpro_calibration_node"), "--ros-args",
+                        "-p", f"output:={out / 'calibration.yaml'}",
                         "-p", f"dataset:={out / 'recording' / 'poses.csv'}", "-p", f"plots_dir:={out / 'plots'}"],
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         session = Session()
@@ -236,17 +243,20 @@ def main(argv: list[str] | None = None) -> int:
             session.spin_until(lambda: session.state is not None and session.joints is not None, 30.0,
                                "SwiftproState_topic and /joint_states")
             s = session.state
-            print(f"  SwiftproState_topic: angles B={s.motor_angle1:.2f} L={s.motor_angle2:.2f} R={s.motor_angle3:.2f} deg, "
-                  f"tool ({s.x:.2f}, {s.y:.2f}, {s.z:.2f}) mm")
-            print("  /joint_states: " + ", ".join(f"{n}={p:.3f}" for n, p in zip(session.joints.name, session.joints.position)))
+            print(f"  SwiftproState_topic: angles B={s.motor_angle1:.2f} L={s.motor_angle2:.2f} "
+                  f"R={s.motor_angle3:.2f} deg, tool ({s.x:.2f}, {s.y:.2f}, {s.z:.2f}) mm")
+            print("  /joint_states: "
+                  + ", ".join(f"{n}={p:.3f}" for n, p in zip(session.joints.name, session.joints.position)))
 
             targets = np.array(firmware.fk(*candidate_poses(args.targets, seed=1000 + args.seed).T)).T
-            print(f"{STEP}3. positioning error before calibration ({len(targets)} test targets, tracker vs target)", flush=True)
+            print(f"{STEP}3. positioning error before calibration ({len(targets)} test targets, tracker vs target)",
+                  flush=True)
             before = test_errors(session, targets, "before calibration")
 
             plan = candidate_poses(1500, seed=args.seed)
             chosen = plan[plan_poses(args.poses, plan)]
-            print(f"{STEP}4. {len(chosen)} planned calibration poses (D-optimal from {len(plan)} candidates), recorded", flush=True)
+            print(f"{STEP}4. {len(chosen)} planned calibration poses (D-optimal from {len(plan)} candidates), recorded",
+                  flush=True)
             children.start([executable("swiftpro_recorder"), "--ros-args", "-p", f"output_dir:={out / 'recording'}"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             session.spin_until(lambda: session.finish.service_is_ready(), 30.0, "the recorder")

@@ -14,7 +14,7 @@ from swiftpro_calibration.problem import (
     prior_alone_std,
 )
 from swiftpro_calibration.setups import Setups
-from swiftpro_calibration.solver import FitOptions, FitResult, fit
+from swiftpro_calibration.solver import fit
 from swiftpro_ros.kinematics.corrections import NONE, TERMS, Corrections
 from swiftpro_ros.kinematics.geometry import NAMES, Geometry, kind_of
 from swiftpro_ros.sim import scene as sc

@@ -61,7 +61,7 @@ def call_idempotent(executor: SingleThreadedExecutor, client, request, timeout_s
     client's reply reader; it then drops the reply ("failed to send response (timeout)", seen
     under load), and the client would wait forever.
     """
-    for attempt in range(attempts):
+    for _ in range(attempts):
         future = client.call_async(request)
         deadline = time.monotonic() + timeout_s / attempts
         while not future.done() and time.monotonic() < deadline:

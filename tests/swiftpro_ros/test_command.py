@@ -183,7 +183,8 @@ def test_without_a_driver_every_call_fails_in_one_line_within_its_timeout():
     one_line_failure(swiftpro("move", "200", "0", "100", "--ns", "/nobody", "--timeout", "2"),
                      "is the driver (swiftpro_bringup) running?")
     one_line_failure(swiftpro("state", "--ns", "/nobody", "--timeout", "2"), "no SwiftproState_topic message")
-    one_line_failure(swiftpro("calibrate", "--ns", "/nobody", "--timeout", "2"), "is swiftpro_calibration_node running?")
+    one_line_failure(swiftpro("calibrate", "--ns", "/nobody", "--timeout", "2"),
+                     "is swiftpro_calibration_node running?")
 
 
 def test_state_with_nothing_running_answers_within_its_stated_default():

@@ -107,8 +107,8 @@ def test_collect_stops_on_ctrl_c_with_what_it_has_resumes_and_the_calibration_ta
 
 def test_check_moves_to_targets_and_prints_what_the_tracker_measures_there_with_the_rms(tracked_arm, tmp_path):
     targets = [(220.0, 40.0, 110.0), (180.0, -90.0, 60.0), (260.0, 20.0, 150.0)]
-    argv = ["swiftpro", "check", *[v for t in targets for v in ("--target", *map(str, t))], "--out", str(tmp_path / "c"),
-            "--window", "0.3"]
+    argv = ["swiftpro", "check", *[v for t in targets for v in ("--target", *map(str, t))],
+            "--out", str(tmp_path / "c"), "--window", "0.3"]
     result = run(*argv, timeout=180)
     assert result.returncode == 0, result.stdout + result.stderr
     printed = [float(line.split("off by ")[1].split()[0]) for line in result.stdout.splitlines() if "off by" in line]

@@ -85,7 +85,8 @@ def test_firmware_4_is_served_when_asked_for(tmp_path):
     (["--perturbb", "7"], "unrecognized arguments: --perturbb"),  # a typo is no ROS argument
     (["--link", "/missing/dir/tty"], "no folder /missing/dir"),
     (["--unmodelled", "sag"], "unknown error(s) sag"),
-    (["--emulate", "--garble", "0.1", "--line-timing", "--reply-delay", "1"], "--line-timing, --reply-delay: the simulator's own"),
+    (["--emulate", "--garble", "0.1", "--line-timing", "--reply-delay", "1"],
+     "--line-timing, --reply-delay: the simulator's own"),
     (["--image", "x.hex"], "--image is the emulated board's: add --emulate"),
 ])
 def test_bad_arguments_exit_2_with_a_clear_message(args, message):

@@ -87,8 +87,9 @@ def test_models_joint_states_and_diagnostics_tell_the_arms_apart(two_arms):
         models = {arm: Inbox(node, String, f"/{arm}/robot_description", latched) for arm in ARMS}
         diagnostics = Inbox(node, DiagnosticArray, "/diagnostics")
         names = lambda: {s.name for msg in diagnostics.messages for s in msg.status}  # noqa: E731
-        spin_until(executor, lambda: all(j.messages for j in joints.values()) and all(m.messages for m in models.values())
-                   and len(names()) >= 2, 20.0, "both arms' joint states, models and diagnostics")
+        spin_until(executor, lambda: all(j.messages for j in joints.values())
+                   and all(m.messages for m in models.values()) and len(names()) >= 2,
+                   20.0, "both arms' joint states, models and diagnostics")
         for arm in ARMS:
             assert list(joints[arm].last.name) == [f"{arm}_{name}" for name in JOINT_NAMES]
             links = set(re.findall(r'<link name="([^"]+)"', models[arm].last.data))

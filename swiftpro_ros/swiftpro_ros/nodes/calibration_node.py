@@ -28,21 +28,24 @@ from swiftpro_ros.nodes.runner import run_node
 class CalibrationNode(Node):
     def __init__(self, **node_options) -> None:
         super().__init__("swiftpro_calibration_node", **node_options)
-        self.default_dataset = declare(self, "dataset", "recording/poses.csv", "pose data used when a request names none")
-        self.default_output = declare(self, "output", "calibration.yaml", "calibration file written when a request names none")
+        self.default_dataset = declare(self, "dataset", "recording/poses.csv",
+                                       "pose data used when a request names none")
+        self.default_output = declare(self, "output", "calibration.yaml",
+                                      "calibration file written when a request names none")
         # Relative names: in this node's namespace, the arm's own driver and recorder (several arms).
         self.driver = declare(self, "driver_node", "swiftpro_driver",
                               "driver node whose calibration_file is set (in this node's namespace unless absolute)")
         self.recorder = declare(self, "recorder_node", "swiftpro_recorder",
                                 "recorder whose last recording (output_dir/poses.csv) a request without a dataset uses "
                                 "(in this node's namespace unless absolute)")
-        self.folds = declare(self, "folds", -1, "k of the k-fold held-out validation (0 = none; -1 = 10 below 1000 poses, "
-                             "else 5; repeated on fresh partitions below 1000 poses)", -1, 20)
+        self.folds = declare(self, "folds", -1, "k of the k-fold held-out validation (0 = none; -1 = 10 below "
+                             "1000 poses, else 5; repeated on fresh partitions below 1000 poses)", -1, 20)
         if self.folds == 1:  # (the command line refuses it the same way)
             raise SystemExit("swiftpro_calibration_node: parameter folds: 1 fold validates nothing: give 0 (none), "
                              "-1 (auto) or at least 2")
         self.plots_dir = declare(self, "plots_dir", "", "folder for the fit's PNG figures (empty = none)")
-        self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
+        self.mode = declare(self, "mode", 0, "end-effector mode of the data: 0 normal, 1 laser, 2 3D print, 3 pen",
+                            0, 3)
         self.fixed = declare(self, "fixed", "", "parameters held at nominal, comma-separated (empty = none)")
         self.terms = declare(self, "terms", "auto", "non-geometric terms: auto (chosen by held-out error), none, "
                              "or comma-separated names (encoder_left, compliance, tilt, ...)")
@@ -95,8 +98,9 @@ class CalibrationNode(Node):
             options = FitOptions(identify_tracker=request.identify_tracker_frame, robust=request.robust, fixed=fixed,
                                  setups=Setups.load(self.surfaces) if self.surfaces else None)
             data = load_poses(dataset)
-            done = calibrate(data, options, output, Mode(self.mode), None if self.folds < 0 else self.folds, self.plots_dir or None, dataset,
-                             progress=lambda line: self.get_logger().info(line), terms=parse_terms(self.terms))
+            done = calibrate(data, options, output, Mode(self.mode), None if self.folds < 0 else self.folds,
+                             self.plots_dir or None, dataset, progress=lambda line: self.get_logger().info(line),
+                             terms=parse_terms(self.terms))
             result, validation, path = done.result, done.validation, done.path
         except (CalibrationError, SwiftproError) as error:
             response.success, response.message = False, str(error)

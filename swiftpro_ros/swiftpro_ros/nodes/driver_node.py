@@ -46,7 +46,8 @@ class DriverNode(Node):
         port = declare(self, "port", "/dev/ttyACM0", "serial device or pyserial URL of the arm")
         baud = declare(self, "baud", 115200, "serial baud rate, bit/s", 9600, 1000000)
         mode = declare(self, "mode", 0, "end-effector mode: 0 normal, 1 laser, 2 3D print, 3 pen", 0, 3)
-        rate = declare(self, "report_rate", 20.0, "position report (@3) rate requested from the arm, Hz (4.x gets at most 5: faster reports slow its motion)", 1.0, 100.0)
+        rate = declare(self, "report_rate", 20.0, "position report (@3) rate requested from the arm, Hz "
+                       "(4.x gets at most 5: faster reports slow its motion)", 1.0, 100.0)
         calibration = declare(self, "calibration_file", "", "calibrated geometry YAML; empty = firmware model")
         retry = declare(self, "reconnect_period", 1.0, "seconds between attempts to reopen a lost port", 0.05, 60.0)
         in_flight = declare(self, "max_in_flight", 2, "commands sent before their replies arrive", 1, 4)
@@ -61,7 +62,8 @@ class DriverNode(Node):
                            "with a calibration, every joint ends a move coming up by this much (deg), so the drives' "
                            "backlash is the same each time; 0 = straight in", 0.0, 5.0)
         self.joint_prefix = declare(self, "joint_prefix", "",
-                                    "prefix of the URDF joint names in joint trajectories (the state node's frame_prefix)")
+                                    "prefix of the URDF joint names in joint trajectories "
+                                    "(the state node's frame_prefix)")
         try:
             model = ArmModel.from_file(Mode(mode), calibration or None)
         except SwiftproError as error:
@@ -95,7 +97,8 @@ class DriverNode(Node):
         self.link.on_connection_change(self._on_connection_change)
         self.create_timer(1.0, self._diagnostics_tick, callback_group=group)
         if self.link.open(wait_s=2.0):
-            self.get_logger().info(f"driving the arm on {port} ({'calibrated' if model.calibrated else 'firmware'} model)")
+            self.get_logger().info(f"driving the arm on {port} "
+                                   f"({'calibrated' if model.calibrated else 'firmware'} model)")
         else:
             self.get_logger().error(f"cannot open {port} yet ({self.link.stats.last_error}); retrying every {retry} s")
 
@@ -303,7 +306,8 @@ class DriverNode(Node):
         msg.desired.x, msg.desired.y, msg.desired.z = (v / 1000.0 for v in progress.desired_mm)
         msg.actual.x, msg.actual.y, msg.actual.z = (v / 1000.0 for v in progress.actual_mm)
         msg.header.stamp = self.get_clock().now().to_msg()
-        quietly(self.get_logger(), "publishing trajectory progress", lambda: self.progress.publish(msg), self.context.ok)
+        quietly(self.get_logger(), "publishing trajectory progress", lambda: self.progress.publish(msg),
+                self.context.ok)
 
     def _move_to(self, request: MoveTo.Request, response: MoveTo.Response) -> MoveTo.Response:
         return self._alone(response, "move_to", lambda: self._move_to_alone(request, response))

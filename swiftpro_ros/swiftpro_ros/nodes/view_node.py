@@ -40,7 +40,8 @@ class ViewNode(Node):
                                "per arm, a calibration YAML: its model's tool point is shown beside the firmware's")
         data = declare(self, "calibration_data", "", "a data set (CSV or folder) whose residuals under the first "
                        "arm's calibration are drawn as arrows")
-        scale = declare(self, "residual_scale", 20.0, "how many times longer the residual arrows are drawn", 1.0, 1000.0)
+        scale = declare(self, "residual_scale", 20.0, "how many times longer the residual arrows are drawn",
+                        1.0, 1000.0)
         host = declare(self, "host", "127.0.0.1", "address the web page is served on (0.0.0.0: every interface)")
         port = declare(self, "port", 8080, "TCP port of the web page", 1, 65535)
         try:

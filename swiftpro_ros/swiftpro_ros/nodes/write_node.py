@@ -16,7 +16,8 @@ class WriteNode(Node):
     def __init__(self, driver: SwiftproDriver) -> None:
         super().__init__("swiftpro_write_node")
         self.driver = driver
-        self.speed = declare(self, "speed", DEFAULT_SPEED_MM_MIN, "average tool speed of position_write_topic moves, mm/min",
+        self.speed = declare(self, "speed", DEFAULT_SPEED_MM_MIN,
+                             "average tool speed of position_write_topic moves, mm/min",
                              MIN_SPEED_MM_MIN, MAX_SPEED_MM_MIN)
         self.create_subscription(Position, "position_write_topic", self._position, 10)
         self.create_subscription(Angle4th, "angle4th_topic", self._angle4th, 10)

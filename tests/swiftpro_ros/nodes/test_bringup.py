@@ -82,7 +82,8 @@ def test_position_topic_moves_the_arm(rig):
     spin_until(executor, lambda: publisher.get_subscription_count() > 0, 10.0, "the write node")
     publisher.publish(Position(x=220.0, y=30.0, z=110.0))
     wait_arm(rig, lambda: not arm.is_moving() and np.allclose(
-        np.array(firmware.fk(*arm.physical_angles())).ravel(), [220, 30, 110], atol=0.05), 10.0, "the arm at the target")
+        np.array(firmware.fk(*arm.physical_angles())).ravel(), [220, 30, 110], atol=0.05),
+        10.0, "the arm at the target")
 
 
 def test_unreachable_position_is_refused_before_it_reaches_the_arm(rig):
@@ -122,7 +123,8 @@ def test_wrist_attach_gripper_and_pump_topics(rig):
     pubs["angle4th_topic"].publish(Angle4th(angle4th=45.0))
     pubs["gripper_topic"].publish(Status(status=1))
     pubs["pump_topic"].publish(Status(status=1))
-    wait_arm(rig, lambda: port.firmware.state.wrist_deg == 45.0 and port.firmware.state.gripper and port.firmware.state.pump, 5.0, "wrist, gripper, pump")
+    wait_arm(rig, lambda: port.firmware.state.wrist_deg == 45.0 and port.firmware.state.gripper
+             and port.firmware.state.pump, 5.0, "wrist, gripper, pump")
     pubs["pump_topic"].publish(Status(status=0))
     pubs["gripper_topic"].publish(Status(status=0))
     wait_arm(rig, lambda: not port.firmware.state.pump and not port.firmware.state.gripper, 5.0, "pump and gripper off")

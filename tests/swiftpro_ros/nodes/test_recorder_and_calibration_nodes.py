@@ -40,7 +40,8 @@ def test_recorder_keeps_only_still_poses_and_writes_csv_and_mcap(tmp_path):
                 i = 0
                 while time.monotonic() < end:
                     angles = pose if phase == "hold" else tuple(a + 0.5 * i for a in pose)
-                    states.publish(SwiftproState(motor_angle1=angles[0], motor_angle2=angles[1], motor_angle3=angles[2]))
+                    states.publish(SwiftproState(motor_angle1=angles[0], motor_angle2=angles[1],
+                                                 motor_angle3=angles[2]))
                     msg = PointStamped()
                     msg.header.stamp = node.get_clock().now().to_msg()
                     msg.point.x, msg.point.y, msg.point.z = (0.2 + 0.1 * k, 0.01, 0.1) if phase == "hold" else (9, 9, 9)
@@ -118,7 +119,8 @@ def test_calibrate_service_chooses_terms_for_a_realistic_arm_by_default(tmp_path
     corrections = Corrections.load(tmp_path / "cal.yaml")
     assert corrections.any and {n for n in response.parameter_names if n in CORRECTION_NAMES} == set(corrections.values)
     assert response.calibrability == pytest.approx(scaled_calibrability(
-        Geometry.load(tmp_path / "cal.yaml"), angles, list(response.parameter_names), corrections, prior=True), rel=1e-6)
+        Geometry.load(tmp_path / "cal.yaml"), angles, list(response.parameter_names), corrections, prior=True),
+        rel=1e-6)
 
 
 def test_a_request_without_a_dataset_calibrates_the_recorders_last_recording(tmp_path, monkeypatch):

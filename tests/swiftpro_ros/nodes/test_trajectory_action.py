@@ -59,7 +59,8 @@ def test_a_goal_is_followed_with_feedback_and_succeeds(rig):
     assert handle.accepted
     result = handle.get_result_async()
     spin_until(executor, result.done, 30.0, "the goal's result")
-    assert result.result().result.error_code == FollowJointTrajectory.Result.SUCCESSFUL, result.result().result.error_string
+    assert result.result().result.error_code == FollowJointTrajectory.Result.SUCCESSFUL, \
+        result.result().result.error_string
     assert len(feedback) >= 5
     last = feedback[-1].feedback
     assert list(last.joint_names) == list(DRIVEN_JOINTS)

@@ -128,7 +128,7 @@ def test_several_arms_are_drawn_each_from_its_namespace(rig):
     with hosted(executor, view(executor, port=free_port(), arms=["arm1", "arm2"],
                                frame_prefixes=["arm1_", "arm2_"])) as viewer:
         angles = {"arm1": (70.0, 80.0, 30.0), "arm2": (110.0, 95.0, 50.0)}
-        for ns, (description, joints, prefix) in publishers.items():
+        for _ns, (description, _joints, prefix) in publishers.items():
             description.publish(String(data=expand_urdf(g, prefix=prefix)))
         deadline = time.monotonic() + 20.0
 
