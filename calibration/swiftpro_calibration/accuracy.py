@@ -48,7 +48,8 @@ class Accuracy:
                         f"beyond the recorded span, {self.region.span()}, or farther than {EXTRAPOLATION_DEG:g} deg "
                         f"from every recorded pose): there the calibration extrapolates and the held-out figure does "
                         f"not hold (RMS {_rms(self.workspace_mm[self.outside]):.4f} mm predicted there, "
-                        f"{_rms(inside) if inside.size else float('nan'):.4f} mm inside); record poses there to trust it")
+                        f"{_rms(inside) if inside.size else float('nan'):.4f} mm inside); record poses there to "
+                        "trust it")
         return text
 
 
@@ -66,7 +67,7 @@ def reachable_poses(step_deg: float = 10.0, margin_deg: float = LIMIT_MARGIN_DEG
                           np.arange(margin_deg + step_deg / 2, firmware.RIGHT_MAX_DEG - margin_deg, step_deg),
                           indexing="ij")
     poses = np.stack([b.ravel(), l.ravel(), r.ravel()], axis=1)
-    return poses[firmware.within_limits(*poses.T, margin_deg)]
+    return poses[firmware.within_limits(poses[:, 0], poses[:, 1], poses[:, 2], margin_deg)]
 
 
 def without_rigid_motion(j: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -70,7 +70,8 @@ class CalibrationFrame:
             except (KeyError, TypeError, ValueError):
                 raise CalibrationError(f"{path}: tracker_frame needs translation_mm and rotation_vector_deg") from None
         setup = document.get("setup")
-        return cls(rotation, translation, {str(k): float(v) for k, v in setup.items()} if isinstance(setup, dict) else None)
+        return cls(rotation, translation,
+                   {str(k): float(v) for k, v in setup.items()} if isinstance(setup, dict) else None)
 
     def to_arm(self, tracker_mm: np.ndarray) -> np.ndarray:
         if self.tracker_rotation is None or self.tracker_translation_mm is None:
@@ -116,7 +117,8 @@ def check_poses(rows: list[PlanRow], recorded: list[tuple[int, list[str]]],
                     error = tool - setups.hole(row.surface, row.template, np.array([row.grid_mm]), values)[0]
             except KeyError as missing:
                 raise CalibrationError(f"{row.describe()}: neither the calibration nor the surfaces file gives "
-                                       f"{missing.args[0]} (a surface's z_mm, or a calibration fitted with it)") from None
+                                       f"{missing.args[0]} (a surface's z_mm, or a calibration fitted with it)") \
+                    from None
         checked.append(CheckedPose(k, row.kind, row.describe(), np.asarray(error, dtype=float)))
     return checked
 

@@ -80,6 +80,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             known = planned if recorded is None else recorded.joined(planned)
         basis = ("with this plan" if recorded is None
                  else f"with the {len(recorded)} recorded" + (" and this plan" if text else ""))
+        assert known is not None  # recorded, planned or both
         try:
             ranking = next_lines(*next_measurements(setups, known, args.seed), basis=basis)
         except CalibrationError as error:
@@ -93,10 +94,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                                                       if recorded is not None else "")
     else:
         geometry = Geometry.load(args.geometry) if args.geometry else None
-        candidates = candidate_poses(args.candidates, seed=args.seed)
-        chosen = candidates[plan_poses(args.count, candidates, geometry)]
+        pool = candidate_poses(args.candidates, seed=args.seed)
+        chosen = pool[plan_poses(args.count, pool, geometry)]
         text = plan_csv(chosen)
-        what = f"{len(chosen)} poses chosen from {len(candidates)} candidates"
+        what = f"{len(chosen)} poses chosen from {len(pool)} candidates"
     if args.out:
         print(f"wrote {write_atomic(args.out, text)}: {what}")
         if ranking:
@@ -147,7 +148,8 @@ def fold_count(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="swiftpro_calibrate", description="Kinematic calibration of the uArm Swift Pro.")
+    parser = argparse.ArgumentParser(prog="swiftpro_calibrate",
+                                     description="Kinematic calibration of the uArm Swift Pro.")
     sub = parser.add_subparsers(dest="command", required=True)
     f = sub.add_parser("fit", help="identify the geometry from pose data; write the calibration file")
     f.add_argument("data", help="CSV (base_deg,left_deg,right_deg,x_mm,y_mm,z_mm) or a recording (.mcap / folder)")

@@ -41,7 +41,9 @@ class PlanRow:
 
     def describe(self) -> str:
         if self.kind == "hole":
+            assert self.grid_mm is not None  # a hole has its grid
             return f"hole ({self.grid_mm[0]:g}, {self.grid_mm[1]:g}) mm of template {self.template} on {self.surface}"
+        assert self.target_mm is not None  # a point or a contact has its target
         x, y, z = self.target_mm
         return (f"contact on {self.surface} below ({x:.1f}, {y:.1f}, {z:.1f})" if self.kind == "contact"
                 else f"pose at ({x:.1f}, {y:.1f}, {z:.1f})")
@@ -52,7 +54,8 @@ def read_plan_rows(path: str | Path) -> list[PlanRow]:
     header, lines = csv_rows(path)
     known = {"x_mm", "y_mm", "z_mm", "base_deg", "left_deg", "right_deg", "surface", "grid_x_mm", "grid_y_mm",
              "template"}
-    if not ({"x_mm", "y_mm", "z_mm"} <= set(header) or {"surface", "grid_x_mm", "grid_y_mm", "template"} <= set(header)):
+    if not ({"x_mm", "y_mm", "z_mm"} <= set(header)
+            or {"surface", "grid_x_mm", "grid_y_mm", "template"} <= set(header)):
         raise CalibrationError(f"{path}: no plan columns; expected x_mm,y_mm,z_mm (and surface for contacts) or "
                                f"surface,grid_x_mm,grid_y_mm,template (found {','.join(header)})")
     unknown = [c for c in header if c not in known]
@@ -127,7 +130,8 @@ def settled_reading(angles: np.ndarray, points: np.ndarray, since_s: float, now_
     return Reading(held, p[:, 1:].mean(axis=0))
 
 
-def still_angles(angles: np.ndarray, since_s: float, now_s: float, settling: Settling = Settling()) -> np.ndarray | None:
+def still_angles(angles: np.ndarray, since_s: float, now_s: float,
+                 settling: Settling = Settling()) -> np.ndarray | None:
     """The mean angles over the last ``window_s`` if the arm stood still through it (rows (t, B, L, R)
     received since ``since_s``), else None."""
     start = now_s - settling.window_s

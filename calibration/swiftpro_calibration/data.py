@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,6 +114,7 @@ class PoseData:
             row = list(self.angles_deg[i]) + (list(self.points_mm[i]) if self.points_mm is not None else [])
             cells = [number(v) for v in row]
             if setups:
+                assert self.surface is not None  # has_setups
                 grid = self.grid_mm[i] if self.grid_mm is not None else (np.nan, np.nan)
                 cells += [self.surface[i], number(grid[0]), number(grid[1]),
                           self.template[i] if self.template is not None else ""]
@@ -120,7 +122,7 @@ class PoseData:
         return out.getvalue()
 
 
-def _pick(header: list[str], options: dict[str, tuple[str, ...]], what: str, source: str) -> tuple[str, list[int]]:
+def _pick(header: list[str], options: Mapping[str, tuple[str, ...]], what: str, source: str) -> tuple[str, list[int]]:
     found = [(unit, cols) for unit, cols in options.items() if all(c in header for c in cols)]
     if len(found) > 1:
         raise CalibrationError(f"{source}: {what} are given twice, in {' and '.join(u for u, _ in found)}")
@@ -153,7 +155,7 @@ def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
         raise CalibrationError(f"{source}: grid_x_mm, grid_y_mm and template need a surface column")
     with_points = need_points and (not setups or any(c in header for cols in POINT_COLUMNS.values() for c in cols))
     point_unit, point_index = _pick(header, POINT_COLUMNS, "point", source) if with_points else (None, [])
-    column = {name: header.index(name) if name in header else None for name in SETUP_COLUMNS}
+    column = {name: header.index(name) for name in SETUP_COLUMNS if name in header}
     angles, points, surfaces, grids, templates = [], [], [], [], []
     for number, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
@@ -162,13 +164,13 @@ def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
         angles.append(numbers_in(row, angle_index, where, required=True))
         points.append(numbers_in(row, point_index, where, required=not setups) if with_points else [])
         if setups:
-            text_of = lambda name: row[column[name]].strip() if column[name] is not None else ""  # noqa: E731
-            grid_index = [column[c] for c in ("grid_x_mm", "grid_y_mm") if column[c] is not None]
+            text_of = lambda name: row[column[name]].strip() if name in column else ""  # noqa: E731
+            grid_index = [column[c] for c in ("grid_x_mm", "grid_y_mm") if c in column]
             grid = numbers_in(row, grid_index, where, required=False) if len(grid_index) == 2 else [np.nan, np.nan]
             surfaces.append(text_of("surface"))
             grids.append(grid)
             templates.append(text_of("template"))
-            _check_kind(where, np.isfinite(points[-1]).all() if with_points else False, surfaces[-1],
+            _check_kind(where, bool(np.isfinite(points[-1]).all()) if with_points else False, surfaces[-1],
                         bool(np.isfinite(grid).all()), templates[-1])
     if not angles:
         raise CalibrationError(f"{source} has a header but no poses")

@@ -85,7 +85,7 @@ def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = 
     J^T J, such as the R of its QR factorisation."""
     # J = Q R: R has J's singular values, right singular vectors and column norms, so the
     # decompositions below are of P x P matrices (and column scaling commutes with Q).
-    triangle = np.linalg.qr(jac, mode="r")
+    triangle: np.ndarray = np.linalg.qr(jac, mode="r")  # type: ignore[assignment]  # numpy stubs: QRResult in any mode
     rs, norms = scaled(triangle)
     s_raw = np.linalg.svd(triangle, compute_uv=False)
     _, s, vt = np.linalg.svd(rs)
@@ -109,7 +109,8 @@ def analyze(jac: np.ndarray, names: tuple[str, ...], max_calibrability: float = 
 
 
 def choose_free(normal: np.ndarray, names: tuple[str, ...], candidates: list[str] | None = None,
-                max_calibrability: float = MAX_CALIBRABILITY, first: tuple[str, ...] = ()) -> tuple[list[str], dict[str, str]]:
+                max_calibrability: float = MAX_CALIBRABILITY,
+                first: tuple[str, ...] = ()) -> tuple[list[str], dict[str, str]]:
     """Pick the parameters to identify so that their calibrability stays within ``max_calibrability``;
     the rest are held fixed, each with the reason.
 

@@ -78,6 +78,7 @@ def placement_extent(data: PoseData, tool: np.ndarray) -> str:
 
     def extent(xy: np.ndarray) -> float:
         return float(np.hypot(*(xy.max(axis=0) - xy.min(axis=0))))
+    assert data.grid_mm is not None  # there are holes
     templates = np.array(data.template, dtype=object)
     largest = max(extent(data.grid_mm[holes & (templates == name)]) for name in set(templates[holes]))
     whole = extent(tool[:, :2])
@@ -108,8 +109,9 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
         # (on the simulated arms it was 3x the holes' figure there).
         short = max(heading[whole].min() - heading.min(), heading.max() - heading[whole].max()) > SPAN_MARGIN_DEG \
             or max(radius[whole].min() - radius.min(), radius.max() - radius[whole].max()) > SPAN_MARGIN_MM
-        text += (f"; the tool's horizontal error was measured (holes, points) within headings {heading[whole].min():.0f}.."
-                 f"{heading[whole].max():.0f} deg and radii {radius[whole].min():.0f}..{radius[whole].max():.0f} mm"
+        text += (f"; the tool's horizontal error was measured (holes, points) within headings "
+                 f"{heading[whole].min():.0f}..{heading[whole].max():.0f} deg and radii "
+                 f"{radius[whole].min():.0f}..{radius[whole].max():.0f} mm"
                  + (" only: elsewhere only heights were" if short else ""))
     text += placement_extent(data, tool)
     if validation is None or len(validation.held_out_mm) != len(data):
@@ -125,7 +127,8 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
     parts = [f"on {name} " + rms(surfaces == name) for name in names]
     if data.is_point.any():
         parts.append("tracker points " + rms(data.is_point))
-    edges = np.arange(np.floor(radius.min() / RADIUS_BAND_MM), np.ceil(radius.max() / RADIUS_BAND_MM) + 1) * RADIUS_BAND_MM
+    edges = np.arange(np.floor(radius.min() / RADIUS_BAND_MM),
+                      np.ceil(radius.max() / RADIUS_BAND_MM) + 1) * RADIUS_BAND_MM
     within = [(low, high, (radius >= low) & (radius < high)) for low, high in zip(edges[:-1], edges[1:])]
     bands = [f"{low:.0f}..{high:.0f} mm " + rms(mask) for low, high, mask in within if mask.any()]
     return (text + "\n  held-out error (a contact's height, a hole's distance; poses in brackets) by surface: "

@@ -38,7 +38,8 @@ def plan_poses(count: int, candidates: np.ndarray, geometry: Geometry | None = N
     if count < 1 or count > len(candidates):
         raise CalibrationError(f"cannot choose {count} poses from {len(candidates)} candidates")
     geometry = geometry or Geometry.nominal()
-    jac = vector_loop.solve(geometry, *candidates.T, derivatives=True).d_tool_d_params  # (C, 3, P)
+    base, left, right = candidates.T
+    jac = vector_loop.solve(geometry, base, left, right, derivatives=True).d_tool_d_params  # (C, 3, P)
     flat = jac.reshape(-1, len(NAMES))
     free, _ = choose_free(flat.T @ flat, NAMES)
     columns = [NAMES.index(n) for n in free]
@@ -95,7 +96,7 @@ def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0, s
         grids.append(np.full((int(ok.sum()), 2), np.nan) if grid is None else grid[ok])
         templates.extend([template] * int(ok.sum()))
 
-    blocks = {n: s for n, s in setups.surfaces.items() if s.region_mm is not None}
+    blocks = {n: s.region_mm for n, s in setups.surfaces.items() if s.region_mm is not None}  # their tops
     for name, spec in setups.surfaces.items():
         z = height_of(setups, name)
         if z is None or not contacts:
@@ -105,10 +106,11 @@ def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0, s
             a = np.radians(rng.uniform(-75.0, 75.0, len(r)))
             xy = np.column_stack([r * np.cos(a), r * np.sin(a)])
             for block in blocks.values():
-                xy = xy[~_inside(xy, block.region_mm, -10.0)]
+                xy = xy[~_inside(xy, block, -10.0)]
         else:
             x0, y0, x1, y1 = spec.region_mm
-            xy = np.column_stack([rng.uniform(x0 + 5, x1 - 5, 10 * contacts), rng.uniform(y0 + 5, y1 - 5, 10 * contacts)])
+            xy = np.column_stack([rng.uniform(x0 + 5, x1 - 5, 10 * contacts),
+                                  rng.uniform(y0 + 5, y1 - 5, 10 * contacts)])
         add(np.column_stack([xy, np.full(len(xy), z)]), name, None, "")
     layout = setups.template
     if holes:
@@ -132,7 +134,7 @@ def setup_candidates(setups: Setups, contacts: int, holes: int, seed: int = 0, s
                 radius = np.hypot(xy[:, 0], xy[:, 1])
                 keep = (radius >= TABLE_RADII_MM[0]) & (radius <= TABLE_RADII_MM[1])
                 for block in blocks.values():
-                    keep &= ~_inside(xy, block.region_mm, -10.0)
+                    keep &= ~_inside(xy, block, -10.0)
             add(np.column_stack([xy[keep], np.full(int(keep.sum()), z)]), surface, grid[keep], name)
     if not angles or not sum(len(a) for a in angles):
         raise CalibrationError("the surfaces file places nothing to plan for: give surfaces a z_mm (blocks a "
@@ -210,7 +212,9 @@ def setup_plan_csv(candidates: PoseData, chosen: np.ndarray) -> str:
     """CSV rows as ``swiftpro collect`` runs them (contacts: where their descent starts)."""
     lines = ["x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template"]
     for k in chosen:
+        assert candidates.surface is not None  # setup data: contacts and holes
         if candidates.is_hole[k]:
+            assert candidates.grid_mm is not None and candidates.template is not None
             gx, gy = candidates.grid_mm[k]
             lines.append(f",,,{candidates.surface[k]},{gx:g},{gy:g},{candidates.template[k]}")
         else:
@@ -247,8 +251,9 @@ def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
                       batch: int = NEXT_BATCH) -> tuple[float, list[NextStep]]:
     """Which measurement adds most next: the predicted tool-position uncertainty (1 sigma, up to a
     rigid motion of the whole, over candidates spread over the volume the setups cover) with the
-    ``known`` contacts and holes (planned or recorded), and after adding to them the ``batch`` best of each kind (contacts on one surface, holes of one placement), best first.
-    First order, at nominal, with the fit's prior."""
+    ``known`` contacts and holes (planned or recorded), and after adding to them the ``batch`` best
+    of each kind (contacts on one surface, holes of one placement), best first. First order, at
+    nominal, with the fit's prior."""
     require_setup_data(known)
     # Placements the layout gives no height cannot be planned for: ranked without them.
     candidates = known.joined(setup_candidates(setups, 3 * batch, 1, seed, strict=False))
@@ -271,6 +276,7 @@ def next_measurements(setups: Setups, known: PoseData, seed: int = 0,
 
     now = start + information_of(blocks[:len(known)])
     kinds: dict[str, list[int]] = {}  # the candidates after the known poses, by kind
+    assert candidates.surface is not None and candidates.template is not None  # joined() fills both
     for k in range(len(known), len(candidates)):
         if candidates.is_hole[k]:
             what = f"holes of {candidates.template[k]} (on {candidates.surface[k]})"

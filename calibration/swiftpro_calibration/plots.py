@@ -41,7 +41,7 @@ def residual_plot(result: FitResult, path: Path) -> Path:
 
 def line_styles(count: int) -> list[dict]:
     """``count`` distinct (colour, line style, marker) combinations: ten colours alone repeat."""
-    colours = plt.get_cmap("tab20").colors
+    colours = plt.get_cmap("tab20").colors  # type: ignore[attr-defined]  # tab20 is a ListedColormap (stub: Colormap)
     dashes = ["-", "--", ":", "-."]
     markers = [".", "x", "+", "^"]
     return [{"color": colours[k % len(colours)], "linestyle": dashes[(k // len(colours)) % len(dashes)],

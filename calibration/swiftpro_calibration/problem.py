@@ -12,6 +12,7 @@ import contextlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+from typing import Literal, cast, overload
 
 import numpy as np
 from threadpoolctl import ThreadpoolController
@@ -100,6 +101,11 @@ def kabsch(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return rotation, ct - rotation @ cs
 
 
+def _r_factor(matrix: np.ndarray) -> np.ndarray:
+    """R of matrix = Q R."""
+    return np.linalg.qr(matrix, mode="r")  # type: ignore[return-value]  # numpy stubs: QRResult in any mode
+
+
 @dataclass(frozen=True)
 class Estimate:
     """A geometry and the tracker's frame in the robot frame (identity when not identified)."""
@@ -127,8 +133,8 @@ class Jacobian:
         self.prior = prior  # the last block is the prior's rows, not data
 
     def with_prior(self, block: np.ndarray) -> Jacobian:
-        return Jacobian(self.blocks + [block], None if self._normals is None else self._normals + [self.block_normal(block)],
-                        prior=True)
+        return Jacobian(self.blocks + [block],
+                        None if self._normals is None else self._normals + [self.block_normal(block)], prior=True)
 
     @staticmethod
     def block_normal(block: np.ndarray) -> np.ndarray:
@@ -146,14 +152,15 @@ class Jacobian:
         count = len(self.blocks) - (1 if data_only and self.prior else 0)
         if weights is None:
             normals = self._normals or [self.block_normal(block) for block in self.blocks]
-            return sum(normals[:count])
+            return cast(np.ndarray, sum(normals[:count]))  # count >= 1: an array, never sum()'s start 0
         return sum(axis @ (w * axis).T for block, w in list(zip(self.blocks, self._split(weights)))[:count]
                    for axis in block)
 
     def gradient(self, weights: np.ndarray | None, residual: np.ndarray) -> np.ndarray:
         """J^T W r for residuals (N, 3), W the per-pose weights (1 when None)."""
         if weights is None:
-            return sum(axis @ r for block, res in zip(self.blocks, self._split(residual)) for axis, r in zip(block, res.T))
+            return sum(axis @ r for block, res in zip(self.blocks, self._split(residual))
+                       for axis, r in zip(block, res.T))
         return sum(axis @ (w * r) for block, w, res in zip(self.blocks, self._split(weights), self._split(residual))
                    for axis, r in zip(block, res.T))
 
@@ -164,9 +171,9 @@ class Jacobian:
         rows only (what the data see), unless ``with_prior`` (the problem the fit solves)."""
         blocks = self.blocks[:-1] if self.prior and not with_prior else self.blocks
         axes = [axis for block in blocks for axis in block]
-        factors = list(_POOL.map(lambda axis: np.linalg.qr(axis.T, mode="r"), axes)) if len(axes) > 3 else \
-            [np.linalg.qr(axis.T, mode="r") for axis in axes]
-        return factors[0] if len(factors) == 1 else np.linalg.qr(np.vstack(factors), mode="r")
+        factors = list(_POOL.map(lambda axis: _r_factor(axis.T), axes)) if len(axes) > 3 else \
+            [_r_factor(axis.T) for axis in axes]
+        return factors[0] if len(factors) == 1 else _r_factor(np.vstack(factors))
 
     def per_pose(self) -> np.ndarray:
         """(N, 3, n_unknowns), the data's rows (not the prior's)."""
@@ -228,6 +235,16 @@ class Problem:
         parts.append(np.array([estimate.setup[n] for n in self.setup_names]))
         return np.concatenate(parts)
 
+    @overload
+    def predict(self, estimate: Estimate, data: PoseData | None = None,
+                derivatives: Literal[False] = False) -> tuple[np.ndarray, None]: ...
+    @overload
+    def predict(self, estimate: Estimate, data: PoseData | None = None, *,
+                derivatives: Literal[True]) -> tuple[np.ndarray, Jacobian]: ...
+    @overload
+    def predict(self, estimate: Estimate, data: PoseData | None = None,
+                derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]: ...
+
     def predict(self, estimate: Estimate, data: PoseData | None = None,
                 derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         """Each pose's prediction: its tracker point; for a contact or a hole, its residual."""
@@ -237,10 +254,10 @@ class Problem:
 
     def _predict_with_setups(self, estimate: Estimate, derivatives: bool) -> tuple[np.ndarray, Jacobian | None]:
         """Setup data are hundreds of poses, not millions: one block, assembled from the model frame."""
+        assert self.setup is not None  # predict() comes here only with setups
         robot, model_block = self._predict(estimate, self.data, derivatives, model_frame=True)
         n_model = len(NAMES) + len(self.correction_names)
         out = np.zeros_like(robot)
-        block = np.zeros((3, len(self.names), len(robot))) if derivatives else None
         points = self.data.is_point
         rt = estimate.tracker_rotation.T
         out[points] = (robot[points] - estimate.tracker_translation_mm) @ rt.T
@@ -249,6 +266,8 @@ class Problem:
         out[rows] = residual
         if not derivatives:
             return out, None
+        assert model_block is not None  # asked for with the derivatives
+        block = np.zeros((3, len(self.names), len(robot)))
         block[:, :n_model, points] = np.tensordot(rt, model_block[:, :, points], axes=(1, 0))
         if self.identify_tracker:
             block[:, n_model:n_model + 3, points] = -rt[:, :, None]
@@ -257,6 +276,13 @@ class Problem:
         first = len(self.names) - len(self.setup_names)
         block[:, first:, rows] = self.setup.d_unknowns(robot[rows], estimate.setup).transpose(1, 2, 0)
         return out, Jacobian([block], [Jacobian.block_normal(block)])
+
+    @overload
+    def _predict(self, estimate: Estimate, data: PoseData, derivatives: bool,
+                 model_frame: Literal[False] = False) -> tuple[np.ndarray, Jacobian | None]: ...
+    @overload
+    def _predict(self, estimate: Estimate, data: PoseData, derivatives: bool,
+                 model_frame: Literal[True]) -> tuple[np.ndarray, np.ndarray | None]: ...
 
     def _predict(self, estimate: Estimate, data: PoseData, derivatives: bool,
                  model_frame: bool = False) -> tuple[np.ndarray, Jacobian | np.ndarray | None]:
@@ -279,15 +305,18 @@ class Problem:
             readings = angles[start:start + size]
             joints = corrections.joints(readings) if corrections.any else readings
             try:
-                solution = vector_loop.solve(estimate.geometry, *joints.T, derivatives=derivatives)
+                base, left, right = joints.T
+                solution = vector_loop.solve(estimate.geometry, base, left, right, derivatives=derivatives)
             except LoopClosureError as error:
                 pose = start + error.poses[0]
-                raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): {error}") from None
+                raise CalibrationError(f"the model cannot close for pose {pose} (data row {pose + 2}): "
+                                       f"{error}") from None
             robot = solution.tool @ tilt.T if corrections.tilted else solution.tool
             points = robot if model_frame else (robot - estimate.tracker_translation_mm) @ rt.T
             if not derivatives:
                 return points, None, None
             d_rigid = solution.d_tool_by_axis
+            assert d_rigid is not None  # solved with derivatives
             if n_corr:
                 block = np.empty((3, n_params + n_corr, len(points)))
                 block[:, :n_params] = d_rigid[:, :n_params]
@@ -324,7 +353,14 @@ class Problem:
         points = np.concatenate([p[0] for p in parts]) if len(parts) > 1 else parts[0][0]
         if model_frame:
             return points, np.concatenate([p[1] for p in parts], axis=2) if derivatives else None
-        return points, Jacobian([p[1] for p in parts], [p[2] for p in parts]) if derivatives else None
+        # With derivatives every block and its normal are there.
+        return points, Jacobian(cast(list[np.ndarray], [p[1] for p in parts]),
+                                cast(list[np.ndarray], [p[2] for p in parts])) if derivatives else None
+
+    @overload
+    def residuals(self, estimate: Estimate, derivatives: Literal[False] = False) -> tuple[np.ndarray, None]: ...
+    @overload
+    def residuals(self, estimate: Estimate, derivatives: Literal[True]) -> tuple[np.ndarray, Jacobian]: ...
 
     def residuals(self, estimate: Estimate, derivatives: bool = False) -> tuple[np.ndarray, Jacobian | None]:
         """(N, 3) residuals and, when asked, their Jacobian."""
@@ -371,9 +407,12 @@ class Problem:
         if self.setup is not None or self.identify_tracker:
             robot, _ = self._predict(Estimate(geometry, corrections=corrections), self.data, False, model_frame=True)
         if self.setup is not None:  # the surfaces and placements that best fit this model
+            assert robot is not None  # predicted above
             setup = self.setup.initial_values(robot[self.setup_rows()])
         if not self.identify_tracker:
             return Estimate(geometry, corrections=corrections, setup=setup)
+        # The tracker frame needs measured points (refused in __init__ otherwise).
+        assert robot is not None and self.data.points_mm is not None
         points = self.data.is_point
         rotation, translation = kabsch(self.data.points_mm[points], robot[points])
         return Estimate(geometry, rotation, translation, corrections, setup)

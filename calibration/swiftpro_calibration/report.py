@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -23,7 +24,8 @@ from swiftpro_ros.kinematics.geometry import NAMES
 def validation_fields(validation: Validation) -> dict:
     """What the calibration file keeps of a validation: not the per-pose errors, nor a 3D figure
     that no pose measured, nor the error of extrapolations there were none of."""
-    skipped = {"held_out_mm"} | ({"tool_point_rms_mm", "tool_point_se_mm"} if not validation.tool_point_poses else set()) \
+    skipped = {"held_out_mm"} \
+        | ({"tool_point_rms_mm", "tool_point_se_mm"} if not validation.tool_point_poses else set()) \
         | ({"extrapolated_rms_mm"} if not validation.extrapolated_share else set())
     return {k: v for k, v in validation.__dict__.items() if k not in skipped}
 
@@ -61,6 +63,7 @@ def report_lines(result: FitResult, validation: Validation | None = None,
         lines.append("what these surfaces and templates cannot see (no external frame), and what would show it:")
         lines += unseen
     lines.append("")
+    assert result.start is not None and result.final is not None  # a fit with its analyses (FitOptions.analyse)
     lines.append("identifiability at the start (nominal geometry, every parameter):")
     lines += ["  " + line for line in result.start.lines()]
     lines.append("identifiability of the estimate at the solution (the data with the prior):")
@@ -110,11 +113,11 @@ def refusal(result: FitResult, mode: Mode = Mode.NORMAL) -> str:
     noise, or its geometry out of the arm's tolerances (or its loops unable to close where the
     firmware lets it go): the driver could not use it."""
     if not result.rms_after_mm <= MAX_RESIDUAL_RMS_MM:
-        return (f"the fit cannot be this arm, nothing written: it leaves an RMS residual of {result.rms_after_mm:.3g} mm "
-                f"(before the fit {result.rms_before_mm:.3g} mm), beyond any measuring setup's noise (at most "
-                f"{MAX_RESIDUAL_RMS_MM:g} mm); are the data's units right (degrees, mm), its columns in their order, the "
-                "tracker's points in the robot's frame (else --tracker-frame), and each row's angles and point from "
-                "the same pose?")
+        return (f"the fit cannot be this arm, nothing written: it leaves an RMS residual of "
+                f"{result.rms_after_mm:.3g} mm (before the fit {result.rms_before_mm:.3g} mm), beyond any measuring "
+                f"setup's noise (at most {MAX_RESIDUAL_RMS_MM:g} mm); are the data's units right (degrees, mm), its "
+                "columns in their order, the tracker's points in the robot's frame (else --tracker-frame), and each "
+                "row's angles and point from the same pose?")
     found = plausibility.problems(result.estimate.geometry, mode, result.estimate.corrections)
     if not found:
         return ""
@@ -134,7 +137,8 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
     """The calibrated geometry in the driver's geometry format, with the fit's statistics beside it;
     refused (``CalibrationError``, nothing written) when it cannot be this arm."""
     check_plausible(result, mode)
-    document = {
+    assert result.final is not None  # a fit with its analyses (FitOptions.analyse)
+    document: dict[str, Any] = {
         "mode": int(mode),
         "geometry": result.estimate.geometry.as_dict(),
         # The non-geometric terms the model has (kinematics/corrections.py); the driver applies them.

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -47,9 +48,9 @@ class Surface:
     region_mm: tuple[float, float, float, float] | None = None  # x0, y0, x1, y1 of its top (a block)
 
 
-def _hole_count(value: object) -> tuple[int, int]:
+def _hole_count(value: Any) -> tuple[int, int]:
     """[nx, ny]: two whole numbers of at least one hole (``ValueError`` otherwise)."""
-    nx, ny = (int(v) for v in value)  # type: ignore[union-attr]
+    nx, ny = (int(v) for v in value)
     if nx < 1 or ny < 1:
         raise ValueError("no holes")
     return nx, ny
@@ -123,10 +124,12 @@ class Setups:
             surfaces[str(name)] = Surface(None if spec.get("above") is None else str(spec["above"]),
                                           None if height is None else float(height),
                                           None if spec.get("z_mm") is None else float(spec["z_mm"]),
-                                          None if region is None else tuple(float(v) for v in region))
+                                          None if region is None else
+                                          (float(region[0]), float(region[1]), float(region[2]), float(region[3])))
         template = document.get("template") or {}
         if set(template) - {"seat_mm", "pitch_mm", "holes", "placements"}:
-            raise CalibrationError(f"{source}: template: expected seat_mm, and for planning pitch_mm, holes, placements")
+            raise CalibrationError(f"{source}: template: expected seat_mm, and for planning pitch_mm, holes, "
+                                   "placements")
         seat = template.get("seat_mm")
         try:
             specs = dict(template.get("placements") or {})
@@ -162,8 +165,9 @@ class Setups:
         """The setup's unknowns that ``data`` brings, in a fixed order."""
         if not data.has_setups:
             return ()
-        used = sorted({s for s in data.surface if s})
+        used = sorted({s for s in data.surface or () if s})
         chain = []
+        name: str | None  # a used surface, then the one it stands on, and so down
         for name in used:  # every surface a used one stands on
             while name is not None and name not in chain:
                 chain.append(name)
@@ -210,8 +214,8 @@ class Setups:
 
 # What setups without an external frame cannot see, and what would show it.
 UNSEEN = {
-    "base_offset_deg": "the base's zero turn: a template placed where nobody measured turns with it; seat the "
-                       "tip in holes at known angles about the base (a template fixed to the base plate), or use a tracker",
+    "base_offset_deg": "the base's zero turn: a template placed where nobody measured turns with it; seat the tip "
+                       "in holes at known angles about the base (a template fixed to the base plate), or use a tracker",
     "shoulder_height_mm": "the model's height: surfaces fitted with the arm move with it; touch a surface of known "
                           "height above the base's zero (the base plate's top) or use a tracker",
     "tool_down_mm": "the tool's drop trades with the heights; as shoulder_height_mm",
@@ -247,7 +251,7 @@ class SetupModel:
             if placed.setdefault(template_name, surface_name) != surface_name:
                 raise CalibrationError(f"template placement {template_name} lies on {placed[template_name]} and on "
                                        f"{surface_name}: a placement is on one surface (moved, it is a new one)")
-        self.grid = data.grid_mm[self.holes] if len(self.holes) else np.zeros((0, 2))
+        self.grid = data.grid_mm[self.holes] if data.grid_mm is not None and len(self.holes) else np.zeros((0, 2))
 
     def residuals(self, tool: np.ndarray, values: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
         """For the setup poses' tool points (contacts then holes, (M, 3), model frame): residuals (M, 3)
@@ -261,7 +265,8 @@ class SetupModel:
             out[rows, 2] = p[:, 2] - height - p[:, :2] @ slopes
             d_tool[rows, 2] = [-slopes[0], -slopes[1], 1.0]
         for (surface, template), rows in self.hole_groups.items():
-            out[n_contacts + rows] = tool[n_contacts + rows] - self.setups.hole(surface, template, self.grid[rows], values)
+            holes = self.setups.hole(surface, template, self.grid[rows], values)
+            out[n_contacts + rows] = tool[n_contacts + rows] - holes
             d_tool[n_contacts + rows] = np.eye(3)
         return out, d_tool
 
@@ -297,10 +302,10 @@ class SetupModel:
         # Holes only for a plane no contact touched: they sit a seat above it, contacts a spring's travel below.
         for groups in ([(name, contacts[rows]) for name, rows in self.contact_groups.items()],
                        [(surface, holes[rows]) for (surface, _), rows in self.hole_groups.items()]):
-            seen = set(by_root)
+            roots_seen = set(by_root)
             for name, points in groups:
                 down = self._known_height_above_root(name)
-                if down is not None and self.setups.root(name) not in seen:
+                if down is not None and self.setups.root(name) not in roots_seen:
                     by_root.setdefault(self.setups.root(name), []).append(points - [0.0, 0.0, down])
         for root, parts in by_root.items():
             points = np.vstack(parts)
@@ -312,7 +317,8 @@ class SetupModel:
             else:
                 h, a, b = float(points[:, 2].mean()), 0.0, 0.0
             values[f"{root}_height_mm"] = float(h)
-            values[f"{root}_slope_x_deg"], values[f"{root}_slope_y_deg"] = float(np.arctan(a) / DEG), float(np.arctan(b) / DEG)
+            values[f"{root}_slope_x_deg"] = float(np.arctan(a) / DEG)
+            values[f"{root}_slope_y_deg"] = float(np.arctan(b) / DEG)
         for name, rows in self.contact_groups.items():  # a fitted height above another: the mean gap
             key = f"{name}_height_mm"
             if self.setups.surface(name).on is not None and key in values:
@@ -330,7 +336,8 @@ class SetupModel:
                 gc, sc, yaw = grid[0], seen[0], 0.0
             turn = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
             origin = sc - turn @ gc
-            values[f"template_{template}_x_mm"], values[f"template_{template}_y_mm"] = float(origin[0]), float(origin[1])
+            values[f"template_{template}_x_mm"] = float(origin[0])
+            values[f"template_{template}_y_mm"] = float(origin[1])
             values[f"template_{template}_yaw_deg"] = yaw / DEG
         if SEAT in values and len(self.holes):
             values[SEAT] = 0.0

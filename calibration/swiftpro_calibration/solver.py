@@ -110,7 +110,8 @@ class _Run:
 
     def move_to(self, point: _Point, jac: Jacobian, problem: Problem) -> None:
         """Take ``point`` (its Jacobian ``jac``) as the estimate, and record it."""
-        self.estimate, self.residual, self.weights, self.cost = point.estimate, point.residual, point.weights, point.cost
+        self.estimate, self.residual = point.estimate, point.residual
+        self.weights, self.cost = point.weights, point.cost
         self.jac, self.normal = jac, jac.normal(point.weights)
         self.history.append(problem.vector(point.estimate))
         self.costs.append(point.cost)
@@ -343,4 +344,5 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
         residual_norms_before=before, residual_norms_after=after, iterations=run.iterations,
         converged=run.converged, history=run.history, cost_history=run.costs, start=start_analysis,
         final=_final_analysis(run, free, columns, options) if options.analyse else None, outliers=outliers,
-        weights=None if run.weights is None else run.weights[:problem.n_poses], seconds=time.perf_counter() - began, covariance=covariance, terms=problem.terms)
+        weights=None if run.weights is None else run.weights[:problem.n_poses],
+        seconds=time.perf_counter() - began, covariance=covariance, terms=problem.terms)

@@ -137,7 +137,8 @@ def select_terms(data: PoseData, options: FitOptions, candidates: tuple[str, ...
     """Choose the terms (see the module); returns the choice and the full fit it was judged from."""
     say = progress or (lambda _line: None)
     candidates = candidate_terms(options, data) if candidates is None else candidates
-    unknowns = len(Problem(data, options.identify_tracker, candidates, options.setups, options.prior).names) - len(options.fixed)
+    unknowns = (len(Problem(data, options.identify_tracker, candidates, options.setups, options.prior).names)
+                - len(options.fixed))
     if data.measurements < 2 * unknowns:  # judging terms needs room beyond fitting them
         return _geometry_alone(data, options, candidates, progress,
                                f"{len(data)} poses are too few to judge non-geometric terms (at least "

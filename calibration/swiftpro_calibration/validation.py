@@ -100,7 +100,8 @@ class Validation:
         return text
 
 
-def held_out_errors(result: FitResult, train: PoseData, test: PoseData, options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+def held_out_errors(result: FitResult, train: PoseData, test: PoseData,
+                    options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
     """Per-pose error norms on ``test``: the nominal model (tracker frame, surfaces and placements fitted
     to it on ``train``) and the calibrated one. A contact's error is its height off its surface."""
     nominal = Problem(train, options.identify_tracker, setups=options.setups, prior=options.prior).initial_estimate()
@@ -132,7 +133,8 @@ def cross_validate(data: PoseData, options: FitOptions, folds: int | None = None
     before = np.empty(len(data))
     squares, counted = np.zeros(len(data)), np.zeros(len(data))  # of predictions in their fold's sampled region
     beyond: list[np.ndarray] = []  # squared errors of the predictions beyond it
-    fold_options = replace(options, analyse=False) if free is None else replace(options, free=tuple(free), analyse=False)
+    fold_options = replace(options, analyse=False) if free is None \
+        else replace(options, free=tuple(free), analyse=False)
     unconverged = 0
     rng = np.random.default_rng(seed)
     for _ in range(repeats):

@@ -44,7 +44,8 @@ def test_poses_from_one_corner_leave_the_rest_of_the_workspace_extrapolated():
     assert accuracy.outside.mean() > 0.4
     assert np.median(accuracy.workspace_mm[accuracy.outside]) > np.median(accuracy.workspace_mm[~accuracy.outside])
     text = "\n".join(accuracy.lines())
-    assert f"farther than {EXTRAPOLATION_DEG:g} deg" in text and f"beyond the recorded span, {accuracy.region.span()}" in text
+    assert f"farther than {EXTRAPOLATION_DEG:g} deg" in text
+    assert f"beyond the recorded span, {accuracy.region.span()}" in text
     # the region's own test of each workspace pose
     assert np.array_equal(accuracy.outside, ~accuracy.region.contains(accuracy.workspace_poses))
 

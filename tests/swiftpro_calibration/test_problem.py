@@ -39,12 +39,14 @@ def test_jacobian_blocks_give_the_dense_normal_matrix_gradient_and_r_factor(many
     problem = Problem(many_poses, prior=False)  # the data's blocks alone
     residual, jac = problem.residuals(Estimate(truth), derivatives=True)
     assert len(jac.blocks) == 4  # 5000 poses in blocks of 1250
-    dense = vector_loop.solve(truth, *many_poses.angles_deg.T, derivatives=True).d_tool_d_params.reshape(-1, jac.n_unknowns)
+    dense = vector_loop.solve(truth, *many_poses.angles_deg.T,
+                              derivatives=True).d_tool_d_params.reshape(-1, jac.n_unknowns)
     weights = np.random.default_rng(1).uniform(0.5, 1.5, len(many_poses))
     row_weights = np.repeat(weights, 3)
     assert np.allclose(jac.normal(), dense.T @ dense, rtol=1e-12, atol=1e-9)
     assert np.allclose(jac.normal(weights), dense.T @ (row_weights[:, None] * dense), rtol=1e-12, atol=1e-9)
-    assert np.allclose(jac.gradient(weights, residual), dense.T @ (row_weights * residual.ravel()), rtol=1e-10, atol=1e-9)
+    assert np.allclose(jac.gradient(weights, residual), dense.T @ (row_weights * residual.ravel()),
+                       rtol=1e-10, atol=1e-9)
     r = jac.triangle()
     assert np.allclose(r.T @ r, dense.T @ dense, rtol=1e-10, atol=1e-7)
     assert np.allclose(jac.per_pose().reshape(-1, jac.n_unknowns), dense)

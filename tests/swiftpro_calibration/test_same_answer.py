@@ -54,7 +54,8 @@ def shuffled(data: PoseData, seed: int) -> PoseData:
 
 def rounded(data: PoseData, seed: int) -> PoseData:
     rng = np.random.default_rng(seed)
-    points = None if data.points_mm is None else data.points_mm * (1 + 1e-12 * rng.standard_normal(data.points_mm.shape))
+    points = None if data.points_mm is None \
+        else data.points_mm * (1 + 1e-12 * rng.standard_normal(data.points_mm.shape))
     angles = data.angles_deg * (1 + 1e-12 * rng.standard_normal(data.angles_deg.shape))
     return PoseData(angles, points, data.surface, data.grid_mm, data.template)
 

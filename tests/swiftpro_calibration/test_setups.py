@@ -127,7 +127,8 @@ def test_without_the_prior_contacts_alone_fit_a_mechanism_far_from_any_real_arm(
     loose = fit(contacts, FitOptions(setups=SETUPS, prior=False))
     held = fit(contacts, FitOptions(setups=SETUPS))
     nominal = Geometry.nominal().values
-    assert np.abs(loose.estimate.geometry.values - nominal).max() > 2 * np.abs(held.estimate.geometry.values - nominal).max()
+    assert np.abs(loose.estimate.geometry.values - nominal).max() \
+        > 2 * np.abs(held.estimate.geometry.values - nominal).max()
 
 
 def test_the_command_line_fits_contacts_and_holes_with_a_surfaces_file(tmp_path, data):
@@ -139,9 +140,10 @@ def test_the_command_line_fits_contacts_and_holes_with_a_surfaces_file(tmp_path,
 
     (tmp_path / "visits.csv").write_text(data.to_csv())
     (tmp_path / "surfaces.yaml").write_text("surfaces:\n  table: {}\n  block: {above: table, height_mm: 25.0}\n")
-    result = subprocess.run([str(Path(sys.executable).parent / "swiftpro_calibrate"), "fit", str(tmp_path / "visits.csv"),
-                             "--surfaces", str(tmp_path / "surfaces.yaml"), "--out", str(tmp_path / "cal.yaml"),
-                             "--quiet"], capture_output=True, text=True, timeout=120)
+    result = subprocess.run([str(Path(sys.executable).parent / "swiftpro_calibrate"), "fit",
+                             str(tmp_path / "visits.csv"), "--surfaces", str(tmp_path / "surfaces.yaml"),
+                             "--out", str(tmp_path / "cal.yaml"), "--quiet"],
+                            capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert "held-out (10-fold" in result.stdout and "cannot see" in result.stdout
     assert "up to a rigid motion of the whole" in result.stdout  # no frame: the tool relative to the table
@@ -188,7 +190,8 @@ def test_a_tracker_free_plan_has_the_contacts_and_holes_asked_for_and_beats_rand
     candidates = setup_candidates(LAYOUT, 30, 20, seed=1)
     blocks = weighed_blocks(LAYOUT, candidates)
     contacts, holes = np.flatnonzero(~candidates.is_hole), np.flatnonzero(candidates.is_hole)
-    chosen = np.concatenate([contacts[greedy_d_optimal(blocks[contacts], 30)], holes[greedy_d_optimal(blocks[holes], 20)]])
+    chosen = np.concatenate([contacts[greedy_d_optimal(blocks[contacts], 30)],
+                             holes[greedy_d_optimal(blocks[holes], 20)]])
     rng = np.random.default_rng(0)
     randoms = [np.concatenate([rng.choice(contacts, 30, replace=False), rng.choice(holes, 20, replace=False)])
                for _ in range(10)]
@@ -429,7 +432,8 @@ def test_the_verdict_of_contact_and_hole_data_gives_the_holes_3d_error_apart(tmp
     done = calibrate(data, FitOptions(setups=SETUPS), tmp_path / "cal.yaml", folds=5)
     validation, holes = done.validation, data.is_hole
     held = np.array(validation.held_out_mm)
-    assert validation.tool_point_poses == (holes & np.isfinite(held)).sum() > 0 and validation.contacts == data.is_contact.sum() > 0
+    assert validation.tool_point_poses == (holes & np.isfinite(held)).sum() > 0
+    assert validation.contacts == data.is_contact.sum() > 0
     assert validation.tool_point_rms_mm == pytest.approx(np.sqrt(np.nanmean(held[holes] ** 2)))
     # a contact's error is one coordinate, a hole's three: the 3D figure is not the mixed one
     assert validation.tool_point_rms_mm > validation.rms_after_mm

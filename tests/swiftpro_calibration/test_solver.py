@@ -118,7 +118,8 @@ def test_robust_loss_lists_the_outlier_poses(poses):
     assert len(result.outliers) <= 6
     plain = fit(PoseData(poses.angles_deg, points))
     clean = np.setdiff1d(np.arange(len(points)), bad)
-    assert np.sqrt(np.mean(result.residual_norms_after[clean] ** 2)) < np.sqrt(np.mean(plain.residual_norms_after[clean] ** 2))
+    assert np.sqrt(np.mean(result.residual_norms_after[clean] ** 2)) \
+        < np.sqrt(np.mean(plain.residual_norms_after[clean] ** 2))
 
 
 def test_tracker_frame_is_identified_with_the_geometry(truth):
@@ -150,7 +151,8 @@ def test_chord_corrections_reach_the_minimum_in_a_few_jacobians(poses, result, m
     for arm_seed in (7, 3, 42):
         for pose_seed in (11, 12, 13):
             angles = candidate_poses(400, seed=pose_seed)
-            sets.append(PoseData(angles, measured_points(perturbed_geometry(arm_seed, scale=3.0), angles, 0.02, seed=5)))
+            arm = perturbed_geometry(arm_seed, scale=3.0)
+            sets.append(PoseData(angles, measured_points(arm, angles, 0.02, seed=5)))
     corrected = [fit(data).iterations for data in sets]
     monkeypatch.setattr(solver, "MAX_CORRECTIONS", 0)
     plain = [fit(data).iterations for data in sets]
