@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -106,7 +107,7 @@ def path_around_min_radius(start: np.ndarray, target: np.ndarray, mode: firmware
         points[-1] = target
         chain = [start] + points
         if all(not crosses_min_radius(a, b, mode) for a, b in zip(chain, chain[1:])) and \
-                all(int(firmware.reach(*p, mode)) == firmware.Reach.OK for p in points):
+                all(int(firmware.reach(p[0], p[1], p[2], mode)) == firmware.Reach.OK for p in points):
             return points
     return [target]  # no arc found: let the firmware say E26
 
@@ -256,7 +257,7 @@ class SwiftproDriver:
     def on_state(self, callback: Callable[[ArmState], None]) -> None:
         self._state_callbacks.append(callback)
 
-    def _update(self, **changes: object) -> ArmState:
+    def _update(self, **changes: Any) -> ArmState:  # ArmState's fields, each of its own type
         with self._lock:
             self._state = replace(self._state, **changes)
             state = self._state
@@ -277,8 +278,8 @@ class SwiftproDriver:
     def wait_ready(self, timeout_s: float = READY_TIMEOUT_S) -> None:
         """Block until the board has started and has its settings; ``CommandError`` if it does not."""
         if not self._ready.wait(timeout_s):
-            raise CommandError("(start-up)", Outcome.FAILED,
-                               f"the arm did not start within {timeout_s:g} s ({self.link.stats.last_error or 'no answer'})")
+            raise CommandError("(start-up)", Outcome.FAILED, f"the arm did not start within {timeout_s:g} s "
+                               f"({self.link.stats.last_error or 'no answer'})")
 
     def _on_report(self, report: Report) -> None:
         if report.kind == ReportKind.BUTTON:
@@ -435,7 +436,8 @@ class SwiftproDriver:
                 for callback in self._target_callbacks:
                     callback(np.array([x, y, z], dtype=float))
                 self._resync()
-                chain, approached = self._plan_path(sent, speed_mm_min, not uncorrected)  # from where the resync left it
+                # from where the resync left it
+                chain, approached = self._plan_path(sent, speed_mm_min, not uncorrected)
                 limit_s = self._time_limit(chain, speed_mm_min, timeout_s, (x, y, z))
             moves = self._send_chain(chain, sent, speed_mm_min, limit_s + REPLY_GRACE_S, approached)
             if not wait:
@@ -466,14 +468,15 @@ class SwiftproDriver:
         limit = timeout_s if timeout_s is not None else min(own, self.move_timeout_s)
         fits = duration <= limit if timeout_s is not None else own <= self.move_timeout_s
         if not fits:
-            available = limit if timeout_s is not None else (self.move_timeout_s - MOVE_TIME_MARGIN_S) / MOVE_TIME_FACTOR
+            available = limit if timeout_s is not None else \
+                (self.move_timeout_s - MOVE_TIME_MARGIN_S) / MOVE_TIME_FACTOR
             length = duration * speed_mm_min / 60.0
             slowest = length / max(available, 1e-3) * 60.0
             which = f"its timeout of {limit:g} s" if timeout_s is not None else \
                 f"the driver's move_timeout of {self.move_timeout_s:g} s (with {MOVE_TIME_MARGIN_S:g} s and " \
                 f"{MOVE_TIME_FACTOR:g}x for the ramps)"
-            raise SpeedError(f"move to ({target[0]:.2f}, {target[1]:.2f}, {target[2]:.2f}) mm at {speed_mm_min:g} mm/min: "
-                             f"its {length:.0f} mm take about {duration:.0f} s, beyond {which}; "
+            raise SpeedError(f"move to ({target[0]:.2f}, {target[1]:.2f}, {target[2]:.2f}) mm at {speed_mm_min:g} "
+                             f"mm/min: its {length:.0f} mm take about {duration:.0f} s, beyond {which}; "
                              f"give it {max(slowest, MIN_SPEED_MM_MIN):.0f} mm/min at least, or a longer timeout")
         return limit
 
@@ -630,7 +633,8 @@ class SwiftproDriver:
             kin, mode = self.model.kinematics, self.model.mode
             distance = float(np.linalg.norm(np.subtract(target, start)))
             chord = float(np.linalg.norm(np.subtract(np.ravel(kin.ik(*target, mode)), np.ravel(kin.ik(*start, mode)))))
-            degrees_per_min = speed_mm_min * chord / distance if distance > 1e-6 and np.isfinite(chord) else speed_mm_min
+            degrees_per_min = speed_mm_min * chord / distance if distance > 1e-6 and np.isfinite(chord) else \
+                speed_mm_min
         else:
             degrees_per_min = firmware.joint_feed(start, target, speed_mm_min, self.model.mode)
         return round(max(degrees_per_min / dialect.degrees_per_feed_unit, 0.01), 2)
@@ -705,7 +709,8 @@ class SwiftproDriver:
             if self._stops == stops:  # after a stop the arm stays where it stopped
                 self._firmware_step(np.array([x, y, z_start]), speed_mm_min, stops)
         point = self.model.tool_point(*angles)
-        return Probed(angles, tuple(float(v) for v in np.ravel(point)), z)
+        px, py, pz = (float(v) for v in np.ravel(point))
+        return Probed(angles, (px, py, pz), z)
 
     def _descend(self, x: float, y: float, z: float, bottom: float, step: float, speed_mm_min: float) -> float | None:
         """Down from z in ``step`` mm moves until the switch closes (the z there) or ``bottom`` (None)."""

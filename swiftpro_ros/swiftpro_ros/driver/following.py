@@ -110,8 +110,7 @@ class Follower:
             previous, self._job = self._job, job
             if previous is not None and not previous.done.is_set():
                 previous.cancelled = True
-            thread, self._thread = self._thread, threading.Thread(target=self._run, args=(job, previous),
-                                                                  daemon=True, name="trajectory")
+            self._thread = threading.Thread(target=self._run, args=(job, previous), daemon=True, name="trajectory")
         self._thread.start()
         return job
 

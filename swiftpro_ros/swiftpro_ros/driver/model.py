@@ -71,8 +71,8 @@ class ArmModel:
     def tool_point(self, base_deg: float, left_deg: float, right_deg: float) -> np.ndarray:
         if self.calibration is None:
             return np.array(self.kinematics.fk(base_deg, left_deg, right_deg, self.mode), dtype=float).ravel()
-        joints = self.joint_angles(base_deg, left_deg, right_deg)
-        return self.corrections.deform(vector_loop.tool_point(self.calibration, *joints,
+        base, left, right = self.joint_angles(base_deg, left_deg, right_deg)
+        return self.corrections.deform(vector_loop.tool_point(self.calibration, base, left, right,
                                                              toggle_slack_mm=vector_loop.TOGGLE_SLACK_MM))[0]
 
     def firmware_target(self, x: float, y: float, z: float,

@@ -148,7 +148,7 @@ def joint_path(model: ArmModel, names: list[str], positions: ArrayLike, velociti
         raise TrajectoryError(f"each of the {len(t)} points needs a finite position for each of {len(names)} joints")
     q = q[:, order]
     qd = None
-    if velocities is not None and len(velocities):
+    if velocities is not None and len(np.asarray(velocities)):
         qd = np.asarray(velocities, dtype=float)
         if qd.shape != q.shape[:1] + (len(names),) or not np.all(np.isfinite(qd)):
             raise TrajectoryError("velocities, when given, need a finite value for every joint of every point")
@@ -165,8 +165,9 @@ def joint_path(model: ArmModel, names: list[str], positions: ArrayLike, velociti
     bad = np.flatnonzero(np.asarray(codes) != firmware.Reach.OK)
     if len(bad):
         k = int(bad[0])
-        raise TrajectoryError(f"at {times[k]:.2f} s the trajectory needs drive angles {np.round(readings[k], 2).tolist()} "
-                              f"deg: {model.kinematics.describe(int(np.atleast_1d(codes)[k]))}")
+        raise TrajectoryError(f"at {times[k]:.2f} s the trajectory needs drive angles "
+                              f"{np.round(readings[k], 2).tolist()} deg: "
+                              f"{model.kinematics.describe(int(np.atleast_1d(codes)[k]))}")
     sent = np.stack(model.kinematics.fk(*readings.T, model.mode), axis=1)
     return _checked(model, TimedPath(times, _tool(model, readings), sent))
 
@@ -206,6 +207,6 @@ def _checked(model: ArmModel, path: TimedPath) -> TimedPath:
     bad = np.flatnonzero(codes != firmware.Reach.OK)
     if len(bad):
         k = int(bad[0])
-        raise TrajectoryError(f"at {path.times[k]:.2f} s the tool would be at {np.round(path.points[k], 1).tolist()} mm: "
-                              f"{model.kinematics.describe(int(codes[k]))}")
+        raise TrajectoryError(f"at {path.times[k]:.2f} s the tool would be at "
+                              f"{np.round(path.points[k], 1).tolist()} mm: {model.kinematics.describe(int(codes[k]))}")
     return path

@@ -196,7 +196,8 @@ def g0_feed(joint_deg: float, cartesian_mm: float, joint_speed_deg_s: float, mod
     more, what whole segments leave), or as near as its length allows."""
     if cartesian_mm <= 1e-9 or joint_deg <= 0.0:
         return float(min(60.0 * joint_speed_deg_s, 60.0 * MAX_FEED_DEG_S))
-    needed_deg = (joint_speed_deg_s**2 - G0_START_SPEED_DEG_S**2) / (2.0 * ACCELERATION_DEG_S2[mode] * G0_LOOKAHEAD_SEGMENTS)
+    needed_deg = (joint_speed_deg_s**2 - G0_START_SPEED_DEG_S**2) / \
+        (2.0 * ACCELERATION_DEG_S2[mode] * G0_LOOKAHEAD_SEGMENTS)
     per_f = G0_SEGMENTS_PER_S * 60.0 * cartesian_mm  # segments = int(per_f / F)
     # the most segments that are long enough to reach the speed and whose F is no slower than it
     segments = int(per_f / (60.0 * joint_speed_deg_s) - 0.5)

@@ -1,6 +1,7 @@
 """Whether a geometry can be this arm: within the mechanism's physical tolerances of nominal, and
-able to close its loops wherever the firmware lets the arm go (to ``vector_loop.TOGGLE_SLACK_MM``). A calibration that is not (radians
-read as degrees, a fit that ran away) is refused before anything uses it."""
+able to close its loops wherever the firmware lets the arm go (to ``vector_loop.TOGGLE_SLACK_MM``).
+A calibration that is not (radians read as degrees, a fit that ran away) is refused before anything
+uses it."""
 from __future__ import annotations
 
 import numpy as np
@@ -56,7 +57,8 @@ def problems(geometry: Geometry, mode: Mode = Mode.NORMAL, corrections: Correcti
         return found
     poses = workspace_poses()
     try:
-        vector_loop.tool_point(geometry, *corrections.joints(poses).T, toggle_slack_mm=toggle_slack_mm)
+        base, left, right = corrections.joints(poses).T
+        vector_loop.tool_point(geometry, base, left, right, toggle_slack_mm=toggle_slack_mm)
     except LoopClosureError as error:
         first = poses[error.poses[0]] if error.poses else poses[0]
         found.append(f"its loops cannot close at {len(error.poses)} of {len(poses)} reachable poses "

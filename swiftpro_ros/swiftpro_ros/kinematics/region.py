@@ -14,6 +14,7 @@ within 25 % of the true error on 96-97 % of 153 arms (sd 9-10 %), on all new pos
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -75,7 +76,7 @@ class SampledRegion:
                 "within_deg_of_a_recorded_pose": EXTRAPOLATION_DEG, "cell_deg": CELL_DEG, "near_runs": runs}
 
     @classmethod
-    def from_dict(cls, values: object) -> SampledRegion:
+    def from_dict(cls, values: Any) -> SampledRegion:  # parsed YAML of any shape: checked below
         """The region ``to_dict`` wrote; ``RegionError`` for anything else."""
         try:
             low = np.array([values["left_deg"][0], values["right_deg"][0]], dtype=float)

@@ -83,7 +83,7 @@ class Dyad:
         return l_a, l_b, l_a * self.from_a, l_b * self.from_b - x_bar
 
 
-def close_dyad(name: str, pivot_a: Complex, pivot_b: Complex, length_a: float, length_b: float,
+def close_dyad(name: str, pivot_a: Complex | complex, pivot_b: Complex, length_a: float, length_b: float,
                toggle_slack_mm: float = 0.0) -> tuple[Complex, Dyad]:
     """The joint X with |X - A| = length_a, |X - B| = length_b, left of the line A -> B, for N poses.
 
@@ -134,11 +134,13 @@ class LoopSolution:
     @property
     def d_tool_d_params(self) -> Array:
         """(N, 3, n_params) view, mm per unit of each parameter."""
+        assert self.d_tool_by_axis is not None, "solved without derivatives"
         return self.d_tool_by_axis[:, :N_PARAMS].transpose(2, 0, 1)
 
     @property
     def d_tool_d_joints(self) -> Array:
         """(N, 3, 3) view, mm per degree of B, L, R."""
+        assert self.d_tool_by_axis is not None, "solved without derivatives"
         return self.d_tool_by_axis[:, N_PARAMS:].transpose(2, 0, 1)
 
     @property

@@ -425,6 +425,7 @@ class LinkMachine:
         if reply.accepted:
             self._finish(command, Outcome.ACKNOWLEDGED, "", reply)
         else:
+            assert reply.error is not None  # parse_reply_line: a reply not accepted always has an E<code>
             self.stats.errors_by_code[reply.error] = self.stats.errors_by_code.get(reply.error, 0) + 1
             self._finish(command, Outcome.REJECTED, f"firmware error {error_in_words(reply.error)}", reply)
 

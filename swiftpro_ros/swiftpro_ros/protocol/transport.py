@@ -271,7 +271,8 @@ class SerialLink:
         if not self.dialect.reads_ahead:
             # 3.x reads nothing while a move waits for planner space: lines written without waiting
             # for replies overflow its 64-byte buffer and are lost (E21 for what is left of them).
-            raise ValueError(f"the {self.dialect.name} firmware loses lines sent without flow control: send them with ids")
+            raise ValueError(f"the {self.dialect.name} firmware loses lines sent without flow control: "
+                             "send them with ids")
         command = PendingCommand(code, make_command(code, None, **params).line(), DEFAULT_TIMEOUT_S, untracked=True)
         return self._submit(command, urgent=False)
 
@@ -307,7 +308,7 @@ class SerialLink:
 
     def request(self, code: str, timeout_s: float = DEFAULT_TIMEOUT_S, **params: float | int | str) -> Reply:
         """Send and wait for the reply; ``CommandError`` if rejected or failed."""
-        reply = self.send(code, timeout_s, **params).wait(timeout_s + 30.0)
+        reply = self.send(code, timeout_s, urgent=False, **params).wait(timeout_s + 30.0)
         if reply is None:  # only a move is ever presumed done, and a move is not asked for its reply
             raise CommandError(code, Outcome.FAILED, "no reply to read")
         return reply
@@ -362,7 +363,7 @@ class SerialLink:
                 self._stop.wait(0.05)
                 continue
             try:
-                chunk = port.read(port.in_waiting or 1)
+                chunk = port.read(port.in_waiting or 1)  # type: ignore[attr-defined]  # pyserial: not on SerialBase
             except (serial.SerialException, OSError, TypeError, AttributeError) as error:
                 if self._serial is port:
                     self._drop_port(f"read failed: {error}")

@@ -72,7 +72,8 @@ class Motion:
         if self.start_xyz is None:
             return self.start_angles + u * (self.end_angles - self.start_angles)
         point = self.start_xyz + u * (self.end_xyz - self.start_xyz)
-        return np.array(firmware.ik(*point, self.tool), dtype=float)
+        assert self.tool is not None  # a straight move is planned with its tool
+        return np.array(firmware.ik(point[0], point[1], point[2], self.tool), dtype=float)
 
     def rest_from(self, t: float) -> tuple[Motion, float]:
         """What is left of a blended motion from ``t`` on (as a motion starting there) and its speed then."""
@@ -216,13 +217,15 @@ class SimulatedArm:
             rest, first_entry = tail[0].rest_from(t)
             tail[0] = rest
         elif tail:
+            assert tail[0].profile is not None  # blended motions enter the queue planned (below)
             first_entry = tail[0].profile.entry
         chain = tail + [motion]
-        entries = entry_speeds([m.block for m in chain], first_entry)
+        blocks = [m.block for m in chain if m.block is not None]
+        assert len(blocks) == len(chain)  # the blended tail and a blended motion: every one has a block
+        entries = entry_speeds(blocks, first_entry)
         start, entry = chain[0].start, first_entry
-        planned = []
-        for m, exit in zip(chain, entries[1:]):
-            b = m.block
+        planned: list[Motion] = []
+        for m, b, exit in zip(chain, blocks, entries[1:]):
             profile = Profile.plan(b.length, entry, b.nominal, exit, b.accel)
             entry = profile.exit
             if planned:

@@ -139,6 +139,7 @@ class EmulatedPort:
     # ---- the board's world ----
     def _power_up(self) -> None:
         board = self.board
+        assert board is not None  # start() opened it
         board.write_eeprom(EEPROM_REFERENCES, np.array([REFERENCE_COUNT] * 3, dtype="<u2").tobytes())
         board.write_eeprom(EEPROM_MODE, bytes([0]))
         board.write_eeprom(EEPROM_HEIGHT, float_bytes(HEIGHT_OFFSET_MM))
@@ -165,12 +166,14 @@ class EmulatedPort:
     def press(self, button: Button, long: bool = False) -> None:
         """A base button pressed for a click or a long press (menu PE7, play PE6; low while pressed)."""
         bit = 7 if button == Button.MENU else 6
+        assert self.board is not None  # pressed while the port runs
         release = self.board.seconds + (BUTTON_LONG_S if long else BUTTON_CLICK_S)
         self._buttons.append(("E", bit, release))
 
     def _exchange(self) -> None:
         """Between two slices: the steps move the body, the body sets the sensors and the inputs."""
         board, arm = self.board, self.arm
+        assert board is not None  # called from start() and the board's loop only
         enabled = board.enabled()
         if not arm.power:
             # The motor drivers have no 12 V: the firmware's steps turn nothing and nothing holds
@@ -201,6 +204,7 @@ class EmulatedPort:
         """The reset line pulled (DTR at a port open): the firmware boots again; the body stays."""
         self.resets += 1
         self._held = b""
+        assert self.board is not None  # the board's loop runs it
         self.board.reset()
         self._motor_zero = self.arm.physical_angles()
         self._steps_at_zero = np.array(self.board.steps(), dtype=float)
@@ -208,6 +212,7 @@ class EmulatedPort:
     # ---- the loop ----
     def _run(self) -> None:
         board = self.board
+        assert board is not None  # start() opened it; stop() closes it after this loop ends
         cycles = int(CHUNK_S * CLOCK_HZ)
         poller = select.poll()
         poller.register(self._master, select.POLLIN)
@@ -246,6 +251,7 @@ class EmulatedPort:
         if not self._connected:
             self._connected = True  # a client opened the port: DTR resets the board
             self._reset()
+        assert self.board is not None  # the board's loop runs it
         if not events or self.board.input_pending > 256:
             return
         try:

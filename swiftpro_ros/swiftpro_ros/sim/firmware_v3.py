@@ -5,13 +5,16 @@ Functions named in comments are the firmware's (``lib/Marlin/Marlin_main.cpp``, 
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Literal
+
 import numpy as np
 
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.protocol.messages import Command
 from swiftpro_ros.sim.arm import Button, move_duration
-from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Handler, Interpreter, Result, constant
+from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, Result, constant
 from swiftpro_ros.sim.planner import Block, jerk_junction_speed
 
 DEVICE_NAME = "SwiftPro"
@@ -227,12 +230,13 @@ class Firmware3(Interpreter):
         """``straight``: G0/G1/G2204 check the path (routine_valid); the polar moves do not. There is
         no power check: without 12 V the move is answered as usual and nothing turns."""
         start = self.planned_xyz()
-        if int(firmware.reach(*target, self.state.tool)) != Reach.OK:
+        x, y, z = (float(v) for v in target)
+        if int(firmware.reach(x, y, z, self.state.tool)) != Reach.OK:
             return "ok E22", "unreachable", None
         if straight and firmware.path_crosses_min_radius(start, target, self.state.tool)[0]:
             return "ok E26", "unreachable", None
-        end_angles = np.array(firmware.ik(*target, self.state.tool), dtype=float)
-        self.state.last_target = tuple(float(v) for v in target)
+        end_angles = np.array(firmware.ik(x, y, z, self.state.tool), dtype=float)
+        self.state.last_target = (x, y, z)
         self._commanded_xyz = np.asarray(target, dtype=float)  # set_current_to_destination
         return "ok", "", self._plan(end_angles, feed, (start, target))
 
@@ -275,7 +279,7 @@ class Firmware3(Interpreter):
         angles[joint] = value
         if int(firmware.joint_reach(*angles)) != Reach.OK:
             return "E22", "", None
-        self._commanded_xyz = np.array(firmware.fk(*angles, self.state.tool), dtype=float)
+        self._commanded_xyz = np.array(firmware.fk(angles[0], angles[1], angles[2], self.state.tool), dtype=float)
         return "ok", "", self._plan(angles, self._feed_of(c))
 
     def _g2203(self, c: Command) -> Result:
@@ -385,17 +389,21 @@ class Firmware3(Interpreter):
         if not self.arm.power:
             return "ok", "", None
         # without S: the wrist's own height (getXYZFromAngleOrigin) + 0.3, so the tool is just below Z 0
-        wrist_z = float(firmware.fk(*self.arm.encoder_angles(), ToolOffset(0.0, 0.0))[2])
+        b, l, r = self.arm.encoder_angles()
+        wrist_z = float(firmware.fk(b, l, r, ToolOffset(0.0, 0.0))[2])
         return self._set_offset(wrist_z + 0.3, "height")
 
     def _m2411(self, c: Command) -> Result:
         return self._set_offset(c.number("S"), "front") if "S" in c.params else ("ok", "", None)
 
-    def _set_offset(self, value: float, which: str) -> Result:
+    def _set_offset(self, value: float, which: Literal["height", "front"]) -> Result:
         """M2410 (height) and M2411 (front): taken as they come and stored in the EEPROM (the boot
         checks them); without 12 V they silently do nothing."""
         if self.arm.power:
-            self.set_tool(**{which: value})
+            if which == "height":
+                self.set_tool(height=value)
+            else:
+                self.set_tool(front=value)
             self._store_tool()
             self._update_current_pos()
         return "ok", "", None
@@ -438,7 +446,7 @@ class Firmware3(Interpreter):
         s, r, h = firmware.polar_from_cartesian(*self.reported_position())
         return "ok", f"S{float(s):.2f} R{float(r):.2f} H{float(h):.2f}", None
 
-    HANDLERS: dict[str, Handler] = {
+    HANDLERS: dict[str, Callable[[Firmware3, Command], Result]] = {
         "G0": _g0,
         "G1": _g0,
         "G2201": _g2201,

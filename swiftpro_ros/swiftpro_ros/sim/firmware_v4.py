@@ -28,8 +28,9 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import SupportsFloat
 
 import numpy as np
 
@@ -168,6 +169,17 @@ def number(field_text: str) -> float | None:
     return parsed[0] if parsed else None
 
 
+def numbers(fields: list[str]) -> list[float] | None:
+    """``number`` of every field; None when any of them holds no digits."""
+    values: list[float] = []
+    for field_text in fields:
+        value = number(field_text)
+        if value is None:
+            return None
+        values.append(value)
+    return values
+
+
 def status_text(code: int) -> str:
     """add_result_to_report's word for a status code ('' for the codes it prints nothing for)."""
     if code == OK:
@@ -177,7 +189,7 @@ def status_text(code: int) -> str:
     return UARM_STATUS.get(code, "E20")
 
 
-def _fixed(values: np.ndarray | tuple[float, ...], letters: str) -> str:
+def _fixed(values: Iterable[SupportsFloat], letters: str) -> str:
     """dtostrf(v, 5, 4) payload words, e.g. 'X200.0000 Y0.0000 Z150.0000'."""
     return " ".join(f"{letter}{float(v):.4f}" for letter, v in zip(letters, values))
 
@@ -383,7 +395,9 @@ class Firmware4(Interpreter):
         if not text:
             return None
         if text[0] == "#":
-            digits = _ID.match(text, 1).group()  # sscanf "#%[0-9]": leading zeros are kept
+            match = _ID.match(text, 1)
+            assert match is not None  # \d* matches anywhere, if only the empty string
+            digits = match.group()  # sscanf "#%[0-9]": leading zeros are kept
             return digits, text[1 + len(digits):]
         if text[0] in "GMPS":
             return "", text
@@ -486,7 +500,7 @@ class Firmware4(Interpreter):
         if self._motor_bits & 0x07 != 0x07:
             return Status(ENABLE_ERROR)
         tool = self.state.tool
-        end = np.array(kin.ik(*target, tool), dtype=float)
+        end = np.array(kin.ik(target[0], target[1], target[2], tool), dtype=float)
         if int(kin.joint_reach(*end)) != Reach.OK:
             return Status(COORD_ERROR)
         if feed == 0:
@@ -494,7 +508,7 @@ class Firmware4(Interpreter):
         accel = np.full(3, self.eeprom.acceleration_pu_s2)  # settings_init: the stored values again
         if linear:
             feed = min(feed, LINEAR_FEED_CAP)
-            start = np.array(kin.fk(*self._target, tool), dtype=float)
+            start = np.array(kin.fk(self._target[0], self._target[1], self._target[2], tool), dtype=float)
             n = max(LINEAR_MIN_SEGMENTS, int(np.linalg.norm(target - start) * LINEAR_SEGMENTS_PER_MM_F / abs(feed)))
             points = start + (np.arange(1, n + 1) / n)[:, None] * (target - start)
             angles = np.stack(kin.ik(points[:, 0], points[:, 1], points[:, 2], tool), axis=1)
@@ -528,7 +542,8 @@ class Firmware4(Interpreter):
             deviation_junction_speed(previous, direction_deg, acceleration, JUNCTION_DEVIATION_PU, rate / 60.0)
         return Block(length_deg / DEG_PER_PU, rate / 60.0, acceleration, max_entry)
 
-    def _queue_blocks(self, angles: np.ndarray, duration: float, linear: bool, block: Block | None = None) -> float | None:
+    def _queue_blocks(self, angles: np.ndarray, duration: float, linear: bool,
+                      block: Block | None = None) -> float | None:
         """Hand the motion to the body and count its planner blocks; when they overflow the planner,
         the time the loop gets going again (mc_line's wait for planner space), else None."""
         now = self.arm.now()
@@ -564,8 +579,8 @@ class Firmware4(Interpreter):
             start = self.arm.planned_angles()
             tool = self.state.tool
             # The body moves straight in its own (3.2.0-frame) kinematics between the same angles.
-            a = np.array(firmware.fk(*start, tool), dtype=float)
-            b = np.array(firmware.fk(*body_end, tool), dtype=float)
+            a = np.array(firmware.fk(start[0], start[1], start[2], tool), dtype=float)
+            b = np.array(firmware.fk(body_end[0], body_end[1], body_end[2], tool), dtype=float)
             motion = self.arm.plan(body_end, duration, a, b, tool, block=block)
         else:
             motion = self.arm.plan(body_end, duration, block=block)
@@ -646,7 +661,8 @@ class Firmware4(Interpreter):
 
     # ---- reports ----
     def reported_position(self) -> tuple[float, float, float]:
-        x, y, z = kin.fk(*self._measured(), self.state.tool)
+        b, l, r = self._measured()
+        x, y, z = kin.fk(b, l, r, self.state.tool)
         return float(x), float(y), float(z)
 
     def poll_reports(self) -> list[str]:
@@ -687,12 +703,12 @@ class Firmware4(Interpreter):
         fields = scan(p, "SfRfHfFf")
         if fields is None:
             return SSCANF_FAILED
-        values = [number(f) for f in fields]
-        if None in values:
+        values = numbers(fields)
+        if values is None:
             return Status(OK)  # read_float failed: the handler returns false, which is UARM_CMD_OK
         s, r, h, feed = (float(v) for v in values)
         if relative:
-            x, y, z = kin.fk(*self._target, self.state.tool)
+            x, y, z = kin.fk(self._target[0], self._target[1], self._target[2], self.state.tool)
             s, r, h = float(np.hypot(x, y)) + s, float(self._target[0]) + r, float(z) + h
         target = np.array(firmware.cartesian_from_polar(s, r, h), dtype=float)
         return self._mc_line(True, target, feed)
@@ -711,7 +727,8 @@ class Firmware4(Interpreter):
             return Status(CMD_ERROR)
         angles = self._target.copy()  # the other joints: the commanded ones
         angles[joint] = value
-        return self._mc_line(False, np.array(kin.fk(*angles, self.state.tool), dtype=float), feed)
+        target = np.array(kin.fk(angles[0], angles[1], angles[2], self.state.tool), dtype=float)
+        return self._mc_line(False, target, feed)
 
     def _set_effector_angle(self, angle: float) -> None:
         """uarm_peripheral.c:end_effector_set_angle: outside 0..360 ignored; the servo takes > 180 as 0."""
@@ -728,21 +745,22 @@ class Firmware4(Interpreter):
         fields = scan(p, "XfYfZfFf")
         if fields is None:
             return SSCANF_FAILED
-        values = [number(f) for f in fields]
-        if None in values:
+        values = numbers(fields)
+        if values is None:
             return Status(OK)
         offset = np.array(values[:3], dtype=float)
-        target = np.array(kin.fk(*self._target, self.state.tool), dtype=float) + offset
+        b, l, r = self._target
+        target = np.array(kin.fk(b, l, r, self.state.tool), dtype=float) + offset
         return self._mc_line(True, target, float(values[3]))
 
     def _g2206(self, p: str) -> Status:
         fields = scan(p, "BfLfRfFf")
         if fields is None:
             return SSCANF_FAILED
-        values = [number(f) for f in fields]
-        if None in values:
+        values = numbers(fields)
+        if values is None:
             return Status(OK)
-        target = np.array(kin.fk(*values[:3], self.state.tool), dtype=float)
+        target = np.array(kin.fk(values[0], values[1], values[2], self.state.tool), dtype=float)
         return self._mc_line(False, target, float(values[3]))
 
     # ---- M commands (uarm_execute_m_cmd) ----
@@ -859,35 +877,37 @@ class Firmware4(Interpreter):
         values = self._scan_numbers(p, "XfYfZf")
         if isinstance(values, Status):
             return values
-        b, l, r = kin.ik(*values, self.state.tool)
+        x, y, z = values
+        b, l, r = kin.ik(x, y, z, self.state.tool)
         return Status(OK, _fixed((b, l, r), "BLR"))
 
     def _m2221(self, p: str) -> Status:
         values = self._scan_numbers(p, "BfLfRf")
         if isinstance(values, Status):
             return values
-        return Status(OK, _fixed(kin.fk(*values, self.state.tool), "XYZ"))
+        b, l, r = values
+        return Status(OK, _fixed(kin.fk(b, l, r, self.state.tool), "XYZ"))
 
     def _m2222(self, p: str) -> Status:
         """is_angle_legal of a target (P1: X, Y, Z are S, R, H): ok V1 / ok V0."""
         fields = scan(p, "XfYfZfPd")
         if fields is None:
             return SSCANF_FAILED
-        values = [number(f) for f in fields[:3]]
-        if None in values or int(fields[3]) not in (0, 1):
+        values = numbers(fields[:3])
+        if values is None or int(fields[3]) not in (0, 1):
             return Status(CMD_ERROR)
-        point = firmware.cartesian_from_polar(*values) if int(fields[3]) == 1 else values
-        return Status(OK, f"V{int(int(kin.reach(*point, self.state.tool)) == Reach.OK)}")
+        x, y, z = firmware.cartesian_from_polar(*values) if int(fields[3]) == 1 else values
+        return Status(OK, f"V{int(int(kin.reach(x, y, z, self.state.tool)) == Reach.OK)}")
 
     def _scan_numbers(self, p: str, spec: str) -> list[float] | Status:
         """A bool handler's fields as numbers, or its failure (sscanf: E21 after 'sscanf 1'; read_float: E21)."""
         fields = scan(p, spec)
         if fields is None:
             return SSCANF_FAILED
-        values = [number(f) for f in fields]
-        if None in values:
+        values = numbers(fields)
+        if values is None:
             return Status(CMD_ERROR)
-        return [float(v) for v in values]
+        return values
 
     def _m2231(self, p: str) -> Status:
         value = _flag(p, "V", 2)
@@ -957,7 +977,8 @@ class Firmware4(Interpreter):
 
     def _m2410(self, p: str) -> Status:
         """The height offset becomes the arm's own z now (S is ignored): the tool point reads Z = 0."""
-        _, _, z = kin.fk(*self._measured(), ToolOffset(0.0, 0.0))
+        b, l, r = self._measured()
+        _, _, z = kin.fk(b, l, r, ToolOffset(0.0, 0.0))
         self.eeprom.height_mm = float(z)
         self._save_user_offsets()
         return Status(OK)

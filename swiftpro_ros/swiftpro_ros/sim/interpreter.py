@@ -3,7 +3,8 @@ keeps, and the commands they answer alike. Each generation's own rules live in i
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Self
 
 import numpy as np
 
@@ -47,7 +48,7 @@ class Interpreter:
     """A firmware's command interpreter over a ``SimulatedArm``; subclasses fill ``HANDLERS``."""
 
     VERSION = ""
-    HANDLERS: dict[str, Handler] = {}
+    HANDLERS: dict[str, Callable[[Self, Command], Result]] = {}  # a subclass's handlers take an instance of it
     RX_BYTES = 64  # the serial receive buffer
     QUEUE_SLOTS = 4  # whole lines read ahead of the one running
     LINE_END = "\r\n"
@@ -62,7 +63,7 @@ class Interpreter:
         self._next_report = 0.0
         self._stops_seen = arm.stops()
 
-    def execute(self, command: Command) -> Execution:
+    def execute(self: Self, command: Command) -> Execution:  # Self: what its handlers take
         """Run one command as the firmware would."""
         with self.arm.lock:
             self.commands_executed += 1
@@ -125,7 +126,8 @@ class Interpreter:
         return float(x), float(y), float(z)
 
     def planned_xyz(self) -> np.ndarray:
-        return np.array(firmware.fk(*self.arm.planned_angles(), self.state.tool), dtype=float)
+        b, l, r = self.arm.planned_angles()
+        return np.array(firmware.fk(b, l, r, self.state.tool), dtype=float)
 
     def position_report(self, decimals: int) -> str:
         x, y, z = self.reported_position()

@@ -5,8 +5,9 @@ start lines, and bytes that arrive meanwhile are lost or wait, as its generation
 bytes enter the firmware's receive buffer (``RX_BYTES``); whole lines move from it into the command
 queue (``QUEUE_SLOTS``) while the command loop reads; while a command holds the loop nothing is read
 (3.2.0: a G0 waiting for planner space, ``G2203``, ``G2004``, ``M17``'s delay; 4.x: a linear move
-waiting for planner space); bytes that arrive while the receive buffer is full are lost. With ``line_timing`` every byte takes its 115200-baud time (10 bits)
-in both directions, and a report printed from an interrupt can land inside another line.
+waiting for planner space); bytes that arrive while the receive buffer is full are lost. With
+``line_timing`` every byte takes its 115200-baud time (10 bits) in both directions, and a report
+printed from an interrupt can land inside another line.
 """
 from __future__ import annotations
 
@@ -146,7 +147,7 @@ class SimulatedPort:
         self._booting = True  # bytes are lost: the bootloader has the line
         self._reset = threading.Event()
         self.started = threading.Event()  # the firmware's command loop runs (cleared by a reset)
-        self._replies: list[tuple[float, int, str]] = []  # (send at, order, line) for deferred replies
+        self._replies: list[tuple[float, int, str | None]] = []  # (send at, order, line) for deferred replies
         self._reply_order = 0
         self._write_lock = threading.Lock()  # one line at a time on the wire
         self._wire_lock = threading.Lock()  # one chunk at a time (an interrupt's line takes only this)

@@ -215,7 +215,8 @@ def seated_joints(truth: Geometry, scene: Scene, template: str, grid_mm: np.ndar
             for k in range(3):
                 step = np.zeros(3)
                 step[k] = 1e-4
-                jac[:, :, k] = (true_tool(truth, errors, joints + step) - true_tool(truth, errors, joints - step)) / 2e-4
+                jac[:, :, k] = (true_tool(truth, errors, joints + step)
+                                - true_tool(truth, errors, joints - step)) / 2e-4
             joints = joints - np.linalg.solve(jac, (tool - goal)[:, :, None])[:, :, 0]
     except LoopClosureError:
         raise ValueError(f"the arm cannot reach a hole of {template} there: its linkage would not close") from None

@@ -24,6 +24,7 @@ unless said (our reading of the sources; not measured on a Swift Pro):
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -114,7 +115,7 @@ class UnmodelledErrors:
         unknown = sorted(set(kinds) - set(KINDS))
         if unknown:
             raise ValueError(f"unknown unmodelled error(s): {', '.join(unknown)} (known: {', '.join(KINDS)})")
-        changes: dict[str, object] = {}
+        changes: dict[str, Any] = {}  # values of each field's own type
         for f in fields(self):
             kind = ("encoder" if f.name.startswith("encoder") else "backlash" if f.name.startswith("backlash")
                     else "tilt" if f.name.startswith("base_tilt") else "compliance")
@@ -142,16 +143,19 @@ NONE = UnmodelledErrors()
 def drawn(seed: int, scale: float = 1.0) -> UnmodelledErrors:
     """A realistic arm's unmodelled errors (see the module's magnitudes), from a seed."""
     rng = np.random.default_rng(10_000 + seed)
-    def floats(values: np.ndarray) -> tuple[float, ...]:
-        return tuple(float(v) for v in values)
+    def three(values: np.ndarray) -> tuple[float, float, float]:
+        return float(values[0]), float(values[1]), float(values[2])
+
+    def two(values: np.ndarray) -> tuple[float, float]:
+        return float(values[0]), float(values[1])
 
     return UnmodelledErrors(
-        encoder_amplitude_deg=floats(np.abs(rng.normal(0.2, 0.07, 3)) * scale),
-        encoder_phase_deg=floats(rng.uniform(0.0, 360.0, 3)),
-        encoder_amplitude2_deg=floats(np.abs(rng.normal(0.05, 0.02, 3)) * scale),
-        encoder_phase2_deg=floats(rng.uniform(0.0, 360.0, 3)),
-        backlash_deg=floats(np.abs(rng.normal(0.15, 0.05, 3)) * scale),
+        encoder_amplitude_deg=three(np.abs(rng.normal(0.2, 0.07, 3)) * scale),
+        encoder_phase_deg=three(rng.uniform(0.0, 360.0, 3)),
+        encoder_amplitude2_deg=three(np.abs(rng.normal(0.05, 0.02, 3)) * scale),
+        encoder_phase2_deg=three(rng.uniform(0.0, 360.0, 3)),
+        backlash_deg=three(np.abs(rng.normal(0.15, 0.05, 3)) * scale),
         shoulder_compliance_deg_per_nm=float(abs(rng.normal(0.07, 0.025)) * scale),
         elbow_compliance_deg_per_nm=float(abs(rng.normal(0.2, 0.07)) * scale),
-        base_tilt_deg=floats(rng.normal(0.0, 0.1, 2) * scale),
+        base_tilt_deg=two(rng.normal(0.0, 0.1, 2) * scale),
     )

@@ -121,7 +121,8 @@ def test_no_command_is_lost_at_any_max_in_flight_with_the_real_buffer_sizes(tmp_
 def test_a_calibrated_model_puts_the_tool_on_target_on_both(tmp_path, version):
     truth = perturbed_geometry(7)
     calibration_file = truth.save(tmp_path / "cal.yaml")
-    made = Rig(tmp_path, version, SimulatedArm(truth, time_scale=10.0), ArmModel.from_file(Mode.NORMAL, calibration_file))
+    made = Rig(tmp_path, version, SimulatedArm(truth, time_scale=10.0),
+               ArmModel.from_file(Mode.NORMAL, calibration_file))
     try:
         for target in TARGETS:
             made.driver.move_to(*target, wait=True)

@@ -114,7 +114,8 @@ def test_a_speed_outside_the_range_is_refused_before_anything_is_sent(rig, speed
 def test_a_move_that_could_not_end_in_its_timeout_is_refused_with_the_slowest_speed_that_would(rig):
     arm, port, driver = rig
     sent = len(port.line_log)
-    with pytest.raises(SpeedError, match=r"take about 200 s.*move_timeout of 60 s.*give it (\d+) mm/min at least") as err:
+    with pytest.raises(SpeedError,
+                       match=r"take about 200 s.*move_timeout of 60 s.*give it (\d+) mm/min at least") as err:
         driver.move_to(200.0, 100.0, 120.0, speed_mm_min=60.0, wait=True)  # 200 mm at 1 mm/s
     slowest = float(err.value.args[0].split("give it ")[1].split()[0])
     with pytest.raises(SpeedError, match="its timeout of 5 s"):

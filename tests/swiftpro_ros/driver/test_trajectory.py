@@ -142,6 +142,7 @@ def test_a_calibrated_path_s_samples_are_close_enough_for_the_firmware_s_own_int
             if kinematics is firmware:
                 angles = np.ravel(kinematics.ik(*(start + u * (end - start)), model.mode))
             else:
-                angles = (1 - u) * np.ravel(kinematics.ik(*start, model.mode)) + u * np.ravel(kinematics.ik(*end, model.mode))
+                angles = (1 - u) * np.ravel(kinematics.ik(*start, model.mode)) \
+                    + u * np.ravel(kinematics.ik(*end, model.mode))
             worst = max(worst, path.deviation(model.tool_point(*angles)))
     assert worst < 0.02

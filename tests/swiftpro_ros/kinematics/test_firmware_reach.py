@@ -31,4 +31,5 @@ def test_min_radius_rule_equals_the_firmware_formula_on_a_grid_over_the_workspac
                          for x, y, z in zip(xs, ys, zs)])
     assert expected[joints_ok].any()  # the grid does reach into the circle
     mismatches = np.flatnonzero(joints_ok & ((codes == firmware.Reach.MIN_RADIUS) != expected))
-    assert mismatches.size == 0, f"{mismatches.size} mismatches, e.g. {xs[mismatches[0]], ys[mismatches[0]], zs[mismatches[0]]}"
+    assert mismatches.size == 0, \
+        f"{mismatches.size} mismatches, e.g. {xs[mismatches[0]], ys[mismatches[0]], zs[mismatches[0]]}"

@@ -34,7 +34,8 @@ def test_a_prefix_goes_before_every_link_and_joint_name_and_changes_nothing_else
     joints = np.radians([10.0, 40.0, -30.0, -10.0, 20.0, 15.0, -5.0, 30.0, -20.0])
     plain.update_cfg(dict(zip(JOINT_NAMES, joints)))
     prefixed.update_cfg(dict(zip(prefixed.actuated_joint_names, joints)))
-    assert np.allclose(plain.get_transform("tool_point", "Base"), prefixed.get_transform("arm2_tool_point", "arm2_Base"))
+    assert np.allclose(plain.get_transform("tool_point", "Base"),
+                       prefixed.get_transform("arm2_tool_point", "arm2_Base"))
 
 
 @pytest.mark.parametrize("geometry_kind", ["nominal", "perturbed"])
@@ -68,7 +69,8 @@ def test_urdf_passive_links_close_every_loop(perturbed_geometry):
     for i in range(2):
         robot.update_cfg(dict(zip(JOINT_NAMES, joints[i])))
         rod_end = point(robot, "Link6", (g["connecting_rod_mm"], 0, 0))
-        lever_end = point(robot, "Link3", (g["lever_mm"] * np.cos(np.pi + bend), 0, g["lever_mm"] * np.sin(np.pi + bend)))
+        lever_end = point(robot, "Link3",
+                          (g["lever_mm"] * np.cos(np.pi + bend), 0, g["lever_mm"] * np.sin(np.pi + bend)))
         assert np.abs(rod_end - lever_end).max() < 1e-6
         rear_end = point(robot, "Link7", (g["rear_rod_mm"], 0, 0))
         assert np.abs(rear_end - point(robot, "Link8", (g["plate_rear_mm"], 0, 0))).max() < 1e-6

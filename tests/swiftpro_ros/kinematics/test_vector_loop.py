@@ -34,7 +34,8 @@ def test_every_loop_closes_for_a_perturbed_geometry(perturbed_geometry, reachabl
     assert np.allclose(wrist, sol.wrist, atol=1e-12)
     front_end = elbow + g["plate_front_mm"] * unit(d["plate"] + g["plate_angle_deg"] * deg) \
         + g["front_rod_mm"] * unit(d["front_rod"])
-    eff = g["effector_forward_mm"] * unit(d["effector_tilt"]) + g["effector_up_mm"] * unit(d["effector_tilt"] + np.pi / 2)
+    eff = g["effector_forward_mm"] * unit(d["effector_tilt"]) \
+        + g["effector_up_mm"] * unit(d["effector_tilt"] + np.pi / 2)
     assert np.abs(front_end - wrist - eff).max() < 1e-9
 
 
@@ -69,8 +70,9 @@ def test_joint_derivatives_match_central_finite_differences(perturbed_geometry):
     for k in range(3):
         step = np.zeros(3)
         step[k] = h
-        numeric = (vector_loop.tool_point(perturbed_geometry, base + step[0], left + step[1], right + step[2])
-                   - vector_loop.tool_point(perturbed_geometry, base - step[0], left - step[1], right - step[2])) / (2 * h)
+        plus = vector_loop.tool_point(perturbed_geometry, base + step[0], left + step[1], right + step[2])
+        minus = vector_loop.tool_point(perturbed_geometry, base - step[0], left - step[1], right - step[2])
+        numeric = (plus - minus) / (2 * h)
         assert np.abs(numeric - analytic[:, :, k]).max() < 1e-5
 
 
@@ -102,7 +104,8 @@ def test_singular_pose_is_reported_not_returned_as_nan():
         + g["crank_mm"] * np.exp(1j * np.radians(CRANK_ZERO_DEG - right[1] - g["right_offset_deg"]))
     stretched = g.with_values(lever_mm=abs(crank_end - elbow) - g["connecting_rod_mm"] - 5e-10)
     assert np.all(np.isfinite(vector_loop.solve(stretched, 90.0, left[0], right[0], derivatives=True).d_tool_by_axis))
-    with pytest.raises(LoopClosureError, match=r"loop 'crank-rod-lever' is singular for 1 pose\(s\) \(first: pose 1\)") as info:
+    with pytest.raises(LoopClosureError,
+                       match=r"loop 'crank-rod-lever' is singular for 1 pose\(s\) \(first: pose 1\)") as info:
         vector_loop.solve(stretched, [90.0, 90.0], left, right, derivatives=True)
     assert info.value.poses == [1]
 

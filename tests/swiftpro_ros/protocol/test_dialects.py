@@ -26,7 +26,8 @@ def test_each_dialect_carries_its_firmware_s_kinematics_and_way_of_stopping():
 
 
 def test_4x_replies_are_in_order_within_each_class_and_3x_replies_all_in_one():
-    assert [GRBL_4.order_class(code) for code in ("P2203", "S2202", "G0", "M2231")] == ["async", "async", "sync", "sync"]
+    assert [GRBL_4.order_class(code) for code in ("P2203", "S2202", "G0", "M2231")] == \
+        ["async", "async", "sync", "sync"]
     assert {MARLIN_3.order_class(code) for code in ("P2203", "G0", "M2231")} == {"sync"}
 
 

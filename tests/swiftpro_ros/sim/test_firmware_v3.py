@@ -159,7 +159,8 @@ def test_replies_end_as_println_or_ok_to_send_end_them(arm, fw, clock):
 
 def test_device_info_queries_answer_like_firmware_3_2_0(arm, fw):
     answers = {code: run(fw, f"#1 {code}")[0].text_value() for code in ("P2201", "P2202", "P2203", "P2204", "P2205")}
-    assert answers == {"P2201": "SwiftPro", "P2202": "3.3.0", "P2203": "3.2.0", "P2204": "3.2.0", "P2205": "D43639C1A2B3"}
+    assert answers == {"P2201": "SwiftPro", "P2202": "3.3.0", "P2203": "3.2.0", "P2204": "3.2.0",
+                       "P2205": "D43639C1A2B3"}
 
 
 def test_angle_and_position_conversions_m2220_m2221_m2222(arm, fw):
@@ -313,7 +314,8 @@ def test_a_g0_goes_as_fast_as_its_segments_look_ahead_allow_not_f_over_60(arm, f
     length = joint_path_length([200, 0, 100], [200, 100, 100])
     speed = firmware.g0_joint_speed(length, 100.0, 3000.0)
     assert speed < 50.0 / 5
-    assert outcome.send_at + PLANNER_LOOKAHEAD_S - arm.now() == pytest.approx(move_duration(length, speed, 200.0), rel=1e-4)
+    assert outcome.send_at + PLANNER_LOOKAHEAD_S - arm.now() == \
+        pytest.approx(move_duration(length, speed, 200.0), rel=1e-4)
 
 
 def test_f_is_modal(arm, fw, clock):

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from helpers.clock import FakeClock
-from swiftpro_ros.protocol.messages import parse_command
 from swiftpro_ros.sim.arm import SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import Firmware3
 from swiftpro_ros.sim.firmware_v4 import Firmware4
