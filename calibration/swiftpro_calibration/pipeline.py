@@ -13,7 +13,7 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Estimate, Problem
 from swiftpro_calibration.report import check_plausible, report_lines, write_calibration
-from swiftpro_calibration.solver import FitOptions, FitResult, fit
+from swiftpro_calibration.solver import FitOptions, FitResult, FitStage, fit
 from swiftpro_calibration.terms import TermChoice, select_terms, start_of
 from swiftpro_calibration.validation import Validation, cross_validate, default_folds
 from swiftpro_ros.kinematics.firmware import Mode
@@ -35,9 +35,11 @@ def fit_choosing_terms(data: PoseData, options: FitOptions, terms: tuple[str, ..
     # terms' values.
     result = fit(data, options, start=choice.start, start_corrections=start_of(full, choice.chosen), progress=progress)
     # One fit in runs: "before" is the nominal model's, the cost both runs'.
+    stages = (FitStage("every candidate term", full.names, full.history),
+              FitStage("the chosen terms", result.names, result.history))
     return replace(result, rms_before_mm=full.rms_before_mm, residual_norms_before=full.residual_norms_before,
                    iterations=full.iterations + result.iterations, seconds=full.seconds + result.seconds,
-                   start=full.start), choice
+                   start=full.start, stages=stages), choice
 
 
 @dataclass(frozen=True)
@@ -168,7 +170,9 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
         from swiftpro_calibration.plots import accuracy_plot, parameter_plot, residual_plot
 
         folder = Path(plots_dir)
-        plots = [residual_plot(result, folder / "residuals.png"), parameter_plot(result, folder / "parameters.png"),
-                 accuracy_plot(accuracy, data.angles_deg, folder / "accuracy.png")]
+        held_out = validation.rms_after_mm if validation is not None else None
+        plots = [residual_plot(result, folder / "residuals.png"),
+                 parameter_plot(result, folder / "parameters.png", mode),
+                 accuracy_plot(accuracy, data.angles_deg, folder / "accuracy.png", held_out)]
     path = write_calibration(out, result, mode, validation, source=source, accuracy=accuracy, terms=choice)
     return Calibration(result, validation, accuracy, path, plots, choice, covered_volume(result, data, validation))

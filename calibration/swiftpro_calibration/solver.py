@@ -71,6 +71,18 @@ class FitResult:
     seconds: float = 0.0
     covariance: np.ndarray | None = None  # of the free parameters, in the order of ``free`` (units of the names)
     terms: tuple[str, ...] = ()  # the non-geometric terms of the model (their values: estimate.corrections)
+    # The runs this result is made of, in order, when more than one (a fit restarted with fewer
+    # terms: ``pipeline.fit_choosing_terms``); empty: this run alone (``history``).
+    stages: tuple[FitStage, ...] = ()
+
+
+@dataclass(frozen=True)
+class FitStage:
+    """One run of a fit: what it was, its unknowns and their values per iteration."""
+
+    label: str
+    names: tuple[str, ...]
+    history: list[np.ndarray]
 
 
 def _soft_l1_weights(norms: np.ndarray, scale: float) -> np.ndarray:

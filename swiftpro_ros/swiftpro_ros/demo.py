@@ -181,8 +181,11 @@ tracker (0.02 mm noise), calibrated from {poses} planned poses.
 - [true_geometry.yaml](true_geometry.yaml): the simulator's truth, for comparison
 - [recording/poses.csv](recording/poses.csv) and [recording/recording/](recording/recording): \
 the recorded poses (CSV) and the raw rosbag2 (MCAP)
+- [error_before_after.png](error_before_after.png): the tool error at each test target, before and after
 - [plots/residuals.png](plots/residuals.png), [plots/parameters.png](plots/parameters.png): \
-the fit (residuals per pose, parameters per iteration)
+the fit (residuals per pose; each parameter's deviation from nominal per iteration, per unit)
+- [plots/accuracy.png](plots/accuracy.png): the predicted accuracy over the workspace, in the arm's \
+angles and its plane, with the sampled region and the held-out error on its scale
 
 ## Calibration report
 ```

@@ -43,6 +43,11 @@ def test_shortened_demo_calibrates_and_the_error_drops(tmp_path, firmware):
     named = set(re.findall(r"demo-output/([\w./-]*\w)", readme))
     assert named and {name for name in named if not (out / name).exists()} == set()
     report = (out / "report.md").read_text()
+    # report.md links every file the demo wrote (a folder's link covers what is in it)
+    linked = set(re.findall(r"\]\(([^)]+)\)", report))
+    written = [str(f.relative_to(out)) for f in out.rglob("*") if f.is_file() and f.name != "report.md"]
+    unlisted = [f for f in written if not any(f == link or f.startswith(link.rstrip("/") + "/") for link in linked)]
+    assert unlisted == [], unlisted
     rms_before, rms_after = report_rms(report)
     assert rms_after < rms_before / 3
     assert "The tool error at the test targets dropped" in report and "did NOT drop" not in report
