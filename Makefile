@@ -44,7 +44,7 @@ $(MSGS_STAMP): $(VENV_STAMP) $(MSGS_SOURCES) tools/build_msgs.sh
 	tools/build_msgs.sh $(VENV) $(MSGS_PREFIX) $(MSGS_BUILD)
 	touch $@
 
-test: setup
+test: setup lint
 	$(PY) -m pytest
 
 # The fast tier: the linters, the type checker over the pure core, and the unit tests on both cores.
