@@ -11,6 +11,7 @@ from helpers.ros import ros_node, spin_until
 from helpers.sdk_client import SdkClient
 from swiftpro_ros.kinematics import vector_loop
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.processes import HELD_GRACE_S, SHUTDOWN_WITHIN_S
 from swiftpro_ros.sim.truth import perturbed_geometry
 from swiftpro_ros.sim.unmodelled import drawn
 
@@ -27,7 +28,9 @@ def start_sim(*args: str) -> subprocess.Popen:
 def stop_sim(process: subprocess.Popen) -> int:
     process.send_signal(signal.SIGINT)
     try:
-        return process.wait(timeout=10)
+        # Its threads are joined 2 s each at most, and a loaded machine (two cores, other test
+        # processes) has been seen to need more than 10 s in all: the bound is the teardown's.
+        return process.wait(timeout=SHUTDOWN_WITHIN_S + HELD_GRACE_S + 5.0)
     finally:
         if process.poll() is None:
             process.kill()
