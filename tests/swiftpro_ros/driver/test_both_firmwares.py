@@ -52,7 +52,7 @@ def test_the_driver_reads_the_version_and_speaks_its_dialect(rig):
     version = rig.port.firmware.VERSION
     assert rig.driver.firmware_version == version
     four = version.startswith("4")
-    assert rig.link.dialect is (GRBL_4 if four else MARLIN_3)
+    assert rig.link.dialect == (GRBL_4 if four else MARLIN_3)
     assert rig.driver.model.kinematics is (firmware_v4 if four else firmware)
     # 50 Hz asked; 4.x gets at most 5 (faster reports slow its motion: Dialect.max_report_hz)
     assert rig.port.firmware.state.report_interval_s == pytest.approx(0.2 if four else 0.02, rel=0.1)

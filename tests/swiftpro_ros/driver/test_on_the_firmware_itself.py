@@ -64,7 +64,7 @@ def aimed_tool_point(arm: SimulatedArm, version: str, target) -> np.ndarray:
 def test_the_driver_reads_each_images_version_speaks_its_dialect_and_gets_its_reports(tmp_path, version):
     with on_the_firmware(tmp_path, version) as (_, _, link, driver):
         assert driver.firmware_version == version
-        assert link.dialect is (GRBL_4 if version.startswith("4.") else MARLIN_3)
+        assert link.dialect == (GRBL_4 if version.startswith("4.") else MARLIN_3)
         assert driver.model.kinematics is kinematics_of(version)
         reports = link.stats.reports
         wait_for(lambda: driver.state.valid and link.stats.reports >= reports + 5, 10.0, "position reports")

@@ -8,8 +8,8 @@ from swiftpro_ros.protocol.dialects import GRBL_4, MARLIN_3, dialect_for
 
 
 def test_the_version_names_the_dialect():
-    assert dialect_for("3.2.0") is MARLIN_3
-    assert dialect_for("V4.10.0") is GRBL_4 and dialect_for("4.10.0") is GRBL_4
+    assert dialect_for("3.2.0") == MARLIN_3
+    assert dialect_for("V4.10.0") == GRBL_4 and dialect_for("4.10.0") == GRBL_4
     with pytest.raises(ValueError, match="unknown firmware generation"):
         dialect_for("9.0")
 
