@@ -500,7 +500,18 @@ class SwiftproDriver:
         still_since, last = time.monotonic(), None
         end = self._firmware_angles
         while True:
-            angles = np.array(self.read_angles())
+            try:
+                angles = np.array(self.read_angles())
+            except CommandError as error:
+                # A poll whose every send the line lost says nothing of the motion: poll again, to
+                # the deadline; a lost link or a refusal ends the wait.
+                if error.outcome is not Outcome.FAILED or not self.link.connected or time.monotonic() > deadline:
+                    raise
+                log.info("reading the angles at rest failed (%s): reading them again", error.reason)
+                if self._stops != stops:
+                    raise MotionStopped(what) from None
+                time.sleep(REST_POLL_S)
+                continue
             if self._stops != stops:
                 raise MotionStopped(what)
             now = time.monotonic()

@@ -167,6 +167,22 @@ def test_with_corrections_the_driver_takes_out_the_encoder_error_at_sync_and_the
     assert np.mean(off["geometry only"][-8:]) > 2.5 * np.mean(off["corrected"][-8:])
 
 
+def test_on_4x_a_poll_of_the_angles_at_rest_whose_every_reply_is_lost_is_polled_again_and_the_move_lands(tmp_path):
+    # 4.x says a move has ended by the angles read twice alike (P2200): a poll the line lost four
+    # times had failed the move (seen once in the soak at 5 %/5 %).
+    made = Rig(tmp_path, "4.10.0")
+    try:
+        made.driver.move_to(*TARGETS[0], wait=True)
+        base = made.port.stats.pattern_matches
+        made.port.faults = replace(made.port.faults, drop_pattern=r"^\$\d+ ok B", drop_matches=tuple(
+            base + k for k in range(1, 5)))  # the first poll's reply, each of its four sends
+        made.driver.move_to(*TARGETS[1], wait=True)
+        assert made.driver.reached_point() == pytest.approx(TARGETS[1], abs=0.3)
+        assert made.port.stats.lines_not_sent == 4
+    finally:
+        made.close()
+
+
 def test_on_4x_a_moves_lost_reply_is_taken_as_done_once_the_arm_stands_at_its_end(tmp_path):
     # 4.x holds a G0's reply until the arm is idle, and answers queries at once: no later reply
     # proves a lost one. A move whose reply the cable dropped had waited to its deadline and failed.
