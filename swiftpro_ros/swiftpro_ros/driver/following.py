@@ -192,10 +192,11 @@ class Follower:
                     tracked.append(sent[-1])
                 self._last_sent = b
                 self._queued_until = max(self._queued_until, begins, time.monotonic()) + dt
-                for command in [c for c in sent if c.done()]:
-                    if not _unconfirmed(command):
+                for command in [c for c in sent if c.done()]:  # each seen here once: sent keeps the rest
+                    if _unconfirmed(command):
+                        job.unconfirmed_moves += 1
+                    else:
                         command.wait(0)  # a refused or failed move ends the path (CommandError)
-                job.unconfirmed_moves = sum(_unconfirmed(c) for c in tracked)
                 sent = [c for c in sent if not c.done()]
             if untracked and self._last_sent is not None and not (job.cancelled or driver._stops != stops):
                 # A move to where the stream ends: its reply comes once the arm is idle (at the end, or

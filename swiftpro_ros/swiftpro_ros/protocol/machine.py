@@ -151,9 +151,6 @@ class LinkMachine:
         """Commands written and waiting for their reply, oldest first."""
         return list(self._in_flight.values())
 
-    def queued(self) -> int:
-        return len(self._queue) + len(self._first)
-
     # ---- the port ----
     def set_dialect(self, dialect: Dialect) -> None:
         """Speak as ``dialect``'s firmware does (the driver sets it from ``P2203``)."""
