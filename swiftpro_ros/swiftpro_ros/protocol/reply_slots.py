@@ -47,10 +47,6 @@ class ReplySlots:
         slots in step; false means every G/M reply from now on will wait."""
         return (self.printed - self.taken) % self.size == 0
 
-    def out_of_step_by(self) -> int:
-        """Lines that would vanish into old slots before one is printed again (0: in step)."""
-        return (self.printed - self.taken) % self.size
-
     def fillers_to_close(self, lines_after: int) -> int:
         """Fillers to send before the last ``lines_after`` G/M lines of a busy period, so that the
         pass at its end prints every slot and stops where the next line goes: the period's lines
@@ -80,8 +76,11 @@ class SlotBoard(Protocol):
     def fillers(self, count: int) -> None:
         """``count`` fillers, without waiting for their replies."""
 
+    def fillers_answered(self, count: int) -> int:
+        """``count`` fillers, then until their replies have stopped coming; how many came."""
+
     def filler_answered(self) -> bool:
-        """One filler; whether a reply to a line without an id comes within a moment."""
+        """One filler (every reply before it has come); whether its reply comes within a moment."""
 
 
 class OutOfStep(Exception):
@@ -101,28 +100,28 @@ def bring_in_step(board: SlotBoard, slots: ReplySlots) -> int:
 
 
 def _bring_in_step(board: SlotBoard, slots: ReplySlots) -> int:
+    """Rounds of: a lap under a feed hold, which leaves no old reply and where printing stands
+    against where lines go as it was; one filler, printed at once when they are in step; else
+    ``size - 2`` more, so that 19 in all went into the slots from where lines went: where printing
+    stood is among them (it was 1 to 19 slots ahead), every filler from it on was printed, and
+    printing now stands where the next line goes; another lap prints the replies of those passed
+    over. Nothing here trusts the counts (a stop can leave a slot printed empty, a reply can be
+    taken for a realtime byte's): what decides is what was answered. Never a whole lap of fillers
+    between two laps: the pass would run on into the slots passed over, and out of step again."""
     for _ in range(3):
-        # A lap under a feed hold: every slot marked done, so the pass after the resume prints all
-        # of them and stops where it began; no old reply is left, and where printing stands against
-        # where lines go is as it was.
         _lap_under_hold(board, slots.size)
-        # Fillers until one is printed: printing then stands where the next line goes. The counts
-        # say how far apart the two are; that many go at once, then one at a time.
-        vanished = slots.out_of_step_by()
-        board.fillers(vanished)
-        while not board.filler_answered():
-            vanished += 1
-            if vanished > slots.size:
-                raise OutOfStep(f"4.x answered none of {slots.size + 1} G/M lines at rest: its replies are held "
-                                "(is the arm still moving?)")
-        if vanished:
-            # The slots passed over hold their lines' replies, marked done: one more lap prints them.
-            _lap_under_hold(board, slots.size)
-            if not board.filler_answered():
-                continue
-        slots.stepped()
-        return vanished
-    raise OutOfStep("4.x's reply slots stayed out of step after three laps of fillers under a feed hold")
+        if board.filler_answered():
+            slots.stepped()
+            return 0
+        answered = board.fillers_answered(slots.size - 2)
+        _lap_under_hold(board, slots.size)
+        if board.filler_answered():
+            slots.stepped()
+            return slots.size - 1 - answered
+        if not answered:
+            raise OutOfStep(f"4.x answered none of {slots.size} G/M lines at rest: its replies are held "
+                            "(is the arm still moving?)")
+    raise OutOfStep("4.x's reply slots stayed out of step after three rounds of fillers under a feed hold")
 
 
 def _lap_under_hold(board: SlotBoard, size: int) -> None:

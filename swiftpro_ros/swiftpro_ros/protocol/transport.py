@@ -480,5 +480,13 @@ class _LinkSlotBoard:
     def fillers(self, count: int) -> None:
         self._link._send_fillers(count)
 
+    def fillers_answered(self, count: int) -> int:
+        with self._link._lock:
+            before = self._link.machine.untracked_replies
+        self._link._send_fillers(count)
+        self._link._untracked_replies_settle(FILLER_ANSWER_S, HOLD_PASS_S)
+        with self._link._lock:
+            return self._link.machine.untracked_replies - before
+
     def filler_answered(self) -> bool:
         return self._link._filler_answered()

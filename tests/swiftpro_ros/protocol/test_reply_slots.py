@@ -35,20 +35,31 @@ class Board:
         for _ in range(moves):
             self.line(busy=True)
 
-    # reply_slots.SlotBoard: one line per pass of the firmware's loop
+    # reply_slots.SlotBoard: one line per pass of the firmware's loop. Replies to fillers sent
+    # without waiting are still on their way (``late``) when the next filler goes: they come after
+    # it, as they do from the firmware itself, until the link waits for them to stop coming.
+    late = 0
+
     def hold(self) -> None:
         self.held = True
 
     def resume(self) -> None:
         self.held = False
         self.idle()
+        self.late = 0
 
     def fillers(self, count: int) -> None:
-        for _ in range(count):
-            self.line()
+        self.late += sum(len(self.line()) for _ in range(count))
+
+    def fillers_answered(self, count: int) -> int:
+        self.fillers(count)
+        answered, self.late = self.late, 0
+        return answered
 
     def filler_answered(self) -> bool:
-        return bool(self.line())
+        answered = bool(self.line()) or self.late > 0
+        self.late = 0
+        return answered
 
     def answers_at_once(self, n: int = 1) -> bool:
         """The next ``n`` tracked lines are each printed in their own pass."""
@@ -93,16 +104,55 @@ def test_the_slots_come_back_in_step_from_any_state_streams_with_moments_of_rest
     rng = random.Random(7)
     for case in range(300):
         board = Board()
-        for _ in range(rng.randint(1, 6)):  # streams of any length, each ending at a moment of rest
-            board.stream(rng.randint(0, 70))
-            if rng.random() < 0.5:
-                board.line(f"${case} ok", busy=True)
-            board.idle()
-            for _ in range(rng.randint(0, 5)):  # lines at rest, printed or not
-                board.line()
+        random_state(board, rng, case)
         bring_in_step(board, board.host)
         assert board.host.in_step()
         assert board.answers_at_once(45), case
+
+
+def random_state(board: Board, rng: random.Random, case: int) -> None:
+    for _ in range(rng.randint(1, 6)):  # streams of any length, each ending at a moment of rest
+        board.stream(rng.randint(0, 70))
+        if rng.random() < 0.5:
+            board.line(f"${case} ok", busy=True)
+        board.idle()
+        for _ in range(rng.randint(0, 5)):  # lines at rest, printed or not
+            board.line()
+
+
+def test_the_slots_come_back_in_step_when_the_hosts_counts_are_wrong():
+    # Seen on 4.10.0 itself after a quick stop mid-stream: a slot whose line ran across the stop is
+    # printed empty, and a realtime byte's `ok` that never came makes the host take a reply for it.
+    rng = random.Random(11)
+    for case in range(300):
+        board = Board()
+        random_state(board, rng, case)
+        board.host.printed += rng.randint(1, board.host.size - 1)
+        bring_in_step(board, board.host)
+        assert board.host.in_step()
+        assert board.answers_at_once(45), case
+
+
+class CountingHolds(Board):
+    holds = 0
+
+    def hold(self) -> None:
+        self.holds += 1
+        super().hold()
+
+
+@pytest.mark.parametrize("moves", range(20, 40))  # printing left 0 to 19 slots ahead of where lines go
+def test_one_round_brings_the_slots_in_step_whatever_the_counts_say(moves):
+    # Seen on 4.10.0 itself: counts one off after a stop sent a whole lap of fillers from where lines
+    # went; the last was printed and printing ran on into the slots passed over: out of step again.
+    for error in range(20):
+        board = CountingHolds()
+        board.stream(moves)
+        board.idle()
+        board.host.printed += error
+        bring_in_step(board, board.host)
+        assert board.answers_at_once(45), error
+        assert board.holds <= 2, error
 
 
 def test_slots_that_cannot_be_brought_in_step_end_with_a_resume_so_the_arm_is_not_left_held():
@@ -113,6 +163,10 @@ def test_slots_that_cannot_be_brought_in_step_end_with_a_resume_so_the_arm_is_no
             self.resumes += 1
             self.held = False
 
+        def fillers_answered(self, count: int) -> int:
+            self.stream(count)
+            return 0
+
         def filler_answered(self) -> bool:
             self.line(busy=True)
             return False
@@ -120,4 +174,4 @@ def test_slots_that_cannot_be_brought_in_step_end_with_a_resume_so_the_arm_is_no
     board = Moving()
     with pytest.raises(OutOfStep, match="still moving"):
         bring_in_step(board, board.host)
-    assert board.resumes == 2 and not board.held  # the lap's, and the one after the failure
+    assert board.resumes == 3 and not board.held  # the two laps', and the one after the failure
