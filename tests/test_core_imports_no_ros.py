@@ -13,7 +13,8 @@ from pathlib import Path
 from ament_index_python import get_packages_with_prefixes
 
 REPO = Path(__file__).resolve().parents[1]
-CORE = [REPO / "swiftpro_ros" / "swiftpro_ros" / name for name in ("kinematics", "protocol", "sim", "driver", "view")]
+CORE = [REPO / "swiftpro_ros" / "swiftpro_ros" / name
+        for name in ("kinematics", "protocol", "sim", "driver", "view", "camera")]
 CORE.append(REPO / "calibration" / "swiftpro_calibration")
 
 # Imports each module given on the command line; prints, per module, the top-level names it added

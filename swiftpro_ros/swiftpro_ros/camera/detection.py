@@ -1,0 +1,164 @@
+"""Finding the printed marker in an image: its corners to a fraction of a pixel, and its pose in
+the camera's frame with a covariance that says how well one view fixes it (depth far less well
+than the image plane: the covariance says so, from the corners' geometry)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from swiftpro_ros.camera.marker import MarkerSpec
+from swiftpro_ros.camera.pinhole import Intrinsics, transform
+
+# A floor on one corner's error: 0.04-0.1 px rms measured on rendered views (test_detection); a
+# real lens and print add to it.
+CORNER_NOISE_PX = 0.1
+_STEP = 1e-6  # mm and rad, for the corners' derivatives by the pose
+
+
+@dataclass(frozen=True)
+class Detection:
+    marker_id: int
+    corners_px: np.ndarray  # (4, 2) px, in MarkerSpec.corners_mm's order, as the image shows them
+    marker_in_camera: np.ndarray  # 4x4: the marker's frame to the camera's optical frame, mm
+    # 6x6 over (x, y, z in mm; rotations about the camera's x, y, z at the marker, rad), the order
+    # of geometry_msgs/PoseWithCovariance (which wants metres: the node converts)
+    covariance: np.ndarray
+    residual_px: float  # rms of the corners against the pose's projection
+
+    @property
+    def sigma_mm(self) -> np.ndarray:
+        """Standard deviations of the marker's position along the camera's x, y, z (z: depth)."""
+        return np.sqrt(np.diag(self.covariance)[:3])
+
+
+def detector(spec: MarkerSpec) -> cv2.aruco.ArucoDetector:
+    """OpenCV's detector, for finding the marker; its corners are then refined here (its own
+    refinements were biased: ``refined_corners``)."""
+    return cv2.aruco.ArucoDetector(spec.aruco_dictionary, cv2.aruco.DetectorParameters())
+
+
+def detect(image: np.ndarray, intrinsics: Intrinsics, spec: MarkerSpec,
+           found_by: cv2.aruco.ArucoDetector | None = None) -> Detection | None:
+    """The marker ``spec`` in ``image`` (grey or BGR), or None where it is not seen (or seen twice)."""
+    grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    corners, ids, _ = (found_by or detector(spec)).detectMarkers(grey)
+    if ids is None:
+        return None
+    mine = [c for c, i in zip(corners, ids.ravel()) if i == spec.marker_id]
+    if len(mine) != 1:
+        return None
+    pixels = refined_corners(grey, mine[0].reshape(4, 2).astype(np.float64), intrinsics)
+    return None if pixels is None else pose_from_corners(pixels, intrinsics, spec)
+
+
+def refined_corners(grey: np.ndarray, corners: np.ndarray, intrinsics: Intrinsics) -> np.ndarray | None:
+    """The square's corners where its four edges meet. Each edge is found where the grey level
+    crosses halfway from the ink to the paper beside it, at points along its middle; the points are
+    undistorted (so an edge is straight), a line fitted to each, and neighbouring lines cut. OpenCV's
+    refinements measured 0.2 px inwards (sub-pixel, on a square's outer corners) or 0.45 px rms
+    (AprilTag's) on rendered views; this, under 0.05 px bias (test_detection). None where an edge
+    is not found (the marker at the picture's border, or too small)."""
+    lines = []
+    centre = corners.mean(axis=0)
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        along = b - a
+        length = float(np.linalg.norm(along))
+        if length < 12.0:
+            return None
+        normal = np.array([along[1], -along[0]]) / length
+        if normal @ (a - centre) < 0:
+            normal = -normal  # outwards: from the ink to the paper
+        reach = min(4.0, length / 8.0)
+        points = []
+        for t in np.linspace(0.2, 0.8, 13):
+            found = _edge_crossing(grey, a + t * along, normal, reach)
+            if found is not None:
+                points.append(found)
+        if len(points) < 6:
+            return None
+        lines.append(_line(intrinsics.undistorted_rays(np.array(points))[:, :2]))
+    meets = [_meet(lines[k - 1], lines[k]) for k in range(4)]  # corner k: edges k-1 and k
+    if any(m is None for m in meets):
+        return None
+    normal_points = np.array([[m[0], m[1], 1.0] for m in meets if m is not None])
+    pixels, _ = cv2.projectPoints(normal_points.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), intrinsics.matrix,
+                                  intrinsics.dist)
+    return pixels.reshape(4, 2)
+
+
+def _edge_crossing(grey: np.ndarray, at: np.ndarray, normal: np.ndarray, reach: float) -> np.ndarray | None:
+    steps = np.linspace(-reach, reach, int(reach * 8) + 1)
+    samples = at + steps[:, None] * normal
+    h, w = grey.shape
+    if (samples < 1).any() or (samples[:, 0] > w - 2).any() or (samples[:, 1] > h - 2).any():
+        return None
+    profile = cv2.remap(grey.astype(np.float32), samples[:, 0].astype(np.float32).reshape(1, -1),
+                        samples[:, 1].astype(np.float32).reshape(1, -1), cv2.INTER_LINEAR).ravel()
+    quarter = max(len(steps) // 5, 2)
+    ink, paper = float(np.mean(profile[:quarter])), float(np.mean(profile[-quarter:]))
+    if paper - ink < 20.0:
+        return None
+    above = np.nonzero(profile >= (ink + paper) / 2.0)[0]
+    if len(above) == 0 or above[0] == 0:
+        return None
+    k = above[0]
+    fraction = ((ink + paper) / 2.0 - profile[k - 1]) / (profile[k] - profile[k - 1])
+    return at + (steps[k - 1] + fraction * (steps[k] - steps[k - 1])) * normal
+
+
+def _line(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Total least squares: (a point on it, its direction)."""
+    middle = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - middle)
+    return middle, vt[0]
+
+
+def _meet(first: tuple[np.ndarray, np.ndarray], second: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
+    (p, d), (q, e) = first, second
+    matrix = np.column_stack([d, -e])
+    if abs(np.linalg.det(matrix)) < 1e-9:
+        return None
+    s, _ = np.linalg.solve(matrix, q - p)
+    return p + s * d
+
+
+def pose_from_corners(pixels: np.ndarray, intrinsics: Intrinsics, spec: MarkerSpec) -> Detection | None:
+    objects = spec.corners_mm()
+    ok, rvec, tvec = cv2.solvePnP(objects, pixels, intrinsics.matrix, intrinsics.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    if not ok:
+        return None
+    rvec, tvec = cv2.solvePnPRefineLM(objects, pixels, intrinsics.matrix, intrinsics.dist, rvec, tvec)
+    rotation, _ = cv2.Rodrigues(rvec)
+    pose = transform(rotation, tvec.ravel())
+    residual = pixels - _corners_at(pose, intrinsics, objects)
+    jacobian = _corner_jacobian(pose, intrinsics, objects)
+    # One view has 8 numbers for 6 unknowns: the residual alone says little of the noise; the
+    # corners' own noise is the floor.
+    sigma2 = max(CORNER_NOISE_PX ** 2, float(np.sum(residual ** 2)) / 2.0)
+    covariance = sigma2 * np.linalg.inv(jacobian.T @ jacobian)
+    return Detection(spec.marker_id, pixels, pose, covariance, float(np.sqrt(np.mean(residual ** 2))))
+
+
+def _corners_at(pose: np.ndarray, intrinsics: Intrinsics, objects: np.ndarray) -> np.ndarray:
+    rvec, _ = cv2.Rodrigues(pose[:3, :3])
+    pixels, _ = cv2.projectPoints(objects.reshape(-1, 1, 3), rvec, pose[:3, 3], intrinsics.matrix, intrinsics.dist)
+    return pixels.reshape(-1, 2)
+
+
+def _perturbed(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    rotation, _ = cv2.Rodrigues(delta[3:])
+    return transform(rotation @ pose[:3, :3], pose[:3, 3] + delta[:3])
+
+
+def _corner_jacobian(pose: np.ndarray, intrinsics: Intrinsics, objects: np.ndarray) -> np.ndarray:
+    """(8, 6): the corners' pixels by the pose's six numbers (covariance order), central differences."""
+    columns = []
+    for k in range(6):
+        delta = np.zeros(6)
+        delta[k] = _STEP
+        ahead = _corners_at(_perturbed(pose, delta), intrinsics, objects)
+        behind = _corners_at(_perturbed(pose, -delta), intrinsics, objects)
+        columns.append(((ahead - behind) / (2 * _STEP)).ravel())
+    return np.column_stack(columns)
