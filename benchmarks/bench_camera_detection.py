@@ -18,19 +18,9 @@ import numpy as np
 
 from swiftpro_ros.camera.detection import detect
 from swiftpro_ros.camera.marker import MarkerSpec
-from swiftpro_ros.camera.pinhole import Intrinsics, inverse, looking_at, transform
+from swiftpro_ros.camera.pinhole import inverse, looking_at, rotation_from_vector, transform
 from swiftpro_ros.sim.camera import Imaging, SimulatedCamera
-
-WEBCAM = Intrinsics(1280, 720, 1000.0, 1000.0, 645.0, 355.0, (-0.12, 0.08, 0.0005, -0.0003, 0.0))
-
-
-def rotation_about(axis: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(axis))
-    if angle == 0:
-        return np.eye(3)
-    k = axis / angle
-    skew = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(angle) * skew + (1 - np.cos(angle)) * skew @ skew
+from swiftpro_ros.sim.camera_scene import WEBCAM
 
 
 def main(views: int) -> None:
@@ -47,7 +37,7 @@ def main(views: int) -> None:
         z = (eye - target) / np.linalg.norm(eye - target)
         x = np.cross([0.0, 0.0, 1.0], z)
         x /= np.linalg.norm(x)
-        pose = transform(rotation_about(rng.normal(0, 0.35, 3)) @ np.column_stack([x, np.cross(z, x), z]), target)
+        pose = transform(rotation_from_vector(rng.normal(0, 0.35, 3)) @ np.column_stack([x, np.cross(z, x), z]), target)
         start = time.perf_counter()
         picture = camera.render(pose)
         render_s.append(time.perf_counter() - start)

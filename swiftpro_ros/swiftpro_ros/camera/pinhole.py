@@ -43,6 +43,22 @@ def transform(rotation: np.ndarray, translation_mm: np.ndarray) -> np.ndarray:
     return out
 
 
+def rotation_from_vector(vector_rad: np.ndarray) -> np.ndarray:
+    """The rotation by ``|v|`` radians about ``v`` (Rodrigues)."""
+    rotation, _ = cv2.Rodrigues(np.asarray(vector_rad, dtype=float).reshape(3))
+    return rotation
+
+
+def angle_between_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle of the rotation from pose ``a``'s to pose ``b``'s (either 3x3 or 4x4), degrees."""
+    cosine = (np.trace(a[:3, :3].T @ b[:3, :3]) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
+
+
+def about_z(angle_rad: float) -> np.ndarray:
+    return rotation_from_vector(np.array([0.0, 0.0, angle_rad]))
+
+
 def inverse(pose: np.ndarray) -> np.ndarray:
     rotation, translation = pose[:3, :3], pose[:3, 3]
     return transform(rotation.T, -rotation.T @ translation)

@@ -5,11 +5,11 @@ import pytest
 
 from swiftpro_ros.camera.detection import detect
 from swiftpro_ros.camera.marker import MarkerSpec
-from swiftpro_ros.camera.pinhole import Intrinsics, inverse, looking_at, transform
+from swiftpro_ros.camera.pinhole import inverse, looking_at, rotation_from_vector, transform
 from swiftpro_ros.errors import SwiftproError
 from swiftpro_ros.sim.camera import Imaging, SimulatedCamera
+from swiftpro_ros.sim.camera_scene import WEBCAM
 
-WEBCAM = Intrinsics(1280, 720, 1000.0, 1000.0, 645.0, 355.0, (-0.12, 0.08, 0.0005, -0.0003, 0.0))
 CAMERA_TO_BASE = looking_at(np.array([250.0, -450.0, 250.0]), np.array([230.0, 0.0, 60.0]))
 
 
@@ -20,12 +20,7 @@ def facing_the_camera(point: np.ndarray, tilt: np.ndarray | None = None) -> np.n
     x = np.cross([0.0, 0.0, 1.0], z)
     x /= np.linalg.norm(x)
     rotation = np.column_stack([x, np.cross(z, x), z])
-    angle = 0.0 if tilt is None else np.linalg.norm(tilt)
-    if tilt is not None and angle > 0:
-        k = tilt / angle
-        skew = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        rotation = (np.eye(3) + np.sin(angle) * skew + (1 - np.cos(angle)) * skew @ skew) @ rotation
-    return transform(rotation, point)
+    return transform(rotation_from_vector(np.zeros(3) if tilt is None else tilt) @ rotation, point)
 
 
 def views(count: int, seed: int) -> list[np.ndarray]:

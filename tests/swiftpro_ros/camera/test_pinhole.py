@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 
 from swiftpro_ros.camera.pinhole import Intrinsics, inverse, looking_at, pixel_on_plane, project
-
-WEBCAM = Intrinsics(1280, 720, 1000.0, 1000.0, 645.0, 355.0, (-0.12, 0.08, 0.0005, -0.0003, 0.0))
+from swiftpro_ros.sim.camera_scene import WEBCAM
 
 
 def test_looking_at_puts_the_target_on_the_optical_axis_with_rows_pointing_down():

@@ -3,10 +3,10 @@ from the same seed."""
 import numpy as np
 
 from swiftpro_ros.camera.marker import MarkerSpec
-from swiftpro_ros.camera.pinhole import Intrinsics, looking_at, transform
+from swiftpro_ros.camera.pinhole import looking_at, transform
 from swiftpro_ros.sim.camera import Imaging, SimulatedCamera
+from swiftpro_ros.sim.camera_scene import WEBCAM
 
-WEBCAM = Intrinsics(1280, 720, 1000.0, 1000.0, 645.0, 355.0, (-0.12, 0.08, 0.0005, -0.0003, 0.0))
 EYE = np.array([230.0, -450.0, 200.0])
 CAMERA_TO_BASE = looking_at(EYE, np.array([230.0, 0.0, 80.0]))
 
