@@ -17,6 +17,22 @@ INK, PAPER = 28.0, 225.0  # grey levels of the printed black and white under eve
 
 
 @dataclass(frozen=True)
+class Sheet:
+    """A printed sheet: its picture (grey, uint8 or float; its pixels whole cells of what is printed)
+    and its width as printed; its height follows from the picture's proportions."""
+
+    picture: np.ndarray
+    width_mm: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "picture", np.asarray(self.picture, dtype=np.float32))
+
+    @property
+    def height_mm(self) -> float:
+        return self.width_mm * self.picture.shape[0] / self.picture.shape[1]
+
+
+@dataclass(frozen=True)
 class Imaging:
     """How the camera spoils its pictures."""
 
@@ -48,21 +64,23 @@ class SimulatedCamera:
         self._gain = (low + (high - low) * (slope + 1.0) / 2.0) * vignette
         self._rng = rng
 
-    def _sheet_picture(self) -> np.ndarray:
-        if not hasattr(self, "_master"):
-            self._master = self.spec.picture(MASTER_PX).astype(np.float32)  # cells of whole pixels
-        return self._master
+    def _marker_sheet(self) -> Sheet:
+        if not hasattr(self, "_marker"):
+            self._marker = Sheet(self.spec.picture(MASTER_PX), self.spec.side_mm * (1 + 2 * self.spec.margin))
+        return self._marker
 
     def corners_px(self, marker_to_base: np.ndarray) -> np.ndarray:
         """Where the marker's corners truly appear (the truth a detection is held to)."""
         return project(self.intrinsics, inverse(self.camera_to_base), apply(marker_to_base, self.spec.corners_mm()))
 
-    def render(self, marker_to_base: np.ndarray | None, motion_px: float = 0.0) -> np.ndarray:
+    def render(self, marker_to_base: np.ndarray | None, motion_px: float = 0.0,
+               sheet: Sheet | None = None) -> np.ndarray:
         """A grey picture (uint8, rows by columns) with the marker at ``marker_to_base`` (its frame
-        to the base frame, mm; None: not in the scene), smeared ``motion_px`` along the rows."""
+        to the base frame, mm; None: not in the scene), smeared ``motion_px`` along the rows;
+        ``sheet``: another printed sheet there instead of the marker (a calibration board)."""
         scene = self._table.copy()
         if marker_to_base is not None:
-            self._draw_sheet(scene, inverse(self.camera_to_base) @ marker_to_base)
+            self._draw_sheet(scene, inverse(self.camera_to_base) @ marker_to_base, sheet or self._marker_sheet())
         scene *= self._gain
         if self.imaging.defocus_px > 0:
             scene = cv2.GaussianBlur(scene, (0, 0), self.imaging.defocus_px)
@@ -72,14 +90,15 @@ class SimulatedCamera:
         scene += self._rng.normal(0.0, self.imaging.noise, scene.shape)
         return np.clip(np.round(scene), 0, 255).astype(np.uint8)
 
-    def _draw_sheet(self, scene: np.ndarray, marker_in_camera: np.ndarray) -> None:
-        rotation, origin = marker_in_camera[:3, :3], marker_in_camera[:3, 3]
+    def _draw_sheet(self, scene: np.ndarray, sheet_in_camera: np.ndarray, sheet: Sheet) -> None:
+        rotation, origin = sheet_in_camera[:3, :3], sheet_in_camera[:3, 3]
         normal = rotation[:, 2]
         if normal @ origin >= 0.0:
             return  # the sheet's back faces the camera: its face is not seen
-        half = self.spec.side_mm * (0.5 + self.spec.margin)
-        sheet = np.array([[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]])
-        edge = project(self.intrinsics, np.eye(4), apply(marker_in_camera, sheet))
+        half_w, half_h = sheet.width_mm / 2, sheet.height_mm / 2
+        outline = np.array([[-half_w, half_h, 0.0], [half_w, half_h, 0.0], [half_w, -half_h, 0.0],
+                            [-half_w, -half_h, 0.0]])
+        edge = project(self.intrinsics, np.eye(4), apply(sheet_in_camera, outline))
         if np.isnan(edge).any():
             return
         h, w = scene.shape
@@ -93,14 +112,14 @@ class SimulatedCamera:
         local = (rays * reach[..., None] - origin) @ rotation[:, :2]  # mm on the sheet: right, up
         # The sheet's picture at about one texel per pixel of its image: a sensor's pixels average.
         across = float(np.max(np.linalg.norm(edge - np.roll(edge, 1, axis=0), axis=1)))
-        side_px = int(np.clip(round(across / (1 + 2 * self.spec.margin)), 8, MASTER_PX))
-        master = self._sheet_picture()
-        n = int(round(master.shape[0] * side_px / MASTER_PX))
-        picture = cv2.resize(master, (n, n), interpolation=cv2.INTER_AREA)  # averaged, as pixels do
-        map_x = ((local[..., 0] / (2 * half) + 0.5) * n - 0.5).astype(np.float32)
-        map_y = ((0.5 - local[..., 1] / (2 * half)) * n - 0.5).astype(np.float32)
+        rows, columns = sheet.picture.shape
+        scale = min(across / max(rows, columns), 1.0)
+        size = (max(int(round(columns * scale)), 4), max(int(round(rows * scale)), 4))
+        picture = cv2.resize(sheet.picture, size, interpolation=cv2.INTER_AREA)  # averaged, as pixels do
+        map_x = ((local[..., 0] / sheet.width_mm + 0.5) * size[0] - 0.5).astype(np.float32)
+        map_y = ((0.5 - local[..., 1] / sheet.height_mm) * size[1] - 0.5).astype(np.float32)
         sampled = cv2.remap(picture, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        on_sheet = (np.abs(local[..., 0]) <= half) & (np.abs(local[..., 1]) <= half) & (reach > 0)
+        on_sheet = (np.abs(local[..., 0]) <= half_w) & (np.abs(local[..., 1]) <= half_h) & (reach > 0)
         shade = INK + (PAPER - INK) * sampled / 255.0
         window = scene[v0:v1, u0:u1]
         window[on_sheet] = shade[on_sheet]
