@@ -74,7 +74,7 @@ def calibrate_intrinsics(pictures: list[np.ndarray], spec: BoardSpec) -> Intrins
         corners, ids, _, _ = detector.detectBoard(grey)
         if ids is None or len(ids) < MIN_CORNERS:
             continue
-        points, pixels = board.matchImagePoints(corners, ids)
+        points, pixels = board.matchImagePoints(corners, ids)  # type: ignore[call-overload]  # stubs: markers only
         objects.append(points.astype(np.float32))
         images.append(pixels.astype(np.float32))
     if len(objects) < MIN_BOARD_VIEWS:
