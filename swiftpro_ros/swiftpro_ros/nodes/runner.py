@@ -25,9 +25,11 @@ def init_holding_signals(args: list[str]) -> None:
 
 def hand_signals_to_rclpy() -> None:
     """From here rclpy's handlers take Ctrl-C and SIGTERM: they shut the context down and wake the
-    executor (ExternalShutdownException)."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # what rclpy's handler passes SIGTERM on to: nothing
+    executor (ExternalShutdownException). Neither is passed on: a KeyboardInterrupt as well would
+    be raised wherever the main thread stands, a finalizer among them, where Python can only print
+    it as "Exception ignored" (CI saw one in ``rclpy.task.Future.__del__`` at Ctrl-C)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # what rclpy's handler passes a signal on to: nothing
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     install_signal_handlers(SignalHandlerOptions.ALL)
 
 

@@ -1,6 +1,8 @@
 """`swiftpro_view` over DDS: the drawn arm follows the simulated arm's moves, in the scene and in
 pixels of a real browser (Debian's headless Chromium), and several arms are told apart."""
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import time
@@ -26,6 +28,9 @@ from swiftpro_ros.sim.truth import perturbed_geometry
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+SCREENSHOT_TRIES, SCREENSHOT_TIMEOUT_S = 3, 60
 
 
 def free_port() -> int:
@@ -66,12 +71,24 @@ def screenshot(port: int, path) -> np.ndarray:
     """The page as headless Chromium draws it (software WebGL), as an RGB array."""
     import matplotlib.image
 
-    subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-                    "--use-angle=swiftshader", "--disable-background-networking", "--disable-component-update",
-                    "--disable-sync", "--no-first-run", f"--user-data-dir={path.parent / 'chromium-profile'}",
-                    "--window-size=1000,700", "--virtual-time-budget=12000", f"--screenshot={path}",
-                    f"http://127.0.0.1:{port}/"], check=True, capture_output=True, timeout=100)
-    return matplotlib.image.imread(path)[:, :, :3]
+    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+               "--use-angle=swiftshader", "--disable-background-networking", "--disable-component-update",
+               "--disable-sync", "--no-first-run", f"--user-data-dir={path.parent / 'chromium-profile'}",
+               "--window-size=1000,700", "--virtual-time-budget=12000", f"--screenshot={path}",
+               f"http://127.0.0.1:{port}/"]
+    # Headless Chromium now and then hangs on its way out (CI saw 100 s go by): the browser's
+    # failing, not the page's; its whole process group is killed and the picture taken again.
+    for _ in range(SCREENSHOT_TRIES):
+        browser = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        try:
+            _, err = browser.communicate(timeout=SCREENSHOT_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            os.killpg(browser.pid, signal.SIGKILL)
+            browser.communicate()
+            continue
+        assert browser.returncode == 0, err.decode(errors="replace")[-2000:]
+        return matplotlib.image.imread(path)[:, :, :3]
+    raise AssertionError(f"headless Chromium hung {SCREENSHOT_TRIES} times over, {SCREENSHOT_TIMEOUT_S} s each")
 
 
 def changed_pixels(a: np.ndarray, b: np.ndarray) -> float:
@@ -79,7 +96,7 @@ def changed_pixels(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.mean(np.any(np.abs(a - b) > 0.1, axis=2)))
 
 
-def settled_screenshot(port: int, path, tries: int = 4) -> np.ndarray:
+def settled_screenshot(port: int, path, tries: int = 6) -> np.ndarray:
     """A screenshot the page draws again alike: a page load under load may catch the scene before
     its data came; a picture drawn twice the same is the page's own."""
     shot = screenshot(port, path)
