@@ -105,13 +105,13 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
             f"{radius.max():.0f} mm and headings {heading.min():.0f}..{heading.max():.0f} deg (model frame): the "
             "calibration is for that volume; above or beyond it the model extrapolates from a slab of poses, and the "
             "predicted uncertainty over the workspace does not say so")
-    whole = data.is_hole | data.is_point
+    whole = data.is_hole | data.is_point | data.is_view
     if whole.any() and not whole.all():
         # Contacts see heights alone: where no hole was seated the horizontal error went unmeasured
         # (on the simulated arms it was 3x the holes' figure there).
         short = max(heading[whole].min() - heading.min(), heading.max() - heading[whole].max()) > SPAN_MARGIN_DEG \
             or max(radius[whole].min() - radius.min(), radius.max() - radius[whole].max()) > SPAN_MARGIN_MM
-        text += (f"; the tool's horizontal error was measured (holes, points) within headings "
+        text += (f"; the tool's horizontal error was measured (holes, points, views) within headings "
                  f"{heading[whole].min():.0f}..{heading[whole].max():.0f} deg and radii "
                  f"{radius[whole].min():.0f}..{radius[whole].max():.0f} mm"
                  + (" only: elsewhere only heights were" if short else ""))
@@ -129,11 +129,14 @@ def covered_volume(result: FitResult, data: PoseData, validation: Validation | N
     parts = [f"on {name} " + rms(surfaces == name) for name in names]
     if data.is_point.any():
         parts.append("tracker points " + rms(data.is_point))
+    if data.is_view.any():
+        parts.append("camera views " + rms(data.is_view))
     edges = np.arange(np.floor(radius.min() / RADIUS_BAND_MM),
                       np.ceil(radius.max() / RADIUS_BAND_MM) + 1) * RADIUS_BAND_MM
     within = [(low, high, (radius >= low) & (radius < high)) for low, high in zip(edges[:-1], edges[1:])]
     bands = [f"{low:.0f}..{high:.0f} mm " + rms(mask) for low, high, mask in within if mask.any()]
-    return (text + "\n  held-out error (a contact's height, a hole's distance; poses in brackets) by surface: "
+    return (text + "\n  held-out error (a contact's height, a hole's distance, a view's across the line of sight; "
+            "poses in brackets) by surface: "
             + ", ".join(parts) + "; by radius: " + ", ".join(bands))
 
 

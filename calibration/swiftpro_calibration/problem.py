@@ -223,8 +223,9 @@ class Problem:
             if self.prior else None
 
     def setup_rows(self) -> np.ndarray:
-        """The setup poses in the order ``SetupModel`` takes them: contacts, then holes."""
-        return np.concatenate([self.setup.contacts, self.setup.holes]) if self.setup else np.zeros(0, dtype=int)
+        """The setup poses in the order ``SetupModel`` takes them: contacts, holes, then views."""
+        return np.concatenate([self.setup.contacts, self.setup.holes, self.setup.views]) if self.setup \
+            else np.zeros(0, dtype=int)
 
     def vector(self, estimate: Estimate) -> np.ndarray:
         """Every unknown's value in the units of its name (the tracker rotation as a rotation
@@ -262,7 +263,8 @@ class Problem:
         rt = estimate.tracker_rotation.T
         out[points] = (robot[points] - estimate.tracker_translation_mm) @ rt.T
         rows = self.setup_rows()
-        residual, d_tool = self.setup.residuals(robot[rows], estimate.setup)
+        ahead, d_ahead = self._effector_ahead(estimate, robot, model_block) if len(self.setup.views) else (None, None)
+        residual, d_tool = self.setup.residuals(robot[rows], estimate.setup, ahead)
         out[rows] = residual
         if not derivatives:
             return out, None
@@ -273,9 +275,30 @@ class Problem:
             block[:, n_model:n_model + 3, points] = -rt[:, :, None]
             block[:, n_model + 3:n_model + 6, points] = skew(out[points]).transpose(1, 2, 0) * DEG
         block[:, :n_model, rows] = np.einsum("mij,jkm->ikm", d_tool, model_block[:, :, rows])
+        if d_ahead is not None:  # a view's marker turns with the effector's tilt, which the arm's unknowns move
+            assert ahead is not None  # with d_ahead
+            views = self.setup.views
+            by_ahead = self.setup.view_model.d_ahead(robot[views], estimate.setup, ahead)  # type: ignore[union-attr]
+            block[:, :n_model, views] += np.einsum("mij,jkm->ikm", by_ahead, d_ahead)
         first = len(self.names) - len(self.setup_names)
-        block[:, first:, rows] = self.setup.d_unknowns(robot[rows], estimate.setup).transpose(1, 2, 0)
+        block[:, first:, rows] = self.setup.d_unknowns(robot[rows], estimate.setup, ahead).transpose(1, 2, 0)
         return out, Jacobian([block], [Jacobian.block_normal(block)])
+
+    def _effector_ahead(self, estimate: Estimate, robot: np.ndarray,
+                        model_block: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """At the camera's views, the effector's forward direction in the model (what a part fixed to
+        the suction cup turns with), (V, 3), and with ``model_block`` its derivative by the model's
+        unknowns, (3, n_model, V): the tool point is linear in ``tool_forward_mm``, so the direction
+        is the tool point of a 1 mm longer tool less this one, and so its derivative."""
+        assert self.setup is not None  # views are setup data
+        views = self.setup.views
+        longer = replace(estimate, geometry=estimate.geometry.with_values(
+            tool_forward_mm=estimate.geometry["tool_forward_mm"] + 1.0))
+        ahead, block = self._predict(longer, self.data.subset(views), model_block is not None, model_frame=True)
+        if model_block is None:
+            return ahead - robot[views], None
+        assert block is not None  # asked for
+        return ahead - robot[views], block - model_block[:, :, views]
 
     @overload
     def _predict(self, estimate: Estimate, data: PoseData, derivatives: bool,

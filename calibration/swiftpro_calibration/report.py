@@ -8,6 +8,7 @@ import numpy as np
 import yaml
 
 from swiftpro_calibration.accuracy import Accuracy
+from swiftpro_calibration.camera_views import CAMERA_NAMES, FRAME_NAMES, FRAME_UNSEEN, camera_document, camera_lines
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import prior_alone_std, rotation_to_vector
 from swiftpro_calibration.setups import unseen_lines
@@ -50,7 +51,7 @@ def report_lines(result: FitResult, validation: Validation | None = None,
         lines.append(f"{name:26s} {result.values[name]:12.4f} {result.std[name]:10.4f}")
     lines.append("")
     if result.fixed:
-        lines.append("held fixed (asked):")
+        lines.append("held fixed:")
         lines += [f"  {name}: {why}" for name, why in result.fixed.items()]
     held = held_by_prior(result)
     if held:
@@ -62,6 +63,13 @@ def report_lines(result: FitResult, validation: Validation | None = None,
     if unseen:
         lines.append("what these surfaces and templates cannot see (no external frame), and what would show it:")
         lines += unseen
+    if CAMERA_NAMES[0] in result.free and result.covariance is not None:
+        lines += camera_lines(result.estimate.setup, result.free, result.covariance)
+        frame = [n for n in FRAME_NAMES if n in result.fixed or n in held]
+        if frame:
+            lines.append("what a camera cannot see (its pose is fitted with the arm's), and what would show it:")
+            lines += [f"  {n} ({'held fixed' if n in result.fixed else 'held by the prior'}): {FRAME_UNSEEN[n]}"
+                      for n in frame]
     lines.append("")
     assert result.start is not None and result.final is not None  # a fit with its analyses (FitOptions.analyse)
     lines.append("identifiability at the start (nominal geometry, every parameter):")
@@ -172,6 +180,8 @@ def write_calibration(path: str | Path, result: FitResult, mode: Mode = Mode.NOR
         document["calibration"]["sampled_region"] = accuracy.region.to_dict()
     if result.estimate.setup:  # the surfaces and template placements, in the model's frame
         document["setup"] = {name: float(v) for name, v in result.estimate.setup.items()}
+    if CAMERA_NAMES[0] in result.free and result.covariance is not None:
+        document["camera"] = camera_document(result.estimate.setup, result.free, result.covariance)
     if "tracker_x_mm" in result.names:
         document["tracker_frame"] = {
             "translation_mm": [float(v) for v in result.estimate.tracker_translation_mm],

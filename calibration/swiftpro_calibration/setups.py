@@ -10,13 +10,16 @@ unknown plane of its own::
       box: {above: table}                     # parallel to the table, its height fitted
     template:
       seat_mm: 0.0                            # how high a seated tip is above the template's surface (else fitted)
+    camera:
+      marker_height_mm: -10.0                 # the marker's centre above the tool point, measured (for views)
 
 Unknowns, in the model's frame (the firmware frame of the calibrated model, mm and degrees): per
 surface without ``above``, ``<surface>_height_mm`` (z at x = y = 0) and ``<surface>_slope_x_deg``,
 ``_slope_y_deg`` (z = h + tan(sx) x + tan(sy) y); per surface ``above`` another without a known height,
 ``<surface>_height_mm`` (above it, perpendicular); per template placement ``template_<name>_x_mm``,
 ``_y_mm``, ``_yaw_deg`` (its origin and its x axis's heading on its surface); and
-``template_seat_mm`` unless the file gives it.
+``template_seat_mm`` unless the file gives it; with a camera's views, the camera's pose and the
+marker's holder (``camera_views.py``).
 
 Residuals: a contact's is the height of the model's tool point above its surface (one
 coordinate, in z); a hole's is the model's tool point minus the hole (three).
@@ -30,6 +33,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from swiftpro_calibration.camera_views import ViewModel, view_names
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 
@@ -79,6 +83,7 @@ class Setups:
     surfaces: dict[str, Surface] = field(default_factory=dict)
     seat_mm: float | None = None  # a seated tip above the template's surface; None: fitted
     template: TemplateLayout = field(default_factory=TemplateLayout)
+    marker_height_mm: float | None = None  # a camera's marker above the tool point (views need it)
 
     @classmethod
     def load(cls, path: str | Path | None) -> Setups:
@@ -92,8 +97,8 @@ class Setups:
 
     @classmethod
     def from_dict(cls, document: dict, source: str = "surfaces") -> Setups:
-        if not isinstance(document, dict) or set(document) - {"surfaces", "template"}:
-            raise CalibrationError(f"{source}: expected the keys surfaces and template")
+        if not isinstance(document, dict) or set(document) - {"surfaces", "template", "camera"}:
+            raise CalibrationError(f"{source}: expected the keys surfaces, template and camera")
         if not isinstance(document.get("surfaces") or {}, dict) or not isinstance(document.get("template") or {}, dict):
             raise CalibrationError(f"{source}: surfaces and template are mappings (name: {{...}})")
         try:
@@ -145,7 +150,14 @@ class Setups:
             raise CalibrationError(f"{source}: template: placements are {{name: {{surface: S, near_mm: [x, y], and "
                                    "optionally holes: [nx, ny], yaw_deg: a}}}}, holes [nx, ny] (two whole numbers), "
                                    "pitch_mm a number") from None
-        setups = cls(surfaces, None if seat is None else float(seat), layout)
+        camera = document.get("camera") or {}
+        height = camera.get("marker_height_mm") if isinstance(camera, dict) else None
+        if not isinstance(camera, dict) or set(camera) - {"marker_height_mm"} or (
+                height is not None and (isinstance(height, bool) or not isinstance(height, (int, float))
+                                        or not np.isfinite(height))):
+            raise CalibrationError(f"{source}: camera: expected marker_height_mm, a number (mm)")
+        setups = cls(surfaces, None if seat is None else float(seat), layout,
+                     None if height is None else float(height))
         for name in surfaces:
             setups.root(name)  # refuses cycles and unknown parents
         return setups
@@ -184,6 +196,8 @@ class Setups:
             names += [f"template_{name}_x_mm", f"template_{name}_y_mm", f"template_{name}_yaw_deg"]
         if templates and self.seat_mm is None:
             names.append(SEAT)
+        if data.is_view.any():
+            names += view_names(data)
         return tuple(names)
 
     # ---- the geometry of the setup ----
@@ -242,6 +256,8 @@ class SetupModel:
         self.names = setups.unknowns(data)
         self.contacts = np.flatnonzero(data.is_contact)
         self.holes = np.flatnonzero(data.is_hole)
+        self.views = np.flatnonzero(data.is_view)
+        self.view_model = ViewModel(data, setups.marker_height_mm) if len(self.views) else None
         surface = data.surface or ("",) * len(data)
         template = data.template or ("",) * len(data)
         self.contact_groups = _groups([surface[i] for i in self.contacts])
@@ -253,9 +269,11 @@ class SetupModel:
                                        f"{surface_name}: a placement is on one surface (moved, it is a new one)")
         self.grid = data.grid_mm[self.holes] if data.grid_mm is not None and len(self.holes) else np.zeros((0, 2))
 
-    def residuals(self, tool: np.ndarray, values: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-        """For the setup poses' tool points (contacts then holes, (M, 3), model frame): residuals (M, 3)
-        and d residual / d tool point (M, 3, 3)."""
+    def residuals(self, tool: np.ndarray, values: dict[str, float],
+                  ahead: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """For the setup poses' tool points (contacts, holes, then views, (M, 3), model frame): residuals
+        (M, 3) and d residual / d tool point (M, 3, 3); ``ahead``: the effector's direction at the
+        views (``camera_views``)."""
         n_contacts = len(self.contacts)
         out = np.zeros((len(tool), 3))
         d_tool = np.zeros((len(tool), 3, 3))
@@ -268,6 +286,9 @@ class SetupModel:
             holes = self.setups.hole(surface, template, self.grid[rows], values)
             out[n_contacts + rows] = tool[n_contacts + rows] - holes
             d_tool[n_contacts + rows] = np.eye(3)
+        if self.view_model is not None:
+            first = n_contacts + len(self.holes)
+            out[first:], d_tool[first:] = self.view_model.residuals(tool[first:], values, ahead)
         return out, d_tool
 
     def _known_height_above_root(self, name: str) -> float | None:
@@ -280,14 +301,15 @@ class SetupModel:
             name = spec.on
         return total
 
-    def d_unknowns(self, tool: np.ndarray, values: dict[str, float]) -> np.ndarray:
+    def d_unknowns(self, tool: np.ndarray, values: dict[str, float], ahead: np.ndarray | None = None) -> np.ndarray:
         """(M, 3, len(names)): d residual / d each setup unknown, by central differences."""
         out = np.zeros((len(tool), 3, len(self.names)))
         for k, name in enumerate(self.names):
             up, down = dict(values), dict(values)
             up[name] += DIFFERENCE_STEP
             down[name] -= DIFFERENCE_STEP
-            out[:, :, k] = (self.residuals(tool, up)[0] - self.residuals(tool, down)[0]) / (2 * DIFFERENCE_STEP)
+            out[:, :, k] = (self.residuals(tool, up, ahead)[0] - self.residuals(tool, down, ahead)[0]) \
+                / (2 * DIFFERENCE_STEP)
         return out
 
     def initial_values(self, tool: np.ndarray) -> dict[str, float]:
@@ -295,7 +317,9 @@ class SetupModel:
         and per placement): planes through the contacts, each placement by a 2D Procrustes."""
         values = {name: 0.0 for name in self.names}
         contacts = tool[:len(self.contacts)]
-        holes = tool[len(self.contacts):]
+        holes = tool[len(self.contacts):len(self.contacts) + len(self.holes)]
+        if self.view_model is not None:
+            values.update(self.view_model.initial_values(tool[len(self.contacts) + len(self.holes):]))
         by_root: dict[str, list[np.ndarray]] = {}
         # Points on a surface of known height above its root count for the root, that height down;
         # on one of unknown height they say nothing of the root's plane.
@@ -341,7 +365,8 @@ class SetupModel:
             values[f"template_{template}_yaw_deg"] = yaw / DEG
         if SEAT in values and len(self.holes):
             values[SEAT] = 0.0
-            values[SEAT] = float(np.mean(self.residuals(tool, values)[0][len(self.contacts):, 2]))
+            seated = self.residuals(tool, values)[0][len(self.contacts):len(self.contacts) + len(self.holes)]
+            values[SEAT] = float(np.mean(seated[:, 2]))
         return values
 
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swiftpro_calibration.camera_views import FRAME_NAMES
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import MAX_CALIBRABILITY, Identifiability, analyze
@@ -294,6 +295,16 @@ def fit(data: PoseData, options: FitOptions = FitOptions(), start: Geometry | No
         return _fit(data, options, start, start_corrections, progress or (lambda _line: None))
 
 
+def frame_held(data: PoseData, names: tuple[str, ...]) -> dict[str, str]:
+    """The model's own frame, held where the data cannot see it and another unknown would take it
+    up: a camera's pose turns and rises with the base's zero and the model's height (no tracker
+    point in the data to fix them)."""
+    if not data.is_view.any() or data.is_point.any():
+        return {}
+    return {n: "the model's frame, which a camera cannot see: its fitted pose turns and rises with it"
+            for n in FRAME_NAMES if n in names}
+
+
 def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corrections: Corrections,
          say: Progress) -> FitResult:
     began = time.perf_counter()
@@ -316,8 +327,9 @@ def _fit(data: PoseData, options: FitOptions, start: Geometry | None, start_corr
         free = list(options.free)
         fixed = {n: "held fixed by request" for n in problem.names if n not in free}
     else:
-        free = unknown
         fixed = {n: "held fixed by request" for n in options.fixed}
+        fixed.update({n: why for n, why in frame_held(data, problem.names).items() if n not in fixed})
+        free = [n for n in unknown if n not in fixed]
     say(f"{len(data)} poses, identifying {len(free)} of {len(problem.names)} parameters"
         + (f", holding fixed: {', '.join(fixed)}" if fixed else "")
         + (", with the prior toward nominal" if problem.prior else ""))

@@ -83,3 +83,29 @@ def tracker_free_session(truth: Geometry, seed: int = 1, contacts: tuple[int, in
         grid = (rng.integers(0, 12, (count, 2)) * scene.pitch_mm).astype(float)
         visits = visits + sc.hole_visits(truth, scene, placement, grid, seed=seed + 2)
     return PoseData(visits.angles_deg, None, visits.surface, visits.grid_mm, visits.template)
+
+
+CAMERA_SETUPS = Setups.from_dict({"surfaces": {"table": {}}, "camera": {"marker_height_mm": -10.0}})
+
+
+def camera_session(truth: Geometry, seed: int = 1, views: int = 120, contacts: int = 20,
+                   errors=None) -> PoseData:
+    """A webcam session on the simulated arm: rendered views of the holder's marker at several wrist
+    angles, detected by OpenCV, and tip-switch contacts on the table (``CAMERA_SETUPS``)."""
+    from swiftpro_calibration.camera_views import views_data
+    from swiftpro_ros.camera.detection import detect
+    from swiftpro_ros.sim import camera_scene as cs
+    from swiftpro_ros.sim.camera import Imaging, SimulatedCamera
+    from swiftpro_ros.sim.unmodelled import NONE as RIGID
+
+    errors = errors or RIGID
+    pose = cs.camera_pose(seed)
+    camera = SimulatedCamera(cs.WEBCAM, pose, imaging=Imaging(seed=seed))
+    joints, wrist = cs.views_in_view(views, seed, camera_to_base=pose)
+    marker = cs.true_marker_poses(truth, joints, errors, wrist, cs.WristServo.drawn(seed))
+    found = [detect(camera.render(m), cs.WEBCAM, camera.spec) for m in marker]
+    table = sc.contact_visits(truth, sc.Scene(), "table",
+                              sc.table_targets(contacts, np.random.default_rng(seed), heading_deg=(-55.0, 55.0)),
+                              errors, seed)
+    return views_data(sc.readings_of(joints, errors), wrist, found).joined(
+        PoseData(table.angles_deg, None, table.surface, table.grid_mm, table.template))

@@ -524,7 +524,7 @@ def test_the_covered_volume_says_where_the_horizontal_error_was_measured(data):
     # nor with contacts where the holes are (the same poses, touched)
     touched = PoseData(holes.angles_deg, None, holes.surface, np.full((len(holes), 2), np.nan), ("",) * len(holes))
     text = covered_volume(result, holes.joined(touched))
-    assert "measured (holes, points)" in text and "only heights" not in text
+    assert "measured (holes, points, views)" in text and "only heights" not in text
 
 
 def test_the_covered_volume_warns_when_every_template_placement_is_small(data):

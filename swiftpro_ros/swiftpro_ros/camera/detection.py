@@ -3,17 +3,19 @@ the camera's frame with a covariance that says how well one view fixes it (depth
 than the image plane: the covariance says so, from the corners' geometry)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from swiftpro_ros.camera.marker import MarkerSpec
-from swiftpro_ros.camera.pinhole import Intrinsics, transform
+from swiftpro_ros.camera.pinhole import Intrinsics, project, transform
 
-# A floor on one corner's error: 0.04-0.1 px rms measured on rendered views (test_detection); a
-# real lens and print add to it.
+# A floor on one corner's error for a view alone: 0.04-0.1 px rms measured on rendered views
+# (test_detection); a real lens and print add to it. Many views tell it better (``pooled_noise_px``).
 CORNER_NOISE_PX = 0.1
+POOLED_FLOOR_PX = 0.01  # below this no sub-pixel corner is measured: a pooled estimate is held here
+CORNERS_DOF = 2  # 8 corner coordinates, 6 pose unknowns
 _STEP = 1e-6  # mm and rad, for the corners' derivatives by the pose
 
 
@@ -26,6 +28,11 @@ class Detection:
     # of geometry_msgs/PoseWithCovariance (which wants metres: the node converts)
     covariance: np.ndarray
     residual_px: float  # rms of the corners against the pose's projection
+    noise_px: float = CORNER_NOISE_PX  # the corners' noise (rms per coordinate) the covariance assumes
+
+    def with_noise(self, noise_px: float) -> Detection:
+        """The same detection, its covariance for corners of another noise."""
+        return replace(self, covariance=self.covariance * (noise_px / self.noise_px) ** 2, noise_px=noise_px)
 
     @property
     def sigma_mm(self) -> np.ndarray:
@@ -136,15 +143,22 @@ def pose_from_corners(pixels: np.ndarray, intrinsics: Intrinsics, spec: MarkerSp
     jacobian = _corner_jacobian(pose, intrinsics, objects)
     # One view has 8 numbers for 6 unknowns: the residual alone says little of the noise; the
     # corners' own noise is the floor.
-    sigma2 = max(CORNER_NOISE_PX ** 2, float(np.sum(residual ** 2)) / 2.0)
+    sigma2 = max(CORNER_NOISE_PX ** 2, float(np.sum(residual ** 2)) / CORNERS_DOF)
     covariance = sigma2 * np.linalg.inv(jacobian.T @ jacobian)
-    return Detection(spec.marker_id, pixels, pose, covariance, float(np.sqrt(np.mean(residual ** 2))))
+    return Detection(spec.marker_id, pixels, pose, covariance, float(np.sqrt(np.mean(residual ** 2))),
+                     float(np.sqrt(sigma2)))
+
+
+def pooled_noise_px(detections: list[Detection]) -> float:
+    """The corners' noise (rms per coordinate, px) that the views' residuals show together: each
+    view's 8 coordinates fit by 6 unknowns leave 2 degrees of freedom, too few alone, hundreds
+    together (held at ``POOLED_FLOOR_PX`` at least)."""
+    squares = sum(8.0 * d.residual_px ** 2 for d in detections)
+    return max(POOLED_FLOOR_PX, float(np.sqrt(squares / (CORNERS_DOF * max(len(detections), 1)))))
 
 
 def _corners_at(pose: np.ndarray, intrinsics: Intrinsics, objects: np.ndarray) -> np.ndarray:
-    rvec, _ = cv2.Rodrigues(pose[:3, :3])
-    pixels, _ = cv2.projectPoints(objects.reshape(-1, 1, 3), rvec, pose[:3, 3], intrinsics.matrix, intrinsics.dist)
-    return pixels.reshape(-1, 2)
+    return project(intrinsics, pose, objects)
 
 
 def _perturbed(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:

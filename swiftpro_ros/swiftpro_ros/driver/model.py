@@ -93,7 +93,7 @@ class ArmModel:
             raise UnreachableError(f"target ({x:.2f}, {y:.2f}, {z:.2f}) mm is unreachable: {kin.describe(code)}")
         if self.calibration is None:
             return np.array([x, y, z], dtype=float)
-        readings = self._readings(self.calibration, x, y, z)
+        readings = self.readings_for(x, y, z)
         angles = readings if command_for is None else command_for(readings)
         rule = int(kin.joint_reach(*angles))
         if rule != firmware.Reach.OK:
@@ -109,10 +109,13 @@ class ArmModel:
                                    f"({sent[0]:.2f}, {sent[1]:.2f}, {sent[2]:.2f}) mm: {kin.describe(rule)}")
         return sent
 
-    def _readings(self, calibration: Geometry, x: float, y: float, z: float) -> np.ndarray:
-        """The encoder readings (B, L, R), degrees, with the tool at (x, y, z) by the calibration."""
+    def readings_for(self, x: float, y: float, z: float) -> np.ndarray:
+        """The encoder readings (B, L, R), degrees, with the tool at (x, y, z) by the calibrated model
+        (by the firmware's without a calibration)."""
+        if self.calibration is None:
+            return np.array(self.kinematics.ik(x, y, z, self.mode), dtype=float).ravel()
         rigid = self.corrections.undeform(np.array([[x, y, z]], dtype=float))
-        return self.corrections.readings(vector_loop.drive_angles_for(calibration, rigid, mode=self.mode)[0])
+        return self.corrections.readings(vector_loop.drive_angles_for(self.calibration, rigid, mode=self.mode)[0])
 
     def outside_sampled_region(self, x: float, y: float, z: float) -> bool:
         """Whether the tool at (x, y, z) puts the arm outside the region its calibration's poses
@@ -120,7 +123,7 @@ class ArmModel:
         or a region in its file). Ask of a target ``firmware_target`` accepted."""
         if self.calibration is None or self.region is None:
             return False
-        return not bool(self.region.contains(self._readings(self.calibration, x, y, z))[0])
+        return not bool(self.region.contains(self.readings_for(x, y, z))[0])
 
 
 def _region_in(calibration_file: str | Path) -> SampledRegion | None:

@@ -3,10 +3,15 @@ at its working volume, and the marker on a holder on the suction cup. Its pose a
 are the truth the fit is held to: nothing outside the simulator is told them."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from swiftpro_ros.camera.hand_eye import tool_frame
-from swiftpro_ros.camera.pinhole import Intrinsics, looking_at, rotation_from_vector, transform
+from swiftpro_ros.camera.pinhole import Intrinsics, about_z, looking_at, rotation_from_vector, transform
+from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 
 # A common 720p webcam's lens: ~65 deg across, barrel distortion.
 WEBCAM = Intrinsics(1280, 720, 1000.0, 1000.0, 645.0, 355.0, (-0.12, 0.08, 0.0005, -0.0003, 0.0))
@@ -33,3 +38,87 @@ def tool_points_in_view(count: int, seed: int) -> list[tuple[np.ndarray, float]]
         heading, reach = rng.uniform(-0.45, 0.45), rng.uniform(170.0, 290.0)
         out.append((np.array([reach * np.cos(heading), reach * np.sin(heading), rng.uniform(30.0, 160.0)]), heading))
     return out
+
+
+@dataclass(frozen=True)
+class WristServo:
+    """Where a hobby servo really turns the suction cup for an angle sent (90: straight ahead):
+    its horn a little off, its travel a little short or long."""
+
+    offset_deg: float = 0.0
+    gain: float = 1.0
+
+    @classmethod
+    def drawn(cls, seed: int) -> WristServo:
+        rng = np.random.default_rng(70_000 + seed)
+        return cls(float(rng.normal(0.0, 1.0)), float(1.0 + rng.normal(0.0, 0.02)))
+
+    def turn_rad(self, sent_deg: np.ndarray) -> np.ndarray:
+        return np.radians(self.offset_deg + self.gain * (np.asarray(sent_deg, dtype=float) - 90.0))
+
+
+def true_marker_poses(truth: Geometry, joints_deg: np.ndarray, errors: UnmodelledErrors = NONE,
+                      wrist_deg: np.ndarray | None = None, servo: WristServo = WristServo(),
+                      marker_on_tool: np.ndarray = MARKER_ON_TOOL) -> np.ndarray:
+    """(N, 4, 4) where the marker truly is (its frame to the base frame, mm) with the joints at
+    ``joints_deg`` and the wrist sent to ``wrist_deg`` (None: 90): on the effector, which tilts out
+    of level as the real arm's does, turned by the wrist's servo about the tool point."""
+    frames = errors.tool_frames(truth, joints_deg)
+    turns = servo.turn_rad(np.full(len(frames), 90.0) if wrist_deg is None else wrist_deg)
+    return frames @ np.stack([transform(about_z(t), np.zeros(3)) for t in turns]) @ marker_on_tool
+
+
+WRIST_ANGLES_DEG = (30.0, 60.0, 90.0, 120.0, 150.0)  # a few angles: each one's turn is fitted
+
+
+def facing_wrists(tool_mm: np.ndarray, camera_mm: np.ndarray, spread_deg: float = 35.0) -> list[list[float]]:
+    """For tool points (N, 3): the angles of ``WRIST_ANGLES_DEG`` that turn the marker's face (ahead
+    of the tool) within ``spread_deg`` of the camera at ``camera_mm`` (the nearest one at least).
+    A pose seen at two turns tells the servo's turn from the arm's error there: both views share it."""
+    heading = np.degrees(np.arctan2(tool_mm[:, 1], tool_mm[:, 0]))
+    to_camera = np.degrees(np.arctan2(camera_mm[1] - tool_mm[:, 1], camera_mm[0] - tool_mm[:, 0]))
+    out = []
+    for k in range(len(tool_mm)):
+        off = np.array([(heading[k] + a - 90.0 - to_camera[k] + 180.0) % 360.0 - 180.0 for a in WRIST_ANGLES_DEG])
+        near = np.flatnonzero(np.abs(off) <= spread_deg)
+        out.append([WRIST_ANGLES_DEG[int(j)] for j in (near if len(near) else [np.argmin(np.abs(off))])])
+    return out
+
+
+LOOKED_AT_MM = np.array([230.0, 0.0, 40.0])  # the middle of the volume the views fill
+
+
+def camera_pose(seed: int) -> np.ndarray:
+    """Another webcam's stand: 0.42-0.58 m from the working volume, in front of the arm within 25 deg,
+    looking down at it from 25-40 deg above; the truth only the simulated camera knows."""
+    rng = np.random.default_rng(80_000 + seed)
+    distance, azimuth, elevation = rng.uniform(420.0, 580.0), rng.uniform(-25.0, 25.0), rng.uniform(25.0, 40.0)
+    a, e = np.radians(azimuth), np.radians(elevation)
+    eye = LOOKED_AT_MM + distance * np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    return looking_at(eye, LOOKED_AT_MM + rng.normal(0.0, 15.0, 3))
+
+
+def views_in_view(count: int, seed: int, heading_deg: float = 60.0, camera_to_base: np.ndarray = CAMERA_TO_BASE,
+                  heights_mm: tuple[float, float] = (-60.0, 160.0),
+                  spread_deg: float = 35.0) -> tuple[np.ndarray, np.ndarray]:
+    """(count, 3) joints and (count,) wrist angles for views over the working volume, headings
+    within ``heading_deg`` of straight ahead: each pose at every wrist angle that turns the marker
+    toward the camera (``facing_wrists``), one after the other."""
+    rng = np.random.default_rng(seed)
+    heading = rng.uniform(-np.radians(heading_deg), np.radians(heading_deg), 3 * count)
+    reach, z = rng.uniform(170.0, 290.0, len(heading)), rng.uniform(*heights_mm, len(heading))
+    points = np.column_stack([reach * np.cos(heading), reach * np.sin(heading), z])
+    ok = firmware.reach(points[:, 0], points[:, 1], points[:, 2]) == firmware.Reach.OK
+    points = points[ok]
+    wrists = facing_wrists(points, camera_to_base[:3, 3], spread_deg)
+    rows = [(k, a) for k in range(len(points)) for a in wrists[k]][:count]
+    points, wrist = points[[k for k, _ in rows]], np.array([a for _, a in rows])
+    return np.column_stack(firmware.ik(points[:, 0], points[:, 1], points[:, 2])), wrist
+
+
+def joints_in_view(count: int, seed: int) -> np.ndarray:
+    """(count, 3) joints the firmware drives to for tool points in front of the camera
+    (``tool_points_in_view``), the points it refuses to reach left out."""
+    points = np.array([p for p, _ in tool_points_in_view(3 * count, seed)])
+    ok = firmware.reach(points[:, 0], points[:, 1], points[:, 2]) == firmware.Reach.OK
+    return np.column_stack(firmware.ik(points[ok, 0], points[ok, 1], points[ok, 2]))[:count]

@@ -110,6 +110,23 @@ class UnmodelledErrors:
         points = vector_loop.tool_point(geometry, *(joint + self.deflection_deg(geometry, joint)).T)
         return points @ _rotation(self.base_tilt_deg).T
 
+    def tool_frames(self, geometry: Geometry, joint_deg: np.ndarray) -> np.ndarray:
+        """(N, 4, 4) the effector's frame at the tool point (mm, robot frame): x ahead along the
+        effector, its tilt out of level included, y to its left, on the tilted base. What a part
+        fixed to the suction cup (a camera's marker) moves with."""
+        joint = np.atleast_2d(np.asarray(joint_deg, dtype=float))
+        solution = vector_loop.solve(geometry, *(joint + self.deflection_deg(geometry, joint)).T)
+        heading = np.arctan2(solution.tool[:, 1], solution.tool[:, 0])
+        tilt = np.radians(solution.effector_tilt_deg)
+        ch, sh, ct, st = np.cos(heading), np.sin(heading), np.cos(tilt), np.sin(tilt)
+        ahead = np.column_stack([ch * ct, sh * ct, st])  # raised by the tilt
+        left = np.column_stack([-sh, ch, np.zeros(len(ch))])
+        frames = np.zeros((len(joint), 4, 4))
+        frames[:, :3, :3] = _rotation(self.base_tilt_deg) @ np.stack([ahead, left, np.cross(ahead, left)], axis=2)
+        frames[:, :3, 3] = solution.tool @ _rotation(self.base_tilt_deg).T
+        frames[:, 3, 3] = 1.0
+        return frames
+
     def without(self, *kinds: str) -> UnmodelledErrors:
         """These errors with the ``kinds`` (of ``KINDS``) left out."""
         unknown = sorted(set(kinds) - set(KINDS))
