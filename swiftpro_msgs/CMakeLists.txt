@@ -20,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/Calibrate.srv"
   "srv/Probe.srv"
   "srv/SeatTip.srv"
+  "srv/PixelToPoint.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -92,11 +92,15 @@ def views_data(angles_deg: np.ndarray, wrist_deg: np.ndarray, detections: list[D
     angles as read, the wrist's as sent, and what the camera saw, each view's covariance for the
     corner noise all the views' residuals show together (``detection.pooled_noise_px``: one view's
     own floor is a guess for any camera; on rendered views the pooled figure halved the arm's error)."""
-    from swiftpro_ros.camera.detection import pooled_noise_px
+    from swiftpro_ros.camera.detection import blurred, pooled_noise_px
 
     kept = [k for k, d in enumerate(detections) if d is not None]
     if not kept:
         raise CalibrationError("the marker was found in none of the views: is it in the picture, and lit?")
+    for k in kept:
+        why = blurred(detections[k])  # type: ignore[arg-type]  # kept: found
+        if why:
+            raise CalibrationError(f"view {k + 1} is blurred: {why}; take it again")
     found = [d for d in detections if d is not None]
     noise = pooled_noise_px(found)
     centres, uppers = zip(*(view_of(d.with_noise(noise)) for d in found))

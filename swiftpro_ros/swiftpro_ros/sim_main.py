@@ -47,6 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tracker-noise", type=float, default=DEFAULT_NOISE_MM, help="tracker noise, mm per axis (1 sigma)")
     p.add_argument("--tracker-pose", type=float, nargs=6, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
                    help="tracker frame in the robot frame: mm and radians (default identity)")
+    p.add_argument("--camera", action="store_true",
+                   help="host a simulated webcam (ROS 2: image, camera_info) at another stand per --seed, the marker "
+                        "on a holder on the suction cup")
+    p.add_argument("--camera-rate", type=float, default=5.0, help="the webcam's pictures per second")
     p.add_argument("--scene", action="store_true",
                    help="a table (not quite level) with a 25 mm gauge block and a template with 8 mm holes on each "
                         "(sim/scene.py): the tip switch closes where the tool meets them; hosts the swiftpro_scene "
@@ -130,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{scene.table.slope_y_deg:g} deg), blocks " + ", ".join(f"{n} {b.height_mm:g} mm" for n, b in
                                                                           scene.blocks.items())
                   + f", template pitch {scene.pitch_mm:g} mm placed {', '.join(scene.placements)}", flush=True)
-        if args.tracker or scene is not None:
+        if args.tracker or scene is not None or args.camera:
             return _run_ros(arm, args, ros_args, scene)
         while True:
             time.sleep(3600)
@@ -155,7 +159,8 @@ def unmodelled_errors(kinds: str | None, seed: int | None) -> UnmodelledErrors:
 
 
 def _run_ros(arm: SimulatedArm, args: argparse.Namespace, ros_args: list[str], scene: Scene | None) -> int:
-    """The simulator's ROS side: the laser tracker (``--tracker``) and the scene's hand (``--scene``)."""
+    """The simulator's ROS side: the laser tracker (``--tracker``), the scene's hand (``--scene``) and the
+    webcam (``--camera``)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -198,6 +203,16 @@ def _make_ros_nodes(arm: SimulatedArm, args: argparse.Namespace, scene: Scene | 
         nodes.append(TrackerNode(LaserTracker(arm, pose, args.tracker_noise, seed=args.seed), args.tracker_rate))
         print(f"swiftpro_sim: laser tracker publishing {TOPIC} at {args.tracker_rate} Hz, "
               f"noise {args.tracker_noise} mm", flush=True)
+    if args.camera:
+        from swiftpro_ros.nodes.sim_camera_node import IMAGE_TOPIC, SimCameraNode
+        from swiftpro_ros.sim import camera_scene
+        from swiftpro_ros.sim.camera import Imaging, SimulatedCamera
+
+        camera = SimulatedCamera(camera_scene.WEBCAM, camera_scene.camera_pose(args.seed),
+                                 imaging=Imaging(seed=args.seed))
+        nodes.append(SimCameraNode(arm, camera, camera_scene.WristServo.drawn(args.seed), args.camera_rate))
+        print(f"swiftpro_sim: webcam publishing {IMAGE_TOPIC} at {args.camera_rate:g} Hz (1280x720, its stand "
+              f"drawn from seed {args.seed})", flush=True)
     if scene is not None:
         from swiftpro_ros.nodes.scene_node import SceneNode
 

@@ -29,6 +29,7 @@ class Detection:
     covariance: np.ndarray
     residual_px: float  # rms of the corners against the pose's projection
     noise_px: float = CORNER_NOISE_PX  # the corners' noise (rms per coordinate) the covariance assumes
+    edge_width_px: float = 0.0  # how wide its black-white edges are smeared (``edge_width_px``): blur
 
     def with_noise(self, noise_px: float) -> Detection:
         """The same detection, its covariance for corners of another noise."""
@@ -57,7 +58,36 @@ def detect(image: np.ndarray, intrinsics: Intrinsics, spec: MarkerSpec,
     if len(mine) != 1:
         return None
     pixels = refined_corners(grey, mine[0].reshape(4, 2).astype(np.float64), intrinsics)
-    return None if pixels is None else pose_from_corners(pixels, intrinsics, spec)
+    found = None if pixels is None else pose_from_corners(pixels, intrinsics, spec)
+    return None if found is None else replace(found, edge_width_px=edge_width_px(grey, pixels))
+
+
+# Edges wider than this are a blurred frame (the arm still moving, the lens out of focus): on
+# rendered views a sharp webcam's were 2.2-2.6 px, 1.5 px of defocus made them 4.3, 3 px of motion
+# 3.4, 6 px 5.8 (tests/swiftpro_ros/camera/test_detection.py).
+BLURRED_EDGE_PX = 4.0
+
+
+def blurred(detection: Detection) -> str:
+    """Why a detection's frame is too blurred to measure (empty: it is sharp enough)."""
+    if detection.edge_width_px <= BLURRED_EDGE_PX:
+        return ""
+    return (f"the marker's edges are {detection.edge_width_px:.1f} px wide (a sharp frame's are under "
+            f"{BLURRED_EDGE_PX:g}): the arm had not settled, or the lens is out of focus")
+
+
+def edge_width_px(grey: np.ndarray, corners: np.ndarray) -> float:
+    """Over the marker's quadrilateral: its black-to-white contrast over its steepest gradients, the
+    width (px) a step from black to white is spread over, in the worse of the picture's two
+    directions (motion smears one)."""
+    low = np.floor(corners.min(axis=0)).astype(int)
+    high = np.ceil(corners.max(axis=0)).astype(int) + 1
+    window = grey[max(low[1], 0):high[1], max(low[0], 0):high[0]].astype(np.float64)
+    if window.shape[0] < 5 or window.shape[1] < 5:
+        return float("inf")
+    contrast = float(np.percentile(window, 95) - np.percentile(window, 5))
+    steepest = min(float(np.percentile(np.abs(g), 99)) for g in np.gradient(window))
+    return contrast / steepest if steepest > 0 else float("inf")
 
 
 def refined_corners(grey: np.ndarray, corners: np.ndarray, intrinsics: Intrinsics) -> np.ndarray | None:

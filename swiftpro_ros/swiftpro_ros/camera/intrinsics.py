@@ -113,17 +113,29 @@ def write_camera_info(path: str | Path, intrinsics: Intrinsics, camera_name: str
     return write_atomic(path, camera_info_yaml(intrinsics, camera_name))
 
 
+def intrinsics_of(width: int, height: int, k: list[float] | np.ndarray, d: list[float] | np.ndarray,
+                  model: str, source: str) -> Intrinsics:
+    """A camera_info's numbers (the YAML's or a ``sensor_msgs/CameraInfo``'s: K row by row, D) as
+    ``Intrinsics``; ``IntrinsicsError`` for a model other than plumb_bob or a camera not calibrated
+    (K all zero, as drivers send it then)."""
+    if model not in ("plumb_bob", ""):
+        raise IntrinsicsError(f"{source}: distortion model {model!r}: only plumb_bob (k1 k2 p1 p2 k3) is known")
+    matrix = np.asarray(k, dtype=float).reshape(3, 3)
+    if not matrix[0, 0] > 0 or not matrix[1, 1] > 0 or width <= 0 or height <= 0:
+        raise IntrinsicsError(f"{source}: the camera is not calibrated (no focal length, or no image size): "
+                              "calibrate it (swiftpro_calibrate intrinsics) or give its camera_info file")
+    dist = [float(x) for x in d]
+    return Intrinsics(int(width), int(height), float(matrix[0, 0]), float(matrix[1, 1]), float(matrix[0, 2]),
+                      float(matrix[1, 2]), tuple((dist + [0.0] * 5)[:5]))
+
+
 def read_camera_info(path: str | Path) -> Intrinsics:
     """``IntrinsicsError`` naming the file and what is wrong in it."""
     try:
         document = yaml.safe_load(Path(path).read_text())
-        k = np.asarray(document["camera_matrix"]["data"], dtype=float).reshape(3, 3)
-        model = document.get("distortion_model", "plumb_bob")
-        if model != "plumb_bob":
-            raise IntrinsicsError(f"{path}: distortion model {model!r}: only plumb_bob (k1 k2 p1 p2 k3) is known")
-        dist = [float(x) for x in document["distortion_coefficients"]["data"]]
-        return Intrinsics(int(document["image_width"]), int(document["image_height"]), float(k[0, 0]), float(k[1, 1]),
-                          float(k[0, 2]), float(k[1, 2]), tuple((dist + [0.0] * 5)[:5]))
+        return intrinsics_of(int(document["image_width"]), int(document["image_height"]),
+                             document["camera_matrix"]["data"], document["distortion_coefficients"]["data"],
+                             document.get("distortion_model", "plumb_bob"), str(path))
     except IntrinsicsError:
         raise
     except OSError as error:
