@@ -58,7 +58,9 @@ def detect(image: np.ndarray, intrinsics: Intrinsics, spec: MarkerSpec,
     if len(mine) != 1:
         return None
     pixels = refined_corners(grey, mine[0].reshape(4, 2).astype(np.float64), intrinsics)
-    found = None if pixels is None else pose_from_corners(pixels, intrinsics, spec)
+    if pixels is None:
+        return None
+    found = pose_from_corners(pixels, intrinsics, spec)
     return None if found is None else replace(found, edge_width_px=edge_width_px(grey, pixels))
 
 
