@@ -77,3 +77,29 @@ def test_a_marker_spec_that_opencv_cannot_draw_is_refused_in_words():
         MarkerSpec(dictionary="DICT_9X9_7")
     with pytest.raises(SwiftproError, match="positive"):
         MarkerSpec(side_mm=0.0)
+
+
+@pytest.mark.parametrize("motion_px, defocus_px, is_blurred", [(0.0, 0.6, False), (3.0, 0.6, False),
+                                                               (6.0, 0.6, True), (0.0, 2.0, True)])
+def test_a_blurred_frame_is_told_from_a_sharp_one_by_its_edges(motion_px, defocus_px, is_blurred):
+    from swiftpro_ros.camera.detection import BLURRED_EDGE_PX, blurred
+
+    camera = SimulatedCamera(WEBCAM, CAMERA_TO_BASE, MarkerSpec(side_mm=35.0), Imaging(defocus_px=defocus_px, seed=6))
+    for pose in views(5, seed=4):
+        found = detect(camera.render(pose, motion_px=motion_px), WEBCAM, camera.spec)
+        assert found is not None
+        assert bool(blurred(found)) == is_blurred, found.edge_width_px
+        assert (found.edge_width_px > BLURRED_EDGE_PX) == is_blurred
+    if is_blurred:
+        assert "not settled, or the lens is out of focus" in blurred(found)
+
+
+def test_views_with_a_blurred_frame_are_refused_naming_it():
+    from swiftpro_calibration.camera_views import views_data
+    from swiftpro_calibration.errors import CalibrationError
+
+    sharp = SimulatedCamera(WEBCAM, CAMERA_TO_BASE, MarkerSpec(side_mm=35.0), Imaging(seed=6))
+    found = [detect(sharp.render(pose, motion_px=8.0 if k == 2 else 0.0), WEBCAM, sharp.spec)
+             for k, pose in enumerate(views(4, seed=4))]
+    with pytest.raises(CalibrationError, match="view 3 is blurred"):
+        views_data(np.zeros((4, 3)), np.full(4, 90.0), found)
