@@ -10,6 +10,7 @@ from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.identifiability import analyze
 from swiftpro_calibration.pipeline import calibrate
 from swiftpro_calibration.planning import (
+    camera_plan_csv,
     candidate_poses,
     choose_setup_visits,
     next_lines,
@@ -67,6 +68,9 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     ranking: list[str] = []
+    if bool(args.views) != (args.camera is not None):
+        raise CalibrationError("a camera's views need --views N and --camera X Y Z (about where the camera stands, "
+                               "mm, firmware frame)")
     if args.contacts or args.holes or args.recorded:
         if not args.surfaces:
             raise CalibrationError("a plan of contacts or holes needs --surfaces (where the surfaces and the "
@@ -87,11 +91,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
             if not text:  # only the ranking was asked for
                 raise
             ranking = [f"no ranking of what adds most next: {error}"]  # the plan stands without it
-        if not text:
+        if not text and not args.views:
             print("\n".join(ranking))
             return 0
         what = f"{args.contacts} contacts and {args.holes} holes" + (f" to add to {len(recorded)} recorded"
                                                                       if recorded is not None else "")
+        if args.views:
+            text = camera_plan_csv(np.array(args.camera), args.views, args.seed, text)
+            what += f" and {args.views} camera views"
+    elif args.views:
+        text, what = camera_plan_csv(np.array(args.camera), args.views, args.seed), f"{args.views} camera views"
     else:
         geometry = Geometry.load(args.geometry) if args.geometry else None
         pool = candidate_poses(args.candidates, seed=args.seed)
@@ -186,16 +195,53 @@ def build_parser() -> argparse.ArgumentParser:
                     help="without a tracker: N template holes to seat the tip in, over the placements of --surfaces")
     pl.add_argument("--surfaces", metavar="FILE",
                     help="the surfaces file, with where they are for planning (z_mm, region_mm, template placements)")
+    pl.add_argument("--views", type=count, default=0, metavar="N",
+                    help="N views of the tool's marker for a camera about at --camera, each pose at the wrist angles "
+                         "that turn the marker toward it")
+    pl.add_argument("--camera", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                    help="about where the camera stands, mm, firmware frame (a tape measure's figure)")
     pl.add_argument("--recorded", metavar="DATA",
                     help="without a tracker: contacts and holes recorded already (CSV, collect folder or recording); "
                          "the plan adds to them, and the ranking of what adds most next starts from them")
     pl.set_defaults(run=cmd_plan)
+    i = sub.add_parser("intrinsics", help="a camera's intrinsics from pictures of the printed ChArUco board: the "
+                                          "camera_info YAML a ROS camera driver and swiftpro_camera read")
+    i.add_argument("images", nargs="+", help="pictures of the board, all from the one camera at one resolution")
+    i.add_argument("--out", required=True, help="the camera_info YAML to write")
+    i.add_argument("--columns", type=positive_int, default=7, help="the board's squares across (default 7)")
+    i.add_argument("--rows", type=positive_int, default=5, help="the board's squares down (default 5)")
+    i.add_argument("--square-mm", type=float, default=30.0, help="a square's side as printed, mm (default 30)")
+    i.add_argument("--marker-mm", type=float, default=22.0, help="a marker's side as printed, mm (default 22)")
+    i.add_argument("--camera-name", default="webcam", help="camera_name in the YAML (default webcam)")
+    i.set_defaults(run=cmd_intrinsics)
     a = sub.add_parser("analyze", help="identifiability of the data only (no fit)")
     a.add_argument("data")
     a.add_argument("--tracker-frame", action="store_true")
     a.add_argument("--surfaces", metavar="FILE", help="as for fit")
     a.set_defaults(run=cmd_analyze)
     return parser
+
+
+def cmd_intrinsics(args: argparse.Namespace) -> int:
+    """The camera's intrinsics from pictures of the ChArUco board, as a camera_info YAML."""
+    import cv2
+
+    from swiftpro_ros.camera.intrinsics import BoardSpec, calibrate_intrinsics, write_camera_info
+
+    pictures = []
+    for path in args.images:
+        picture = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
+        if picture is None:
+            raise CalibrationError(f"{path} is not a picture OpenCV can read")
+        pictures.append(picture)
+    spec = BoardSpec(args.columns, args.rows, args.square_mm, args.marker_mm)
+    found = calibrate_intrinsics(pictures, spec)
+    lens = found.intrinsics
+    written = write_camera_info(args.out, lens, args.camera_name)
+    print(f"wrote {written}: {lens.width}x{lens.height}, fx {lens.fx:.1f} fy {lens.fy:.1f} px, centre "
+          f"({lens.cx:.1f}, {lens.cy:.1f}), distortion {', '.join(f'{d:.4f}' for d in lens.dist)}; the board's corners "
+          f"{found.rms_px:.3f} px RMS over {found.views_used} of {len(pictures)} pictures")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,7 +4,9 @@ and settled, the collection folder (complete after every pose, resumable), and t
 A plan row is one of three kinds, by the cells it fills:
 - a tracked pose: ``x_mm,y_mm,z_mm`` (a target; the measuring device gives the point);
 - a contact: ``x_mm,y_mm,z_mm`` and ``surface`` (probe from that point down onto the surface);
-- a hole: ``surface,grid_x_mm,grid_y_mm,template`` (seat the tip there by hand, motors off).
+- a hole: ``surface,grid_x_mm,grid_y_mm,template`` (seat the tip there by hand, motors off);
+- a camera's view: ``x_mm,y_mm,z_mm`` and ``wrist_deg`` (go there, turn the wrist, take the marker
+  as the camera node measures it).
 
 No ROS here: ``swiftpro collect`` feeds it what the topics and services bring.
 """
@@ -18,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swiftpro_calibration.data import csv_rows, numbers_in
+from swiftpro_calibration.data import VIEW_COLUMNS, VIEW_COVARIANCE_COLUMNS, csv_rows, numbers_in
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pairing import STILL_TOLERANCE_DEG
 from swiftpro_ros.files import write_atomic
@@ -29,15 +31,18 @@ BAG = "recording"
 LOCK = ".collect.lock"
 COLUMNS = ("plan_row", "base_deg", "left_deg", "right_deg", "x_mm", "y_mm", "z_mm", "surface", "grid_x_mm",
            "grid_y_mm", "template")
+# A collection with a camera's views has these too (the others' cells empty).
+VIEW_CELLS = VIEW_COLUMNS + VIEW_COVARIANCE_COLUMNS
 
 
 @dataclass(frozen=True)
 class PlanRow:
-    kind: str  # "point", "contact" or "hole"
+    kind: str  # "point", "contact", "hole" or "view"
     target_mm: np.ndarray | None  # where to go (a contact: where its descent starts), firmware frame
     surface: str = ""
     grid_mm: np.ndarray | None = None  # a hole's coordinates in its template
     template: str = ""
+    wrist_deg: float | None = None  # a view's wrist angle (90: straight ahead)
 
     def describe(self) -> str:
         if self.kind == "hole":
@@ -45,6 +50,8 @@ class PlanRow:
             return f"hole ({self.grid_mm[0]:g}, {self.grid_mm[1]:g}) mm of template {self.template} on {self.surface}"
         assert self.target_mm is not None  # a point or a contact has its target
         x, y, z = self.target_mm
+        if self.kind == "view":
+            return f"view at ({x:.1f}, {y:.1f}, {z:.1f}), wrist {self.wrist_deg:g} deg"
         return (f"contact on {self.surface} below ({x:.1f}, {y:.1f}, {z:.1f})" if self.kind == "contact"
                 else f"pose at ({x:.1f}, {y:.1f}, {z:.1f})")
 
@@ -53,7 +60,7 @@ def read_plan_rows(path: str | Path) -> list[PlanRow]:
     """The rows of a plan CSV (``swiftpro_calibrate plan``); ``CalibrationError`` names the first bad one."""
     header, lines = csv_rows(path)
     known = {"x_mm", "y_mm", "z_mm", "base_deg", "left_deg", "right_deg", "surface", "grid_x_mm", "grid_y_mm",
-             "template"}
+             "template", "wrist_deg"}
     if not ({"x_mm", "y_mm", "z_mm"} <= set(header)
             or {"surface", "grid_x_mm", "grid_y_mm", "template"} <= set(header)):
         raise CalibrationError(f"{path}: no plan columns; expected x_mm,y_mm,z_mm (and surface for contacts) or "
@@ -75,8 +82,14 @@ def read_plan_rows(path: str | Path) -> list[PlanRow]:
                                        f"{path} row {number}", required=True))
         numbers("base_deg", "left_deg", "right_deg")  # not used (the target is), but a plan says them right
         target, grid = numbers("x_mm", "y_mm", "z_mm"), numbers("grid_x_mm", "grid_y_mm")
+        wrist = numbers("wrist_deg")
         surface, template = cell.get("surface", ""), cell.get("template", "")
-        if grid is not None and surface and template and target is None:
+        if wrist is not None:
+            if target is None or grid is not None or surface or template or not 0.0 <= wrist[0] <= 180.0:
+                raise CalibrationError(f"{path} row {number}: a view is a target (x, y, z) and a wrist_deg in "
+                                       "0..180, the other cells empty")
+            rows.append(PlanRow("view", target, wrist_deg=float(wrist[0])))
+        elif grid is not None and surface and template and target is None:
             rows.append(PlanRow("hole", None, surface, grid, template))
         elif target is not None and grid is None and not template:
             rows.append(PlanRow("contact" if surface else "point", target, surface))
@@ -103,6 +116,9 @@ class Settling:
 class Reading:
     angles_deg: np.ndarray  # (3,) B, L, R (a tracked pose: the mean over the window)
     point_mm: np.ndarray | None  # (3,) mean measured point over the window; None: a contact or a hole
+    # A camera's view: the marker's centre in the camera's frame (3,) and its covariance's upper
+    # triangle (6,), mm and mm^2 (``data.VIEW_COVARIANCE_COLUMNS``' order)
+    view: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def settled_reading(angles: np.ndarray, points: np.ndarray, since_s: float, now_s: float,
@@ -189,18 +205,21 @@ class CollectionFolder:
     def _read(self) -> list[tuple[int, list[str]]]:
         path = self.folder / POSES
         lines = [row for row in csv.reader(io.StringIO(path.read_text())) if row]
-        if not lines or tuple(lines[0]) != COLUMNS:
-            raise CalibrationError(f"{path} is not a collection's poses.csv (expected the columns {','.join(COLUMNS)})")
+        if not lines or tuple(lines[0]) not in (COLUMNS, COLUMNS + VIEW_CELLS):
+            raise CalibrationError(f"{path} is not a collection's poses.csv (expected the columns {','.join(COLUMNS)}, "
+                                   "and with a camera's views theirs)")
+        width = len(lines[0])
         rows = []
         for number, row in enumerate(lines[1:], start=2):
             try:
-                if len(row) != len(COLUMNS):
+                if len(row) != width:
                     raise ValueError(row)
+                [float(v) for v in row[len(COLUMNS):] if v]
                 angles = np.array(row[1:4], dtype=float)
                 point = [float(v) for v in row[4:7] if v]
                 if not np.isfinite(angles).all() or not np.isfinite(point).all() or len(point) not in (0, 3):
                     raise ValueError(row)
-                rows.append((int(row[0]), row[1:]))
+                rows.append((int(row[0]), row[1:] + [""] * (len(COLUMNS) + len(VIEW_CELLS) - width)))
             except ValueError:
                 raise CalibrationError(f"{path} row {number} is damaged; move the file away to start again") from None
         return rows
@@ -213,12 +232,19 @@ class CollectionFolder:
         point = [f"{v:.6f}" for v in reading.point_mm] if reading.point_mm is not None else ["", "", ""]
         grid = [f"{v:g}" for v in row.grid_mm] if row is not None and row.grid_mm is not None else ["", ""]
         setup = [row.surface if row is not None else "", *grid, row.template if row is not None else ""]
-        self.rows.append((plan_row, [f"{v:.6f}" for v in reading.angles_deg] + point + setup))
+        view = [""] * len(VIEW_CELLS)
+        if reading.view is not None:
+            if row is None or row.wrist_deg is None:
+                raise CalibrationError(f"plan row {plan_row}: a view needs its plan row's wrist angle")
+            centre, upper = reading.view
+            view = [*(f"{v:.6f}" for v in centre), f"{row.wrist_deg:g}", *(f"{v:.9g}" for v in upper)]
+        self.rows.append((plan_row, [f"{v:.6f}" for v in reading.angles_deg] + point + setup + view))
+        views = any(any(cells[len(COLUMNS) - 1:]) for _, cells in self.rows)
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(COLUMNS)
+        writer.writerow(COLUMNS + VIEW_CELLS if views else COLUMNS)
         for number, cells in self.rows:
-            writer.writerow([number, *cells])
+            writer.writerow([number, *(cells if views else cells[:len(COLUMNS) - 1])])
         return write_atomic(self.folder / POSES, out.getvalue())
 
     def new_bag(self) -> Path:

@@ -228,6 +228,19 @@ def plan_setup_visits(setups: Setups, contacts: int, holes: int, seed: int = 0) 
     return setup_plan_csv(*choose_setup_visits(setups, contacts, holes, seed))
 
 
+def camera_plan_csv(camera_mm: np.ndarray, views: int, seed: int = 0, setup_text: str = "") -> str:
+    """A plan of a camera's views (``camera.planning.view_targets``: the marker facing a camera about
+    at ``camera_mm``), after a tracker-free plan's rows (``setup_plan_csv``) if any, as ``swiftpro
+    collect`` runs it."""
+    from swiftpro_ros.camera.planning import view_targets
+
+    lines = ["x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template,wrist_deg"]
+    lines += [row + "," for row in setup_text.splitlines()[1:]]
+    points, wrist = view_targets(views, seed, camera_mm)
+    lines += [f"{x:.2f},{y:.2f},{z:.2f},,,,,{a:g}" for (x, y, z), a in zip(points, wrist)]
+    return "\n".join(lines) + "\n"
+
+
 def require_setup_data(data: PoseData) -> None:
     """Recorded data to plan on: contacts and holes (a tracker's points are in no frame the plan knows)."""
     if not data.has_setups or data.is_point.any():

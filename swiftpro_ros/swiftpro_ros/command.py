@@ -391,12 +391,13 @@ def cmd_collect(session: Session, args: argparse.Namespace) -> None:
 
 
 def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], folder: CollectionFolder) -> None:
-    from geometry_msgs.msg import PointStamped
+    from geometry_msgs.msg import PointStamped, PoseWithCovarianceStamped
     from std_srvs.srv import SetBool
 
     from swiftpro_calibration.collecting import Reading, Settling, progress_line, settled_reading, still_angles
+    from swiftpro_calibration.data import upper_of
     from swiftpro_calibration.recording import RecordingWriter
-    from swiftpro_msgs.msg import SwiftproState
+    from swiftpro_msgs.msg import Angle4th, SwiftproState
     from swiftpro_msgs.srv import MoveTo, Probe, SeatTip
 
     total = len(rows)
@@ -416,6 +417,12 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
     if any(rows[k].kind == "point" for k in todo):
         session.spin_until(lambda: node.count_publishers(tracker_topic) > 0, SERVICE_WAIT_S,
                            f"publisher of {tracker_topic} (is the tracker running?)")
+    marker_topic = _name(args.ns, args.marker_topic)
+    markers: list[tuple[float, PoseWithCovarianceStamped]] = []
+    wrist = node.create_publisher(Angle4th, _name(args.ns, "angle4th_topic"), 10)
+    if any(rows[k].kind == "view" for k in todo):
+        session.spin_until(lambda: node.count_publishers(marker_topic) > 0, SERVICE_WAIT_S,
+                           f"publisher of {marker_topic} (is swiftpro_camera running?)")
     bag = folder.new_bag()
     writer = RecordingWriter(bag)
 
@@ -455,6 +462,25 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
         still = still_angles(np.array(angles).reshape(-1, 4), since, now(), settling)
         return None if still is None else Reading(still, None)
 
+    def on_marker(msg: PoseWithCovarianceStamped) -> None:
+        markers.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg))
+        del markers[:-20]
+
+    def viewed(row: PlanRow) -> Reading:
+        """The wrist turned, the arm still, then the first marker pose of a picture taken after."""
+        wrist.publish(Angle4th(angle4th=float(row.wrist_deg)))
+        turned = now() + args.wrist_settle
+        session.spin_until(lambda: now() >= turned, args.wrist_settle + 5.0, "the wrist's turn")
+        still = wait_for(held, "still arm")
+        taken = now()
+        session.spin_until(lambda: any(t >= taken for t, _ in markers), args.settle_timeout,
+                           f"the marker on {marker_topic} (in the picture, facing the camera, sharp?)")
+        msg = next(m for t, m in markers if t >= taken)
+        position = msg.pose.pose.position
+        centre = np.array([position.x, position.y, position.z]) * 1000.0
+        covariance = np.array(msg.pose.covariance).reshape(6, 6)[:3, :3] * 1e6
+        return Reading(still.angles_deg, None, (centre, upper_of(covariance[None])[0]))
+
     def attach(on: bool) -> None:
         _answered(session.call(SetBool, _name(args.ns, f"{DRIVER}/attach"), SetBool.Request(data=on), SERVICE_WAIT_S),
                   "attach" if on else "detach")
@@ -477,12 +503,13 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
             print(line, flush=True)
     state_subscription = node.create_subscription(SwiftproState, _name(args.ns, "SwiftproState_topic"), on_state, 50)
     point_subscription = node.create_subscription(PointStamped, tracker_topic, on_point, 200)
+    marker_subscription = node.create_subscription(PoseWithCovarianceStamped, marker_topic, on_marker, 20)
     try:
         for k in todo:
             row = rows[k]
             show(progress_line(total - len(todo) + recorded, total, time.monotonic() - started, recorded))
             try:
-                if row.kind == "point":
+                if row.kind in ("point", "view"):
                     x, y, z = row.target_mm
                     # Collect: uncorrected, a plan's poses are the firmware's (its angles chosen for
                     # what they show), whatever calibration the driver holds now. Check: corrected.
@@ -492,7 +519,8 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
                                                            uncorrected=not args.corrected),
                                             _move_answer_s(args))
                     _answered(response, row.describe())
-                    reading = wait_for(tracked, "still arm and settled measurement")
+                    reading = viewed(row) if row.kind == "view" \
+                        else wait_for(tracked, "still arm and settled measurement")
                 elif row.kind == "contact":
                     x, y, z = row.target_mm
                     # The driver's own move timeout bounds the probe; this one must not end first.
@@ -537,6 +565,8 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
                 print("swiftpro collect: could not attach the motors again: swiftpro attach", file=sys.stderr)
         node.destroy_subscription(state_subscription)
         node.destroy_subscription(point_subscription)
+        node.destroy_subscription(marker_subscription)
+        node.destroy_publisher(wrist)
         writer.close()
     show(progress_line(len(folder.done), total, time.monotonic() - started, recorded), last=True)
     if failed:
@@ -544,6 +574,24 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
         raise CommandFailed(f"{len(failed)} of {len(todo)} poses failed (plan rows {numbers}: {failed[0][1]}); "
                             f"{len(folder.done)} recorded; the same command retries the rest")
     print(f"recorded {len(folder.done)} poses: {Path(args.out) / 'poses.csv'} (recording {bag})")
+
+
+def cmd_pick_pixel(session: Session, args: argparse.Namespace) -> None:
+    """Where the camera's pixel is on a surface (``swiftpro_camera``), and the tool there: over it
+    first, then down to press it as a contact did."""
+    from swiftpro_msgs.srv import MoveTo, PixelToPoint
+
+    response = session.call(PixelToPoint, _name(args.ns, f"{args.camera_node}/pixel_to_point"),
+                            PixelToPoint.Request(u=args.u, v=args.v, surface=args.surface), SERVICE_WAIT_S)
+    _answered(response, f"pixel ({args.u:g}, {args.v:g})")
+    x, y, z = response.x_mm, response.y_mm, response.z_mm
+    for height, what in ((z + args.above, "over it"), (z, "on it")):
+        request = MoveTo.Request(x=x, y=y, z=height, speed_mm_per_min=args.speed or 0.0,
+                                 timeout_s=args.timeout or 0.0)
+        _answered(session.call(MoveTo, _name(args.ns, f"{DRIVER}/move_to"), request, _move_answer_s(args)),
+                  f"move {what} ({x:.2f}, {y:.2f}, {height:.2f})")
+    print(f"tool at pixel ({args.u:g}, {args.v:g}): x={x:.2f} y={y:.2f} z={z:.2f} mm on {args.surface or 'table'} "
+          f"(+-{response.sigma_mm:.2f} mm from the camera's pose)")
 
 
 def cmd_check(session: Session, args: argparse.Namespace) -> None:
@@ -570,6 +618,9 @@ def cmd_check(session: Session, args: argparse.Namespace) -> None:
         else:
             plan_text = "x_mm,y_mm,z_mm\n" + "".join(f"{x!r},{y!r},{z!r}\n" for x, y, z in args.target)
             rows = [PlanRow("point", np.array(t, dtype=float)) for t in args.target]
+        if any(r.kind == "view" for r in rows):
+            raise CommandFailed("a camera's views are calibration data, not a check: check with tracker points, "
+                                "contacts or holes (or pick at pixels with swiftpro pick-pixel)")
         model = ArmModel.from_file(Mode(int(mode)), calibration or None)
         frame = CalibrationFrame.load(calibration)
         setups = Setups.load(args.surfaces) if args.surfaces else None
@@ -764,6 +815,17 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tracker-frame", action="store_true", help="also identify the tracker's frame")
     c.add_argument("--robust", action="store_true", help="soft-L1 loss; report outlier poses")
     c.set_defaults(run=cmd_calibrate)
+    pp = sub.add_parser("pick-pixel", parents=[moving], help="move the tool to where the camera's pixel U V is on "
+                        "the table (or --surface): over it, then down onto it (swiftpro_camera with a calibration)",
+                        epilog=INTERRUPT_HELP)
+    pp.add_argument("u", type=float, help="pixel column, px, as the picture shows it")
+    pp.add_argument("v", type=float, help="pixel row, px")
+    pp.add_argument("--surface", default="", help="a surface the calibration fitted (default the table)")
+    pp.add_argument("--above", type=_positive("--above"), default=20.0,
+                    help="mm over the point to go first (default 20)")
+    pp.add_argument("--camera-node", default="swiftpro_camera", help="the camera node's name (default swiftpro_camera)")
+    pp.add_argument("--speed", type=_speed, help=speed_help)
+    pp.set_defaults(run=cmd_pick_pixel)
     co = sub.add_parser("collect", parents=[moving],
                         help="drive the arm through a plan (swiftpro_calibrate plan) and record each pose: a target "
                              "with the tracker's point once still, a contact by probing, a template hole seated by "
@@ -798,6 +860,11 @@ def _add_visit_options(parser: argparse.ArgumentParser, speed_help: str) -> None
                         help="seconds to wait for a pose to settle (default 10)")
     parser.add_argument("--depth", type=_positive("--depth"), default=40.0,
                         help="a contact's probe looks this far below its start, mm (default 40)")
+    parser.add_argument("--marker-topic", default="marker/pose",
+                        help="the camera node's marker pose (geometry_msgs/PoseWithCovarianceStamped, "
+                             "swiftpro_camera), for a plan's views (in --ns unless absolute; default marker/pose)")
+    parser.add_argument("--wrist-settle", type=_positive("--wrist-settle"), default=0.6,
+                        help="seconds the wrist servo is given to turn before a view is taken (default 0.6)")
     parser.add_argument("--seat-service", metavar="SERVICE",
                         help="seat the tip in each hole through this swiftpro_msgs/SeatTip service (the simulator's "
                              "hand, e.g. /swiftpro_scene/seat) instead of asking you to, by hand, and Enter")

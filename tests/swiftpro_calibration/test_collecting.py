@@ -131,3 +131,32 @@ def test_contacts_and_holes_are_recorded_with_what_they_touched_and_read_as_setu
     assert list(data.is_contact) == [True, False, False] and list(data.is_hole) == [False, True, False]
     assert data.template[1] == "on_table" and data.grid_mm[1] == pytest.approx([16.0, 8.0])
     assert data.measurements == 1 + 3 + 3
+
+
+def test_a_cameras_views_are_recorded_with_their_wrist_and_covariance_and_resume(tmp_path):
+    from swiftpro_calibration.collecting import read_plan_rows
+
+    plan = tmp_path / "plan.csv"
+    plan.write_text("x_mm,y_mm,z_mm,surface,wrist_deg\n230,0,50,,60\n200,20,-96,table,\n")
+    rows = read_plan_rows(plan)
+    assert [r.kind for r in rows] == ["view", "contact"] and rows[0].wrist_deg == 60.0
+    upper = np.array([0.0016, 0.0, 0.001, 0.0016, 0.0, 0.49])
+    with CollectionFolder(tmp_path / "set", "plan\n") as folder:
+        folder.record(1, Reading(ANGLES + 1, None), rows[1])
+        folder.record(0, Reading(ANGLES, None, (np.array([10.0, -5.0, 480.0]), upper)), rows[0])
+    with CollectionFolder(tmp_path / "set", "plan\n") as folder:  # reopened: both rows there
+        assert folder.done == {0, 1}
+    data = read_csv(tmp_path / "set" / "poses.csv")
+    assert list(data.is_view) == [False, True] and list(data.is_contact) == [True, False]
+    assert data.view_mm[1] == pytest.approx([10.0, -5.0, 480.0]) and data.wrist_deg[1] == 60.0
+    assert data.view_covariance_mm2[1] == pytest.approx(upper)
+
+
+@pytest.mark.parametrize("line", ["230,0,50,table,60", "230,0,50,,200"])
+def test_a_view_row_with_a_surface_or_a_wrist_out_of_range_is_refused(tmp_path, line):
+    from swiftpro_calibration.collecting import read_plan_rows
+
+    plan = tmp_path / "plan.csv"
+    plan.write_text(f"x_mm,y_mm,z_mm,surface,wrist_deg\n{line}\n")
+    with pytest.raises(CalibrationError, match="row 2: a view is a target"):
+        read_plan_rows(plan)

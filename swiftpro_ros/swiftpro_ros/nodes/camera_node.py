@@ -3,6 +3,8 @@ frame from the calibration file, and where a pixel lies on the table (``camera/`
 ``swiftpro_calibration/camera_placement.py``: the work; here the ROS plumbing)."""
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.node import Node
@@ -12,7 +14,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from swiftpro_calibration.camera_placement import CameraPlacement
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_msgs.srv import PixelToPoint
-from swiftpro_ros.camera.detection import Detection, blurred, detect, detector
+from swiftpro_ros.camera.detection import Detection, blurred, detect, detector, pooled_noise_px
 from swiftpro_ros.camera.intrinsics import IntrinsicsError, intrinsics_of, read_camera_info
 from swiftpro_ros.camera.marker import MarkerSpec
 from swiftpro_ros.camera.pinhole import Intrinsics
@@ -23,6 +25,10 @@ from swiftpro_ros.nodes.runner import run_node
 MM = 1e-3
 MARKER_TOPIC = "marker/pose"
 CAMERA_POSE_TOPIC = "camera/pose"
+# The corners' noise is pooled over this camera's recent sharp detections once there are enough
+# (``detection.pooled_noise_px``); before, one view's own floor.
+POOLED_DETECTIONS = 200
+POOLED_AT_LEAST = 30
 # Bytes per pixel and how to make grey of them (ITU-R BT.601 luma), per sensor_msgs encoding.
 ENCODINGS = {"mono8": (1, None), "rgb8": (3, (0.299, 0.587, 0.114)), "bgr8": (3, (0.114, 0.587, 0.299)),
              "rgba8": (4, (0.299, 0.587, 0.114)), "bgra8": (4, (0.114, 0.587, 0.299))}
@@ -108,6 +114,7 @@ class CameraNode(Node):
         self.create_service(PixelToPoint, "~/pixel_to_point", answered(self.get_logger(), "pixel_to_point",
                                                                         self._pixel_to_point))
         self.last_detection: Detection | None = None
+        self._recent: deque[Detection] = deque(maxlen=POOLED_DETECTIONS)
         if self.placement is not None:
             self._publish_camera_pose()
 
@@ -147,6 +154,9 @@ class CameraNode(Node):
         if why:
             self.get_logger().warning(f"marker seen but not measured: {why}", throttle_duration_sec=5.0)
             return
+        self._recent.append(found)
+        if len(self._recent) >= POOLED_AT_LEAST:
+            found = found.with_noise(pooled_noise_px(list(self._recent)))
         self.last_detection = found
         out = PoseWithCovarianceStamped()
         out.header.stamp = msg.header.stamp

@@ -9,6 +9,7 @@ import numpy as np
 
 from swiftpro_ros.camera.hand_eye import tool_frame
 from swiftpro_ros.camera.pinhole import Intrinsics, about_z, looking_at, rotation_from_vector, transform
+from swiftpro_ros.camera.planning import HEIGHTS_MM, view_targets
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
@@ -68,23 +69,6 @@ def true_marker_poses(truth: Geometry, joints_deg: np.ndarray, errors: Unmodelle
     return frames @ np.stack([transform(about_z(t), np.zeros(3)) for t in turns]) @ marker_on_tool
 
 
-WRIST_ANGLES_DEG = (30.0, 60.0, 90.0, 120.0, 150.0)  # a few angles: each one's turn is fitted
-
-
-def facing_wrists(tool_mm: np.ndarray, camera_mm: np.ndarray, spread_deg: float = 35.0) -> list[list[float]]:
-    """For tool points (N, 3): the angles of ``WRIST_ANGLES_DEG`` that turn the marker's face (ahead
-    of the tool) within ``spread_deg`` of the camera at ``camera_mm`` (the nearest one at least).
-    A pose seen at two turns tells the servo's turn from the arm's error there: both views share it."""
-    heading = np.degrees(np.arctan2(tool_mm[:, 1], tool_mm[:, 0]))
-    to_camera = np.degrees(np.arctan2(camera_mm[1] - tool_mm[:, 1], camera_mm[0] - tool_mm[:, 0]))
-    out = []
-    for k in range(len(tool_mm)):
-        off = np.array([(heading[k] + a - 90.0 - to_camera[k] + 180.0) % 360.0 - 180.0 for a in WRIST_ANGLES_DEG])
-        near = np.flatnonzero(np.abs(off) <= spread_deg)
-        out.append([WRIST_ANGLES_DEG[int(j)] for j in (near if len(near) else [np.argmin(np.abs(off))])])
-    return out
-
-
 LOOKED_AT_MM = np.array([230.0, 0.0, 40.0])  # the middle of the volume the views fill
 
 
@@ -99,20 +83,11 @@ def camera_pose(seed: int) -> np.ndarray:
 
 
 def views_in_view(count: int, seed: int, heading_deg: float = 60.0, camera_to_base: np.ndarray = CAMERA_TO_BASE,
-                  heights_mm: tuple[float, float] = (-60.0, 160.0),
+                  heights_mm: tuple[float, float] = HEIGHTS_MM,
                   spread_deg: float = 35.0) -> tuple[np.ndarray, np.ndarray]:
-    """(count, 3) joints and (count,) wrist angles for views over the working volume, headings
-    within ``heading_deg`` of straight ahead: each pose at every wrist angle that turns the marker
-    toward the camera (``facing_wrists``), one after the other."""
-    rng = np.random.default_rng(seed)
-    heading = rng.uniform(-np.radians(heading_deg), np.radians(heading_deg), 3 * count)
-    reach, z = rng.uniform(170.0, 290.0, len(heading)), rng.uniform(*heights_mm, len(heading))
-    points = np.column_stack([reach * np.cos(heading), reach * np.sin(heading), z])
-    ok = firmware.reach(points[:, 0], points[:, 1], points[:, 2]) == firmware.Reach.OK
-    points = points[ok]
-    wrists = facing_wrists(points, camera_to_base[:3, 3], spread_deg)
-    rows = [(k, a) for k in range(len(points)) for a in wrists[k]][:count]
-    points, wrist = points[[k for k, _ in rows]], np.array([a for _, a in rows])
+    """(count, 3) joints the firmware drives to and (count,) wrist angles for views of the marker
+    (``camera.planning.view_targets``, the camera where it truly stands)."""
+    points, wrist = view_targets(count, seed, camera_to_base[:3, 3], heading_deg, heights_mm, spread_deg)
     return np.column_stack(firmware.ik(points[:, 0], points[:, 1], points[:, 2])), wrist
 
 
