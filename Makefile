@@ -17,7 +17,7 @@ MSGS_SOURCES := $(wildcard swiftpro_msgs/CMakeLists.txt swiftpro_msgs/package.xm
 BOARD_LIB := .build/board/libswiftpro_board.so
 SIMAVR_HEADER := $(wildcard /usr/include/simavr/sim_avr.h)
 
-.PHONY: setup test check lint demo demo-tracker-free benchmark clean
+.PHONY: setup test check lint demo demo-tracker-free demo-camera benchmark clean
 
 setup: $(EDITABLE_STAMP) $(MSGS_STAMP) $(if $(SIMAVR_HEADER),$(BOARD_LIB))
 
@@ -61,8 +61,11 @@ demo: setup
 demo-tracker-free: setup
 	$(VENV)/bin/swiftpro_demo_tracker_free
 
+demo-camera: setup
+	$(VENV)/bin/swiftpro_demo_camera
+
 benchmark: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) .build demo-output demo-tracker-free-output
+	rm -rf $(VENV) .build demo-output demo-tracker-free-output demo-camera-output

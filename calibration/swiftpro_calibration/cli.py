@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import argparse
+import io
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -214,6 +216,12 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--marker-mm", type=float, default=22.0, help="a marker's side as printed, mm (default 22)")
     i.add_argument("--camera-name", default="webcam", help="camera_name in the YAML (default webcam)")
     i.set_defaults(run=cmd_intrinsics)
+    t = sub.add_parser("targets", help="the marker for the tool's holder and the ChArUco board, as PNGs to print")
+    t.add_argument("--out", required=True, help="folder for marker.png and board.png")
+    t.add_argument("--marker-mm", type=float, default=35.0, help="the marker's black square's side, mm (default 35)")
+    t.add_argument("--marker-id", type=int, default=7, choices=range(50), metavar="ID",
+                   help="its id in DICT_4X4_50 (default 7)")
+    t.set_defaults(run=cmd_targets)
     a = sub.add_parser("analyze", help="identifiability of the data only (no fit)")
     a.add_argument("data")
     a.add_argument("--tracker-frame", action="store_true")
@@ -241,6 +249,32 @@ def cmd_intrinsics(args: argparse.Namespace) -> int:
     print(f"wrote {written}: {lens.width}x{lens.height}, fx {lens.fx:.1f} fy {lens.fy:.1f} px, centre "
           f"({lens.cx:.1f}, {lens.cy:.1f}), distortion {', '.join(f'{d:.4f}' for d in lens.dist)}; the board's corners "
           f"{found.rms_px:.3f} px RMS over {found.views_used} of {len(pictures)} pictures")
+    return 0
+
+
+PRINT_DPI = 300
+
+
+def cmd_targets(args: argparse.Namespace) -> int:
+    """The printable marker and ChArUco board, as PNGs that print at their size at 100 %."""
+    from PIL import Image
+
+    from swiftpro_ros.camera.intrinsics import BoardSpec
+    from swiftpro_ros.camera.marker import MarkerSpec
+
+    px_per_mm = PRINT_DPI / 25.4
+    marker = MarkerSpec(side_mm=args.marker_mm, marker_id=args.marker_id)
+    board = BoardSpec()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, picture in (("marker.png", marker.picture(int(round(args.marker_mm * px_per_mm)))),
+                          ("board.png", board.picture(px_per_mm))):
+        buffer = io.BytesIO()
+        Image.fromarray(picture).save(buffer, format="PNG", dpi=(PRINT_DPI, PRINT_DPI))
+        write_atomic(out / name, buffer.getvalue())
+    print(f"wrote {out / 'marker.png'} (the {args.marker_mm:g} mm square, id {args.marker_id} of DICT_4X4_50, on its "
+          f"margin) and {out / 'board.png'} ({board.columns} x {board.rows} squares of {board.square_mm:g} mm): print "
+          f"both at 100 % ({PRINT_DPI} dpi), then measure the prints and say what you measured")
     return 0
 
 

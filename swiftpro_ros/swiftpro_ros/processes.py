@@ -108,17 +108,22 @@ class ChildProcesses:
         self._children.append(child)
         return child
 
-    def stop_all(self) -> None:
-        for child in self._children:
+    def stop(self, *children: subprocess.Popen[str]) -> None:
+        """Ctrl-C to each (its process group), then SIGKILL to one not gone within the timeout."""
+        for child in children:
             if child.poll() is None:
                 _signal_group(child, signal.SIGINT)
-        for child in self._children:
+        for child in children:
             try:
                 child.wait(timeout=self._stop_timeout_s)
             except subprocess.TimeoutExpired:
                 _signal_group(child, signal.SIGKILL)
                 child.wait(timeout=self._stop_timeout_s)
-        self._children.clear()
+            if child in self._children:
+                self._children.remove(child)
+
+    def stop_all(self) -> None:
+        self.stop(*self._children)
 
     def __enter__(self) -> ChildProcesses:
         return self

@@ -8,10 +8,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from swiftpro_ros.camera.hand_eye import tool_frame
+from swiftpro_ros.camera.intrinsics import BoardSpec
 from swiftpro_ros.camera.pinhole import Intrinsics, about_z, looking_at, rotation_from_vector, transform
 from swiftpro_ros.camera.planning import HEIGHTS_MM, view_targets
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.geometry import Geometry
+from swiftpro_ros.sim.camera import Imaging, Sheet, SimulatedCamera
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 
 # A common 720p webcam's lens: ~65 deg across, barrel distortion.
@@ -97,3 +99,23 @@ def joints_in_view(count: int, seed: int) -> np.ndarray:
     points = np.array([p for p, _ in tool_points_in_view(3 * count, seed)])
     ok = firmware.reach(points[:, 0], points[:, 1], points[:, 2]) == firmware.Reach.OK
     return np.column_stack(firmware.ik(points[ok, 0], points[ok, 1], points[ok, 2]))[:count]
+
+
+BOARD = BoardSpec()  # the board an owner prints (camera/intrinsics.py)
+
+
+def board_pictures(count: int, seed: int, board: BoardSpec = BOARD, lens: Intrinsics = WEBCAM,
+                   motion_px: float = 0.0) -> list[np.ndarray]:
+    """What an owner's pictures of the printed ChArUco board are (for the camera's intrinsics): the
+    board held 0.3-0.5 m from the camera, tilted every way, over the whole picture."""
+    camera = SimulatedCamera(lens, np.eye(4), imaging=Imaging(seed=seed))  # poses in the camera's frame
+    sheet = Sheet(board.picture(), board.width_mm)
+    rng = np.random.default_rng(seed)
+    pictures = []
+    for _ in range(count):
+        depth = rng.uniform(300.0, 500.0)
+        spot = np.array([rng.uniform(-0.45, 0.45) * depth, rng.uniform(-0.25, 0.25) * depth, depth])
+        facing = np.diag([1.0, -1.0, -1.0])  # the sheet's face to the camera, its top up the picture
+        in_camera = transform(rotation_from_vector(rng.normal(0.0, 0.4, 3)) @ facing, spot)
+        pictures.append(camera.render(in_camera, motion_px=motion_px, sheet=sheet))
+    return pictures

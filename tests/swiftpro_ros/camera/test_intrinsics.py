@@ -9,26 +9,10 @@ from swiftpro_ros.camera.intrinsics import (
     read_camera_info,
     write_camera_info,
 )
-from swiftpro_ros.camera.pinhole import Intrinsics, rotation_from_vector, transform
-from swiftpro_ros.sim.camera import Imaging, Sheet, SimulatedCamera
-from swiftpro_ros.sim.camera_scene import WEBCAM
+from swiftpro_ros.camera.pinhole import Intrinsics
+from swiftpro_ros.sim.camera_scene import WEBCAM, board_pictures
 
 BOARD = BoardSpec()
-
-
-def board_pictures(count: int, seed: int, motion_px: float = 0.0) -> list[np.ndarray]:
-    """The board held 0.3-0.5 m from the camera, tilted every way, over the whole picture."""
-    camera = SimulatedCamera(WEBCAM, np.eye(4), imaging=Imaging(seed=seed))  # poses in the camera's frame
-    sheet = Sheet(BOARD.picture(), BOARD.width_mm)
-    rng = np.random.default_rng(seed)
-    pictures = []
-    for _ in range(count):
-        depth = rng.uniform(300.0, 500.0)
-        spot = np.array([rng.uniform(-0.45, 0.45) * depth, rng.uniform(-0.25, 0.25) * depth, depth])
-        facing = np.diag([1.0, -1.0, -1.0])  # the sheet's face to the camera, its top up the picture
-        in_camera = transform(rotation_from_vector(rng.normal(0.0, 0.4, 3)) @ facing, spot)
-        pictures.append(camera.render(in_camera, motion_px=motion_px, sheet=sheet))
-    return pictures
 
 
 def test_the_lens_and_its_distortion_come_back_from_pictures_of_the_board():
