@@ -226,9 +226,11 @@ def test_every_subcommand_says_its_timeout_default_in_its_help():
                                       *(["on"] if name == "pump" else ["close"] if name == "gripper" else []),
                                       *(["45"] if name == "wrist" else []), *(["list", "n"] if name == "param" else []),
                                       *(["--out", "d", "p.csv"] if name == "collect" else []),
+                                      *(["640", "400"] if name == "pick-pixel" else []),
                                       ]).timeout
                 for name, sub in subcommands.items() if name != "check"}
     assert defaults["state"] == 5.0 and defaults["calibrate"] == 300.0 and defaults["move"] is None
+    assert defaults["pick-pixel"] is None  # a move's: its own duration
     assert defaults["stop"] <= 10.0  # one subcommand's default is no longer every subcommand's
 
 
