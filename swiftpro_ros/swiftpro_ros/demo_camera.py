@@ -13,16 +13,14 @@ is, the arm calibrated from what it sees, and a pick at a pixel.
 """
 from __future__ import annotations
 
-import argparse
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-from swiftpro_ros.demo import STEP, WARM_UP_MOVES, Session, executable, fresh_folder, rms, wait_line
-from swiftpro_ros.demo_tracker_free import run
+from swiftpro_ros.demo import STEP, WARM_UP_MOVES, Session, executable, rms
+from swiftpro_ros.demo_tracker_free import prepared_folder, run, scene_demo_parser, slab_targets, start_arm_and_driver
 from swiftpro_ros.files import write_atomic
 from swiftpro_ros.processes import ChildProcesses
 
@@ -46,8 +44,9 @@ def table_pixels(camera_to_base: np.ndarray, count: int, seed: int) -> tuple[np.
     from swiftpro_ros.sim.scene import Scene, table_targets
 
     rng = np.random.default_rng(seed)
-    # On the block's right, where the camera sees the table past it (the simulator draws no block)
-    xy = table_targets(6 * count, rng, radius_mm=(170.0, 250.0), heading_deg=(-65.0, -25.0),
+    # On the block's right, where the camera sees the table past it (the simulator draws no block),
+    # within the headings and reaches the views were taken at
+    xy = table_targets(6 * count, rng, radius_mm=(180.0, 250.0), heading_deg=(-42.0, -22.0),
                        avoid=tuple(Scene().blocks.values()))
     points = np.column_stack([xy, Scene().table.z(xy[:, 0], xy[:, 1])])
     pixels = project(WEBCAM, inverse(camera_to_base), points)
@@ -57,43 +56,25 @@ def table_pixels(camera_to_base: np.ndarray, count: int, seed: int) -> tuple[np.
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="swiftpro_demo_camera", description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=7, help="seed of the arm's deviations and the camera's stand")
-    parser.add_argument("--scale", type=float, default=3.0, help="how far off nominal the arm is (x --perturb's)")
+    parser = scene_demo_parser("swiftpro_demo_camera", __doc__.splitlines()[0], 3.0, "demo-camera-output")
     parser.add_argument("--views", type=int, default=160, help="views of the marker to plan and take")
     parser.add_argument("--contacts", type=int, default=30, help="tip-switch contacts on the table")
     parser.add_argument("--picks", type=int, default=6, help="pixels of the table to pick at")
-    parser.add_argument("--time-scale", type=float, default=5.0, help="simulated time runs this much faster")
-    parser.add_argument("--output", type=Path, default=Path("demo-camera-output"), help="folder for everything "
-                                                                                        "(replaced)")
     args = parser.parse_args(argv)
 
     import cv2
 
     from swiftpro_ros.sim.camera_scene import board_pictures, camera_pose
     from swiftpro_ros.sim.scene import Scene
-    from swiftpro_ros.sim.truth import perturbed_geometry
 
-    out = fresh_folder(args.output)
-    link, layout = out / "ttySwiftPro", write_atomic(out / "surfaces.yaml", LAYOUT)
-    perturbed_geometry(args.seed, scale=args.scale).save(out / "true_geometry.yaml",
-                                                         comment="The simulated arm's true geometry.")
+    out, layout = prepared_folder(args, LAYOUT)
     truth_camera = camera_pose(args.seed)  # the simulator's: for the tape measure's figure and for scoring
     started = time.monotonic()
     with ChildProcesses() as children:
         print(f"{STEP}1. simulated arm ({args.scale:g}x realistic deviations, seed {args.seed}, its unmodelled errors, "
               f"a hobby wrist servo; time {args.time_scale:g}x faster), the table, a webcam at a stand nobody tells "
               "the fit; its tracker only scores", flush=True)
-        sim = children.start([executable("swiftpro_sim"), "--geometry", str(out / "true_geometry.yaml"), "--unmodelled",
-                              "all", "--seed", str(args.seed), "--scene", "--tracker", "--camera", "--link", str(link),
-                              "--time-scale", str(args.time_scale)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-        print("  " + wait_line(sim, "serving", 30, "swiftpro_sim"))
-        print(f"{STEP}2. driver on {link}, calibration node (surfaces {layout.name})", flush=True)
-        children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        children.start([executable("swiftpro_calibration_node"), "--ros-args", "-p", f"surfaces:={layout}",
-                        "-p", f"output:={out / 'calibration.yaml'}"], stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL)
+        start_arm_and_driver(children, out, args, layout, "--camera")
         print(f"{STEP}3. the camera's intrinsics from 24 pictures of the ChArUco board", flush=True)
         (out / "board").mkdir()
         for k, picture in enumerate(board_pictures(24, args.seed)):
@@ -129,8 +110,6 @@ def main(argv: list[str] | None = None) -> int:
                             f"calibration_file:={out / 'calibration.yaml'}", "-p",
                             f"tip_travel_mm:={MEASURED_TRAVEL_MM}"], stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
-            from swiftpro_ros.demo_tracker_free import slab_targets
-
             for target in slab_targets(WARM_UP_MOVES, 2000 + args.seed):  # the driver learns its stepping
                 session.move_to(target)
             print(f"{STEP}9. swiftpro pick-pixel at {args.picks} pixels of the table", flush=True)

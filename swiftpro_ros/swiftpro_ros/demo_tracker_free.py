@@ -81,39 +81,57 @@ def run(*argv: str) -> str:
     return result.stdout
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="swiftpro_demo_tracker_free", description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=7, help="seed of the simulated arm's deviations")
-    parser.add_argument("--scale", type=float, default=4.0, help="how far off nominal the arm is (x --perturb's)")
-    parser.add_argument("--contacts", type=int, default=60, help="tip-switch contacts to plan and probe")
-    parser.add_argument("--holes", type=int, default=40, help="template holes to plan and seat")
-    parser.add_argument("--targets", type=int, default=8, help="test targets measured before and after")
+def scene_demo_parser(prog: str, description: str, scale: float, output: str) -> argparse.ArgumentParser:
+    """The options every demo on the simulated scene has: the arm, the time, the folder."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("--seed", type=int, default=7, help="seed of the simulated arm's deviations (and its camera's "
+                                                            "stand)")
+    parser.add_argument("--scale", type=float, default=scale, help="how far off nominal the arm is (x --perturb's)")
     parser.add_argument("--time-scale", type=float, default=5.0, help="simulated time runs this much faster")
-    parser.add_argument("--output", type=Path, default=Path("demo-tracker-free-output"),
-                        help="folder for everything (replaced)")
-    args = parser.parse_args(argv)
+    parser.add_argument("--output", type=Path, default=Path(output), help="folder for everything (replaced)")
+    return parser
 
+
+def prepared_folder(args: argparse.Namespace, layout_text: str) -> tuple[Path, Path]:
+    """The demo's fresh folder with the surfaces file and the simulated arm's true geometry in it."""
     from swiftpro_ros.sim.truth import perturbed_geometry
 
     out = fresh_folder(args.output)
-    link, layout = out / "ttySwiftPro", write_atomic(out / "surfaces.yaml", LAYOUT)
     perturbed_geometry(args.seed, scale=args.scale).save(out / "true_geometry.yaml",
                                                          comment="The simulated arm's true geometry.")
+    return out, write_atomic(out / "surfaces.yaml", layout_text)
+
+
+def start_arm_and_driver(children: ChildProcesses, out: Path, args: argparse.Namespace, layout: Path,
+                         *sim_options: str) -> None:
+    """The simulated arm (``out/true_geometry.yaml``, its unmodelled errors, the scene and its
+    tracker, ``sim_options``) on ``out/ttySwiftPro``, the driver and the calibration node."""
+    link = out / "ttySwiftPro"
+    sim = children.start([executable("swiftpro_sim"), "--geometry", str(out / "true_geometry.yaml"), "--unmodelled",
+                          "all", "--seed", str(args.seed), "--scene", "--tracker", *sim_options, "--link", str(link),
+                          "--time-scale", str(args.time_scale)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    print("  " + wait_line(sim, "serving", 30, "swiftpro_sim"))
+    print(f"{STEP}2. driver on {link}, calibration node (surfaces {layout.name})", flush=True)
+    children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    children.start([executable("swiftpro_calibration_node"), "--ros-args", "-p", f"surfaces:={layout}",
+                    "-p", f"output:={out / 'calibration.yaml'}"], stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = scene_demo_parser("swiftpro_demo_tracker_free", __doc__.splitlines()[0], 4.0, "demo-tracker-free-output")
+    parser.add_argument("--contacts", type=int, default=60, help="tip-switch contacts to plan and probe")
+    parser.add_argument("--holes", type=int, default=40, help="template holes to plan and seat")
+    parser.add_argument("--targets", type=int, default=8, help="test targets measured before and after")
+    args = parser.parse_args(argv)
+    out, layout = prepared_folder(args, LAYOUT)
     started = time.monotonic()
     with ChildProcesses() as children:
         print(f"{STEP}1. simulated arm ({args.scale:g}x realistic deviations, seed {args.seed}, its unmodelled errors; "
               f"time {args.time_scale:g}x faster) on a table with a 25 mm block, a baseplate under the reach and a "
               "small template on the block; its tracker only scores", flush=True)
-        sim = children.start([executable("swiftpro_sim"), "--geometry", str(out / "true_geometry.yaml"), "--unmodelled",
-                              "all", "--seed", str(args.seed), "--scene", "--tracker", "--link", str(link),
-                              "--time-scale", str(args.time_scale)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-        print("  " + wait_line(sim, "serving", 30, "swiftpro_sim"))
-        print(f"{STEP}2. driver on {link}, calibration node (surfaces {layout.name})", flush=True)
-        children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        children.start([executable("swiftpro_calibration_node"), "--ros-args", "-p", f"surfaces:={layout}",
-                        "-p", f"output:={out / 'calibration.yaml'}"], stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL)
+        start_arm_and_driver(children, out, args, layout)
         session = Session()
         try:
             session.spin_until(lambda: session.state is not None, 30.0, "SwiftproState_topic")
