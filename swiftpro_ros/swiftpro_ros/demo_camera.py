@@ -60,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--views", type=int, default=160, help="views of the marker to plan and take")
     parser.add_argument("--contacts", type=int, default=30, help="tip-switch contacts on the table")
     parser.add_argument("--picks", type=int, default=6, help="pixels of the table to pick at")
+    parser.add_argument("--goal-mm", type=float, default=GOAL_MM,
+                        help=f"the picks' RMS across must be under this, mm (default {GOAL_MM:g}, the issue's)")
     args = parser.parse_args(argv)
 
     import cv2
@@ -129,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
                                     f"mm across, {rms(np.array(height)):.3f} mm in height.\n\n```\n{report}```\n")
     print(f"\npicks at pixels: RMS {rms(np.array(across)):.3f} mm across (max {max(across):.3f}), "
           f"{rms(np.array(height)):.3f} mm in height; {time.monotonic() - started:.0f} s in all; results in {out}")
-    if not rms(np.array(across)) < GOAL_MM:
-        print(f"demo: the picks did not land within {GOAL_MM:g} mm", file=sys.stderr)
+    if not rms(np.array(across)) < args.goal_mm:
+        print(f"demo: the picks did not land within {args.goal_mm:g} mm", file=sys.stderr)
         return 1
     return 0
 
