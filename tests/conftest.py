@@ -18,7 +18,8 @@ os.environ.setdefault("PYTHONUNBUFFERED", "1")
 # unit for the rest, the pure core's.
 E2E_MODULES = {"test_demo.py", "test_demo_tracker_free.py", "test_demo_camera.py", "test_clean_exit.py",
                "test_colcon_workspace.py", "test_soak.py", "test_differential.py", "test_emulated.py",
-               "test_on_the_firmware_itself.py", "test_two_arms.py", "test_executables.py", "test_launch_files.py"}
+               "test_on_the_firmware_itself.py", "test_sdk_examples.py", "test_two_arms.py", "test_executables.py",
+               "test_launch_files.py"}
 ROS_WORDS = ("rclpy", "helpers.ros", "helpers.bringup", "swiftpro_ros.nodes", "swiftpro_msgs", "swiftpro_ros.command")
 SIM_WORDS = ("SimulatedPort", "ScriptedPort", "SerialLink", "EmulatedPort", "subprocess", "ChildProcesses", "pty")
 _tiers: dict[str, str] = {}

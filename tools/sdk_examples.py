@@ -1,15 +1,15 @@
 """Run the maker's uArm-Python-SDK example scripts, unchanged, against the firmware itself.
 
 Each script of ``examples/api/single`` in an SDK checkout (github.com/uArm-Developer/uArm-Python-SDK,
-BSD; not part of this repository) runs in its own process against the maker's firmware image on the
-emulated board (``sim/emulated.py``) moving the simulated body. The scripts find the arm by its USB
-id (``filters={'hwid': 'USB VID:PID=2341:0042'}``); the emulated board's pty has none, so pyserial's
-port list is made to name the pty with that id. The SDK's last release also needs
-``asyncio.coroutine``, which Python 3.11 removed (the SDK does not import without it):
-``types.coroutine``, what that decorator did for its generator coroutines, stands in. Nothing else
-around the scripts is changed.
+BSD; by default the unchanged copy in ``third_party/uArm-Python-SDK``) runs in its own process
+against the maker's firmware image on the emulated board (``sim/emulated.py``) moving the
+simulated body. The scripts find the arm by its USB id (``filters={'hwid': 'USB VID:PID=2341:0042'}``);
+the emulated board's pty has none, so pyserial's port list is made to name the pty with that id.
+The SDK's last release also needs ``asyncio.coroutine``, which Python 3.11 removed (the SDK does
+not import without it): ``types.coroutine``, what that decorator did for its generator
+coroutines, stands in. Nothing else around the scripts is changed.
 
-    .venv/bin/python tools/sdk_examples.py SDK_DIR [--firmware 3.2.0 4.10.0] [--scripts test_get ...]
+    .venv/bin/python tools/sdk_examples.py [SDK_DIR] [--firmware 3.2.0 4.10.0] [--scripts test_get ...]
 
 A script passes when it exits 0 within its time with no traceback; its last lines are printed.
 Exit code 0 when every script passed on every image, 1 otherwise, 2 for bad arguments.
@@ -27,6 +27,8 @@ from pathlib import Path
 from swiftpro_ros.sim import board
 from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.emulated import EmulatedPort
+
+VENDORED_SDK = Path(__file__).resolve().parent.parent / "third_party" / "uArm-Python-SDK"
 
 # The scripts that end by themselves (test_connect loops for ever; test_3d_mode needs a heater and
 # test_grove a Grove module, which the arm here does not have), with the time each may take: two
@@ -69,7 +71,8 @@ def run_script(script: Path, device: str, timeout_s: float) -> tuple[bool, str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sdk_examples", description=__doc__.splitlines()[0])
-    parser.add_argument("sdk", type=Path, help="a checkout of uArm-Python-SDK")
+    parser.add_argument("sdk", type=Path, nargs="?", default=VENDORED_SDK,
+                        help="a checkout of uArm-Python-SDK (default: %(default)s)")
     parser.add_argument("--firmware", nargs="+", default=["3.2.0", "4.10.0"], metavar="VERSION")
     parser.add_argument("--scripts", nargs="+", default=list(SCRIPTS), choices=list(SCRIPTS), metavar="NAME")
     args = parser.parse_args(argv)

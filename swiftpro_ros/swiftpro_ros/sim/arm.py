@@ -278,8 +278,10 @@ class SimulatedArm:
             t = self.now()
             return any(m.end > t for m in self._queue)
 
-    def take_encoders_as_position(self) -> None:
-        """What the firmware's ``update_current_pos`` does: its angles become the encoders'."""
+    def take_encoders_as_position(self, reference_bias_deg: np.ndarray | None = None) -> None:
+        """What the firmware's ``update_current_pos`` does: its angles become the encoders', read
+        through the firmware's stored reference (``reference_bias_deg``: its reading less the body's
+        encoders, zero until the reference is stored anew)."""
         with self.lock:
             # The planned motions keep running from the real angles: shift them all by the offset
             # (with unmodelled errors: to the encoders' reading, which backlash and their own error
@@ -288,6 +290,8 @@ class SimulatedArm:
             if self.errors.any:
                 joint = self.joint_angles()
                 shift = joint + self.errors.encoder_error_deg(joint) - self._firmware_angles(self.now())
+            if reference_bias_deg is not None:
+                shift = shift + np.asarray(reference_bias_deg, dtype=float)
             self._rest = self._rest + shift
             self._queue = [replace(m, start_angles=m.start_angles + shift, end_angles=m.end_angles + shift)
                            for m in self._queue]

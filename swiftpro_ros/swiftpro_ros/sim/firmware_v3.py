@@ -5,6 +5,8 @@ Functions named in comments are the firmware's (``lib/Marlin/Marlin_main.cpp``, 
 """
 from __future__ import annotations
 
+import math
+import struct
 from collections.abc import Callable
 from typing import Literal
 
@@ -22,6 +24,8 @@ HARDWARE_VERSION = "3.3.0"
 FIRMWARE_VERSION = "3.2.0"
 API_VERSION = "3.2.0"
 MAC = "D43639C1A2B3"
+EEPROM_BYTES = 4096  # the ATmega2560's on-chip EEPROM
+EEPROM_TYPES = {1: "B", 2: "<h", 4: "<f"}  # M2211/M2212 T: a byte, an AVR int (16 bits), a float
 
 # line_to_destination cuts a move into segments of 1/100 s at F and queues each segment's angles with
 # buffer_line(..., F/60): the planner's axes are degrees, so F is a joint-space rate, degrees/min.
@@ -32,6 +36,10 @@ JERK_DEG_S = {Mode.NORMAL: 5.0, Mode.LASER: 0.5, Mode.PRINT_3D: 0.5, Mode.PEN: 0
 PLANNER_LOOKAHEAD_S = 0.10  # measured on the firmware itself (the emulated board): a G0's ok comes this early
 STOP_DISCARD_S = 0.5  # after M2000 the stepper ISR throws new blocks away (cleaning_buffer_counter 5000 x 100 us)
 CALIBRATION_KEY = "22765"  # M2401 V22765 stores the encoder reference
+# The angles (B, L, R) the stored reference counts stand for (uArmCalibration.cpp): set A, which
+# M2401 V22765 stores, and set B, which M2401 B stores (and flags, so that the boot uses it).
+REFERENCE_A_DEG = np.array([90.0, 33.154915, 90.231049])
+REFERENCE_B_DEG = np.array([90.0, 33.138634, 88.795792])
 M17_DELAY_S = 1.0  # gcode_M17: delay(1000), reading nothing meanwhile, then update_current_pos
 # (the simulator reads the encoders at the start: with the motors on nothing moves them meanwhile)
 BOOTLOADER_S = 0.5  # after the DTR reset, bytes go to the bootloader and are lost (an estimate)
@@ -84,6 +92,13 @@ class Firmware3(Interpreter):
         self._tip_reported = arm.tip_switch
         nominal = firmware.MODE_OFFSETS[Mode.NORMAL]
         self._stored_tool = (Mode.NORMAL, nominal.height_mm, nominal.front_mm)  # the on-chip EEPROM's
+        # the on-chip EEPROM's reference, as what it adds to the body's encoder readings: none as
+        # the arm left the factory, the reading less the body's once M2401 stored the pose anew
+        self._reference_bias = np.zeros(3)
+        # M2211/M2212's view of the on-chip EEPROM: bytes by address, blank (0xFF) as it leaves the
+        # factory. What the firmware itself keeps there (reference, mode, offsets) is modelled by
+        # meaning above, not at its addresses (docs/firmware.md).
+        self._eeprom = bytearray(b"\xff" * EEPROM_BYTES)
 
     # ---- start-up ----
     def boot(self) -> list[tuple[float, str]]:
@@ -94,7 +109,7 @@ class Firmware3(Interpreter):
         self.arm.motors_on = [True] * 4
         lines = [(BOOTLOADER_S, BOOT_LINES[0])] + [(0.0, line) for line in BOOT_LINES[1:]]
         if self.arm.power:
-            self.arm.take_encoders_as_position()  # swift_init: update_current_pos
+            self.arm.take_encoders_as_position(self._reference_bias)  # swift_init: update_current_pos
         else:
             self.arm.forget_position(UNSET_ANGLES)  # the encoders need the 12 V: nothing is read
             self._commanded_xyz = np.zeros(3)  # and current_position stays as RAM starts: P2220 says 0, 0, 0
@@ -107,7 +122,10 @@ class Firmware3(Interpreter):
         """uArmSwift.cpp:update_current_pos: the encoders become the position (with 12 V only)."""
         self._commanded_xyz = None
         if self.arm.power:
-            self.arm.take_encoders_as_position()
+            self.arm.take_encoders_as_position(self._reference_bias)
+
+    def encoder_reading(self) -> np.ndarray:
+        return self.arm.encoder_angles() + self._reference_bias
 
     def started(self) -> None:
         """The command loop has begun: the power report follows a second later."""
@@ -378,10 +396,59 @@ class Firmware3(Interpreter):
     def _m2401(self, c: Command) -> Result:
         if not self.arm.power:
             return "E24", "", None
-        if c.params.get("V") == CALIBRATION_KEY or "B" in c.params:
-            self._update_current_pos()
+        # uarm_gcode_M2401: the pose the arm stands in now becomes the reference (set A with the
+        # unlock key, set B for "B"): the encoders read there from now on the set's angles.
+        if "V" in c.params:
+            if c.params["V"] != CALIBRATION_KEY:
+                return "E25", "", None
+            reference = REFERENCE_A_DEG
+        elif "B" in c.params:
+            reference = REFERENCE_B_DEG
+        else:
+            return "E25", "", None
+        self._reference_bias = reference - self.arm.encoder_angles()
+        self._update_current_pos()
+        return "ok", "", None
+
+    def _eeprom_slot(self, c: Command) -> tuple[int, str] | None:
+        """(address, struct format) of an M2211/M2212 on the on-chip EEPROM (N0), else None."""
+        if not all(k in c.params for k in "NAT"):
+            return None
+        address, kind = int(c.number("A")), EEPROM_TYPES.get(int(c.number("T")))
+        if int(c.number("N")) != 0 or kind is None or not 0 <= address <= EEPROM_BYTES - struct.calcsize(kind):
+            return None
+        return address, kind
+
+    def _m2211(self, c: Command) -> Result:
+        """uarm_gcode_M2211 on getE2PROMData: the value at A as a T (1: byte, 2: int, 4: float)."""
+        if not all(k in c.params for k in "NAT"):
+            return "E21", "", None
+        slot = self._eeprom_slot(c)
+        if slot is None:  # the external EEPROMs (N1, N2) are not modelled; an unknown T prints nothing
             return "ok", "", None
-        return "E25", "", None
+        address, kind = slot
+        (value,) = struct.unpack_from(kind, self._eeprom, address)
+        if kind == "<f":  # msprintf's %f: dtostrf(value, 4, 2)
+            text = "nan" if math.isnan(value) else "inf" if math.isinf(value) else f"{value:4.2f}"
+            return "ok", f"V{text}", None
+        return "ok", f"V{int(value)}", None
+
+    def _m2212(self, c: Command) -> Result:
+        """uarm_gcode_M2212 on setE2PROMData: V stored at A as a T; answered ok whatever it made of it."""
+        slot = self._eeprom_slot(c)
+        if slot is not None and "V" in c.params:
+            address, kind = slot
+            value = c.number("V")
+            stored = float(value) if kind == "<f" else (int(value) & 0xFF if kind == "B" else
+                                                        (int(value) + 0x8000) % 0x10000 - 0x8000)
+            struct.pack_into(kind, self._eeprom, address, stored)
+        return "ok", "", None
+
+    def _m2245(self, c: Command) -> Result:
+        """uarm_gcode_M2245: the Bluetooth module's name (up to 11 characters), set by the module."""
+        if "V" not in c.params:
+            return "E25", "Format Error!", None
+        return "ok", "", None
 
     def _m2410(self, c: Command) -> Result:
         if "S" in c.params:
@@ -389,7 +456,7 @@ class Firmware3(Interpreter):
         if not self.arm.power:
             return "ok", "", None
         # without S: the wrist's own height (getXYZFromAngleOrigin) + 0.3, so the tool is just below Z 0
-        b, l, r = self.arm.encoder_angles()
+        b, l, r = self.encoder_reading()
         wrist_z = float(firmware.fk(b, l, r, ToolOffset(0.0, 0.0))[2])
         return self._set_offset(wrist_z + 0.3, "height")
 
@@ -420,14 +487,14 @@ class Firmware3(Interpreter):
                       front if 0.0 <= front <= 150.0 else default.front_mm)
 
     def _query_angles(self, c: Command) -> Result:
-        b, l, r = self.arm.encoder_angles()
+        b, l, r = self.encoder_reading()
         return "ok", f"B{b:.2f} L{l:.2f} R{r:.2f}", None
 
     def _query_joint(self, c: Command) -> Result:
         joint = int(c.number("N"))
         if joint not in range(4):
             return "E22", "", None
-        value = self.state.wrist_deg if joint == 3 else self.arm.encoder_angles()[joint]
+        value = self.state.wrist_deg if joint == 3 else self.encoder_reading()[joint]
         # uarm_gcode_P2206 writes "V..\r\n" into the reply, which is then printed with println:
         # an empty line follows.
         return "ok", f"V{value:.2f}\r\n", None
@@ -472,6 +539,9 @@ class Firmware3(Interpreter):
         "M2231": _m2231,
         "M2232": _m2232,
         "M2400": _m2400,
+        "M2211": _m2211,
+        "M2212": _m2212,
+        "M2245": _m2245,
         "M2401": _m2401,
         "M2410": _m2410,
         "M2411": _m2411,

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import SupportsFloat
@@ -95,6 +96,8 @@ class Status:
     blocks: bool = False
 
 
+EXTERNAL_EEPROM_BYTES = 65536
+EXTERNAL_TYPES = {1: "b", 2: ">h", 4: "<f"}  # T: a char, an int read high byte first, a float
 SSCANF_FAILED = Status(CMD_ERROR, prefix="sscanf 1\r\n")  # the failure branch prints (sscanf(...) < n) == 1
 
 
@@ -111,6 +114,9 @@ class Eeprom:
     acceleration_pu_s2: float = ACCELERATION_PU_S2  # Grbl $120..$122 (M204 A)
     reference: tuple[int, int, int] | None = None  # raw encoder counts at point B (B, L, R)
     bias_deg: np.ndarray = field(default_factory=lambda: np.zeros(3))  # angles read minus the body's encoders
+    # the external I2C EEPROM (0xA0), which M2211/M2212 N1 read and write: a real arm's chip; its
+    # bytes blank here (what the maker stores in it is not known)
+    external: bytearray = field(default_factory=lambda: bytearray(b"\xff" * EXTERNAL_EEPROM_BYTES))
 
 
 @dataclass
@@ -868,6 +874,41 @@ class Firmware4(Interpreter):
         self._beep_until = start + max(int(fields[1]), 0) / 1000.0
         return Status(OK)
 
+    def _external_slot(self, fields: list[str]) -> tuple[int, str] | None:
+        """uarm_cmd_m2211/m2212's checks: N1 (the external EEPROM) only, A up to 65524, T 1, 2 or 4."""
+        device, address, kind = int(fields[0]), int(fields[1]), EXTERNAL_TYPES.get(int(fields[2]))
+        if device != 1 or not 0 <= address <= 65524 or kind is None:
+            return None
+        return address, kind
+
+    def _m2211(self, p: str) -> Status:
+        """The external EEPROM's value at A as a T; a byte of 32 has 'yes' printed first (eeprom_read)."""
+        fields = scan(p, "NdAdTd")
+        if fields is None:
+            return SSCANF_FAILED
+        slot = self._external_slot(fields)
+        if slot is None:
+            return Status(CMD_ERROR)
+        address, kind = slot
+        (value,) = struct.unpack_from(kind, self.eeprom.external, address)
+        if kind == "<f":
+            return Status(OK, f"V{value:5.4f}")
+        prefix = "yes\n" if kind == "b" and value == 32 else ""
+        return Status(OK, f"V{int(value)}", prefix=prefix)
+
+    def _m2212(self, p: str) -> Status:
+        fields = scan(p, "NdAdTdVu")
+        if fields is None:
+            return SSCANF_FAILED
+        slot, value = self._external_slot(fields[:3]), number(fields[3])
+        if slot is None or value is None:
+            return Status(CMD_ERROR)
+        address, kind = slot
+        stored = value if kind == "<f" else (int(value) + 0x80) % 0x100 - 0x80 if kind == "b" else \
+            (int(value) + 0x8000) % 0x10000 - 0x8000
+        struct.pack_into(kind, self.eeprom.external, address, stored)
+        return Status(OK)
+
     def _m2215(self, p: str) -> Status:
         self.eeprom.acceleration_pu_s2 = ACCELERATION_PU_S2  # settings_restore: Grbl's defaults
         return Status(OK)
@@ -1109,6 +1150,8 @@ class Firmware4(Interpreter):
             2203: _m2203,
             2210: _m2210,
             2213: lambda fw, p: Status(OK),  # no button reports or actions in 4.x
+            2211: _m2211,
+            2212: _m2212,
             2215: _m2215,
             2220: _m2220,
             2221: _m2221,

@@ -120,8 +120,12 @@ class Interpreter:
         return []
 
     # ---- shared helpers ----
+    def encoder_reading(self) -> np.ndarray:
+        """The joint angles (B, L, R) as the firmware computes them from its encoders."""
+        return self.arm.encoder_angles()
+
     def reported_position(self) -> tuple[float, float, float]:
-        b, l, r = self.arm.encoder_angles()
+        b, l, r = self.encoder_reading()
         x, y, z = firmware.fk(b, l, r, self.state.tool)
         return float(x), float(y), float(z)
 

@@ -16,12 +16,13 @@ def test_every_move_reaches_its_target_through_a_line_losing_and_garbling_lines(
 
 
 @pytest.mark.skipif(bool(board.missing()), reason=board.missing())
-def test_every_move_reaches_its_target_through_a_bad_line_on_the_firmware_3_2_0_itself(tmp_path):
-    # The maker's 3.2.0 on the emulated board moves the arm; its replies reach the driver through
-    # a line that garbles and drops 2 % of them. (4.10.0 itself: benchmarks/bench_soak.py; a lost
-    # G0 reply there waits to its deadline, issue 29.)
-    result = run_soak(tmp_path, "3.2.0 itself, 2 %/2 %", random_targets(12, seed=2), Faults(0.02, 0.02, seed=9),
-                      emulated=True)
+@pytest.mark.parametrize("version", ["3.2.0", "4.10.0"])
+@pytest.mark.timeout(300)  # real time: twelve moves through a bad line, each lost reply waited out
+def test_every_move_reaches_its_target_through_a_bad_line_on_the_firmware_itself(tmp_path, version):
+    # The maker's image on the emulated board moves the arm; its replies reach the driver through
+    # a line that garbles and drops 2 % of them (the figures at 2 % and 5 %: benchmarks/bench_soak.py).
+    result = run_soak(tmp_path, f"{version} itself, 2 %/2 %", random_targets(12, seed=2), Faults(0.02, 0.02, seed=9),
+                      firmware_version=version, emulated=True)
     assert result.garbled > 0 and result.dropped > 0
     assert result.restarts == 0, "the driver died"
     assert (result.lost, result.failed, result.missed) == (0, [], [])

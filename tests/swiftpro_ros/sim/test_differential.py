@@ -39,7 +39,14 @@ STREAMS: dict[str, list[tuple[str, float]]] = {
         ("#30 M9999", 0), ("#31 G9999", 0), ("#32 P2250", 0), ("hello", 0), ("g0 x200 y0 z100", 0),
         ("#33 M2120 v0.5", 0), ("#34 G0 X-10 Y100 Z100", 0), ("#35 G0 X500 Y0 Z100", 0),
         ("#36 G0 X200 Y0 Z100 F3000", 0), ("#37 G2203", SENSED), ("#38 P2220", SENSED),
-        ("#39 G2202 N3 V200", 0), ("#40 G2202 N7 V10", 0), ("#41 M2201 N9", 0), ("#42 M2120 V-1", 0),
+        ("#39 G2202 N3 V200", 0), ("#40 G2202 N7 V10", 0), ("#41 M2201 N9", 0),
+        ("#53 M2200", 0), ("#54 G1 X200 Y0 Z100 F1000", 0), ("#55 M2200", 0), ("#56 G2203", 0),
+        ("#57 G2204 X10 Y0 Z0 F1000", 0), ("#58 G2203", 0), ("#59 P2220", SENSED), ("#60 G2205 S10 R0 H0 F1000", 0),
+        ("#61 G2203", 0), ("#62 P2220", SENSED), ("#63 G2004 P200", 0), ("#64 M2211 N0 A10 T1", 0),
+        ("#65 M2212 N0 A400 T1 V7", 0), ("#66 M2211 N0 A400 T1", 0), ("#67 M2211 N0 A402 T2", 0),
+        ("#68 M2211 A10 T1", 0), ("#69 M2245 V1", 0), ("#70 M2245", 0), ("#71 M2401 V12345", 0),
+        ("#72 M2401 V22765", 0), ("#73 P2220", SENSED), ("#74 P2200", SENSED),
+        ("#42 M2120 V-1", 0),
         ("#43 M2400 S9", 0), ("#44 P2400", 0), ("#45 M2400 S1", 0), ("#46 P2400", 0), ("#47 M2410 S60", 0),
         ("#48 M2411 S70", 0), ("#49 M2220 X200 Y0 Z100", COMPUTED), ("#50 M2400 S0", 0), ("#51 P2400", 0),
         ("#52 G2201 S500 R90 H100 F1000", 0),
@@ -54,7 +61,13 @@ STREAMS: dict[str, list[tuple[str, float]]] = {
         ("#26 M2221 B90 L90 R40", COMPUTED), ("#27 M2222 X200 Y0 Z100", 0), ("#28 M9999", 0), ("#29 G9999", 0),
         ("#30 G2203", 0), ("#31 M2000", 0), ("hello", 0), ("#32 G0 X-10 Y100 Z100", 0),
         ("#33 G0 X200 Y0 Z100 F3000", 0), ("#34 P2220", SENSED), ("#38 M2231 V1", 0), ("#39 P2231", 0),
-        ("#40 M2231 V0", 0), ("#35 M2120 V-1", 0), ("#36 M2400 S9", 0), ("#37 P2400", 0),
+        ("#40 M2231 V0", 0),
+        ("#41 M2200", 0), ("#42 G1 X200 Y0 Z100 F1000", 0), ("#43 G2204 X10 Y0 Z0 F1000", 0), ("#44 P2220", SENSED),
+        ("#45 G2205 S10 R0 H0 F1000", 0), ("#46 P2220", SENSED), ("#47 G2004 P200", 0), ("#48 M2211 N0 A10 T1", 0),
+        ("#49 M2212 N1 A400 T1 V7", 0), ("#50 M2211 N1 A400 T1", 0), ("#51 M2211 N1 A10 T4", 0),
+        ("#52 M2212 N1 A10 T1 V-1", 0), ("#53 M2211 N1 A65530 T1", 0), ("#54 M2245 V1", 0), ("#55 M2123 V1", 0),
+        ("#56 M2123 V0", 0), ("#57 M2401", 0), ("#58 P2220", SENSED),
+        ("#35 M2120 V-1", 0), ("#36 M2400 S9", 0), ("#37 P2400", 0),
     ],
 }
 
@@ -65,6 +78,13 @@ KNOWN = {
     ("4.10.0", "#3 P2202"): "4.x reads the hardware version from the board (the emulated one says 3.3.0); "
                             "the simulator answers the 3.3.1 that the maker's SDK examples print",
     ("4.10.0", "#5 P2205"): "the MAC comes from the external EEPROM, blank (0xFF) on the emulated board",
+    ("3.2.0", "#69 M2245 V1"): "the Bluetooth module takes the name; the emulated board has none (the firmware "
+                               "answers E25 Set BT name fail!); the simulator answers a real arm's ok",
+    ("4.10.0", "#50 M2211 N1 A400 T1"): "the emulated board has no external EEPROM chip on PB6/PB7: the firmware "
+                                        "ignores the NACK and prints what its stack held (V0); the simulator reads "
+                                        "back a real arm's chip (V7, as written)",
+    ("4.10.0", "#51 M2211 N1 A10 T4"): "the same missing chip (the firmware prints V-0.0000); the simulator's chip "
+                                       "is blank there (a float of four 0xFF bytes: nan)",
     ("4.10.0", "#39 P2231"): "4.x tells the pump's state from its current, read on A9 (the value, value2 it prints), "
                              "which the emulated board does not drive (0: off); the simulator answers a running pump's",
 }

@@ -8,7 +8,7 @@ from swiftpro_ros.kinematics.firmware import Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.protocol.messages import parse_command, parse_reply_line
 from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm, move_duration
-from swiftpro_ros.sim.firmware_v3 import PLANNER_LOOKAHEAD_S, Firmware3
+from swiftpro_ros.sim.firmware_v3 import PLANNER_LOOKAHEAD_S, REFERENCE_A_DEG, REFERENCE_B_DEG, Firmware3
 from swiftpro_ros.sim.truth import perturbed_geometry
 
 
@@ -248,6 +248,30 @@ def test_pump_and_gripper_state(arm, fw):
 def test_encoder_calibration_accepts_only_the_reference_key(arm, fw):
     assert run(fw, "#1 M2401 V22765")[0].line() == "$1 ok"
     assert run(fw, "#2 M2401 V1")[0].line() == "$2 E25"
+    assert run(fw, "#3 M2401")[0].line() == "$3 E25"
+
+
+@pytest.mark.parametrize("line, reference", [("M2401 V22765", REFERENCE_A_DEG), ("M2401 B", REFERENCE_B_DEG)])
+def test_m2401_makes_the_pose_it_stands_in_read_as_the_reference_and_it_stays_over_a_reset(arm, fw, clock, line,
+                                                                                               reference):
+    run(fw, "#1 G0 X200 Y60 Z120 F3000")
+    clock.t += 5.0
+    assert run(fw, f"#2 {line}")[0].line() == "$2 ok"
+    angles = run(fw, "#3 P2200")[0].values()
+    assert [angles[k] for k in "BLR"] == pytest.approx(reference, abs=0.006)  # its two decimals
+    fw.boot()
+    angles = run(fw, "#4 P2200")[0].values()
+    assert [angles[k] for k in "BLR"] == pytest.approx(reference, abs=0.006)  # stored in the EEPROM
+
+
+def test_m2211_reads_the_on_chip_eeprom_blank_and_back_what_m2212_wrote(fw):
+    assert run(fw, "#1 M2211 N0 A10 T1")[0].line() == "$1 ok V255"
+    assert run(fw, "#2 M2211 N0 A10 T2")[0].line() == "$2 ok V-1"
+    assert run(fw, "#3 M2212 N0 A400 T2 V-300")[1].reply == "$3 ok"  # no reply of its own: a bare ok
+    assert run(fw, "#4 M2211 N0 A400 T2")[0].line() == "$4 ok V-300"
+    run(fw, "#5 M2212 N0 A500 T4 V1.5")
+    assert run(fw, "#6 M2211 N0 A500 T4")[0].line() == "$6 ok V1.50"
+    assert run(fw, "#7 M2211 A10 T1")[0].line() == "$7 E21"
 
 
 def test_position_reports_at_the_m2120_interval_and_motion_stop_report(arm, fw, clock):

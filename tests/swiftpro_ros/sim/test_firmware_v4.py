@@ -497,6 +497,15 @@ def test_m2401_takes_the_current_pose_as_the_reference_without_a_key(fw, arm, cl
     assert all(0 <= counts[k] < 4096 for k in "BLR")
 
 
+def test_m2211_and_m2212_reach_the_external_eeprom_only_and_read_back_what_was_written(fw):
+    assert run(fw, "#1 M2211 N0 A10 T1")[0].line() == "$1 E21"  # N1 only
+    assert run(fw, "#2 M2212 N1 A400 T2 V1234")[0].line() == "$2 ok"
+    assert run(fw, "#3 M2211 N1 A400 T2")[0].line() == "$3 ok V1234"
+    assert run(fw, "#4 M2211 N1 A65530 T1")[0].line() == "$4 E21"  # past 65524
+    outcome = run(fw, "#5 M2212 N1 A10 T1 V-1")[1]  # V takes digits and points only
+    assert outcome.reply == "sscanf 1\r\n$5 E21"
+
+
 # ---- reports ----
 def test_position_reports_have_4_decimals_measured_xyz_and_the_commanded_servo_angle(fw, arm, clock):
     run(fw, "#1 M2120 V0.1")  # a report every 100 + 1 ticks of the 1 ms timer
