@@ -20,6 +20,7 @@ UNPACED = 100.0  # a time scale no machine here keeps: the board runs as fast as
 WINDOW_S = 6.0
 # per image: what makes it report (20 Hz) and then move back and forth
 REPORTS = {"3.2.0": "#1 M2120 V0.05", "4.10.0": "#1 M2120 V0.05"}
+BOOTED = {"3.2.0": b"@5 V1", "4.10.0": b"@1"}  # the start-up text's last line: the command loop runs
 MOVES = ("G0 X200 Y100 Z100 F3000", "G0 X200 Y-100 Z100 F3000")
 
 
@@ -49,7 +50,10 @@ def main() -> int:
                 EmulatedPort(SimulatedArm(), Path(folder) / "tty", firmware=version, time_scale=UNPACED) as port:
             port.say = lambda line: None
             client = serial.Serial(port.device_path, 115200, timeout=0.05)
-            time.sleep(4.0)  # boot (the board's seconds come fast here)
+            said, deadline = b"", time.monotonic() + 60.0
+            while BOOTED[version] not in said and time.monotonic() < deadline:
+                said += client.read(4096)
+            time.sleep(1.0)
             client.read(65536)
             rest = speed(port, client, moving=False)
             client.write(f"{REPORTS[version]}\n".encode())
