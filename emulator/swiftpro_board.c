@@ -74,6 +74,10 @@ typedef struct board {
     uint8_t last_port[PORTS];
     uint32_t port_writes[PORTS];  /* PORTx changes seen (for finding where a firmware waits) */
     uint8_t tccr0b;  /* Timer0's clock select as last written */
+    uint8_t tccr1b;  /* TCCR1B as the firmware last wrote it */
+    int timer1_parked;  /* Timer1's clock held stopped in simavr while nothing can see it run */
+    int in_tccr1b;  /* giving the timer's own TCCR1B handler a value of ours */
+    int timsk1_stored_by_us;  /* no handler of simavr's keeps TIMSK1: ours stores it */
     sensor_bus sensors[3];    /* base, lower arm (left), upper arm (right) */
     stepper steppers[3];
     avr_irq_t *uart_input;
@@ -286,6 +290,63 @@ static void on_tccr0b(struct avr_t *avr, avr_io_addr_t addr, uint8_t value, void
     }
 }
 
+#define TIMSK1_ADDRESS 0x6F
+#define TCCR1B_ADDRESS 0x81
+#define TIMSK1_OCIE1A 0x02
+#define TIMER1_COMPA_VECTOR 17  /* ATmega2560 */
+
+/* Timer1 with its compare interrupt off: on the chip it runs unseen, but 4.x's Grbl leaves it
+ * there counting at full clock in CTC mode with OCR1A 1 (st_go_idle), which costs simavr an
+ * event every two cycles (the 4.10.0 board at rest ran at 0.6x real time). Nothing reads its
+ * count, so its clock is held stopped in simavr meanwhile (TCCR1B still reads what was written),
+ * and started again when the interrupt is enabled, with the compare flag the chip would have
+ * raised meanwhile, so the interrupt comes at once as on the chip. */
+static void give_timer1_clock(board *b, uint8_t value, uint8_t taken) {
+    avr_t *avr = b->avr;
+    avr_io_addr_t io = AVR_DATA_TO_IO(TCCR1B_ADDRESS);
+    b->in_tccr1b = 1;
+    /* simavr's timer reconfigures only when the register's bits change: it must see what it took last */
+    avr->data[TCCR1B_ADDRESS] = taken;
+    avr->io[io].w.c(avr, TCCR1B_ADDRESS, value, avr->io[io].w.param);
+    b->in_tccr1b = 0;
+    avr->data[TCCR1B_ADDRESS] = b->tccr1b;
+}
+
+static void update_timer1(board *b) {
+    avr_t *avr = b->avr;
+    int enabled = avr->data[TIMSK1_ADDRESS] & TIMSK1_OCIE1A;
+    int park = !enabled && (b->tccr1b & 7) != 0;
+    if (park && !b->timer1_parked) {
+        give_timer1_clock(b, b->tccr1b & ~7, b->tccr1b);
+        b->timer1_parked = 1;
+    } else if (!park && b->timer1_parked) {
+        b->timer1_parked = 0;
+        give_timer1_clock(b, b->tccr1b, b->tccr1b & ~7);
+        if (enabled)
+            for (int i = 0; i < avr->interrupts.vector_count; i++)
+                if (avr->interrupts.vector[i]->vector == TIMER1_COMPA_VECTOR)
+                    avr_raise_interrupt(avr, avr->interrupts.vector[i]);
+    }
+}
+
+/* TCCR1B written: after the timer's own handler, which took the value (and runs the clock). */
+static void on_tccr1b(struct avr_t *avr, avr_io_addr_t addr, uint8_t value, void *param) {
+    board *b = (board *)param;
+    (void)avr; (void)addr;
+    if (b->in_tccr1b)
+        return;
+    b->tccr1b = value;
+    b->timer1_parked = 0;
+    update_timer1(b);
+}
+
+static void on_timsk1(struct avr_t *avr, avr_io_addr_t addr, uint8_t value, void *param) {
+    board *b = (board *)param;
+    if (b->timsk1_stored_by_us)
+        avr->data[addr] = value;
+    update_timer1(b);
+}
+
 static void no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
     (void)avr; (void)how_long;  /* the caller paces the board against the wall clock */
 }
@@ -383,6 +444,9 @@ board *board_open(const char *image, char *error, int error_size) {
     b->uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
     b->uart_xon = 1;
     avr_register_io_write(avr, TCCR0B_ADDRESS, on_tccr0b, b);  /* after the timer's own handler */
+    avr_register_io_write(avr, TCCR1B_ADDRESS, on_tccr1b, b);
+    b->timsk1_stored_by_us = avr->io[AVR_DATA_TO_IO(TIMSK1_ADDRESS)].w.c == NULL;
+    avr_register_io_write(avr, TIMSK1_ADDRESS, on_timsk1, b);
     preset(b, MCUSR_PORF);
     return b;
 }
@@ -425,6 +489,8 @@ void board_reset(board *b) {
     }
     memset(b->last_port, 0, sizeof b->last_port);
     b->tccr0b = 0;
+    b->tccr1b = 0;  /* the reset cleared the timer: its clock stopped, nothing held */
+    b->timer1_parked = 0;
     preset(b, MCUSR_EXTRF);
 }
 
@@ -459,6 +525,11 @@ uint64_t board_cycle(board *b) { return b->avr->cycle; }
 uint32_t board_port_changes(board *b, char port) {
     int p = port_index(port);
     return p < 0 ? 0 : b->port_writes[p];
+}
+
+/* A byte of the data space (registers, I/O, RAM), as the firmware reads it. */
+uint8_t board_data(board *b, uint16_t address) {
+    return address <= b->avr->ramend ? b->avr->data[address] : 0;
 }
 
 /* The program counter (a byte address), for finding where a firmware waits. */

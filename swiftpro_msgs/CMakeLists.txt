@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ButtonEvent.msg"
   "msg/CartesianPath.msg"
   "msg/TrajectoryProgress.msg"
+  "msg/MarkerCorners.msg"
   "srv/MoveTo.srv"
   "srv/Calibrate.srv"
   "srv/Probe.srv"

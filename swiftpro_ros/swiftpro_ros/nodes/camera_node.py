@@ -13,6 +13,7 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from swiftpro_calibration.camera_placement import CameraPlacement
 from swiftpro_calibration.errors import CalibrationError
+from swiftpro_msgs.msg import MarkerCorners
 from swiftpro_msgs.srv import PixelToPoint
 from swiftpro_ros.camera.detection import Detection, blurred, detect, detector, pooled_noise_px
 from swiftpro_ros.camera.intrinsics import IntrinsicsError, intrinsics_of, read_camera_info
@@ -24,6 +25,7 @@ from swiftpro_ros.nodes.runner import run_node
 
 MM = 1e-3
 MARKER_TOPIC = "marker/pose"
+CORNERS_TOPIC = "marker/corners"
 CAMERA_POSE_TOPIC = "camera/pose"
 # The corners' noise is pooled over this camera's recent sharp detections once there are enough
 # (``detection.pooled_noise_px``); before, one view's own floor.
@@ -71,7 +73,8 @@ def fill_pose(msg: PoseWithCovarianceStamped, pose_mm: np.ndarray) -> None:
 class CameraNode(Node):
     """In: ``image`` (sensor_msgs/Image) and ``camera_info`` (sensor_msgs/CameraInfo, or a file).
     Out: ``marker/pose`` (the marker in the camera's optical frame, metres, with its covariance:
-    depth far less sure than across), ``camera/pose`` (the camera's optical frame in the arm's base
+    depth far less sure than across), ``marker/corners`` (its corners in pixels, for every picture
+    it is found in), ``camera/pose`` (the camera's optical frame in the arm's base
     frame, latched), and ``~/pixel_to_point``."""
 
     def __init__(self, **node_options) -> None:
@@ -107,6 +110,7 @@ class CameraNode(Node):
             except CalibrationError as error:
                 raise SystemExit(f"swiftpro_camera: {error}") from None
         self.marker_pub = self.create_publisher(PoseWithCovarianceStamped, MARKER_TOPIC, 10)
+        self.corners_pub = self.create_publisher(MarkerCorners, CORNERS_TOPIC, 10)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.camera_pub = self.create_publisher(PoseWithCovarianceStamped, CAMERA_POSE_TOPIC, latched)
         self.create_subscription(Image, "image", self._on_image, qos_profile_sensor_data)
@@ -151,12 +155,14 @@ class CameraNode(Node):
         if found is None:
             return
         why = blurred(found)
+        if not why:
+            self._recent.append(found)
+            if len(self._recent) >= POOLED_AT_LEAST:
+                found = found.with_noise(pooled_noise_px(list(self._recent)))
+        self.corners_pub.publish(self._corners_message(msg, found, measured=not why))
         if why:
             self.get_logger().warning(f"marker seen but not measured: {why}", throttle_duration_sec=5.0)
             return
-        self._recent.append(found)
-        if len(self._recent) >= POOLED_AT_LEAST:
-            found = found.with_noise(pooled_noise_px(list(self._recent)))
         self.last_detection = found
         out = PoseWithCovarianceStamped()
         out.header.stamp = msg.header.stamp
@@ -164,6 +170,16 @@ class CameraNode(Node):
         fill_pose(out, found.marker_in_camera)
         out.pose.covariance = pose_covariance_m(found.covariance)
         self.marker_pub.publish(out)
+
+    def _corners_message(self, image: Image, found: Detection, measured: bool) -> MarkerCorners:
+        out = MarkerCorners()
+        out.header.stamp = image.header.stamp
+        out.header.frame_id = self.camera_frame
+        out.marker_id = int(found.marker_id)
+        out.corners_px = [float(v) for v in np.asarray(found.corners_px, dtype=float).ravel()]
+        out.noise_px, out.residual_px = float(found.noise_px), float(found.residual_px)
+        out.edge_width_px, out.measured = float(found.edge_width_px), measured
+        return out
 
     def _pixel_to_point(self, request: PixelToPoint.Request, response: PixelToPoint.Response) -> PixelToPoint.Response:
         if self.placement is None:

@@ -3,15 +3,17 @@
 Per arm (namespace): the model from ``robot_description`` posed by ``joint_states``, the tool
 point, the last targets (``swiftpro_driver/target``), the tracker's points (``tracker/point``);
 with a calibration file, the calibrated model's tool point beside the firmware's for the reported
-angles (``SwiftproState_topic``), and with a data set, that calibration's residuals as arrows.
+angles (``SwiftproState_topic``), and with a data set, that calibration's residuals as arrows; with
+``swiftpro_camera`` running, the webcam's frustum where the calibration puts it (``camera/pose``,
+``camera_info``) and the marker where it detects it (``marker/pose``).
 """
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, Pose, PoseWithCovarianceStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
-from sensor_msgs.msg import JointState
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, JointState
 from std_msgs.msg import String
 
 from swiftpro_msgs.msg import SwiftproState
@@ -31,6 +33,25 @@ def _topic(namespace: str, name: str) -> str:
     return f"/{namespace.strip('/')}/{name}" if namespace.strip("/") else f"/{name}"
 
 
+def pose_matrix(pose: Pose) -> np.ndarray:
+    """A geometry_msgs/Pose as a 4x4 (its units: metres)."""
+    from scipy.spatial.transform import Rotation
+
+    q = pose.orientation
+    matrix = np.eye(4)
+    matrix[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    matrix[:3, 3] = [pose.position.x, pose.position.y, pose.position.z]
+    return matrix
+
+
+def camera_view(info: CameraInfo) -> tuple[float, float] | None:
+    """(vertical field of view in radians, width over height) of a camera_info, None if it has none."""
+    fy = info.k[4]
+    if info.width <= 0 or info.height <= 0 or not fy > 0:
+        return None
+    return 2.0 * float(np.arctan(info.height / (2.0 * fy))), info.width / info.height
+
+
 class ViewNode(Node):
     def __init__(self, **options) -> None:
         super().__init__("swiftpro_view", **options)
@@ -42,6 +63,8 @@ class ViewNode(Node):
                        "arm's calibration are drawn as arrows")
         scale = declare(self, "residual_scale", 20.0, "how many times longer the residual arrows are drawn",
                         1.0, 1000.0)
+        self.marker_side_m = declare(self, "marker_side_mm", 35.0, "the webcam's printed marker's side, mm "
+                                     "(as swiftpro_camera's marker_side_mm)", 5.0, 500.0) / 1000.0
         host = declare(self, "host", "127.0.0.1", "address the web page is served on (0.0.0.0: every interface)")
         port = declare(self, "port", 8080, "TCP port of the web page", 1, 65535)
         try:
@@ -74,10 +97,22 @@ class ViewNode(Node):
                                  lambda msg: scene.add_target((msg.point.x, msg.point.y, msg.point.z)), 10)
         self.create_subscription(PointStamped, _topic(namespace, "tracker/point"),
                                  lambda msg: scene.add_tracker_point((msg.point.x, msg.point.y, msg.point.z)), 50)
+        self.create_subscription(PoseWithCovarianceStamped, _topic(namespace, "camera/pose"),
+                                 lambda msg: scene.set_camera(pose_matrix(msg.pose.pose)), LATCHED)
+        self.create_subscription(CameraInfo, _topic(namespace, "camera_info"),
+                                 lambda msg: self._camera_info(scene, msg), qos_profile_sensor_data)
+        self.create_subscription(PoseWithCovarianceStamped, _topic(namespace, "marker/pose"),
+                                 lambda msg: scene.set_marker_seen(pose_matrix(msg.pose.pose), self.marker_side_m), 10)
         if namespace in self.models:
             model = self.models[namespace]
             self.create_subscription(SwiftproState, _topic(namespace, "SwiftproState_topic"),
                                      lambda msg: self._model_points(scene, model, msg), 10)
+
+    @staticmethod
+    def _camera_info(scene: ArmScene, msg: CameraInfo) -> None:
+        view = camera_view(msg)
+        if view is not None and view != scene.camera_view:
+            scene.set_camera_view(*view)
 
     @staticmethod
     def _model_points(scene: ArmScene, model: ArmModel, msg: SwiftproState) -> None:

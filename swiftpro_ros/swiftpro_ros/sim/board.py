@@ -71,6 +71,7 @@ def _load() -> ctypes.CDLL:
         "board_set_adc_mv": (None, [void_p, i32, i32]),
         "board_eeprom_write": (i32, [void_p, i32, ctypes.c_char_p, i32]),
         "board_eeprom_read": (i32, [void_p, i32, ctypes.c_char_p, i32]),
+        "board_data": (ctypes.c_uint8, [void_p, ctypes.c_uint16]),
     }
     for name, (result, arguments) in signatures.items():
         function = getattr(lib, name)
@@ -170,6 +171,10 @@ class Board:
         if self._lib.board_eeprom_read(self._handle, address, out, count) != 0:
             raise SimulatorError(f"cannot read {count} EEPROM bytes at {address}")
         return out.raw
+
+    def data(self, address: int) -> int:
+        """A byte of the data space (registers, I/O, RAM) as the firmware reads it."""
+        return int(self._lib.board_data(self._handle, address))
 
 
 def float_bytes(value: float) -> bytes:

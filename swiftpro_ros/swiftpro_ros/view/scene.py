@@ -1,6 +1,7 @@
 """One arm's part of the 3D view: its URDF posed by joint states (passive joints included, so the
 parallelograms move as on the arm), the tool point, the last targets, the tracker's points, the
-calibrated model's tool point beside the firmware's, and a calibration's residuals as arrows.
+calibrated model's tool point beside the firmware's, a calibration's residuals as arrows, and a
+webcam's frustum where the calibration puts it with the marker it detects.
 
 Built on viser (a three.js page served from Python, which loads URDFs through yourdfpy, as the
 project does); metres throughout, as the URDF and REP 103. Several arms share one server, each
@@ -26,6 +27,10 @@ TRACKER_COLOUR = (30, 140, 230)
 MODEL_COLOUR = (40, 180, 60)  # the calibrated model's tool point
 FIRMWARE_COLOUR = (150, 150, 150)  # the firmware's
 RESIDUAL_COLOUR = (200, 0, 160)
+CAMERA_COLOUR = (0, 170, 170)  # the webcam's frustum
+SEEN_COLOUR = (250, 190, 0)  # the marker where the camera sees it, and the line of sight to it
+FRUSTUM_M = 0.06  # how deep the frustum is drawn
+DEFAULT_FOV_RAD, DEFAULT_ASPECT = np.radians(40.0), 16.0 / 9.0  # until a camera_info says
 
 
 class ArmScene:
@@ -51,6 +56,9 @@ class ArmScene:
         self.tool_m: np.ndarray | None = None
         self.model_points_m: tuple[np.ndarray, np.ndarray] | None = None  # (calibrated, firmware)
         self.residual_segments_m: np.ndarray | None = None  # (N, 2, 3)
+        self.camera_to_base_m: np.ndarray | None = None  # 4x4, the camera's optical frame in the base frame
+        self.camera_view: tuple[float, float] = (float(DEFAULT_FOV_RAD), DEFAULT_ASPECT)  # vertical fov (rad), w/h
+        self.marker_corners_m: np.ndarray | None = None  # (4, 3): the detected marker's corners, base frame
 
     # ---- the model ----
     def set_description(self, urdf_xml: str) -> None:
@@ -126,6 +134,47 @@ class ArmScene:
             self.residual_segments_m = segments
             self.server.scene.add_line_segments(f"{self.root}/residuals", segments, RESIDUAL_COLOUR,
                                                 thickness=2.0, thickness_units="screen")
+
+    # ---- a webcam beside the arm ----
+    def set_camera(self, camera_to_base_m: ArrayLike) -> None:
+        """Where the calibration puts the camera: its optical frame (OpenCV's: z ahead, y down,
+        viser's frustum convention too) in the arm's base frame, metres."""
+        with self._lock:
+            self.camera_to_base_m = np.asarray(camera_to_base_m, dtype=float).reshape(4, 4)
+            self._draw_camera()
+
+    def set_camera_view(self, fov_y_rad: float, aspect: float) -> None:
+        """The camera's vertical field of view and width over height (from its camera_info)."""
+        with self._lock:
+            self.camera_view = (float(fov_y_rad), float(aspect))
+            if self.camera_to_base_m is not None:
+                self._draw_camera()
+
+    def _draw_camera(self) -> None:
+        from scipy.spatial.transform import Rotation
+
+        pose = self.camera_to_base_m
+        x, y, z, w = Rotation.from_matrix(pose[:3, :3]).as_quat()
+        fov, aspect = self.camera_view
+        self.server.scene.add_camera_frustum(f"{self.root}/camera", fov=fov, aspect=aspect, scale=FRUSTUM_M,
+                                             color=CAMERA_COLOUR, thickness=2.0, thickness_units="screen",
+                                             wxyz=(w, x, y, z), position=tuple(pose[:3, 3]))
+
+    def set_marker_seen(self, marker_in_camera_m: ArrayLike, side_m: float) -> None:
+        """A detection: the marker's square (``side_m`` wide) where the camera sees it, and the
+        line of sight to its centre; drawn once the camera's pose is known."""
+        with self._lock:
+            if self.camera_to_base_m is None:
+                return
+            h = side_m / 2.0
+            square = np.array([[-h, h, 0.0, 1.0], [h, h, 0.0, 1.0], [h, -h, 0.0, 1.0], [-h, -h, 0.0, 1.0]])
+            in_base = self.camera_to_base_m @ np.asarray(marker_in_camera_m, dtype=float).reshape(4, 4)
+            corners = (in_base @ square.T).T[:, :3]
+            self.marker_corners_m = corners
+            edges = np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)
+            sight = np.array([[self.camera_to_base_m[:3, 3], in_base[:3, 3]]])
+            self.server.scene.add_line_segments(f"{self.root}/seen", np.concatenate([edges, sight]), SEEN_COLOUR,
+                                                thickness=3.0, thickness_units="screen")
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:

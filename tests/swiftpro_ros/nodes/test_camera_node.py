@@ -13,10 +13,11 @@ from helpers.calibration import CAMERA_SETUPS, camera_session
 from helpers.ros import hosted, ros_node, spin_until, wait_future
 from swiftpro_calibration.report import write_calibration
 from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_msgs.msg import MarkerCorners
 from swiftpro_msgs.srv import PixelToPoint
 from swiftpro_ros.camera.pinhole import inverse, project
 from swiftpro_ros.kinematics.geometry import Geometry
-from swiftpro_ros.nodes.camera_node import CAMERA_POSE_TOPIC, MARKER_TOPIC, CameraNode, grey_of
+from swiftpro_ros.nodes.camera_node import CAMERA_POSE_TOPIC, CORNERS_TOPIC, MARKER_TOPIC, CameraNode, grey_of
 from swiftpro_ros.nodes.sim_camera_node import SimCameraNode
 from swiftpro_ros.sim import camera_scene as cs
 from swiftpro_ros.sim.arm import SimulatedArm
@@ -56,6 +57,32 @@ def test_the_marker_is_published_where_it_truly_is_with_depth_the_least_sure(cal
     assert np.linalg.norm(seen_m - expected_m) < 1e-3
     covariance = np.array(msg.pose.covariance).reshape(6, 6)
     assert covariance[2, 2] > 20 * covariance[0, 0] > 0  # metres^2: depth far less sure than across
+
+
+@pytest.mark.parametrize("defocus_px, measured", [(0.6, True), (2.0, False)])
+def test_the_marker_s_corners_are_published_where_the_picture_shows_them_and_said_when_too_blurred(defocus_px,
+                                                                                                   measured):
+    arm = SimulatedArm(Geometry.nominal())
+    truth = cs.camera_pose(SEED)
+    camera = SimulatedCamera(cs.WEBCAM, truth, imaging=Imaging(defocus_px=defocus_px, seed=SEED))
+    with ros_node("camera_test") as (node, executor):
+        corners: list[MarkerCorners] = []
+        poses: list[PoseWithCovarianceStamped] = []
+        node.create_subscription(MarkerCorners, CORNERS_TOPIC, corners.append, 10)
+        node.create_subscription(PoseWithCovarianceStamped, MARKER_TOPIC, poses.append, 10)
+        with hosted(executor, SimCameraNode(arm, camera, cs.WristServo(), rate_hz=10.0, context=node.context)), \
+                hosted(executor, camera_node(node.context, marker_side_mm=camera.spec.side_mm)):
+            spin_until(executor, lambda: len(corners) >= 3, 30.0, "the marker's corners")
+    msg = corners[-1]
+    assert msg.header.frame_id == "camera_optical" and msg.marker_id == camera.spec.marker_id
+    assert msg.measured is measured and (msg.edge_width_px > 4.0) is not measured
+    assert bool(poses) is measured  # a blurred picture's corners, but no pose from it
+    marker = cs.true_marker_poses(arm.geometry, arm.joint_angles()[None], arm.errors, [90.0])[0]
+    in_camera = inverse(truth) @ marker
+    corners_mm = (in_camera[:3, :3] @ camera.spec.corners_mm().T).T + in_camera[:3, 3]
+    expected_px = project(cs.WEBCAM, np.eye(4), corners_mm)
+    assert np.max(np.abs(np.reshape(msg.corners_px, (4, 2)) - expected_px)) < (0.5 if measured else 3.0)
+    assert msg.noise_px > 0 and msg.residual_px >= 0
 
 
 def test_the_camera_pose_is_latched_and_a_table_pixel_is_taken_to_the_table(calibration_file):

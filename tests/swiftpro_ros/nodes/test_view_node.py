@@ -1,5 +1,6 @@
 """`swiftpro_view` over DDS: the drawn arm follows the simulated arm's moves, in the scene and in
 pixels of a real browser (Debian's headless Chromium), and several arms are told apart."""
+import math
 import os
 import shutil
 import signal
@@ -9,9 +10,10 @@ import time
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile
-from sensor_msgs.msg import JointState
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, JointState
 from std_msgs.msg import String
 
 from helpers.bringup import bringup
@@ -187,3 +189,58 @@ def test_a_calibration_shows_its_model_point_beside_the_firmwares_and_its_residu
         assert np.linalg.norm(calibrated - firmware_point) > 0.3
         angles_now = np.ravel(firmware.ik(*firmware_point))
         assert calibrated == pytest.approx(vector_loop.tool_point(geometry, *angles_now)[0], abs=0.01)
+
+
+def _pose_message(matrix_m: np.ndarray, frame: str) -> PoseWithCovarianceStamped:
+    from scipy.spatial.transform import Rotation
+
+    msg = PoseWithCovarianceStamped()
+    msg.header.frame_id = frame
+    p = msg.pose.pose
+    p.position.x, p.position.y, p.position.z = (float(v) for v in matrix_m[:3, 3])
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
+        float(v) for v in Rotation.from_matrix(matrix_m[:3, :3]).as_quat())
+    return msg
+
+
+def test_the_webcam_s_frustum_is_drawn_where_its_pose_says_and_the_marker_where_it_sees_it(rig):
+    from swiftpro_ros.sim import camera_scene
+    from swiftpro_ros.view.scene import CAMERA_COLOUR, SEEN_COLOUR
+
+    _, node, executor, _, _, tmp = rig
+    camera_to_base = camera_scene.camera_pose(5).copy()
+    camera_to_base[:3, 3] /= 1000.0  # metres, as camera/pose carries it
+    marker_in_camera = np.eye(4)
+    marker_in_camera[:3, 3] = [0.01, -0.02, 0.45]
+    pose_pub = node.create_publisher(PoseWithCovarianceStamped, "/cam/camera/pose", LATCHED)
+    info_pub = node.create_publisher(CameraInfo, "/cam/camera_info", qos_profile_sensor_data)
+    marker_pub = node.create_publisher(PoseWithCovarianceStamped, "/cam/marker/pose", 10)
+    web = free_port()
+    pose_pub.publish(_pose_message(camera_to_base, "Base"))
+    with hosted(executor, view(executor, port=web, arms=["cam"], marker_side_mm=40.0)) as viewer:
+        scene = viewer.arms["cam"]
+        info = CameraInfo(width=1280, height=720)
+        info.k = [1000.0, 0.0, 640.0, 0.0, 1000.0, 360.0, 0.0, 0.0, 1.0]
+
+        def shown() -> bool:
+            info_pub.publish(info)
+            marker_pub.publish(_pose_message(marker_in_camera, "camera_optical"))
+            return scene.marker_corners_m is not None and scene.camera_view[1] == pytest.approx(1280 / 720)
+
+        spin_until(executor, shown, 20.0, "the camera and the marker it sees drawn")
+        assert scene.camera_to_base_m == pytest.approx(camera_to_base, abs=1e-9)
+        assert scene.camera_view[0] == pytest.approx(2.0 * math.atan(360.0 / 1000.0))
+        centre = camera_to_base @ marker_in_camera[:, 3]
+        assert scene.marker_corners_m.mean(axis=0) == pytest.approx(centre[:3], abs=1e-9)
+        sides = np.linalg.norm(scene.marker_corners_m - np.roll(scene.marker_corners_m, -1, axis=0), axis=1)
+        assert sides == pytest.approx([0.04] * 4, abs=1e-9)
+        if CHROMIUM is not None:
+            # Drawn in the browser: pixels of each line's hue (the page's lighting shifts its shade;
+            # nothing else in the scene has these hues).
+            picture = settled_screenshot(web, tmp / "camera.png")
+            r, g, b = picture[..., 0], picture[..., 1], picture[..., 2]
+            teal = (r < 0.3) & (g > 0.55) & (np.abs(g - b) < 0.1)
+            amber = (r > 0.8) & (g > 0.6) & (g < 0.85) & (b < 0.3)
+            assert CAMERA_COLOUR[0] < 80 < CAMERA_COLOUR[1] and SEEN_COLOUR[2] < 80 < SEEN_COLOUR[1]
+            assert np.mean(teal) > 1e-4, "no frustum drawn"
+            assert np.mean(amber) > 2e-5, "no marker or line of sight drawn"

@@ -43,6 +43,19 @@ def test_each_image_boots_with_its_own_start_text_when_the_port_is_opened(tmp_pa
         assert min(port.board.sensor_transactions(s) for s in range(3)) > 0  # it read every sensor at boot
 
 
+def test_4_x_idle_timer1_reads_as_the_firmware_left_it_while_the_board_holds_its_clock(tmp_path):
+    # st_go_idle leaves Timer1 counting at full clock (CTC, OCR1A 1) with its interrupt off; the
+    # board holds that clock in the emulator (it cost an event every two cycles), which the
+    # firmware must not see: TCCR1B reads what it wrote, and the first move still steps at once.
+    arm = SimulatedArm()
+    with emulated(tmp_path, "4.10.0", arm) as (_, port, wire):
+        assert port.board.data(0x6F) & 0x02 == 0  # TIMSK1: OCIE1A off
+        assert port.board.data(0x81) == 0x09  # TCCR1B: WGM12 (CTC), CS10 (no prescaling)
+        before = arm.physical_angles()
+        assert wire.ask(1, "G0 X150 Y-150 Z150 F3000").startswith("ok")
+        assert np.max(np.abs(arm.physical_angles() - before)) > 10.0
+
+
 @pytest.mark.parametrize("firmware", FIRMWARES)
 def test_the_firmware_reads_the_bodys_joints_through_its_angle_sensors(tmp_path, firmware):
     arm = SimulatedArm()
