@@ -191,15 +191,12 @@ def test_a_calibration_shows_its_model_point_beside_the_firmwares_and_its_residu
         assert calibrated == pytest.approx(vector_loop.tool_point(geometry, *angles_now)[0], abs=0.01)
 
 
-def _pose_message(matrix_m: np.ndarray, frame: str) -> PoseWithCovarianceStamped:
-    from scipy.spatial.transform import Rotation
+def _pose_message(matrix_mm: np.ndarray, frame: str) -> PoseWithCovarianceStamped:
+    from swiftpro_ros.nodes.camera_node import fill_pose
 
     msg = PoseWithCovarianceStamped()
     msg.header.frame_id = frame
-    p = msg.pose.pose
-    p.position.x, p.position.y, p.position.z = (float(v) for v in matrix_m[:3, 3])
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
-        float(v) for v in Rotation.from_matrix(matrix_m[:3, :3]).as_quat())
+    fill_pose(msg, matrix_mm)  # metres on the wire
     return msg
 
 
@@ -208,15 +205,17 @@ def test_the_webcam_s_frustum_is_drawn_where_its_pose_says_and_the_marker_where_
     from swiftpro_ros.view.scene import CAMERA_COLOUR, SEEN_COLOUR
 
     _, node, executor, _, _, tmp = rig
-    camera_to_base = camera_scene.camera_pose(5).copy()
-    camera_to_base[:3, 3] /= 1000.0  # metres, as camera/pose carries it
-    marker_in_camera = np.eye(4)
-    marker_in_camera[:3, 3] = [0.01, -0.02, 0.45]
+    camera_to_base_mm = camera_scene.camera_pose(5)
+    marker_in_camera_mm = np.eye(4)
+    marker_in_camera_mm[:3, 3] = [10.0, -20.0, 450.0]
+    camera_to_base, marker_in_camera = camera_to_base_mm.copy(), marker_in_camera_mm.copy()
+    camera_to_base[:3, 3] /= 1000.0  # metres, as the view keeps them
+    marker_in_camera[:3, 3] /= 1000.0
     pose_pub = node.create_publisher(PoseWithCovarianceStamped, "/cam/camera/pose", LATCHED)
     info_pub = node.create_publisher(CameraInfo, "/cam/camera_info", qos_profile_sensor_data)
     marker_pub = node.create_publisher(PoseWithCovarianceStamped, "/cam/marker/pose", 10)
     web = free_port()
-    pose_pub.publish(_pose_message(camera_to_base, "Base"))
+    pose_pub.publish(_pose_message(camera_to_base_mm, "Base"))
     with hosted(executor, view(executor, port=web, arms=["cam"], marker_side_mm=40.0)) as viewer:
         scene = viewer.arms["cam"]
         info = CameraInfo(width=1280, height=720)
@@ -224,7 +223,7 @@ def test_the_webcam_s_frustum_is_drawn_where_its_pose_says_and_the_marker_where_
 
         def shown() -> bool:
             info_pub.publish(info)
-            marker_pub.publish(_pose_message(marker_in_camera, "camera_optical"))
+            marker_pub.publish(_pose_message(marker_in_camera_mm, "camera_optical"))
             return scene.marker_corners_m is not None and scene.camera_view[1] == pytest.approx(1280 / 720)
 
         spin_until(executor, shown, 20.0, "the camera and the marker it sees drawn")
