@@ -75,6 +75,9 @@ typedef struct board {
     uint32_t port_writes[PORTS];  /* PORTx changes seen (for finding where a firmware waits) */
     uint8_t tccr0b;  /* Timer0's clock select as last written */
     uint8_t tccr1b;  /* TCCR1B as the firmware last wrote it */
+    uint16_t upper_adc_mv[8];  /* A8..A15, which simavr 1.6 does not hold (its adc_values has 8) */
+    avr_io_read_t adcl_reader;  /* simavr's own ADCL handler, for A0..A7 */
+    void *adcl_param;
     int timer1_parked;  /* Timer1's clock held stopped in simavr while nothing can see it run */
     int in_tccr1b;  /* giving the timer's own TCCR1B handler a value of ours */
     int timsk1_stored_by_us;  /* no handler of simavr's keeps TIMSK1: ours stores it */
@@ -347,6 +350,42 @@ static void on_timsk1(struct avr_t *avr, avr_io_addr_t addr, uint8_t value, void
     update_timer1(b);
 }
 
+#define ADCL_ADDRESS 0x78
+#define ADCH_ADDRESS 0x79
+#define ADCSRB_ADDRESS 0x7B
+#define ADMUX_ADDRESS 0x7C
+#define ADCSRB_MUX5 0x08
+
+/* ADCL read: the conversion's result. simavr 1.6 holds values for A0..A7 only and reads 0 on
+ * A8..A15 (MUX5 set), where the board has the pump's current sense (A9): those are the board's,
+ * single-ended against AVcc (5 V) as both firmwares select, ADC = Vin * 1024 / Vref. */
+static uint8_t on_adcl(struct avr_t *avr, avr_io_addr_t addr, void *param) {
+    board *b = (board *)param;
+    uint8_t low = b->adcl_reader(avr, addr, b->adcl_param);
+    uint8_t mux = avr->data[ADMUX_ADDRESS] & 0x1F;
+    if ((avr->data[ADCSRB_ADDRESS] & ADCSRB_MUX5) && mux < 8) {
+        uint32_t counts = (uint32_t)b->upper_adc_mv[mux] * 1024u / 5000u;
+        if (counts > 1023)
+            counts = 1023;
+        avr->data[ADCL_ADDRESS] = (uint8_t)(counts & 0xFF);
+        avr->data[ADCH_ADDRESS] = (uint8_t)(counts >> 8);
+        low = avr->data[ADCL_ADDRESS];
+    }
+    return low;
+}
+
+#define ADCSRA_ADDRESS 0x7A
+#define ADCSRA_ADIF 0x10
+
+/* ADCSRA written (after simavr's ADC took it): a 1 written to ADIF clears the flag on the chip;
+ * simavr 1.6 stores it as set, so a firmware that clears it and starts a conversion in one write
+ * (4.x's get_pump_adc, polling ADIF) saw the conversion done before it began. */
+static void on_adcsra(struct avr_t *avr, avr_io_addr_t addr, uint8_t value, void *param) {
+    (void)param;
+    if (value & ADCSRA_ADIF)
+        avr->data[addr] &= (uint8_t)~ADCSRA_ADIF;
+}
+
 static void no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
     (void)avr; (void)how_long;  /* the caller paces the board against the wall clock */
 }
@@ -447,6 +486,15 @@ board *board_open(const char *image, char *error, int error_size) {
     avr_register_io_write(avr, TCCR1B_ADDRESS, on_tccr1b, b);
     b->timsk1_stored_by_us = avr->io[AVR_DATA_TO_IO(TIMSK1_ADDRESS)].w.c == NULL;
     avr_register_io_write(avr, TIMSK1_ADDRESS, on_timsk1, b);
+    avr_register_io_write(avr, ADCSRA_ADDRESS, on_adcsra, b);
+    /* simavr refuses a second reader (it aborts), so the ADC's own is wrapped in place */
+    avr_io_addr_t adcl = AVR_DATA_TO_IO(ADCL_ADDRESS);
+    b->adcl_reader = avr->io[adcl].r.c;
+    b->adcl_param = avr->io[adcl].r.param;
+    if (b->adcl_reader) {
+        avr->io[adcl].r.c = on_adcl;
+        avr->io[adcl].r.param = b;
+    }
     preset(b, MCUSR_PORF);
     return b;
 }
@@ -608,7 +656,10 @@ int board_output(board *b, char port, int bit) {
 }
 
 void board_set_adc_mv(board *b, int channel, int millivolts) {
-    avr_raise_irq(avr_io_getirq(b->avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + channel), (uint32_t)millivolts);
+    if (channel >= 8 && channel < 16)
+        b->upper_adc_mv[channel - 8] = (uint16_t)(millivolts < 0 ? 0 : millivolts);
+    else if (channel >= 0 && channel < 8)
+        avr_raise_irq(avr_io_getirq(b->avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + channel), (uint32_t)millivolts);
 }
 
 int board_eeprom_write(board *b, int address, const uint8_t *data, int n) {

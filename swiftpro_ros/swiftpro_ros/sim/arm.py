@@ -31,6 +31,16 @@ if TYPE_CHECKING:
 ENCODER_STEP_DEG = 360.0 / 4096.0
 STEP_DEG = 1.0 / 320.0
 HOME_ANGLES = (90.0, 90.0, 40.0)  # where the arm stands after power-up (B, L, R), degrees
+# The pump's current sense (A9) while its motor runs, mV: running free, or with the cup sealed on
+# something (taken as the cup pressed: the tip switch closed). Both firmwares tell bands apart in
+# ADC counts: below 10 not working, up to 70 grabbing, above that working. A real pump's figures
+# are not known here; these sit well inside their bands.
+PUMP_SENSE_FREE_MV, PUMP_SENSE_SEALED_MV = 2500.0, 196.0
+
+
+def adc_counts(millivolts: float) -> int:
+    """What the ATmega2560's 10-bit ADC reads of a voltage against its 5 V AVcc (Vin * 1024 / Vref)."""
+    return int(min(1023, max(0, int(millivolts * 1024 // 5000))))
 
 
 class Button(enum.IntEnum):
@@ -356,6 +366,12 @@ class SimulatedArm:
     @tip_switch.setter
     def tip_switch(self, pressed: bool) -> None:
         self._tip_pressed = pressed
+
+    def pump_sense_mv(self, running: bool) -> float:
+        """The pump's current sense as the board's A9 reads it: nothing while the motor is off."""
+        if not running:
+            return 0.0
+        return PUMP_SENSE_SEALED_MV if self.tip_switch else PUMP_SENSE_FREE_MV
 
     def true_tool_point(self) -> np.ndarray:
         """Where the tool really is (mm, robot frame), by the true geometry and the unmodelled errors."""

@@ -43,7 +43,6 @@ REFERENCE_COUNT = 2048  # stored for every sensor: counts never wrap over the jo
 EEPROM_REFERENCES, EEPROM_MODE, EEPROM_HEIGHT, EEPROM_FRONT = 800, 900, 910, 920
 HEIGHT_OFFSET_MM, FRONT_OFFSET_MM = 74.55, 56.65
 POWER_MV = 5000  # A5 through its divider from the 12 V supply: far above the 100-count threshold
-PUMP_FEEDBACK_MV = 0
 
 
 def wrist_pot_mv(angle_deg: float) -> int:
@@ -148,7 +147,7 @@ class EmulatedPort:
         board.set_pin("B", 5, True)  # the switch on D11: pump mode, no Bluetooth
         for bit in range(2, 7):  # hardware version V3.3.0 (PJ2..PJ6 low)
             board.set_pin("J", bit, False)
-        board.set_adc_mv(9, PUMP_FEEDBACK_MV)
+        board.set_adc_mv(9, 0)
         self._motor_zero = self.arm.physical_angles()
         self._steps_at_zero = np.array(board.steps(), dtype=float)
         self._exchange()
@@ -186,6 +185,7 @@ class EmulatedPort:
         board.set_counts(self.counts())
         board.set_adc_mv(5, POWER_MV if arm.power else 0)
         board.set_adc_mv(3, wrist_pot_mv(arm.wrist_pot_deg))
+        board.set_adc_mv(9, int(round(arm.pump_sense_mv(running=board.output("G", 4) == 1))))  # PG4: the pump's motor
         board.set_pin("G", 3, not arm.tip_switch)  # low: pressed
         for button, long in arm.take_button_events():
             self.press(button, long)

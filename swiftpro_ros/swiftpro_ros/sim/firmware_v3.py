@@ -554,7 +554,7 @@ class Firmware3(Interpreter):
         "P2206": _query_joint,
         "P2220": _query_position,
         "P2221": _query_polar,
-        "P2231": lambda fw, c: ("ok", f"V{int(fw.state.pump)}", None),
+        "P2231": lambda fw, c: ("ok", f"V{fw.pump_reading()}", None),
         "P2232": lambda fw, c: ("ok", f"V{int(fw.state.gripper)}", None),
         "P2233": lambda fw, c: ("ok", f"V{int(fw.arm.tip_switch)}", None),
         "P2234": lambda fw, c: ("ok", f"V{int(fw.arm.power)}", None),

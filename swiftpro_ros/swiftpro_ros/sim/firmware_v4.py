@@ -40,9 +40,9 @@ from swiftpro_ros.kinematics import firmware_v4 as kin
 from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.kinematics.firmware_v4 import WorkMode
 from swiftpro_ros.protocol.messages import Command
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Motion, SimulatedArm, move_duration
+from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Motion, SimulatedArm, adc_counts, move_duration
 from swiftpro_ros.sim.firmware_v3 import BOOTLOADER_S
-from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter
+from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, pump_status
 from swiftpro_ros.sim.planner import Block, deviation_junction_speed
 
 DEVICE_NAME = "SwiftPro"
@@ -68,7 +68,6 @@ POWER_CHECK_S = 0.03  # report_parse_result checks the power every 257 loop pass
 SERVO_START_DEG = 89.1  # servo_get_angle of the 1.51 ms start duty
 EFFECTOR_HOMING_S = {WorkMode.STEPPER_FLAT: 10.24, WorkMode.STEPPER_STANDARD: 5.12}  # end_effector_get_origin
 REFERENCE_POINT_B = np.array([90.0, 32.758930, 88.980537])  # uarm_angle.c POINT_B_* (B, L, R)
-PUMP_ADC_RUNNING, PUMP_ADC_HOLDING = 512, 40  # A9 as the sim reads it: running free, or sealed on an object
 POWER_ADC = 600  # A5 with 12 V present (> 100 means power)
 
 # Grbl status codes (report.h) and the uArm ones (uarm_protocol.h) that handlers return.
@@ -1072,8 +1071,8 @@ class Firmware4(Interpreter):
         line end, so they run into the reply."""
         if self._pump != 1:
             return Status(OK, "V0")
-        adc = PUMP_ADC_HOLDING if self.arm.tip_switch else PUMP_ADC_RUNNING
-        value = 0 if adc < 10 else 2 if adc <= 70 else 1
+        adc = adc_counts(self.arm.pump_sense_mv(running=True))
+        value = pump_status(adc)
         return Status(OK, f"V{value}", prefix=f"value:{adc}      value2:{adc}")
 
     def _p2236(self, p: str) -> Status:

@@ -11,7 +11,15 @@ import numpy as np
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode, ToolOffset
 from swiftpro_ros.protocol.messages import Command, ProtocolError, parse_command
-from swiftpro_ros.sim.arm import SimulatedArm
+from swiftpro_ros.sim.arm import SimulatedArm, adc_counts
+
+PUMP_GRABBING_COUNTS = 70  # both firmwares: a current sense at or below this (from 10) is "grabbing"
+
+
+def pump_status(counts: int) -> int:
+    """The pump's state from its current sense in ADC counts, as both firmwares tell it:
+    0 not working (below 10), 2 grabbing (up to 70), 1 working."""
+    return 0 if counts < 10 else 2 if counts <= PUMP_GRABBING_COUNTS else 1
 
 Result = tuple[str, str, float | None]  # (status "ok" / "E21" / "ok E22", payload, reply time or None)
 Handler = Callable[["Interpreter", Command], Result]
@@ -120,6 +128,10 @@ class Interpreter:
         return []
 
     # ---- shared helpers ----
+    def pump_reading(self) -> int:
+        """getPumpStatus / get_pump_status: 0 with the pump's motor off, else by its current sense."""
+        return pump_status(adc_counts(self.arm.pump_sense_mv(running=True))) if self.state.pump else 0
+
     def encoder_reading(self) -> np.ndarray:
         """The joint angles (B, L, R) as the firmware computes them from its encoders."""
         return self.arm.encoder_angles()

@@ -45,7 +45,8 @@ STREAMS: dict[str, list[tuple[str, float]]] = {
         ("#61 G2203", 0), ("#62 P2220", SENSED), ("#63 G2004 P200", 0), ("#64 M2211 N0 A10 T1", 0),
         ("#65 M2212 N0 A400 T1 V7", 0), ("#66 M2211 N0 A400 T1", 0), ("#67 M2211 N0 A402 T2", 0),
         ("#68 M2211 A10 T1", 0), ("#69 M2245 V1", 0), ("#70 M2245", 0), ("#71 M2401 V12345", 0),
-        ("#72 M2401 V22765", 0), ("#73 P2220", SENSED), ("#74 P2200", SENSED),
+        ("#72 M2401 V22765", 0), ("#73 P2220", SENSED), ("#74 P2200", SENSED), ("#75 M2231 V1", 0),
+        ("#76 P2231", 0), ("#77 M2231 V0", 0),
         ("#42 M2120 V-1", 0),
         ("#43 M2400 S9", 0), ("#44 P2400", 0), ("#45 M2400 S1", 0), ("#46 P2400", 0), ("#47 M2410 S60", 0),
         ("#48 M2411 S70", 0), ("#49 M2220 X200 Y0 Z100", COMPUTED), ("#50 M2400 S0", 0), ("#51 P2400", 0),
@@ -85,8 +86,6 @@ KNOWN = {
                                         "back a real arm's chip (V7, as written)",
     ("4.10.0", "#51 M2211 N1 A10 T4"): "the same missing chip (the firmware prints V-0.0000); the simulator's chip "
                                        "is blank there (a float of four 0xFF bytes: nan)",
-    ("4.10.0", "#39 P2231"): "4.x tells the pump's state from its current, read on A9 (the value, value2 it prints), "
-                             "which the emulated board does not drive (0: off); the simulator answers a running pump's",
 }
 
 
@@ -267,6 +266,25 @@ def test_detach_a_hand_move_and_attach_are_answered_and_read_as_the_firmware_doe
     for sim_reply, emulated_reply in zip(seen["simulator"][0], seen["emulated"][0]):
         assert _same(sim_reply, emulated_reply, SENSED), (sim_reply, emulated_reply)
     assert seen["simulator"][1] == pytest.approx(seen["emulated"][1], abs=0.15)  # the same joints after the G0
+
+
+@pytest.mark.parametrize("firmware", list(STREAMS))
+def test_the_pump_s_current_sense_is_read_as_the_firmware_reads_it_free_and_sealed(tmp_path, firmware):
+    # Both firmwares tell the pump's state from its current on A9 (which simavr's ADC does not
+    # hold: the board answers it): working while it runs free, grabbing once the cup is sealed.
+    answers = {}
+    for kind in KINDS:
+        arm = SimulatedArm()
+        with served(kind, firmware, tmp_path / kind, arm) as (_, _, wire):
+            wire.ask(1, "M2231 V1")
+            free = _answer(wire, "#2 P2231")
+            arm.tip_switch = True  # the cup pressed onto something: sealed
+            wire.read_for(0.3)  # the tip switch's own report (3.2.0) comes and goes first
+            sealed = _answer(wire, "#3 P2231")
+            wire.ask(4, "M2231 V0")
+            answers[kind] = tuple(re.sub(rb"(?m)^@[^\n]*\n", b"", a) for a in (free, sealed))
+    assert answers["simulator"] == answers["emulated"]
+    assert b"ok V1" in answers["emulated"][0] and b"ok V2" in answers["emulated"][1]
 
 
 @pytest.mark.parametrize("firmware", list(STREAMS))

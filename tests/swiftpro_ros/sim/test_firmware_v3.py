@@ -236,11 +236,13 @@ def test_detached_arm_is_moved_by_hand_and_the_encoders_see_it(clock):
     assert [position[k] for k in "XYZ"] == pytest.approx(np.array(firmware.fk(60, 50, 30)).ravel(), abs=0.3)
 
 
-def test_pump_and_gripper_state(arm, fw):
+def test_pump_and_gripper_state_the_pump_grabbing_once_its_cup_is_sealed(arm, fw):
     run(fw, "#1 M2231 V1")
     run(fw, "#2 M2232 V1")
-    assert run(fw, "#3 P2231")[0].text_value() == "1"
+    assert run(fw, "#3 P2231")[0].text_value() == "1"  # working: running free
     assert run(fw, "#4 P2232")[0].text_value() == "1"
+    arm.tip_switch = True  # the cup pressed onto something
+    assert run(fw, "#4 P2231")[0].text_value() == "2"  # grabbing
     run(fw, "#5 M2231 V0")
     assert run(fw, "#6 P2231")[0].text_value() == "0"
 
