@@ -4,7 +4,9 @@ frame from the calibration file, and where a pixel lies on the table (``camera/`
 from __future__ import annotations
 
 from collections import deque
+from pathlib import Path
 
+import cv2
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.node import Node
@@ -53,6 +55,15 @@ def grey_of(msg: Image) -> np.ndarray:
     return np.clip(np.round(colour @ np.array(weights)), 0, 255).astype(np.uint8)
 
 
+def open_device(device: str) -> cv2.VideoCapture:
+    """OpenCV's capture of a V4L2 camera (a path, or an index such as "0") or a video file;
+    ``SystemExit`` with one line when it cannot be opened."""
+    capture = cv2.VideoCapture(int(device) if device.isdigit() else device)
+    if not capture.isOpened():
+        raise SystemExit(f"swiftpro_camera: cannot open {device} (no such camera or video, or it is busy)")
+    return capture
+
+
 def pose_covariance_m(covariance_mm_rad: np.ndarray) -> list[float]:
     """A 6x6 over (x, y, z mm; rotations rad) as geometry_msgs' 36 floats (metres, radians)."""
     scale = np.array([MM, MM, MM, 1.0, 1.0, 1.0])
@@ -71,7 +82,8 @@ def fill_pose(msg: PoseWithCovarianceStamped, pose_mm: np.ndarray) -> None:
 
 
 class CameraNode(Node):
-    """In: ``image`` (sensor_msgs/Image) and ``camera_info`` (sensor_msgs/CameraInfo, or a file).
+    """In: ``image`` (sensor_msgs/Image) and ``camera_info`` (sensor_msgs/CameraInfo, or a file), or
+    pictures it takes itself from a V4L2 camera or a video file (``device``, with a file's intrinsics).
     Out: ``marker/pose`` (the marker in the camera's optical frame, metres, with its covariance:
     depth far less sure than across), ``marker/corners`` (its corners in pixels, for every picture
     it is found in), ``camera/pose`` (the camera's optical frame in the arm's base
@@ -95,6 +107,10 @@ class CameraNode(Node):
                                         "frame_id of the marker's pose: the camera's optical frame"))
         self.base_frame = str(declare(self, "base_frame", "Base", "frame_id of the camera's pose: the arm's base "
                                                                   "(the URDF's root; the firmware frame, metres)"))
+        device = str(declare(self, "device", "", "a V4L2 camera this node opens itself through OpenCV "
+                                                  "(/dev/video0, or its index: 0), or a video file; '' = the image "
+                                                  "topic of a camera driver"))
+        device_rate = float(declare(self, "device_rate", 15.0, "pictures per second taken from device, Hz", 0.5, 120.0))
         self.spec = MarkerSpec(side_mm=side, marker_id=marker_id)
         self._detector = detector(self.spec)
         self.intrinsics: Intrinsics | None = None
@@ -113,6 +129,14 @@ class CameraNode(Node):
         self.corners_pub = self.create_publisher(MarkerCorners, CORNERS_TOPIC, 10)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.camera_pub = self.create_publisher(PoseWithCovarianceStamped, CAMERA_POSE_TOPIC, latched)
+        self.capture = None
+        if device:
+            if self.intrinsics is None:
+                raise SystemExit("swiftpro_camera: device needs camera_info_file (its intrinsics: "
+                                 "swiftpro_calibrate intrinsics writes one)")
+            self.capture = open_device(device)
+            self._device, self._device_ended = device, False
+            self.create_timer(1.0 / device_rate, self._take_picture)
         self.create_subscription(Image, "image", self._on_image, qos_profile_sensor_data)
         self.create_subscription(CameraInfo, "camera_info", self._on_info, qos_profile_sensor_data)
         self.create_service(PixelToPoint, "~/pixel_to_point", answered(self.get_logger(), "pixel_to_point",
@@ -141,6 +165,21 @@ class CameraNode(Node):
         except IntrinsicsError as error:
             self.get_logger().warning(str(error), throttle_duration_sec=10.0)
 
+    def _take_picture(self) -> None:
+        assert self.capture is not None  # the timer runs with a device only
+        if self._device_ended:
+            return
+        ok, frame = self.capture.read()
+        if not ok:
+            if Path(self._device).is_file():  # a video's end; a camera's missed frame is retried
+                self._device_ended = True
+                self.get_logger().info(f"no more pictures in {self._device}")
+            else:
+                self.get_logger().warning(f"{self._device} gave no picture", throttle_duration_sec=5.0)
+            return
+        grey = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        self._measure(grey, self.get_clock().now().to_msg())
+
     def _on_image(self, msg: Image) -> None:
         if self.intrinsics is None:
             self.get_logger().warning("a picture but no intrinsics yet: waiting for camera_info (or set "
@@ -151,6 +190,11 @@ class CameraNode(Node):
         except ValueError as error:
             self.get_logger().warning(str(error), throttle_duration_sec=10.0)
             return
+        self._measure(grey, msg.header.stamp)
+
+    def _measure(self, grey: np.ndarray, stamp) -> None:
+        """The marker in one picture: its corners always, its pose when the picture is sharp."""
+        assert self.intrinsics is not None  # both callers check
         found = detect(grey, self.intrinsics, self.spec, self._detector)
         if found is None:
             return
@@ -159,21 +203,21 @@ class CameraNode(Node):
             self._recent.append(found)
             if len(self._recent) >= POOLED_AT_LEAST:
                 found = found.with_noise(pooled_noise_px(list(self._recent)))
-        self.corners_pub.publish(self._corners_message(msg, found, measured=not why))
+        self.corners_pub.publish(self._corners_message(stamp, found, measured=not why))
         if why:
             self.get_logger().warning(f"marker seen but not measured: {why}", throttle_duration_sec=5.0)
             return
         self.last_detection = found
         out = PoseWithCovarianceStamped()
-        out.header.stamp = msg.header.stamp
+        out.header.stamp = stamp
         out.header.frame_id = self.camera_frame
         fill_pose(out, found.marker_in_camera)
         out.pose.covariance = pose_covariance_m(found.covariance)
         self.marker_pub.publish(out)
 
-    def _corners_message(self, image: Image, found: Detection, measured: bool) -> MarkerCorners:
+    def _corners_message(self, stamp, found: Detection, measured: bool) -> MarkerCorners:
         out = MarkerCorners()
-        out.header.stamp = image.header.stamp
+        out.header.stamp = stamp
         out.header.frame_id = self.camera_frame
         out.marker_id = int(found.marker_id)
         out.corners_px = [float(v) for v in np.asarray(found.corners_px, dtype=float).ravel()]
@@ -205,6 +249,11 @@ class CameraNode(Node):
         response.message = (f"pixel ({request.u:g}, {request.v:g}) is on {request.surface or 'table'} at "
                             f"({seen[0]:.2f}, {seen[1]:.2f}, {seen[2]:.2f}) mm, +-{sigma:.2f} mm")
         return response
+
+    def destroy_node(self) -> None:
+        if self.capture is not None:
+            self.capture.release()
+        super().destroy_node()
 
 
 def main() -> int:

@@ -85,6 +85,46 @@ def test_the_marker_s_corners_are_published_where_the_picture_shows_them_and_sai
     assert msg.noise_px > 0 and msg.residual_px >= 0
 
 
+def test_the_node_takes_its_own_pictures_from_a_device_and_finds_the_marker_there(tmp_path):
+    # A video file stands in for a V4L2 camera: OpenCV opens both the same way.
+    import cv2
+
+    from swiftpro_ros.camera.intrinsics import write_camera_info
+
+    arm = SimulatedArm(Geometry.nominal())
+    truth = cs.camera_pose(SEED)
+    camera = SimulatedCamera(cs.WEBCAM, truth, imaging=Imaging(seed=SEED))
+    marker = cs.true_marker_poses(arm.geometry, arm.joint_angles()[None], arm.errors, [90.0])[0]
+    video = tmp_path / "webcam.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10,
+                             (cs.WEBCAM.width, cs.WEBCAM.height), False)
+    for _ in range(5):
+        writer.write(camera.render(marker))
+    writer.release()
+    info = write_camera_info(tmp_path / "camera_info.yaml", cs.WEBCAM)
+    with ros_node("camera_test") as (node, executor):
+        poses: list[PoseWithCovarianceStamped] = []
+        node.create_subscription(PoseWithCovarianceStamped, MARKER_TOPIC, poses.append, 10)
+        with hosted(executor, camera_node(node.context, device=str(video), camera_info_file=str(info),
+                                          marker_side_mm=camera.spec.side_mm, device_rate=20.0)):
+            spin_until(executor, lambda: len(poses) >= 5, 30.0, "the marker's pose from every picture")
+    expected_m = (inverse(truth) @ marker)[:3, 3] / 1000.0
+    for msg in poses:
+        seen_m = np.array([msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z])
+        assert np.linalg.norm(seen_m - expected_m) < 1.5e-3  # JPEG-compressed pictures
+
+
+def test_a_device_that_cannot_be_opened_or_has_no_intrinsics_stops_the_node_with_one_line(tmp_path):
+    from swiftpro_ros.camera.intrinsics import write_camera_info
+
+    info = write_camera_info(tmp_path / "camera_info.yaml", cs.WEBCAM)
+    with ros_node("camera_test") as (node, _):
+        with pytest.raises(SystemExit, match="cannot open .*nowhere.avi"):
+            camera_node(node.context, device=str(tmp_path / "nowhere.avi"), camera_info_file=str(info))
+        with pytest.raises(SystemExit, match="device needs camera_info_file"):
+            camera_node(node.context, device="0")
+
+
 def test_the_camera_pose_is_latched_and_a_table_pixel_is_taken_to_the_table(calibration_file):
     truth = cs.camera_pose(SEED)
     table = Scene().table
