@@ -1,11 +1,14 @@
-"""Driver speed against the simulator: topic-to-serial latency and sustained command throughput.
+"""Driver speed against the simulator (and the firmware itself): topic-to-serial latency and
+sustained command throughput.
 
 1. Latency: a node publishes angle4th_topic; `swiftpro_bringup` (its own process) turns each message
    into a G2202 line; the simulator notes when the line arrived on the pty. p50/p99 of the delay.
 2. Throughput, with the 115200-baud line timing emulated: N commands through the driver's link
    (ids, acks, max_in_flight), as a ratio to the time the line needs for those bytes (full duplex:
    the busier direction); then the same stream sent the maker's way (no ids, no acks) for comparison,
-   for immediate commands (wrist) and for moves (G0), with the commands each way lost.
+   for immediate commands (wrist) and for moves (G0), with the commands each way lost. The wrist
+   stream also through the maker's firmware itself on the emulated board (real time; its UART at
+   115200 baud in the board's own time), where simavr and the images are present.
 Goals (issue 5): p99 < 2 ms, >= 90 % of the line rate, no command lost.
 """
 from __future__ import annotations
@@ -28,7 +31,9 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 from swiftpro_ros.protocol.dialects import dialect_for  # noqa: E402
 from swiftpro_ros.protocol.pending import Outcome  # noqa: E402
 from swiftpro_ros.protocol.transport import SerialLink  # noqa: E402
+from swiftpro_ros.sim import board  # noqa: E402
 from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
+from swiftpro_ros.sim.emulated import EmulatedPort  # noqa: E402
 from swiftpro_ros.sim.port import (
     BYTE_TIME_S,  # noqa: E402
     SimulatedPort,  # noqa: E402
@@ -81,9 +86,15 @@ def latency(tmp: Path, samples: int = 300, extra_args: tuple[str, ...] = (), lab
 
 
 def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight: int,
-           firmware: str = "3.2.0", time_scale: float = 1000.0) -> None:
-    arm = SimulatedArm(time_scale=time_scale)  # 1000: moves finish at once, the line is the bottleneck
-    with SimulatedPort(arm, tmp / f"tty-{name}-{firmware}-{in_flight}", line_timing=True, firmware=firmware) as port:
+           firmware: str = "3.2.0", time_scale: float = 1000.0, emulated: bool = False) -> None:
+    link_path = tmp / f"tty-{name}-{firmware}-{in_flight}-{'emulated' if emulated else 'sim'}"
+    if emulated:  # the firmware itself, in real time
+        serving = EmulatedPort(SimulatedArm(), link_path, firmware=firmware)
+    else:  # 1000: moves finish at once, the line is the bottleneck
+        serving = SimulatedPort(SimulatedArm(time_scale=time_scale), link_path, line_timing=True, firmware=firmware)
+    with serving as port:
+        if emulated:
+            port.say = lambda line: None
         link = SerialLink(str(port.link_path), max_in_flight=in_flight)
         link.open(wait_s=3.0)
         link.set_dialect(dialect_for(link.wait_for_firmware(10.0)))  # the open reset the board
@@ -99,7 +110,8 @@ def stream(code_params: list[tuple[str, dict]], tmp: Path, name: str, in_flight:
     allowed = max(tx_bytes, rx_bytes) * BYTE_TIME_S
     lost = sum(c.outcome is not Outcome.ACKNOWLEDGED for c in commands)
     failed = link.stats.failed - link_before.failed
-    print(f"firmware {firmware}, driver link, {name:6s}, max_in_flight={in_flight}: {len(commands)} commands in "
+    print(f"firmware {firmware}{' itself' if emulated else ''}, driver link, {name:6s}, max_in_flight={in_flight}: "
+          f"{len(commands)} commands in "
           f"{elapsed:.3f} s, {tx_bytes} B out / {rx_bytes} B back; line needs {allowed:.3f} s -> "
           f"{100 * allowed / elapsed:.1f} % of the line rate; lost {lost}, failed {failed}, "
           f"bytes dropped {port.stats.bytes_dropped}")
@@ -142,6 +154,10 @@ def main() -> None:
                           for i in range(30)]
             for in_flight in (1, 2, 3, 4):
                 stream(real_moves, tmp, "moves", in_flight, firmware, time_scale=5.0)
+        if not board.missing():
+            for firmware in ("3.2.0", "4.10.0"):
+                for in_flight in (1, 4):
+                    stream(wrist, tmp, "wrist", in_flight, firmware, emulated=True)
         makers_way([f"G2202 N3 V{10 + i % 160} F6000" for i in range(400)], tmp, "wrist", 1000.0)
         makers_way([f"G0 X{200 + 30 * (i % 2)} Y{i % 5} Z100 F10000" for i in range(100)], tmp, "moves", 1.0)
 

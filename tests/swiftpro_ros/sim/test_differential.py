@@ -275,7 +275,7 @@ def test_the_pump_s_current_sense_is_read_as_the_firmware_reads_it_free_and_seal
     answers = {}
     for kind in KINDS:
         arm = SimulatedArm()
-        with served(kind, firmware, tmp_path / kind, arm) as (_, _, wire):
+        with served(kind, firmware, tmp_path, arm) as (_, _, wire):
             wire.ask(1, "M2231 V1")
             free = _answer(wire, "#2 P2231")
             arm.tip_switch = True  # the cup pressed onto something: sealed
