@@ -75,6 +75,8 @@ typedef struct board {
     uint32_t port_writes[PORTS];  /* PORTx changes seen (for finding where a firmware waits) */
     uint8_t tccr0b;  /* Timer0's clock select as last written */
     uint8_t tccr1b;  /* TCCR1B as the firmware last wrote it */
+    uint64_t servo_rose_at;  /* the cycle the wrist servo's line (PH3) last went high */
+    uint32_t servo_pulse_cycles;  /* the last software pulse's length on it (3.2.0's Servo ISR) */
     uint16_t upper_adc_mv[8];  /* A8..A15, which simavr 1.6 does not hold (its adc_values has 8) */
     avr_io_read_t adcl_reader;  /* simavr's own ADCL handler, for A0..A7 */
     void *adcl_param;
@@ -206,6 +208,9 @@ static void sensor_data(sensor_bus *s, int level) {
     s->master_sda = level;
 }
 
+#define SERVO_PORT 7  /* H: the wrist servo's signal on PH3 (D6) */
+#define SERVO_BIT 3
+
 /* A write to a PORT or DDR register (``port`` and ``ddr`` their new values): the sensor buses'
  * edges, the steppers' pulses. */
 static void port_changed(board *b, int p, uint8_t port, uint8_t ddr) {
@@ -230,6 +235,13 @@ static void port_changed(board *b, int p, uint8_t port, uint8_t ddr) {
             apply_inputs(b, s->sda_port);
     }
     uint8_t rose = (uint8_t)(port & ~b->last_port[p]);
+    uint8_t fell = (uint8_t)(~port & b->last_port[p]);
+    if (p == SERVO_PORT && ((ddr >> SERVO_BIT) & 1)) {
+        if ((rose >> SERVO_BIT) & 1)
+            b->servo_rose_at = b->avr->cycle;
+        else if (((fell >> SERVO_BIT) & 1) && b->servo_rose_at)
+            b->servo_pulse_cycles = (uint32_t)(b->avr->cycle - b->servo_rose_at);
+    }
     for (int i = 0; i < 3; i++) {
         stepper *m = &b->steppers[i];
         if (m->step_port == p && ((rose >> m->step_bit) & 1))
@@ -535,6 +547,7 @@ void board_reset(board *b) {
         s->transactions = transactions;
         b->steppers[i].steps = steps;
     }
+    b->servo_rose_at = 0;  /* the cycle count starts again; the last pulse's length stays (the servo holds) */
     memset(b->last_port, 0, sizeof b->last_port);
     b->tccr0b = 0;
     b->tccr1b = 0;  /* the reset cleared the timer: its clock stopped, nothing held */
@@ -578,6 +591,12 @@ uint32_t board_port_changes(board *b, char port) {
 /* A byte of the data space (registers, I/O, RAM), as the firmware reads it. */
 uint8_t board_data(board *b, uint16_t address) {
     return address <= b->avr->ramend ? b->avr->data[address] : 0;
+}
+
+/* The last pulse the firmware drove on the wrist servo's line in software, microseconds (0: none
+ * yet). A pulse from Timer4's hardware PWM (4.x) never shows as a port write: its OCR4A says it. */
+uint32_t board_servo_pulse_us(board *b) {
+    return b->servo_pulse_cycles / 16u;
 }
 
 /* The program counter (a byte address), for finding where a firmware waits. */

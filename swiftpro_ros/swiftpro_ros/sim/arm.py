@@ -38,6 +38,12 @@ HOME_ANGLES = (90.0, 90.0, 40.0)  # where the arm stands after power-up (B, L, R
 PUMP_SENSE_FREE_MV, PUMP_SENSE_SEALED_MV = 2500.0, 196.0
 
 
+def wrist_pot_mv(angle_deg: float) -> int:
+    """The wrist servo's potentiometer on A3 (3.2.0 maps 98..460 counts to 0..180 degrees)."""
+    counts = 98.0 + angle_deg * (460.0 - 98.0) / 180.0
+    return int(round(counts * 5000.0 / 1023.0))
+
+
 def adc_counts(millivolts: float) -> int:
     """What the ATmega2560's 10-bit ADC reads of a voltage against its 5 V AVcc (Vin * 1024 / Vref)."""
     return int(min(1023, max(0, int(millivolts * 1024 // 5000))))

@@ -72,6 +72,7 @@ def _load() -> ctypes.CDLL:
         "board_eeprom_write": (i32, [void_p, i32, ctypes.c_char_p, i32]),
         "board_eeprom_read": (i32, [void_p, i32, ctypes.c_char_p, i32]),
         "board_data": (ctypes.c_uint8, [void_p, ctypes.c_uint16]),
+        "board_servo_pulse_us": (ctypes.c_uint32, [void_p]),
     }
     for name, (result, arguments) in signatures.items():
         function = getattr(lib, name)
@@ -171,6 +172,10 @@ class Board:
         if self._lib.board_eeprom_read(self._handle, address, out, count) != 0:
             raise SimulatorError(f"cannot read {count} EEPROM bytes at {address}")
         return out.raw
+
+    def servo_pulse_us(self) -> int:
+        """The last pulse the firmware drove in software on the wrist servo's line (PH3), us; 0: none."""
+        return int(self._lib.board_servo_pulse_us(self._handle))
 
     def data(self, address: int) -> int:
         """A byte of the data space (registers, I/O, RAM) as the firmware reads it."""

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from swiftpro_ros.errors import SimulatorError
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm
+from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm, wrist_pot_mv
 from swiftpro_ros.sim.board import CLOCK_HZ, Board, float_bytes, image_path
 from swiftpro_ros.sim.port import Faults, PortStats, check_link, faulted, open_pty, remove_link
 
@@ -45,10 +45,22 @@ HEIGHT_OFFSET_MM, FRONT_OFFSET_MM = 74.55, 56.65
 POWER_MV = 5000  # A5 through its divider from the 12 V supply: far above the 100-count threshold
 
 
-def wrist_pot_mv(angle_deg: float) -> int:
-    """The wrist servo's potentiometer on A3 (3.2.0 maps 98..460 counts to 0..180 degrees)."""
-    counts = 98.0 + angle_deg * (460.0 - 98.0) / 180.0
-    return int(round(counts * 5000.0 / 1023.0))
+TCCR4A, OCR4AL, OCR4AH = 0xA0, 0xA8, 0xA9  # Timer4: 4.10.0's wrist servo PWM on OC4A (PH3)
+COM4A1 = 0x80
+
+
+def wrist_angle_deg(board: Board, firmware: str) -> float | None:
+    """Where the wrist servo turns for the pulses the firmware drives on PH3, degrees as the firmware
+    means them; None before any pulse. 3.2.0: its Servo ISR's software pulses, 600 + 10 us a degree;
+    4.10.0: Timer4's PWM (phase and frequency correct, prescaler 8: its high time is OCR4A us),
+    0.5 ms at 180 degrees to 2.5 ms at 0 (reversed). Docs/board.md, 4.4."""
+    if firmware == "4.10.0":
+        if not board.data(TCCR4A) & COM4A1:
+            return None
+        pulse_us = board.data(OCR4AL) | board.data(OCR4AH) << 8
+        return 180.0 - (pulse_us / 1000.0 - 0.5) * 90.0
+    pulse_us = board.servo_pulse_us()
+    return (pulse_us - 600.0) / 10.0 if pulse_us else None
 
 
 class EmulatedPort:
@@ -184,6 +196,9 @@ class EmulatedPort:
         arm.follow_motors(self._motor_zero + steps / STEPS_PER_DEG[self.firmware], enabled)
         board.set_counts(self.counts())
         board.set_adc_mv(5, POWER_MV if arm.power else 0)
+        wrist = wrist_angle_deg(board, self.firmware)
+        if wrist is not None and 0.0 <= wrist <= 180.0:  # a servo goes no further
+            arm.wrist_pot_deg = wrist
         board.set_adc_mv(3, wrist_pot_mv(arm.wrist_pot_deg))
         board.set_adc_mv(9, int(round(arm.pump_sense_mv(running=board.output("G", 4) == 1))))  # PG4: the pump's motor
         board.set_pin("G", 3, not arm.tip_switch)  # low: pressed

@@ -15,7 +15,7 @@ import numpy as np
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.protocol.messages import Command
-from swiftpro_ros.sim.arm import Button, move_duration
+from swiftpro_ros.sim.arm import Button, adc_counts, move_duration, wrist_pot_mv
 from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, Result, constant
 from swiftpro_ros.sim.planner import Block, jerk_junction_speed
 
@@ -494,7 +494,7 @@ class Firmware3(Interpreter):
         joint = int(c.number("N"))
         if joint not in range(4):
             return "E22", "", None
-        value = self.state.wrist_deg if joint == 3 else self.encoder_reading()[joint]
+        value = self.reported_wrist_deg() if joint == 3 else self.encoder_reading()[joint]
         # uarm_gcode_P2206 writes "V..\r\n" into the reply, which is then printed with println:
         # an empty line follows.
         return "ok", f"V{value:.2f}\r\n", None
@@ -506,8 +506,10 @@ class Firmware3(Interpreter):
         return "ok", f"X{x:.2f} Y{y:.2f} Z{z:.2f}", None
 
     def reported_wrist_deg(self) -> float:
-        """@3's R: the wrist servo's analog feedback, mapped to whole degrees (get_current_angle_adc)."""
-        return float(round(self.arm.wrist_pot_deg))
+        """get_current_angle_adc(E_AXIS), for P2206 N3 and @3's R: the wrist servo's potentiometer on
+        A3 through map(adc, 98, 460, 0, 180), Arduino's integer map (whole degrees, truncated)."""
+        counts = adc_counts(wrist_pot_mv(self.arm.wrist_pot_deg))
+        return float(int((counts - 98) * 180 / 362))
 
     def _query_polar(self, c: Command) -> Result:
         s, r, h = firmware.polar_from_cartesian(*self.reported_position())

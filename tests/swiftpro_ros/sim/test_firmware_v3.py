@@ -191,7 +191,9 @@ def test_single_joint_moves_and_the_wrist_servo(arm, fw, clock):
     clock.t += arm.real_delay(outcome.send_at) + 2.0
     assert run(fw, "#2 P2206 N0")[0].values()["V"] == pytest.approx(60.0, abs=0.06)
     run(fw, "#3 G2202 N3 V45")
-    assert run(fw, "#4 P2206 N3")[0].text_value() == "45.00"
+    # read back from the servo's potentiometer through the firmware's integer map(): it truncates,
+    # as the firmware itself does (the emulated board's 3.2.0 reads 29 for 30, 119 for 120)
+    assert run(fw, "#4 P2206 N3")[0].text_value() == "44.00"
     assert run(fw, "#5 G2202 N1 V150")[0].line() == "$5 ok"  # no needReply: refused, yet ok
 
 
@@ -419,7 +421,7 @@ def test_position_reports_carry_the_wrist_potentiometer_in_whole_degrees(arm, fw
     run(fw, "#1 M2120 V0.1")
     clock.t += 0.2
     report = reports(fw)[0]
-    assert report.endswith(" R48.00")
+    assert report.endswith(" R47.00")  # map()'s integer division truncates
 
 
 def test_a_menu_click_lets_the_motors_go_unless_the_buttons_are_reported(arm, fw, clock):

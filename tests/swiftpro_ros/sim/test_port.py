@@ -39,7 +39,7 @@ def test_sdk_session_device_info_position_polar_angles_pump_gripper_attach(link)
         b, l, rr = (float(t[1:]) for t in sdk.send("P2200")[1:])
         assert (b, l, rr) == pytest.approx(np.array(firmware.ik(200, 20, 120)).ravel(), abs=0.06)
         assert sdk.send("G2202 N3 V120 F1000") == ["ok"]
-        assert sdk.send("P2206 N3") == ["ok", "V120.00"]
+        assert sdk.send("P2206 N3") == ["ok", "V119.00"]  # its potentiometer through map(): truncated
         assert sdk.send("M2231 V1") == ["ok"] and sdk.send("P2231") == ["ok", "V1"]
         assert sdk.send("M2232 V1") == ["ok"] and sdk.send("P2232") == ["ok", "V1"]
         assert sdk.send("M2019") == ["ok"] and sdk.send("M2203 N0") == ["ok", "V0"]
@@ -48,7 +48,7 @@ def test_sdk_session_device_info_position_polar_angles_pump_gripper_attach(link)
         wait_for(lambda: len(sdk.reports) >= 4, 3.0, "four @3 position reports")
         report = sdk.reports[-1].split()
         assert report[0] == "@3" and float(report[1][1:]) == pytest.approx(200, abs=0.3)
-        assert float(report[4][1:]) == 120.0
+        assert float(report[4][1:]) == 119.0  # the wrist as its potentiometer reads it
 
 
 def test_sdk_session_on_firmware_4(tmp_path):
