@@ -12,15 +12,16 @@ from pathlib import Path
 
 import serial
 
-from swiftpro_ros.sim import board
-from swiftpro_ros.sim.arm import SimulatedArm
-from swiftpro_ros.sim.emulated import EmulatedPort
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from helpers.firmware_wire import START_TEXT  # noqa: E402
+from swiftpro_ros.sim import board  # noqa: E402
+from swiftpro_ros.sim.arm import SimulatedArm  # noqa: E402
+from swiftpro_ros.sim.emulated import EmulatedPort  # noqa: E402
 
 UNPACED = 100.0  # a time scale no machine here keeps: the board runs as fast as it can
 WINDOW_S = 6.0
 # per image: what makes it report (20 Hz) and then move back and forth
 REPORTS = {"3.2.0": "#1 M2120 V0.05", "4.10.0": "#1 M2120 V0.05"}
-BOOTED = {"3.2.0": b"@5 V1", "4.10.0": b"@1"}  # the start-up text's last line: the command loop runs
 MOVES = ("G0 X200 Y100 Z100 F3000", "G0 X200 Y-100 Z100 F3000")
 
 
@@ -51,7 +52,8 @@ def main() -> int:
             port.say = lambda line: None
             client = serial.Serial(port.device_path, 115200, timeout=0.05)
             said, deadline = b"", time.monotonic() + 60.0
-            while BOOTED[version] not in said and time.monotonic() < deadline:
+            # until the start-up text's last line: the command loop runs
+            while START_TEXT[version][1].encode() not in said and time.monotonic() < deadline:
                 said += client.read(4096)
             time.sleep(1.0)
             client.read(65536)

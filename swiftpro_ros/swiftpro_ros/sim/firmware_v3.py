@@ -16,7 +16,7 @@ from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.protocol.messages import Command
 from swiftpro_ros.sim.arm import Button, adc_counts, move_duration, wrist_pot_mv
-from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, Result, constant
+from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, Result, constant, stored
 from swiftpro_ros.sim.planner import Block, jerk_junction_speed
 
 DEVICE_NAME = "SwiftPro"
@@ -438,10 +438,7 @@ class Firmware3(Interpreter):
         slot = self._eeprom_slot(c)
         if slot is not None and "V" in c.params:
             address, kind = slot
-            value = c.number("V")
-            stored = float(value) if kind == "<f" else (int(value) & 0xFF if kind == "B" else
-                                                        (int(value) + 0x8000) % 0x10000 - 0x8000)
-            struct.pack_into(kind, self._eeprom, address, stored)
+            struct.pack_into(kind, self._eeprom, address, stored(c.number("V"), kind))
         return "ok", "", None
 
     def _m2245(self, c: Command) -> Result:

@@ -40,9 +40,9 @@ from swiftpro_ros.kinematics import firmware_v4 as kin
 from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
 from swiftpro_ros.kinematics.firmware_v4 import WorkMode
 from swiftpro_ros.protocol.messages import Command
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Motion, SimulatedArm, adc_counts, move_duration
+from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Motion, SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import BOOTLOADER_S
-from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, pump_status
+from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, pump_status, stored
 from swiftpro_ros.sim.planner import Block, deviation_junction_speed
 
 DEVICE_NAME = "SwiftPro"
@@ -903,9 +903,7 @@ class Firmware4(Interpreter):
         if slot is None or value is None:
             return Status(CMD_ERROR)
         address, kind = slot
-        stored = value if kind == "<f" else (int(value) + 0x80) % 0x100 - 0x80 if kind == "b" else \
-            (int(value) + 0x8000) % 0x10000 - 0x8000
-        struct.pack_into(kind, self.eeprom.external, address, stored)
+        struct.pack_into(kind, self.eeprom.external, address, stored(value, kind))
         return Status(OK)
 
     def _m2215(self, p: str) -> Status:
@@ -1071,7 +1069,7 @@ class Firmware4(Interpreter):
         line end, so they run into the reply."""
         if self._pump != 1:
             return Status(OK, "V0")
-        adc = adc_counts(self.arm.pump_sense_mv(running=True))
+        adc = self.pump_counts()
         value = pump_status(adc)
         return Status(OK, f"V{value}", prefix=f"value:{adc}      value2:{adc}")
 

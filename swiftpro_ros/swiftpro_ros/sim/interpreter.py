@@ -2,6 +2,7 @@
 keeps, and the commands they answer alike. Each generation's own rules live in its module."""
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Self
@@ -14,6 +15,16 @@ from swiftpro_ros.protocol.messages import Command, ProtocolError, parse_command
 from swiftpro_ros.sim.arm import SimulatedArm, adc_counts
 
 PUMP_GRABBING_COUNTS = 70  # both firmwares: a current sense at or below this (from 10) is "grabbing"
+
+
+def stored(value: float, fmt: str) -> float | int:
+    """``value`` as a C store into a ``struct`` format leaves it: a float stays, an integer wraps to
+    its width (lower-case formats signed, as ``b`` and ``h``)."""
+    if fmt.endswith("f"):
+        return float(value)
+    bits = 8 * struct.calcsize(fmt)
+    wrapped = int(value) % (1 << bits)
+    return wrapped - (1 << bits) if fmt[-1].islower() and wrapped >= 1 << (bits - 1) else wrapped
 
 
 def pump_status(counts: int) -> int:
@@ -128,9 +139,13 @@ class Interpreter:
         return []
 
     # ---- shared helpers ----
+    def pump_counts(self) -> int:
+        """The pump's current sense (A9) in ADC counts while its motor runs."""
+        return adc_counts(self.arm.pump_sense_mv(running=True))
+
     def pump_reading(self) -> int:
         """getPumpStatus / get_pump_status: 0 with the pump's motor off, else by its current sense."""
-        return pump_status(adc_counts(self.arm.pump_sense_mv(running=True))) if self.state.pump else 0
+        return pump_status(self.pump_counts()) if self.state.pump else 0
 
     def encoder_reading(self) -> np.ndarray:
         """The joint angles (B, L, R) as the firmware computes them from its encoders."""

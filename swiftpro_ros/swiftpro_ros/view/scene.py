@@ -163,13 +163,15 @@ class ArmScene:
     def set_marker_seen(self, marker_in_camera_m: ArrayLike, side_m: float) -> None:
         """A detection: the marker's square (``side_m`` wide) where the camera sees it, and the
         line of sight to its centre; drawn once the camera's pose is known."""
+        from swiftpro_ros.camera.marker import MarkerSpec
+        from swiftpro_ros.camera.pinhole import apply
+
+        square_m = MarkerSpec(side_mm=side_m * 1000.0).corners_mm() / 1000.0
         with self._lock:
             if self.camera_to_base_m is None:
                 return
-            h = side_m / 2.0
-            square = np.array([[-h, h, 0.0, 1.0], [h, h, 0.0, 1.0], [h, -h, 0.0, 1.0], [-h, -h, 0.0, 1.0]])
             in_base = self.camera_to_base_m @ np.asarray(marker_in_camera_m, dtype=float).reshape(4, 4)
-            corners = (in_base @ square.T).T[:, :3]
+            corners = apply(in_base, square_m)
             self.marker_corners_m = corners
             edges = np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)
             sight = np.array([[self.camera_to_base_m[:3, 3], in_base[:3, 3]]])
