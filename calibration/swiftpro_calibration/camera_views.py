@@ -87,9 +87,11 @@ def view_of(detection: Detection) -> tuple[np.ndarray, np.ndarray]:
     return detection.marker_in_camera[:3, 3].copy(), upper_of(detection.covariance[None, :3, :3])[0]
 
 
-def views_data(angles_deg: np.ndarray, wrist_deg: np.ndarray, detections: list[Detection | None]) -> PoseData:
+def views_data(angles_deg: np.ndarray, wrist_deg: np.ndarray, detections: list[Detection | None],
+               stamps_s: np.ndarray | None = None) -> PoseData:
     """Calibration data of the views whose marker was found (the others are dropped): the drive
-    angles as read, the wrist's as sent, and what the camera saw, each view's covariance for the
+    angles as read, the wrist's as sent, when each picture was taken (``stamps_s``, s; None: not
+    said), and what the camera saw, each view's covariance for the
     corner noise all the views' residuals show together (``detection.pooled_noise_px``: one view's
     own floor is a guess for any camera; on rendered views the pooled figure halved the arm's error)."""
     from swiftpro_ros.camera.detection import blurred, pooled_noise_px
@@ -106,7 +108,8 @@ def views_data(angles_deg: np.ndarray, wrist_deg: np.ndarray, detections: list[D
     centres, uppers = zip(*(view_of(d.with_noise(noise)) for d in found))
     n = len(kept)
     return PoseData(np.asarray(angles_deg, dtype=float)[kept], None, ("",) * n, np.full((n, 2), np.nan), ("",) * n,
-                    np.array(centres), np.array(uppers), np.asarray(wrist_deg, dtype=float)[kept])
+                    np.array(centres), np.array(uppers), np.asarray(wrist_deg, dtype=float)[kept],
+                    None if stamps_s is None else np.asarray(stamps_s, dtype=float)[kept])
 
 
 class ViewModel:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swiftpro_calibration.data import VIEW_COLUMNS, VIEW_COVARIANCE_COLUMNS, csv_rows, numbers_in
+from swiftpro_calibration.data import VIEW_COLUMNS, VIEW_COVARIANCE_COLUMNS, VIEW_STAMP_COLUMN, csv_rows, numbers_in
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pairing import STILL_TOLERANCE_DEG
 from swiftpro_ros.files import write_atomic
@@ -31,8 +31,9 @@ BAG = "recording"
 LOCK = ".collect.lock"
 COLUMNS = ("plan_row", "base_deg", "left_deg", "right_deg", "x_mm", "y_mm", "z_mm", "surface", "grid_x_mm",
            "grid_y_mm", "template")
-# A collection with a camera's views has these too (the others' cells empty).
-VIEW_CELLS = VIEW_COLUMNS + VIEW_COVARIANCE_COLUMNS
+# A collection with a camera's views has these too (the others' cells empty); one collected before
+# the pictures' times were kept has all but the last, and goes on without them.
+VIEW_CELLS = VIEW_COLUMNS + VIEW_COVARIANCE_COLUMNS + (VIEW_STAMP_COLUMN,)
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,7 @@ class Reading:
     # A camera's view: the marker's centre in the camera's frame (3,) and its covariance's upper
     # triangle (6,), mm and mm^2 (``data.VIEW_COVARIANCE_COLUMNS``' order)
     view: tuple[np.ndarray, np.ndarray] | None = None
+    stamp_s: float | None = None  # a view's picture: when it was taken (its header's stamp, s)
 
 
 def settled_reading(angles: np.ndarray, points: np.ndarray, since_s: float, now_s: float,
@@ -205,7 +207,7 @@ class CollectionFolder:
     def _read(self) -> list[tuple[int, list[str]]]:
         path = self.folder / POSES
         lines = [row for row in csv.reader(io.StringIO(path.read_text())) if row]
-        if not lines or tuple(lines[0]) not in (COLUMNS, COLUMNS + VIEW_CELLS):
+        if not lines or tuple(lines[0]) not in (COLUMNS, COLUMNS + VIEW_CELLS, COLUMNS + VIEW_CELLS[:-1]):
             raise CalibrationError(f"{path} is not a collection's poses.csv (expected the columns {','.join(COLUMNS)}, "
                                    "and with a camera's views theirs)")
         width = len(lines[0])
@@ -237,7 +239,8 @@ class CollectionFolder:
             if row is None or row.wrist_deg is None:
                 raise CalibrationError(f"plan row {plan_row}: a view needs its plan row's wrist angle")
             centre, upper = reading.view
-            view = [*(f"{v:.6f}" for v in centre), f"{row.wrist_deg:g}", *(f"{v:.9g}" for v in upper)]
+            stamp = f"{reading.stamp_s:.6f}" if reading.stamp_s is not None else ""
+            view = [*(f"{v:.6f}" for v in centre), f"{row.wrist_deg:g}", *(f"{v:.9g}" for v in upper), stamp]
         self.rows.append((plan_row, [f"{v:.6f}" for v in reading.angles_deg] + point + setup + view))
         views = any(any(cells[len(COLUMNS) - 1:]) for _, cells in self.rows)
         out = io.StringIO()

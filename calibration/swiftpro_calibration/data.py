@@ -41,6 +41,9 @@ SETUP_COLUMNS = ("surface", "grid_x_mm", "grid_y_mm", "template")
 VIEW_COLUMNS = ("marker_x_mm", "marker_y_mm", "marker_z_mm", "wrist_deg")
 VIEW_COVARIANCE_COLUMNS = ("marker_xx_mm2", "marker_xy_mm2", "marker_xz_mm2", "marker_yy_mm2", "marker_yz_mm2",
                            "marker_zz_mm2")
+# When each view's picture was taken (s, any clock): the views' order in time, whatever the rows'
+# order, for the test of a camera that moved between them (``camera_moved``). Optional.
+VIEW_STAMP_COLUMN = "view_stamp_s"
 _UPPER = (np.array([0, 0, 0, 1, 1, 2]), np.array([0, 1, 2, 1, 2, 2]))
 
 
@@ -67,6 +70,7 @@ class PoseData:
     view_mm: np.ndarray | None = None  # (N, 3) the marker's centre in the camera's frame, mm (NaN: not a view)
     view_covariance_mm2: np.ndarray | None = None  # (N, 6) its covariance's upper triangle, mm^2
     wrist_deg: np.ndarray | None = None  # (N,) the wrist servo's angle as sent at a view, deg (90: ahead)
+    view_stamp_s: np.ndarray | None = None  # (N,) when a view's picture was taken, s (NaN: not said)
 
     def __post_init__(self) -> None:
         if self.angles_deg.ndim != 2 or self.angles_deg.shape[1] != 3:
@@ -75,7 +79,7 @@ class PoseData:
             raise CalibrationError("there must be one measured point per pose")
         n = len(self.angles_deg)
         if any(v is not None and len(v) != n for v in (self.surface, self.grid_mm, self.template, self.view_mm,
-                                                       self.view_covariance_mm2, self.wrist_deg)):
+                                                       self.view_covariance_mm2, self.wrist_deg, self.view_stamp_s)):
             raise CalibrationError("surface, grid, template and the camera's views need one entry per pose")
         if not ((self.view_mm is None) == (self.view_covariance_mm2 is None) == (self.wrist_deg is None)):
             raise CalibrationError("a camera's view needs the marker's position, its covariance and the wrist's angle")
@@ -123,7 +127,7 @@ class PoseData:
             return values[index] if isinstance(values, np.ndarray) else tuple(values[i] for i in np.atleast_1d(index))
         return PoseData(self.angles_deg[index], pick(self.points_mm), pick(self.surface), pick(self.grid_mm),
                         pick(self.template), pick(self.view_mm), pick(self.view_covariance_mm2),
-                        pick(self.wrist_deg))
+                        pick(self.wrist_deg), pick(self.view_stamp_s))
 
     def joined(self, other: PoseData) -> PoseData:
         """These poses, then ``other``'s (a column one of them lacks: none for its poses)."""
@@ -137,6 +141,10 @@ class PoseData:
                 return np.full((k, 3), np.nan), np.full((k, 6), np.nan), np.full(k, np.nan)
             return d.view_mm, d.view_covariance_mm2, d.wrist_deg
         with_views = self.view_mm is not None or other.view_mm is not None
+        with_stamps = self.view_stamp_s is not None or other.view_stamp_s is not None
+
+        def stamps(d: PoseData, k: int) -> np.ndarray:
+            return d.view_stamp_s if d.view_stamp_s is not None else np.full(k, np.nan)
         (mine, my_cov, my_wrist), (theirs, their_cov, their_wrist) = views(self, n), views(other, m)
         return PoseData(np.vstack([self.angles_deg, other.angles_deg]),
                         None if self.points_mm is None and other.points_mm is None
@@ -147,7 +155,19 @@ class PoseData:
                         tuple(self.template or ("",) * n) + tuple(other.template or ("",) * m),
                         np.vstack([mine, theirs]) if with_views else None,
                         np.vstack([my_cov, their_cov]) if with_views else None,
-                        np.concatenate([my_wrist, their_wrist]) if with_views else None)
+                        np.concatenate([my_wrist, their_wrist]) if with_views else None,
+                        np.concatenate([stamps(self, n), stamps(other, m)]) if with_stamps else None)
+
+    @property
+    def view_order(self) -> np.ndarray | None:
+        """The views (indices among them, in row order) in the order their pictures were taken;
+        None when a view's time is not said (the rows' order is no evidence of time)."""
+        if self.view_stamp_s is None:
+            return None
+        stamps = self.view_stamp_s[self.is_view]
+        if not np.isfinite(stamps).all():
+            return None
+        return np.argsort(stamps, kind="stable")
 
     def to_csv(self) -> str:
         out = io.StringIO()
@@ -155,8 +175,10 @@ class PoseData:
         header = list(ANGLE_COLUMNS["deg"]) + (list(POINT_COLUMNS["mm"]) if self.points_mm is not None else [])
         setups = self.has_setups
         views = self.view_mm is not None and self.view_covariance_mm2 is not None and self.wrist_deg is not None
+        stamped = views and self.view_stamp_s is not None
         writer.writerow(header + (list(SETUP_COLUMNS) if setups else [])
-                        + (list(VIEW_COLUMNS + VIEW_COVARIANCE_COLUMNS) if views else []))
+                        + (list(VIEW_COLUMNS + VIEW_COVARIANCE_COLUMNS) if views else [])
+                        + ([VIEW_STAMP_COLUMN] if stamped else []))
 
         def number(v: float) -> str:
             return f"{v:.6f}" if np.isfinite(v) else ""
@@ -172,6 +194,9 @@ class PoseData:
                 assert self.wrist_deg is not None  # views
                 cells += [f"{v:.9g}" if np.isfinite(v) else "" for v in (*self.view_mm[i], self.wrist_deg[i],
                                                                           *self.view_covariance_mm2[i])]
+            if stamped:
+                assert self.view_stamp_s is not None  # stamped
+                cells.append(f"{self.view_stamp_s[i]:.6f}" if np.isfinite(self.view_stamp_s[i]) else "")
             writer.writerow(cells)
         return out.getvalue()
 
@@ -212,6 +237,8 @@ def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
     if need_points and not with_views and any(c in header for c in view_columns):
         raise CalibrationError(f"{source}: a camera's views need all of {','.join(view_columns)}")
     view_index = [header.index(c) for c in view_columns] if with_views else []
+    stamp_index = [header.index(VIEW_STAMP_COLUMN)] if with_views and VIEW_STAMP_COLUMN in header else []
+    stamps: list[float] = []
     views: list[list[float]] = []
     with_points = need_points and (not setups or any(c in header for cols in POINT_COLUMNS.values() for c in cols))
     point_unit, point_index = _pick(header, POINT_COLUMNS, "point", source) if with_points else (None, [])
@@ -225,6 +252,8 @@ def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
         points.append(numbers_in(row, point_index, where, required=not setups) if with_points else [])
         if with_views:
             views.append(numbers_in(row, view_index, where, required=False))
+            if stamp_index:
+                stamps.extend(numbers_in(row, stamp_index, where, required=False))
         if setups:
             text_of = lambda name: row[column[name]].strip() if name in column else ""  # noqa: E731
             grid_index = [column[c] for c in ("grid_x_mm", "grid_y_mm") if c in column]
@@ -274,7 +303,8 @@ def read_csv(path: str | Path, need_points: bool = True) -> PoseData:
     return PoseData(angles_array, points_array, tuple(surfaces), np.array(grids, dtype=float), tuple(templates),
                     None if view_array is None else view_array[:, :3],
                     None if view_array is None else view_array[:, len(VIEW_COLUMNS):],
-                    None if view_array is None else view_array[:, 3])
+                    None if view_array is None else view_array[:, 3],
+                    np.array(stamps, dtype=float) if stamp_index else None)
 
 
 def numbers_in(row: list[str], index: list[int], where: str, required: bool) -> list[float]:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from swiftpro_calibration.accuracy import Accuracy, predicted_accuracy
+from swiftpro_calibration.camera_moved import check_camera_still
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.problem import Estimate, Problem
@@ -51,10 +52,12 @@ class Calibration:
     plots: list[Path]
     terms: TermChoice | None = None  # how the non-geometric terms were chosen (None: as asked)
     covered: str = ""  # for contact and hole data: the volume the data cover, where the calibration holds
+    camera_still: str = ""  # for a camera's views: whether the camera stood still through them (``camera_moved``)
 
     def report(self) -> list[str]:
         lines = report_lines(self.result, self.validation, self.accuracy, self.terms)
-        return lines[:2] + [self.covered] + lines[2:] if self.covered else lines
+        extra = [line for line in (self.covered, self.camera_still) if line]
+        return lines[:2] + extra + lines[2:]
 
 
 RADIUS_BAND_MM = 50.0  # the held-out error of contact and hole data is said per band of this width
@@ -154,6 +157,7 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
         say(choice.lines()[0])
     options = replace(options, terms=result.terms)
     check_plausible(result, mode)  # before anything else: nothing to validate or write
+    still = check_camera_still(data, options, result)  # likewise: a moved camera's fit is no calibration
     validation = None
     folds = default_folds(len(data)) if folds is None else folds
     if folds and len(data) >= 2 * folds:
@@ -178,4 +182,5 @@ def calibrate(data: PoseData, options: FitOptions, out: str | Path, mode: Mode =
                  parameter_plot(result, folder / "parameters.png", mode),
                  accuracy_plot(accuracy, data.angles_deg, folder / "accuracy.png", held_out)]
     path = write_calibration(out, result, mode, validation, source=source, accuracy=accuracy, terms=choice)
-    return Calibration(result, validation, accuracy, path, plots, choice, covered_volume(result, data, validation))
+    return Calibration(result, validation, accuracy, path, plots, choice, covered_volume(result, data, validation),
+                       still)

@@ -475,11 +475,11 @@ def _collect(session: Session, args: argparse.Namespace, rows: list[PlanRow], fo
         taken = now()
         session.spin_until(lambda: any(t >= taken for t, _ in markers), args.settle_timeout,
                            f"the marker on {marker_topic} (in the picture, facing the camera, sharp?)")
-        msg = next(m for t, m in markers if t >= taken)
+        stamp, msg = next((t, m) for t, m in markers if t >= taken)
         position = msg.pose.pose.position
         centre = np.array([position.x, position.y, position.z]) * 1000.0
         covariance = np.array(msg.pose.covariance).reshape(6, 6)[:3, :3] * 1e6
-        return Reading(still.angles_deg, None, (centre, upper_of(covariance[None])[0]))
+        return Reading(still.angles_deg, None, (centre, upper_of(covariance[None])[0]), stamp)
 
     def attach(on: bool) -> None:
         _answered(session.call(SetBool, _name(args.ns, f"{DRIVER}/attach"), SetBool.Request(data=on), SERVICE_WAIT_S),

@@ -89,9 +89,11 @@ CAMERA_SETUPS = Setups.from_dict({"surfaces": {"table": {}}, "camera": {"marker_
 
 
 def camera_session(truth: Geometry, seed: int = 1, views: int = 120, contacts: int = 20,
-                   errors=None) -> PoseData:
+                   errors=None, moved_after: int | None = None, move: np.ndarray | None = None) -> PoseData:
     """A webcam session on the simulated arm: rendered views of the holder's marker at several wrist
-    angles, detected by OpenCV, and tip-switch contacts on the table (``CAMERA_SETUPS``)."""
+    angles, detected by OpenCV, a second apart, and tip-switch contacts on the table
+    (``CAMERA_SETUPS``). With ``moved_after``, the camera is knocked by ``move`` (4x4, in its own
+    frame) once that many views are taken."""
     from swiftpro_calibration.camera_views import views_data
     from swiftpro_ros.camera.detection import detect
     from swiftpro_ros.sim import camera_scene as cs
@@ -103,9 +105,11 @@ def camera_session(truth: Geometry, seed: int = 1, views: int = 120, contacts: i
     camera = SimulatedCamera(cs.WEBCAM, pose, imaging=Imaging(seed=seed))
     joints, wrist = cs.views_in_view(views, seed, camera_to_base=pose)
     marker = cs.true_marker_poses(truth, joints, errors, wrist, cs.WristServo.drawn(seed))
-    found = [detect(camera.render(m), cs.WEBCAM, camera.spec) for m in marker]
+    knocked = SimulatedCamera(cs.WEBCAM, pose @ move, imaging=Imaging(seed=seed)) if move is not None else camera
+    found = [detect((knocked if moved_after is not None and k >= moved_after else camera).render(m), cs.WEBCAM,
+                    camera.spec) for k, m in enumerate(marker)]
     table = sc.contact_visits(truth, sc.Scene(), "table",
                               sc.table_targets(contacts, np.random.default_rng(seed), heading_deg=(-55.0, 55.0)),
                               errors, seed)
-    return views_data(sc.readings_of(joints, errors), wrist, found).joined(
+    return views_data(sc.readings_of(joints, errors), wrist, found, np.arange(len(found), dtype=float)).joined(
         PoseData(table.angles_deg, None, table.surface, table.grid_mm, table.template))

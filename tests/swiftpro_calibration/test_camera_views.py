@@ -62,6 +62,22 @@ def test_views_are_written_and_read_back_with_their_covariance_and_wrist_angle(t
     np.testing.assert_array_equal(again.wrist_deg, data.wrist_deg)
 
 
+def test_the_views_picture_times_are_written_read_back_and_give_their_order_whatever_the_rows(tmp_path):
+    data = exact_views(perturbed_geometry(2), 12, seed=3)
+    stamped = PoseData(*(getattr(data, f) for f in ("angles_deg", "points_mm", "surface", "grid_mm", "template",
+                                                    "view_mm", "view_covariance_mm2", "wrist_deg")),
+                       view_stamp_s=1_800_000_000.0 + np.arange(12.0) * 1.5)
+    shuffled = stamped.subset(np.random.default_rng(4).permutation(12))
+    path = tmp_path / "views.csv"
+    path.write_text(shuffled.to_csv())
+    again = read_csv(path)
+    np.testing.assert_allclose(again.view_stamp_s, shuffled.view_stamp_s, rtol=0, atol=1e-6)
+    # The views in time order are the first data's, in any row order.
+    np.testing.assert_allclose(again.view_mm[again.view_order], data.view_mm, atol=1e-5)
+    assert data.view_order is None  # no times said: no order
+    assert PoseData(data.angles_deg[:1]).view_order is None
+
+
 VIEW_HEADER = ("base_deg,left_deg,right_deg,x_mm,y_mm,z_mm,surface,grid_x_mm,grid_y_mm,template,marker_x_mm,"
                "marker_y_mm,marker_z_mm,wrist_deg,marker_xx_mm2,marker_xy_mm2,marker_xz_mm2,marker_yy_mm2,"
                "marker_yz_mm2,marker_zz_mm2")
