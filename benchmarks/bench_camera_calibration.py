@@ -17,6 +17,8 @@ Printed per arm:
   camera and the fitted table, the switch's travel added) and the tool sent there by the
   calibrated model: where the true tip lands, horizontally and in height, against the true table
   point the pixel shows;
+- the moved-camera test (``camera_moved``): its F on the still camera's views, and on the same views
+  with the camera knocked by 0.5 mm and 0.05 deg once 40 % are taken (refused, and at that view?);
 - the time to render and detect the views and to fit.
 
     .venv/bin/python benchmarks/bench_camera_calibration.py [views]
@@ -31,12 +33,13 @@ from pathlib import Path
 import numpy as np
 from bench_calibration import arm
 
+from swiftpro_calibration.camera_moved import CameraShift, camera_shift
 from swiftpro_calibration.camera_views import camera_pose_covariance, camera_to_base, views_data
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.pipeline import calibrate
-from swiftpro_calibration.problem import Estimate, Problem, kabsch, rotation_to_vector
+from swiftpro_calibration.problem import Estimate, Problem, kabsch, rotation_from_vector, rotation_to_vector
 from swiftpro_calibration.setups import Setups
-from swiftpro_calibration.solver import FitOptions
+from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.camera.detection import detect
 from swiftpro_ros.camera.marker import MarkerSpec
 from swiftpro_ros.camera.pinhole import inverse, pixel_on_plane, project
@@ -59,6 +62,24 @@ SCENE = sc.Scene()
 SETUPS = Setups.from_dict({"surfaces": {"table": {}}, "camera": {"marker_height_mm": MARKER_HEIGHT_MM}})
 TIP_TRAVEL_MM = 1.0  # the cup's travel before the switch closes, as a ruler tells it (the simulated cup's is 1.2)
 SPEC = MarkerSpec(side_mm=35.0)
+
+
+def knock(mm: float, deg: float, seed: int) -> np.ndarray:
+    """A rigid move of the camera in its own frame, ``mm`` and ``deg`` in directions drawn from ``seed``."""
+    rng = np.random.default_rng(70_000 + seed)
+    step = np.eye(4)
+    turn, shift = rng.normal(size=3), rng.normal(size=3)
+    step[:3, :3] = rotation_from_vector(np.radians(deg) * turn / np.linalg.norm(turn))
+    step[:3, 3] = mm * shift / np.linalg.norm(shift)
+    return step
+
+
+def shift_at(data: PoseData, result) -> CameraShift:
+    """The moved-camera test at a fit of ``data`` (``camera_moved``)."""
+    problem = Problem(data, terms=result.terms, setups=SETUPS)
+    shift = camera_shift(problem, result.estimate, data.view_order, len(result.free))
+    assert shift is not None  # hundreds of timed views
+    return shift
 
 
 def calibrated(data: PoseData, options: FitOptions):
@@ -122,11 +143,19 @@ def run(kind: str, seed: int, scale: float, views: int) -> dict | None:
     rng = np.random.default_rng(500 + seed)
     contacts = sc.contact_visits(truth, SCENE, "table", sc.table_targets(30, rng, heading_deg=(-55.0, 55.0)),
                                  errors, seed)
-    data = views_data(readings, wrist, detections).joined(
-        PoseData(contacts.angles_deg, None, contacts.surface, contacts.grid_mm, contacts.template))
+    table = PoseData(contacts.angles_deg, None, contacts.surface, contacts.grid_mm, contacts.template)
+    taken = np.arange(len(detections), dtype=float)  # a view a second, in the (shuffled) order above
+    data = views_data(readings, wrist, detections, taken).joined(table)
     began = time.perf_counter()
     done = calibrated(data, FitOptions(setups=SETUPS))
     fit_s = time.perf_counter() - began
+    still = shift_at(data, done.result)
+    # The same views with the camera knocked by 0.5 mm and 0.05 deg once 40 % of them are taken.
+    after = int(0.4 * len(detections))
+    knocked = SimulatedCamera(WEBCAM, truth_camera @ knock(0.5, 0.05, seed), SPEC, Imaging(seed=seed))
+    moved = detections[:after] + [detect(knocked.render(pose), WEBCAM, SPEC) for pose in poses[after:]]
+    moved_data = views_data(readings, wrist, moved, taken).joined(table)
+    knocked_shift = shift_at(moved_data, fit(moved_data, FitOptions(setups=SETUPS)))
     tracked = PoseData(readings, sc.true_tool(truth, errors, joints)
                        + np.random.default_rng(seed).normal(0.0, 0.02, joints.shape))
     tracker = calibrated(tracked, FitOptions())
@@ -150,6 +179,8 @@ def run(kind: str, seed: int, scale: float, views: int) -> dict | None:
             "covered": bool(np.all(np.abs(np.concatenate([position_error, turn_error])) <= 3 * sigma)),
             "pick_xy": float(np.sqrt(np.mean(landed[:, 0] ** 2))), "pick_xy_max": float(landed[:, 0].max()),
             "pick_z": float(np.sqrt(np.mean(landed[:, 1] ** 2))), "seen_s": seen_s, "fit_s": fit_s,
+            "still_f": still.statistic, "knocked_f": knocked_shift.statistic, "threshold": still.threshold,
+            "knocked_found": knocked_shift.moved and abs(knocked_shift.after - after) <= after // 10,
             "terms": ",".join(done.result.terms) or "none"}
 
 
@@ -171,14 +202,19 @@ def main(views: int) -> None:
                   f"deg off (stated {row['sigma_mm']:.3f} mm, {row['sigma_deg']:.4f} deg; covered: {row['covered']}); "
                   f"pick at a pixel {row['pick_xy']:.3f} mm across (max {row['pick_xy_max']:.3f}), "
                   f"{row['pick_z']:.3f} mm in height; terms {row['terms']}; views {row['seen_s']:.1f} s, "
-                  f"fit {row['fit_s']:.1f} s")
+                  f"fit {row['fit_s']:.1f} s; camera-moved test F {row['still_f']:.1f} still, "
+                  f"{row['knocked_f']:.1f} knocked 0.5 mm 0.05 deg (refused at 40 %: {row['knocked_found']}; "
+                  f"threshold {row['threshold']:.1f})")
             sys.stdout.flush()
     ratio = np.array([r["camera"] / r["tracker"] for r in rows])
     print(f"  camera / tracker: median {np.median(ratio):.2f}x, worst {ratio.max():.2f}x over {len(rows)} arms; "
           f"camera pose within {max(r['position'] for r in rows):.3f} mm and {max(r['turn'] for r in rows):.4f} deg, "
           f"covered by 3 sigma in {sum(r['covered'] for r in rows)} of {len(rows)}; pick at a pixel worst "
           f"{max(r['pick_xy_max'] for r in rows):.3f} mm across, "
-          f"{max(r['pick_z'] for r in rows):.3f} mm RMS in height")
+          f"{max(r['pick_z'] for r in rows):.3f} mm RMS in height; camera-moved test: still cameras F at most "
+          f"{max(r['still_f'] for r in rows):.1f}, knocked ones at least {min(r['knocked_f'] for r in rows):.1f} "
+          f"(found where knocked in {sum(r['knocked_found'] for r in rows)} of {len(rows)}), threshold about "
+          f"{np.median([r['threshold'] for r in rows]):.1f}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,9 @@ detections): the marker's centre in the camera's optical frame, ``marker_x_mm,ma
 marker_z_mm`` (z along the line of sight); ``wrist_deg``, the wrist servo's angle as sent (90:
 straight ahead), which turns the marker about the tool point; and the centre's covariance's upper
 triangle, ``marker_xx_mm2,marker_xy_mm2,marker_xz_mm2,marker_yy_mm2,marker_yz_mm2,marker_zz_mm2``
-(depth is far noisier than the image plane, and the covariance says so).
+(depth is far noisier than the image plane, and the covariance says so). An optional
+``view_stamp_s`` says when each view's picture was taken (s, any one clock): the views' order in
+time, for the test of a camera that moved between them (``camera_moved.py``).
 """
 from __future__ import annotations
 
