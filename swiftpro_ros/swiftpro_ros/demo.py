@@ -12,6 +12,7 @@ import argparse
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -19,10 +20,15 @@ import numpy as np
 
 from swiftpro_ros.processes import ChildProcesses
 from swiftpro_ros.sim.port import DEFAULT_FIRMWARE
+from swiftpro_ros.sim.tracker import DEFAULT_NOISE_MM
 
 STEP = "\n=== "
 WARM_UP_MOVES = 10  # calibrated moves before the test targets: the driver learns its stepping (driver/stepping.py)
 REQUIRED_DROP = 3.0  # the demo succeeds when calibration cuts the RMS error at the test targets this much
+# A measurement is taken when this many of the tracker's points in a row lie this close to their
+# mean: the tool at rest, however late the points come (a loaded machine delivers them in bursts).
+STILL_POINTS = 15
+STILL_MM = 5.0 * DEFAULT_NOISE_MM
 
 
 def rms(errors: np.ndarray) -> float:
@@ -47,6 +53,27 @@ def executable(name: str) -> str:
     if not found.exists():
         raise SystemExit(f"demo: {name} is not installed next to {sys.executable}; run `make demo`")
     return str(found)
+
+
+def keep_output(process: subprocess.Popen, path: Path) -> threading.Thread:
+    """The rest of a child's output into ``path`` (a pipe nobody reads fills, and its writer stops)."""
+    def copy() -> None:
+        with path.open("a") as log:
+            for line in process.stdout:
+                log.write(line)
+                log.flush()
+    thread = threading.Thread(target=copy, daemon=True)
+    thread.start()
+    return thread
+
+
+def warnings_in(path: Path, count: int = 20) -> list[str]:
+    """The last warnings and errors a node logged into ``path`` (its ROS log's and its Python
+    logging's, which prints warnings bare)."""
+    if not path.exists():
+        return []
+    lines = path.read_text(errors="replace").splitlines()
+    return [line for line in lines if line.strip() and not line.startswith(("[INFO]", "[DEBUG]"))][-count:]
 
 
 def wait_line(process: subprocess.Popen, text: str, timeout_s: float, what: str) -> str:
@@ -89,7 +116,7 @@ class Session:
 
     def _on_point(self, msg) -> None:
         self.points.append((time.monotonic(), np.array([msg.point.x, msg.point.y, msg.point.z]) * 1000.0))
-        del self.points[:-500]
+        del self.points[:-1000]
 
     def spin_until(self, condition, timeout_s: float, what: str) -> None:
         deadline = time.monotonic() + timeout_s
@@ -120,17 +147,29 @@ class Session:
         if not response.success:
             raise SystemExit(f"demo: move_to {np.round(point, 2).tolist()} failed: {response.message}")
 
-    def measure(self, settle_s: float = 0.15, count: int = 15, timeout_s: float = 10.0) -> np.ndarray:
-        """Mean of the first ``count`` tracker points once the arm stands still (``settle_s`` after
-        its move's reply)."""
+    def measure(self, settle_s: float = 0.15, count: int = STILL_POINTS, timeout_s: float = 10.0) -> np.ndarray:
+        """Mean of the first ``count`` tracker points in a row, arrived ``settle_s`` after the move's
+        reply, that lie within ``STILL_MM`` of their mean: the tool at rest."""
         # Discovery can take a moment after the start (under load, longer than the window).
         self.spin_until(lambda: len(self.points) > 0, 15.0, "the tracker's first point (is it publishing?)")
         start = time.monotonic() + settle_s
-        # A count, not a time window: on a loaded machine the points came in bursts, and a window of
-        # 0.3 s once caught fewer than three.
-        self.spin_until(lambda: sum(t >= start for t, _ in self.points) >= count, settle_s + timeout_s,
-                        f"{count} tracker points of the arm at rest (is the tracker publishing?)")
-        return np.mean([p for t, p in self.points if t >= start][:count], axis=0)
+        found: list[np.ndarray] = []
+
+        def still() -> bool:
+            # A count, not a time window: on a loaded machine the points came in bursts, and a
+            # window of 0.3 s once caught fewer than three. And points still, not merely late ones:
+            # a burst can hold points measured before the tool came to rest.
+            points = np.array([p for t, p in self.points if t >= start])
+            for first in range(len(points) - count + 1):
+                window = points[first:first + count]
+                if np.linalg.norm(window - window.mean(axis=0), axis=1).max() <= STILL_MM:
+                    found.append(window.mean(axis=0))
+                    return True
+            return False
+        self.spin_until(still, settle_s + timeout_s,
+                        f"{count} tracker points in a row of the arm at rest, within {STILL_MM:g} mm (is the tracker "
+                        "publishing, is the arm still?)")
+        return found[0]
 
     def close(self) -> None:
         self.node.destroy_node()
@@ -186,6 +225,7 @@ the recorded poses (CSV) and the raw rosbag2 (MCAP)
 the fit (residuals per pose; each parameter's deviation from nominal per iteration, per unit)
 - [plots/accuracy.png](plots/accuracy.png): the predicted accuracy over the workspace, in the arm's \
 angles and its plane, with the sampled region and the held-out error on its scale
+- [driver.log](driver.log), [sim.log](sim.log): what the driver and the simulated arm said
 
 ## Calibration report
 ```
@@ -234,9 +274,12 @@ def main(argv: list[str] | None = None) -> int:
                               "--firmware", args.firmware, *(["--emulate"] if args.emulate else [])],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         print("  " + wait_line(sim, "serving", 30, "swiftpro_sim"))
-        print(f"{STEP}2. driver on {link}", flush=True)
-        children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}", "-p", "report_rate:=50.0"],
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        keep_output(sim, out / "sim.log")
+        print(f"{STEP}2. driver on {link} (its log: driver.log)", flush=True)
+        driver_log = out / "driver.log"
+        with driver_log.open("w") as log:  # the child holds its own copy of the file
+            children.start([executable("swiftpro_bringup"), "--ros-args", "-p", f"port:={link}",
+                            "-p", "report_rate:=50.0"], stdout=log, stderr=subprocess.STDOUT)
         children.start([executable("swiftpro_calibration_node"), "--ros-args",
                         "-p", f"output:={out / 'calibration.yaml'}",
                         "-p", f"dataset:={out / 'recording' / 'poses.csv'}", "-p", f"plots_dir:={out / 'plots'}"],
@@ -297,7 +340,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\ntool error at the test targets: RMS {rms_b:.3f} mm -> {rms_a:.3f} mm ({rms_b / rms_a:.1f}x lower); "
           f"{time.monotonic() - started:.0f} s in all")
     if not error_dropped(before, after):
-        print("demo: the calibrated error did not drop enough", file=sys.stderr)
+        said = warnings_in(out / "driver.log")
+        print("\n".join(["demo: the calibrated error did not drop enough"]
+                        + (["the driver's last warnings (driver.log):"] + said if said else [])), file=sys.stderr)
         return 1
     return 0
 

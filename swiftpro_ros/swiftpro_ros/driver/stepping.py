@@ -8,6 +8,12 @@ angle with harmonics once and twice per revolution. The steppers are the referen
 relation is fitted per joint from those since the last reading. A calibration says which reading
 puts the tool on target (its model is exact from readings to tool, however it splits the error
 between encoders and geometry); this says which command gives that reading.
+
+A pair can be false: on the maker's firmware 3.2.0 itself, one far-out pose read 0.35 deg off its
+neighbours' relation in some runs and not in others (the arm stood elsewhere than the steps said),
+and that one pair put the next targets 0.5 mm off. So the fit leaves out, one at a time, a pair the
+fit without it (leave-one-out) misses by more than ``OUTLIER_COUNTS`` of the reading's 12-bit
+counts and by more than ``OUTLIER_SPREADS`` of the pairs' own spread.
 """
 from __future__ import annotations
 
@@ -17,6 +23,12 @@ import numpy as np
 FIRST_HARMONIC = (6, 45.0)
 SECOND_HARMONIC = (12, 90.0)
 MAX_PAIRS = 200  # the most recent ones
+READING_STEP_DEG = 360.0 / 4096.0  # the encoders' count: a reading is rounded to it
+# A pair is left out when its leave-one-out miss is beyond both: six times the reading's own
+# rounding (half a count), and this many of the pairs' spread (their median miss as a standard
+# deviation). On 3.2.0 itself a good arm's pairs missed by at most 0.10 deg, a false one by 0.32-0.35.
+OUTLIER_COUNTS = 3.0
+OUTLIER_SPREADS = 3.0
 
 
 def _columns(angles_deg: np.ndarray, harmonics: int) -> np.ndarray:
@@ -25,6 +37,34 @@ def _columns(angles_deg: np.ndarray, harmonics: int) -> np.ndarray:
     for order in range(1, harmonics + 1):
         columns += [np.cos(order * rad), np.sin(order * rad)]
     return np.stack(columns, axis=-1)
+
+
+def _harmonics(commanded_deg: np.ndarray) -> int:
+    """How many harmonics so many pairs over so wide a spread of angles can take."""
+    harmonics = 0
+    for order, (pairs, degrees) in enumerate((FIRST_HARMONIC, SECOND_HARMONIC), start=1):
+        if len(commanded_deg) >= pairs and float(np.ptp(commanded_deg)) >= degrees:
+            harmonics = order
+    return harmonics
+
+
+def _robust_fit(commanded_deg: np.ndarray, read_deg: np.ndarray) -> tuple[int, np.ndarray]:
+    """One joint's relation (its harmonics and their coefficients), false pairs left out."""
+    keep = np.ones(len(commanded_deg), dtype=bool)
+    while True:
+        c, offset = commanded_deg[keep], read_deg[keep] - commanded_deg[keep]
+        harmonics = _harmonics(c)
+        design = _columns(c, harmonics)
+        coefficients, *_ = np.linalg.lstsq(design, offset, rcond=None)
+        if len(c) <= design.shape[1] + 1:  # too few to tell a false pair from the rest
+            return harmonics, coefficients
+        leverage = np.einsum("ij,ji->i", design, np.linalg.pinv(design))
+        miss = np.abs(offset - design @ coefficients) / np.maximum(1.0 - leverage, 1e-9)
+        limit = max(OUTLIER_COUNTS * READING_STEP_DEG, OUTLIER_SPREADS * 1.4826 * float(np.median(miss)))
+        worst = int(np.argmax(miss))
+        if miss[worst] <= limit:
+            return harmonics, coefficients
+        keep[np.flatnonzero(keep)[worst]] = False
 
 
 class SteppingRelation:
@@ -50,16 +90,7 @@ class SteppingRelation:
     def _fitted(self) -> list[tuple[int, np.ndarray]]:
         if self._fits is None:
             commanded, read = np.array(self._commanded), np.array(self._read)
-            self._fits = []
-            for joint in range(3):
-                c = commanded[:, joint]
-                spread = float(np.ptp(c))
-                harmonics = 0
-                for order, (pairs, degrees) in enumerate((FIRST_HARMONIC, SECOND_HARMONIC), start=1):
-                    if len(c) >= pairs and spread >= degrees:
-                        harmonics = order
-                coefficients, *_ = np.linalg.lstsq(_columns(c, harmonics), read[:, joint] - c, rcond=None)
-                self._fits.append((harmonics, coefficients))
+            self._fits = [_robust_fit(commanded[:, joint], read[:, joint]) for joint in range(3)]
         return self._fits
 
     def reading_of(self, commanded_deg: np.ndarray) -> np.ndarray:
