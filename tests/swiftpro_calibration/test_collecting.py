@@ -152,6 +152,33 @@ def test_a_cameras_views_are_recorded_with_their_wrist_and_covariance_and_resume
     assert data.view_covariance_mm2[1] == pytest.approx(upper)
 
 
+def test_a_views_picture_time_is_recorded_and_a_collection_from_before_times_resumes(tmp_path):
+    from swiftpro_calibration.collecting import COLUMNS, VIEW_CELLS, read_plan_rows
+
+    plan = tmp_path / "plan.csv"
+    plan.write_text("x_mm,y_mm,z_mm,surface,wrist_deg\n230,0,50,,60\n240,10,40,,90\n")
+    rows = read_plan_rows(plan)
+    upper = np.array([0.0016, 0.0, 0.001, 0.0016, 0.0, 0.49])
+    seen = np.array([10.0, -5.0, 480.0])
+    with CollectionFolder(tmp_path / "set", "plan\n") as folder:
+        folder.record(0, Reading(ANGLES, None, (seen, upper), 1_800_000_123.25), rows[0])
+    data = read_csv(tmp_path / "set" / "poses.csv")
+    assert data.view_stamp_s == pytest.approx([1_800_000_123.25], abs=1e-6)
+    # A poses.csv written before the pictures' times were kept: it resumes, and its views have none.
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "plan.csv").write_text("plan\n")
+    header = ",".join(COLUMNS + VIEW_CELLS[:-1])
+    cells = ["0", *(f"{a:g}" for a in ANGLES), "", "", "", "", "", "", "", "10", "-5", "480", "60",
+             *(f"{v:g}" for v in upper)]
+    (old / "poses.csv").write_text(f"{header}\n{','.join(cells)}\n")
+    with CollectionFolder(old, "plan\n") as folder:
+        folder.record(1, Reading(ANGLES + 1, None, (seen, upper), 1_800_000_130.0), rows[1])
+    data = read_csv(old / "poses.csv")
+    assert data.is_view.all() and np.isnan(data.view_stamp_s[0]) and data.view_stamp_s[1] == 1_800_000_130.0
+    assert data.view_order is None  # one view's time unknown: no order in time
+
+
 @pytest.mark.parametrize("line", ["230,0,50,table,60", "230,0,50,,200"])
 def test_a_view_row_with_a_surface_or_a_wrist_out_of_range_is_refused(tmp_path, line):
     from swiftpro_calibration.collecting import read_plan_rows
