@@ -96,9 +96,13 @@ def test_move_returns_when_there_and_prints_the_reached_point_and_an_unreachable
 
 @contextmanager
 def slow_move(simulated: SimulatedArm, ns: Sequence[str] = ()):
-    """`swiftpro move` of 170 mm at 300 mm/min (half a minute; 3.4 s at time scale 10), once under way."""
+    """`swiftpro move` of 170 mm at 100 mm/min (100 s; 10 s at time scale 10), once under way: long
+    enough that an arm still moving 5 s after a stop was not stopped (at 300 mm/min the move ended
+    by itself in 3.4 s, and hid a stop that let the rest of the move's pieces run). Its own timeout:
+    the driver does not know the simulator's time scale, and its move_timeout is 60 s."""
     assert swiftpro("move", "200", "0", "100", *ns).returncode == 0
-    slow = subprocess.Popen([str(BIN / "swiftpro"), "move", "150", "-150", "60", "--speed", "300", *ns],
+    slow = subprocess.Popen([str(BIN / "swiftpro"), "move", "150", "-150", "60", "--speed", "100", "--timeout", "200",
+                             *ns],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for(simulated.is_moving, 30.0, "the slow move")

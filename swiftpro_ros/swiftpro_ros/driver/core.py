@@ -217,6 +217,11 @@ class SwiftproDriver:
         self._resync_before_move = False  # after a detach the arm may have been moved by hand
         self._stops = 0  # stop() calls: a probe ends at the next step after one
         self._lock = threading.Lock()
+        # A stop and a chain's pieces are sent one at a time: a piece goes before the stop (and the
+        # stop calls it off) or not at all. A move's pieces are submitted one by one; a stop that
+        # came between two of them had let the rest go out behind it, and run (a Ctrl-C right after
+        # a slow move began: the arm went on for 50 s of its own time).
+        self._stop_lock = threading.Lock()
         self._state_callbacks: list[Callable[[ArmState], None]] = []
         self._target_callbacks: list[Callable[[np.ndarray], None]] = []
         self._button_callbacks: list[Callable[[int, int], None]] = []
@@ -439,7 +444,7 @@ class SwiftproDriver:
                 # from where the resync left it
                 chain, approached = self._plan_path(sent, speed_mm_min, not uncorrected)
                 limit_s = self._time_limit(chain, speed_mm_min, timeout_s, (x, y, z))
-            moves = self._send_chain(chain, sent, speed_mm_min, limit_s + REPLY_GRACE_S, approached)
+            moves = self._send_chain(chain, sent, speed_mm_min, limit_s + REPLY_GRACE_S, approached, stops)
             if not wait:
                 return moves[-1]
             deadline = time.monotonic() + limit_s
@@ -609,9 +614,18 @@ class SwiftproDriver:
         return [start] + points, before is not None
 
     def _send_chain(self, chain: list[np.ndarray], sent: np.ndarray, speed_mm_min: float, timeout: float,
-                    approached: bool) -> list[PendingCommand]:
-        self.sent_path([self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min))
-                        for a, p in zip(chain, chain[1:])], sent, approached=approached)
+                    approached: bool, stops: int) -> list[PendingCommand]:
+        """The chain's pieces, none once a stop has come since ``stops`` (``MotionStopped`` if that
+        left nothing sent)."""
+        moves = []
+        for a, p in zip(chain, chain[1:]):
+            with self._stop_lock:
+                if self._stops != stops:
+                    break
+                moves.append(self.link.send("G0", timeout, X=p[0], Y=p[1], Z=p[2], F=self._feed(a, p, speed_mm_min)))
+        if not moves:
+            raise MotionStopped("G0")
+        self.sent_path(moves, sent, approached=approached)
         return self._last_path
 
     def sent_path(self, moves: list[PendingCommand], end: np.ndarray, approached: bool = False) -> None:
@@ -696,8 +710,8 @@ class SwiftproDriver:
         start = np.array([x, y, z_start])
         chain, approached = self._plan_path(start, DEFAULT_SPEED_MM_MIN)
         limit_s = self._time_limit(chain, DEFAULT_SPEED_MM_MIN, None, (x, y, z_start))
-        moves = self._send_chain(chain, start, DEFAULT_SPEED_MM_MIN, limit_s, approached)
         try:
+            moves = self._send_chain(chain, start, DEFAULT_SPEED_MM_MIN, limit_s, approached, stops)
             self.wait_motion(moves, time.monotonic() + limit_s, stops, limit_s)
         except MotionStopped:
             raise ProbeError("the probe was stopped on its way to the start") from None
@@ -804,15 +818,16 @@ class SwiftproDriver:
         """Quick stop. The firmware drops what was queued behind it, and throws new moves away for
         half a second while believing they ran: the next move re-reads the encoders first. Every
         waited motion (a move, a probe, a trajectory) ends at once with ``MotionStopped``."""
-        self._resync_before_move = True
-        self._stops += 1
-        stop_byte = self.link.dialect.realtime_stop
-        if stop_byte is not None:
-            # 4.x: the reset byte stops at once and re-reads the encoders; a query answered at once
-            # says the board took it (the moves in flight are answered as it turns idle).
-            self.link.send_realtime(stop_byte, undoes=("motion",))
-            return self.link.send("P2203")
-        return self.link.send("M2000", urgent=True)
+        with self._stop_lock:
+            self._resync_before_move = True
+            self._stops += 1
+            stop_byte = self.link.dialect.realtime_stop
+            if stop_byte is not None:
+                # 4.x: the reset byte stops at once and re-reads the encoders; a query answered at
+                # once says the board took it (the moves in flight are answered as it turns idle).
+                self.link.send_realtime(stop_byte, undoes=("motion",))
+                return self.link.send("P2203")
+            return self.link.send("M2000", urgent=True)
 
     def home(self, wait: bool = True) -> PendingCommand:
         return self.move_to(*HOME_XYZ_MM, wait=wait)
