@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from bench_calibration import arm
 
-from swiftpro_calibration.camera_moved import CameraShift, camera_shift
+from swiftpro_calibration.camera_moved import CameraShift, camera_shift_of
 from swiftpro_calibration.camera_views import camera_pose_covariance, camera_to_base, views_data
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.pipeline import calibrate
@@ -76,8 +76,7 @@ def knock(mm: float, deg: float, seed: int) -> np.ndarray:
 
 def shift_at(data: PoseData, result) -> CameraShift:
     """The moved-camera test at a fit of ``data`` (``camera_moved``)."""
-    problem = Problem(data, terms=result.terms, setups=SETUPS)
-    shift = camera_shift(problem, result.estimate, data.view_order, len(result.free))
+    shift = camera_shift_of(data, FitOptions(setups=SETUPS), result)
     assert shift is not None  # hundreds of timed views
     return shift
 

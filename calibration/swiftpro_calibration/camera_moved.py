@@ -29,7 +29,7 @@ SIDE_VIEWS = MIN_VIEWS  # the fewest views on each side of a split: a camera pos
 @dataclass(frozen=True)
 class CameraShift:
     """The likeliest move: after view ``after`` of ``views`` (in time order), ``mm`` and ``deg`` (the
-    camera's frame) and how far beyond the test's threshold it is (``ratio`` > 1: moved)."""
+    camera's frame), its F ``statistic`` and the test's ``threshold`` (beyond it: moved)."""
 
     after: int
     views: int
@@ -89,17 +89,24 @@ def camera_shift(problem: Problem, estimate: Estimate, order: np.ndarray, free: 
     return CameraShift(k, n, step[:3], np.degrees(step[3:]), statistic, threshold)
 
 
+def camera_shift_of(data: PoseData, options: FitOptions, result: FitResult) -> CameraShift | None:
+    """The test at a fit of timed views (``fit`` with ``options``); None: no times, or too few views."""
+    order = data.view_order
+    if order is None:
+        return None
+    problem = Problem(data, options.identify_tracker, result.terms, options.setups, options.prior)
+    return camera_shift(problem, result.estimate, order, len(result.free))
+
+
 def check_camera_still(data: PoseData, options: FitOptions, result: FitResult) -> str:
     """For data with a camera's views: ``CalibrationError`` (one line) if the camera moved between
     them, else what the report says of the test; '' without views."""
     if not data.is_view.any():
         return ""
-    order = data.view_order
-    if order is None:
+    if data.view_order is None:
         return ("camera still: not tested, the views have no picture times (view_stamp_s): a camera that moved "
                 "between views would go unseen")
-    problem = Problem(data, options.identify_tracker, result.terms, options.setups, options.prior)
-    shift = camera_shift(problem, result.estimate, order, len(result.free))
+    shift = camera_shift_of(data, options, result)
     if shift is None:
         return f"camera still: not tested, {data.is_view.sum()} views are too few to split"
     if shift.moved:

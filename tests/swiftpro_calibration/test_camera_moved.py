@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from helpers.calibration import CAMERA_SETUPS, camera_session
-from swiftpro_calibration.camera_moved import camera_shift, check_camera_still
+from swiftpro_calibration.camera_moved import camera_shift_of, check_camera_still
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pipeline import calibrate
-from swiftpro_calibration.problem import Problem, rotation_from_vector
+from swiftpro_calibration.problem import rotation_from_vector
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.sim.truth import perturbed_geometry
 from swiftpro_ros.sim.unmodelled import drawn
@@ -40,8 +40,7 @@ def knocked() -> PoseData:
 
 def shift_of(data: PoseData):
     result = fit(data, OPTIONS)
-    problem = Problem(data, setups=CAMERA_SETUPS)
-    return camera_shift(problem, result.estimate, data.view_order, len(result.free)), result
+    return camera_shift_of(data, OPTIONS, result), result
 
 
 def test_a_camera_knocked_between_views_is_refused_in_one_line_and_nothing_is_written(knocked, tmp_path):

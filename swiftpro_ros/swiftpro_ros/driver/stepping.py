@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from swiftpro_ros.kinematics.firmware import ENCODER_STEP_DEG
+
 # Per joint: how many pairs, and how wide a spread of angles, each harmonic needs before it is fitted.
 FIRST_HARMONIC = (6, 45.0)
 SECOND_HARMONIC = (12, 90.0)
 MAX_PAIRS = 200  # the most recent ones
-READING_STEP_DEG = 360.0 / 4096.0  # the encoders' count: a reading is rounded to it
 # A pair is left out when its leave-one-out miss is beyond both: six times the reading's own
 # rounding (half a count), and this many of the pairs' spread (their median miss as a standard
 # deviation). On 3.2.0 itself a good arm's pairs missed by at most 0.10 deg, a false one by 0.32-0.35.
@@ -60,7 +61,7 @@ def _robust_fit(commanded_deg: np.ndarray, read_deg: np.ndarray) -> tuple[int, n
             return harmonics, coefficients
         leverage = np.einsum("ij,ji->i", design, np.linalg.pinv(design))
         miss = np.abs(offset - design @ coefficients) / np.maximum(1.0 - leverage, 1e-9)
-        limit = max(OUTLIER_COUNTS * READING_STEP_DEG, OUTLIER_SPREADS * 1.4826 * float(np.median(miss)))
+        limit = max(OUTLIER_COUNTS * ENCODER_STEP_DEG, OUTLIER_SPREADS * 1.4826 * float(np.median(miss)))
         worst = int(np.argmax(miss))
         if miss[worst] <= limit:
             return harmonics, coefficients

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from swiftpro_ros.errors import UnreachableError
 
+ENCODER_STEP_DEG = 360.0 / 4096.0  # the AS5600 angle sensors' 12-bit count: every angle the firmware reads
 LOWER_ARM_MM = 142.07
 UPPER_ARM_MM = 158.81
 SHOULDER_FORWARD_MM = 13.2

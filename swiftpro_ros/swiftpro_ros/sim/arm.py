@@ -20,7 +20,7 @@ import numpy as np
 
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import firmware, vector_loop
-from swiftpro_ros.kinematics.firmware import Reach, ToolOffset
+from swiftpro_ros.kinematics.firmware import ENCODER_STEP_DEG, Reach, ToolOffset
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.sim.planner import Block, Profile, entry_speeds
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
@@ -28,7 +28,6 @@ from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 if TYPE_CHECKING:
     from swiftpro_ros.sim.scene import Scene
 
-ENCODER_STEP_DEG = 360.0 / 4096.0
 STEP_DEG = 1.0 / 320.0
 HOME_ANGLES = (90.0, 90.0, 40.0)  # where the arm stands after power-up (B, L, R), degrees
 # The pump's current sense (A9) while its motor runs, mV: running free, or with the cup sealed on

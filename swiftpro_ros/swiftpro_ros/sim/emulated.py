@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from swiftpro_ros.errors import SimulatorError
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm, wrist_pot_mv
+from swiftpro_ros.kinematics.firmware import ENCODER_STEP_DEG
+from swiftpro_ros.sim.arm import Button, SimulatedArm, wrist_pot_mv
 from swiftpro_ros.sim.board import CLOCK_HZ, Board, float_bytes, image_path
 from swiftpro_ros.sim.port import Faults, PortStats, check_link, faulted, open_pty, remove_link
 

@@ -37,10 +37,10 @@ import numpy as np
 
 from swiftpro_ros.kinematics import firmware
 from swiftpro_ros.kinematics import firmware_v4 as kin
-from swiftpro_ros.kinematics.firmware import Mode, Reach, ToolOffset
+from swiftpro_ros.kinematics.firmware import ENCODER_STEP_DEG, Mode, Reach, ToolOffset
 from swiftpro_ros.kinematics.firmware_v4 import WorkMode
 from swiftpro_ros.protocol.messages import Command
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Motion, SimulatedArm, move_duration
+from swiftpro_ros.sim.arm import Motion, SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import BOOTLOADER_S
 from swiftpro_ros.sim.interpreter import Execution, FirmwareState, Interpreter, pump_status, stored
 from swiftpro_ros.sim.planner import Block, deviation_junction_speed

@@ -17,8 +17,8 @@ import numpy as np
 
 from swiftpro_ros.errors import LoopClosureError
 from swiftpro_ros.kinematics import firmware
+from swiftpro_ros.kinematics.firmware import ENCODER_STEP_DEG
 from swiftpro_ros.kinematics.geometry import Geometry
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG
 from swiftpro_ros.sim.unmodelled import NONE, UnmodelledErrors
 
 DEG = np.pi / 180.0

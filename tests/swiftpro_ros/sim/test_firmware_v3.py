@@ -4,10 +4,10 @@ import pytest
 
 from helpers.clock import FakeClock
 from swiftpro_ros.kinematics import firmware, vector_loop
-from swiftpro_ros.kinematics.firmware import Mode
+from swiftpro_ros.kinematics.firmware import ENCODER_STEP_DEG, Mode
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.protocol.messages import parse_command, parse_reply_line
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, Button, SimulatedArm, move_duration
+from swiftpro_ros.sim.arm import Button, SimulatedArm, move_duration
 from swiftpro_ros.sim.firmware_v3 import PLANNER_LOOKAHEAD_S, REFERENCE_A_DEG, REFERENCE_B_DEG, Firmware3
 from swiftpro_ros.sim.truth import perturbed_geometry
 

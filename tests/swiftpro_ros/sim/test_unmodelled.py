@@ -10,9 +10,10 @@ from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.planning import candidate_poses
 from swiftpro_calibration.solver import fit
 from swiftpro_ros.kinematics import firmware, vector_loop
+from swiftpro_ros.kinematics.firmware import ENCODER_STEP_DEG
 from swiftpro_ros.kinematics.geometry import Geometry
 from swiftpro_ros.protocol.messages import parse_command
-from swiftpro_ros.sim.arm import ENCODER_STEP_DEG, SimulatedArm
+from swiftpro_ros.sim.arm import SimulatedArm
 from swiftpro_ros.sim.dataset import measured_points
 from swiftpro_ros.sim.firmware_v3 import Firmware3
 from swiftpro_ros.sim.truth import perturbed_geometry
