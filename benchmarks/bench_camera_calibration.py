@@ -37,7 +37,7 @@ from swiftpro_calibration.camera_moved import CameraShift, camera_shift_of
 from swiftpro_calibration.camera_views import camera_pose_covariance, camera_to_base, views_data
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.pipeline import calibrate
-from swiftpro_calibration.problem import Estimate, Problem, kabsch, rotation_from_vector, rotation_to_vector
+from swiftpro_calibration.problem import Estimate, Problem, kabsch, rotation_to_vector
 from swiftpro_calibration.setups import Setups
 from swiftpro_calibration.solver import FitOptions, fit
 from swiftpro_ros.camera.detection import detect
@@ -53,6 +53,7 @@ from swiftpro_ros.sim.camera_scene import (
     WEBCAM,
     WristServo,
     camera_pose,
+    knock,
     true_marker_poses,
     views_in_view,
 )
@@ -62,16 +63,6 @@ SCENE = sc.Scene()
 SETUPS = Setups.from_dict({"surfaces": {"table": {}}, "camera": {"marker_height_mm": MARKER_HEIGHT_MM}})
 TIP_TRAVEL_MM = 1.0  # the cup's travel before the switch closes, as a ruler tells it (the simulated cup's is 1.2)
 SPEC = MarkerSpec(side_mm=35.0)
-
-
-def knock(mm: float, deg: float, seed: int) -> np.ndarray:
-    """A rigid move of the camera in its own frame, ``mm`` and ``deg`` in directions drawn from ``seed``."""
-    rng = np.random.default_rng(70_000 + seed)
-    step = np.eye(4)
-    turn, shift = rng.normal(size=3), rng.normal(size=3)
-    step[:3, :3] = rotation_from_vector(np.radians(deg) * turn / np.linalg.norm(turn))
-    step[:3, 3] = mm * shift / np.linalg.norm(shift)
-    return step
 
 
 def shift_at(data: PoseData, result) -> CameraShift:
@@ -151,7 +142,7 @@ def run(kind: str, seed: int, scale: float, views: int) -> dict | None:
     still = shift_at(data, done.result)
     # The same views with the camera knocked by 0.5 mm and 0.05 deg once 40 % of them are taken.
     after = int(0.4 * len(detections))
-    knocked = SimulatedCamera(WEBCAM, truth_camera @ knock(0.5, 0.05, seed), SPEC, Imaging(seed=seed))
+    knocked = SimulatedCamera(WEBCAM, truth_camera @ knock(0.5, 0.05, 70_000 + seed), SPEC, Imaging(seed=seed))
     moved = detections[:after] + [detect(knocked.render(pose), WEBCAM, SPEC) for pose in poses[after:]]
     moved_data = views_data(readings, wrist, moved, taken).joined(table)
     knocked_shift = shift_at(moved_data, fit(moved_data, FitOptions(setups=SETUPS)))

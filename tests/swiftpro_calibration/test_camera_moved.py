@@ -10,24 +10,13 @@ from swiftpro_calibration.camera_moved import camera_shift_of, check_camera_stil
 from swiftpro_calibration.data import PoseData
 from swiftpro_calibration.errors import CalibrationError
 from swiftpro_calibration.pipeline import calibrate
-from swiftpro_calibration.problem import rotation_from_vector
 from swiftpro_calibration.solver import FitOptions, fit
+from swiftpro_ros.sim.camera_scene import knock
 from swiftpro_ros.sim.truth import perturbed_geometry
 from swiftpro_ros.sim.unmodelled import drawn
 
 OPTIONS = FitOptions(setups=CAMERA_SETUPS)
 KNOCKED_AFTER = 50
-
-
-def knock(mm: float, deg: float, seed: int) -> np.ndarray:
-    """A rigid move of the camera in its own frame, ``mm`` and ``deg`` in directions drawn from ``seed``."""
-    rng = np.random.default_rng(seed)
-    step = np.eye(4)
-    turn = rng.normal(size=3)
-    step[:3, :3] = rotation_from_vector(np.radians(deg) * turn / np.linalg.norm(turn))
-    shift = rng.normal(size=3)
-    step[:3, 3] = mm * shift / np.linalg.norm(shift)
-    return step
 
 
 @pytest.fixture(scope="module")

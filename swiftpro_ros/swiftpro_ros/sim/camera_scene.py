@@ -84,6 +84,17 @@ def camera_pose(seed: int) -> np.ndarray:
     return looking_at(eye, LOOKED_AT_MM + rng.normal(0.0, 15.0, 3))
 
 
+def knock(mm: float, deg: float, seed: int) -> np.ndarray:
+    """A knock to the camera's stand: a rigid move in the camera's own frame (4x4, to multiply its
+    pose on the right), ``mm`` and ``deg`` in directions drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    step = np.eye(4)
+    turn, shift = rng.normal(size=3), rng.normal(size=3)
+    step[:3, :3] = rotation_from_vector(np.radians(deg) * turn / np.linalg.norm(turn))
+    step[:3, 3] = mm * shift / np.linalg.norm(shift)
+    return step
+
+
 def views_in_view(count: int, seed: int, heading_deg: float = 60.0, camera_to_base: np.ndarray = CAMERA_TO_BASE,
                   heights_mm: tuple[float, float] = HEIGHTS_MM,
                   spread_deg: float = 35.0) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ import pytest
 from swiftpro_ros.camera.marker import MarkerSpec
 from swiftpro_ros.camera.pinhole import looking_at, transform
 from swiftpro_ros.sim.camera import Imaging, SimulatedCamera
-from swiftpro_ros.sim.camera_scene import WEBCAM
+from swiftpro_ros.sim.camera_scene import WEBCAM, knock
 
 EYE = np.array([230.0, -450.0, 200.0])
 CAMERA_TO_BASE = looking_at(EYE, np.array([230.0, 0.0, 80.0]))
@@ -89,3 +89,12 @@ def test_view_targets_are_reachable_and_turn_the_marker_toward_the_camera():
     to_camera = np.degrees(np.arctan2(camera[1] - points[:, 1], camera[0] - points[:, 0]))
     assert np.all(np.abs((facing - to_camera + 180.0) % 360.0 - 180.0) <= 35.0 + 1e-9)
     assert len(set(wrist)) >= 3  # several turns: they tell the holder from the reach
+
+
+def test_a_knock_to_the_camera_is_a_rigid_move_of_the_size_asked():
+    step = knock(0.5, 0.05, seed=3)
+    rotation = step[:3, :3]
+    assert np.allclose(rotation @ rotation.T, np.eye(3)) and np.linalg.det(rotation) > 0
+    assert np.linalg.norm(step[:3, 3]) == pytest.approx(0.5)
+    assert np.degrees(np.arccos((np.trace(rotation) - 1.0) / 2.0)) == pytest.approx(0.05, rel=1e-6)
+    assert not np.allclose(knock(0.5, 0.05, seed=4), step)  # another seed, other directions
